@@ -1,0 +1,287 @@
+"""Point clouds on disk: LAS 1.4 / LAZ with a WKT CRS and extra dimensions.
+
+Writing
+    :func:`write_points` writes LAS 1.4, point format 6 (``.las``) or its LASzip-compressed
+    form (``.laz``, chosen by extension), with
+
+    * the CRS as an OGC WKT VLR (``LASF_Projection`` / 2112) in WKT1_GDAL form and the
+      header's global-encoding "WKT" bit set, as LAS 1.4 requires for point formats >= 6;
+      PDAL (``readers.las``), GDAL/OGR and CloudCompare read it;
+    * each extra per-point value (source pixel, cost, quality ...) as an ExtraBytes
+      dimension (VLR ``LASF_Spec`` / 4) with its own numpy type;
+    * a fixed coordinate resolution ``scale`` (default 1 mm) and offsets rounded to the
+      scale below the cloud's minimum, so stored integers never overflow.
+
+    Z is what the caller gives; saropt writes heights above the WGS84 ellipsoid in metres
+    (see the README's "Design decisions").
+
+Reading
+    :func:`read_points` returns coordinates **in metres**. LAS coordinates are in the CRS's
+    linear unit; a projected CRS in feet (e.g. PDAL's autzen sample, Oregon Lambert in
+    international feet, 0.3048 m) is converted, and the returned CRS is the same CRS with
+    metre axes, so the pair (xyz, crs) stays consistent. Z takes the vertical CRS's unit
+    when the CRS is compound, otherwise the horizontal one (the LAS convention, and what
+    the autzen file does). A file without a usable CRS (an empty WKT record, e.g.
+    ``warsaw_small.las``) raises :class:`saropt.errors.InputError` unless the caller
+    passes ``crs=`` explicitly.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import Mapping
+
+import laspy
+import numpy as np
+import pyproj
+
+from saropt.errors import InputError
+from saropt.io.atomic import atomic_path
+
+log = logging.getLogger(__name__)
+
+#: LAS version and point format written (format 6: LAS 1.4 base format, x/y/z + GPS time)
+LAS_VERSION = "1.4"
+POINT_FORMAT = 6
+#: default coordinate resolution [m]: 1 mm is far below any stereo accuracy
+DEFAULT_SCALE_M = 0.001
+#: longest name an ExtraBytes record may hold [characters]
+EXTRA_NAME_MAX = 32
+#: LAS standard dimensions of point format 6 that an extra dimension must not shadow
+_RESERVED = {d.lower() for d in laspy.PointFormat(POINT_FORMAT).dimension_names} | {"x", "y", "z"}
+
+#: numpy types an ExtraBytes dimension can carry (LAS 1.4 R15 table 24)
+_EXTRA_TYPES = {
+    np.dtype(t)
+    for t in ("u1", "i1", "u2", "i2", "u4", "i4", "u8", "i8", "f4", "f8")
+}
+
+
+def write_points(
+    path: str | os.PathLike,
+    xyz: np.ndarray,
+    *,
+    epsg: int | None = None,
+    crs: pyproj.CRS | str | None = None,
+    extra: Mapping[str, np.ndarray] | None = None,
+    scale: float = DEFAULT_SCALE_M,
+) -> None:
+    """Write a point cloud as LAS 1.4 (``.las``) or LAZ (``.laz``), atomically.
+
+    Parameters
+    ----------
+    path : destination; the extension selects LAS or LAZ.
+    xyz : (N, 3) float64, coordinates in the CRS's unit (saropt: UTM easting, northing [m],
+        ellipsoidal height [m]).
+    epsg : EPSG code of the CRS (e.g. 32632 for UTM 32N). Give ``epsg`` or ``crs``.
+    crs : any pyproj-readable CRS, instead of ``epsg``.
+    extra : per-point values, name -> (N,) array of an integer or float type; each becomes
+        an ExtraBytes dimension of that type (bool is stored as uint8).
+    scale : coordinate resolution in CRS units, the same for X, Y and Z.
+
+    Raises
+    ------
+    InputError : wrong shape, non-finite coordinates, unknown CRS, bad extra dimension.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in (".las", ".laz"):
+        raise InputError("expected a .las or .laz extension", path=path)
+    xyz = np.asarray(xyz, dtype=np.float64)
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+        raise InputError(f"xyz must have shape (N, 3), got {xyz.shape}", path=path, field="xyz")
+    if not np.all(np.isfinite(xyz)):
+        bad = np.flatnonzero(~np.all(np.isfinite(xyz), axis=1))
+        raise InputError(
+            f"{bad.size} points have non-finite coordinates (first index {bad[0]})",
+            path=path, field="xyz",
+        )
+    if not scale > 0:
+        raise InputError(f"scale must be > 0, got {scale}", path=path, field="scale")
+    the_crs = _resolve_crs(epsg, crs, path)
+
+    header = laspy.LasHeader(point_format=POINT_FORMAT, version=LAS_VERSION)
+    header.generating_software = "saropt"
+    header.system_identifier = "saropt"
+    header.scales = np.array([scale] * 3)
+    if len(xyz):
+        header.offsets = np.floor(xyz.min(axis=0) / scale) * scale
+        span = (xyz.max(axis=0) - header.offsets) / scale
+        if np.any(span > np.iinfo(np.int32).max):
+            raise InputError(
+                f"extent {span.max() * scale:.0f} too large for scale {scale}",
+                path=path, field="scale",
+            )
+    columns = _check_extra(extra or {}, len(xyz), path)
+    if columns:
+        header.add_extra_dims(
+            [laspy.ExtraBytesParams(name=n, type=a.dtype) for n, a in columns.items()]
+        )
+    # OGC WKT1 (LAS 1.4 R15 section 2.5 cites OGC 01-009), which every LAS reader parses
+    header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(the_crs.to_wkt("WKT1_GDAL")))
+    header.global_encoding.wkt = True
+
+    las = laspy.LasData(header)
+    las.x = xyz[:, 0]
+    las.y = xyz[:, 1]
+    las.z = xyz[:, 2]
+    for name, arr in columns.items():
+        las[name] = arr
+    with atomic_path(path) as tmp:
+        # laspy picks LAZ by the file extension; the temporary file keeps it
+        las.write(tmp, do_compress=path.suffix.lower() == ".laz")
+    log.info("wrote %d points to %s (EPSG %s)", len(xyz), path, the_crs.to_epsg())
+
+
+def read_points(
+    path: str | os.PathLike,
+    *,
+    crs: pyproj.CRS | str | int | None = None,
+    to_metres: bool = True,
+) -> tuple[np.ndarray, pyproj.CRS, dict[str, np.ndarray]]:
+    """Read a LAS / LAZ point cloud.
+
+    Parameters
+    ----------
+    path : a .las or .laz file (any LAS version laspy reads).
+    crs : override for the file's CRS (EPSG code, string or pyproj.CRS); required when the
+        file has none. When given, the file's own CRS record is ignored.
+    to_metres : convert coordinates in feet (or any non-metre unit) to metres and return
+        the metre version of the CRS. With False, coordinates stay in the file's unit.
+
+    Returns
+    -------
+    xyz : (N, 3) float64 coordinates (metres unless ``to_metres=False``).
+    crs : pyproj.CRS of the returned coordinates (horizontal; compound CRSs kept whole).
+    extra : the ExtraBytes dimensions plus ``classification``, ``intensity`` and
+        ``return_number``, name -> (N,) array.
+
+    Raises
+    ------
+    InputError : missing or unreadable file, no CRS and no override, unit not linear.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("point cloud file not found", path=path)
+    try:
+        las = laspy.read(path)
+    except Exception as exc:  # laspy raises several unrelated types
+        raise InputError(f"not a readable LAS/LAZ file ({exc})", path=path) from exc
+    if crs is not None:
+        the_crs = _resolve_crs(crs if isinstance(crs, int) else None,
+                               None if isinstance(crs, int) else crs, path)
+    else:
+        try:
+            the_crs = las.header.parse_crs()
+        except Exception as exc:  # pyproj CRSError on an empty or broken WKT
+            raise InputError(
+                f"the CRS record cannot be parsed ({exc}); pass crs= to name the CRS",
+                path=path, field="LASF_Projection",
+            ) from exc
+        if the_crs is None:
+            raise InputError(
+                "the file declares no CRS; pass crs= (e.g. crs=2180) to name it",
+                path=path, field="LASF_Projection",
+            )
+    xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)])
+    extra: dict[str, np.ndarray] = {}
+    for name in las.point_format.extra_dimension_names:
+        extra[name] = np.asarray(las[name])
+    for name in ("classification", "intensity", "return_number"):
+        extra[name] = np.asarray(las[name])
+    if to_metres:
+        xyz, the_crs = _to_metres(xyz, the_crs, path)
+    return xyz, the_crs, extra
+
+
+def linear_units_m(crs: pyproj.CRS) -> tuple[float, float]:
+    """Metres per unit of the horizontal and of the vertical axes of a projected CRS.
+
+    The vertical factor is the vertical CRS's axis unit for a compound CRS, otherwise the
+    horizontal one (LAS stores Z in the same unit as X, Y unless a vertical CRS says so).
+    """
+    horiz = crs.sub_crs_list[0] if crs.is_compound else crs
+    if not horiz.is_projected:
+        raise InputError(f"expected a projected CRS with linear units, got {horiz.name!r}",
+                         field="crs")
+    h = horiz.axis_info[0].unit_conversion_factor
+    v = h
+    if crs.is_compound and len(crs.sub_crs_list) > 1:
+        v = crs.sub_crs_list[1].axis_info[0].unit_conversion_factor
+    return float(h), float(v)
+
+
+def _to_metres(xyz: np.ndarray, crs: pyproj.CRS, path: Path) -> tuple[np.ndarray, pyproj.CRS]:
+    try:
+        h, v = linear_units_m(crs)
+    except InputError as exc:
+        raise InputError(str(exc), path=path, field="LASF_Projection") from None
+    if h == 1.0 and v == 1.0:
+        return xyz, crs
+    log.info("%s: converting coordinates to metres (x, y x %.6g, z x %.6g)", path, h, v)
+    out = xyz.copy()
+    out[:, :2] *= h
+    out[:, 2] *= v
+    return out, metre_crs(crs)
+
+
+def metre_crs(crs: pyproj.CRS) -> pyproj.CRS:
+    """The same CRS with every linear axis in metres (projection parameters unchanged).
+
+    Uses PROJJSON, where each projection parameter carries its own unit, so changing the
+    axis unit does not move the false easting / northing.
+    """
+    js = crs.to_json_dict()
+
+    def fix(node):
+        if isinstance(node, dict):
+            if "coordinate_system" in node:
+                for ax in node["coordinate_system"].get("axis", []):
+                    unit = ax.get("unit")
+                    if isinstance(unit, dict) and unit.get("type") == "LinearUnit":
+                        ax["unit"] = "metre"
+                    elif unit in ("foot", "US survey foot"):
+                        ax["unit"] = "metre"
+            for k, val in node.items():
+                if k != "coordinate_system":
+                    fix(val)
+        elif isinstance(node, list):
+            for val in node:
+                fix(val)
+
+    fix(js)
+    js.pop("id", None)  # an EPSG id would now be wrong
+    if "name" in js:
+        js["name"] = js["name"] + " (metre)"
+    return pyproj.CRS.from_json_dict(js)
+
+
+def _resolve_crs(epsg, crs, path) -> pyproj.CRS:
+    if (epsg is None) == (crs is None):
+        raise InputError("give exactly one of epsg= or crs=", path=path, field="crs")
+    try:
+        return pyproj.CRS.from_epsg(int(epsg)) if epsg is not None else pyproj.CRS(crs)
+    except pyproj.exceptions.CRSError as exc:
+        raise InputError(f"unknown CRS {epsg if epsg is not None else crs!r} ({exc})",
+                         path=path, field="crs") from exc
+
+
+def _check_extra(extra: Mapping[str, np.ndarray], n: int, path: Path) -> dict[str, np.ndarray]:
+    out = {}
+    for name, arr in extra.items():
+        a = np.asarray(arr)
+        if a.dtype == bool:
+            a = a.astype(np.uint8)
+        if a.shape != (n,):
+            raise InputError(f"extra dimension must have shape ({n},), got {a.shape}",
+                             path=path, field=name)
+        if a.dtype not in _EXTRA_TYPES:
+            raise InputError(f"extra dimension type {a.dtype} not storable; expected one of "
+                             "int8..int64, uint8..uint64, float32, float64",
+                             path=path, field=name)
+        if not name or len(name) > EXTRA_NAME_MAX or name.lower() in _RESERVED:
+            raise InputError(f"extra dimension name must be 1-{EXTRA_NAME_MAX} characters and "
+                             "not a standard LAS dimension", path=path, field=name)
+        out[name] = a
+    return out
