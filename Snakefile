@@ -1,0 +1,35 @@
+# saropt: SAR-optical stereogrammetry over urban areas (Bagheri et al., ISPRS J. 2018).
+#
+#   snakemake --cores 2                 every study area in config: summary.json, figures, tables.md
+#   snakemake --cores 2 validation      real-data cases (Sentinel-1 / ICEYE orbits, Pleiades pair)
+#   snakemake --cores 2 --report report.html
+#
+# The config is validated against workflow/schemas/config.schema.yaml at start-up (an
+# unknown key or a value out of range stops the run naming it), and every area file against
+# workflow/schemas/area.schema.yaml.
+
+from snakemake.utils import min_version
+
+min_version("8.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/scene.smk"
+include: "workflow/rules/sar_rpc.smk"
+include: "workflow/rules/adjustment.smk"
+include: "workflow/rules/epipolar.smk"
+include: "workflow/rules/matching.smk"
+include: "workflow/rules/reconstruction.smk"
+include: "workflow/rules/evaluation.smk"
+include: "workflow/rules/report.smk"
+include: "workflow/rules/validation.smk"
+
+
+rule all:
+    input:
+        expand("results/{area}/summary.json", area=AREAS),
+        "results/tables.md",
+    default_target: True

@@ -1,0 +1,125 @@
+# saropt workflow configuration. Every key is validated against
+# workflow/schemas/config.schema.yaml at start-up: an unknown key or a value out of range
+# stops the run and names it. Override on the command line, e.g.
+#   snakemake --cores 2 --config 'areas=[tiny]'
+
+# Study areas to run: names of files config/areas/{name}.yaml. The defaults are the
+# synthetic Munich and Berlin areas of the paper's Table 1; add your own area file
+# (kind: real, with product paths) and list it here.
+areas: [munich, berlin]
+
+# Folder holding the study-area files.
+area_dir: config/areas
+
+# --- scene: synthetic study-area generation (only for areas of kind: synthetic) -------------
+scene:
+  # Number of worker threads for rendering (numba); 0 = the rule's threads.
+  render_threads: 0
+
+# --- preprocess: paper 3.1, applied to real and synthetic products alike ----------------------
+preprocess:
+  # Output pixel spacing of both images after resampling [m] (the paper: 1 m x 1 m).
+  pixel_spacing_m: 1.0
+  # SAR speckle filter: nlmeans (non-local means on log amplitude) or none.
+  speckle_filter: nlmeans
+  # Non-local means filtering strength on log-amplitude (larger = smoother) [-].
+  nlmeans_h: 0.6
+  # Non-local means patch size [px, odd].
+  nlmeans_patch_px: 5
+  # Non-local means search window size [px, odd].
+  nlmeans_search_px: 15
+
+# --- sar_rpc: paper 2.1, 3.2, Table 2 ----------------------------------------------------------
+sar_rpc:
+  # Virtual GCPs per image side (n x n grid) [-].
+  grid_size: 20
+  # Height layers of the virtual GCP cube [-].
+  layers: 10
+  # Lowest height the RPC must cover, relative to the area's mean height [m].
+  height_min_m: -200.0
+  # Highest height the RPC must cover, relative to the area's mean height [m]; the
+  # epipolar analyses trace 0-1200 m above the mean, so keep this above 1200.
+  height_max_m: 1300.0
+  # Tikhonov weight choice: gcv (generalised cross-validation), lcurve, or a fixed number.
+  regularization: gcv
+
+# --- adjustment: paper 2.3, 3.4, Tables 3-4 ------------------------------------------------------
+adjustment:
+  # Bias model of the optical RPC in image space: shift (2 unknowns) or affine (6, Eq. 33).
+  model: shift
+  # Height at which SAR tie points are localized: mean (area mean height), srtm or lidar.
+  height_source: lidar
+  # Tie points whose residual exceeds this are dropped, iteratively [px].
+  outlier_threshold_px: 3.0
+  # Maximum iterations of the least-squares adjustment [-].
+  max_iterations: 20
+  # Convergence: stop when the parameter update is below this [px].
+  tolerance_px: 1.0e-6
+  # Automatic SAR-optical tie points (beyond the paper; the manual ones are always used).
+  auto_tie_points: true
+  # Number of SAR corner candidates to try for automatic tie points [-].
+  auto_candidates: 200
+
+# --- epipolar: paper 2.2, 3.3, Figs 9-14 ---------------------------------------------------------
+epipolar:
+  # Lowest traced height, relative to the area's mean height [m] (paper: 0).
+  height_min_m: 0.0
+  # Highest traced height, relative to the area's mean height [m] (paper: 1200).
+  height_max_m: 1200.0
+  # Height step of the traced curves [m] (paper: 10 m).
+  height_step_m: 10.0
+
+# --- matching: paper 2.4, 3.5 --------------------------------------------------------------------
+matching:
+  # Cost functions to run, one match job each: mi, census, mi_census (alpha*MI + (1-alpha)*Census).
+  costs: [census, mi, mi_census]
+  # Weight of MI in mi_census (Eq. 43) [-].
+  alpha: 0.5
+  # Height search range: mean (area mean height +- height_halfrange_m) or srtm (per pixel).
+  height_source: srtm
+  # Half-width of the height search range [m] (paper: 20 m).
+  height_halfrange_m: 20.0
+  # Census window (width, height) [px], up to 9 x 7.
+  census_window: [9, 7]
+  # SGM aggregation paths: 8 or 16 (paper: 16).
+  paths: 16
+  # Hierarchy levels of hierarchical matching (paper: 4).
+  levels: 4
+  # SGM penalty for a one-step jump, on the normalised cost scale [-].
+  p1: 0.05
+  # SGM penalty for larger jumps, on the normalised cost scale [-].
+  p2: 0.4
+  # Adapt P2 to the reference intensity gradient.
+  p2_adaptive: false
+  # Left-right consistency check.
+  lr_check: true
+  # Left-right check threshold [hypothesis steps].
+  lr_threshold: 1.0
+  # Quadratic subpixel refinement of the winner.
+  subpixel: true
+  # Minimum connected region size [px]; 0 disables the filter (the paper switched it off).
+  min_region_px: 0
+  # Random seed of the coarsest-level MI initialisation [-].
+  seed: 2018
+
+# --- reconstruction: paper 3.5, Fig 17 ------------------------------------------------------------
+reconstruction:
+  # DSM grid spacing [m].
+  dsm_resolution_m: 1.0
+  # Two-ray intersection check: report pixels whose SAR-localized point and the two-ray
+  # intersection differ by more than this [m].
+  intersection_tolerance_m: 1.0
+
+# --- evaluation: paper 3.5, Tables 5-6, Figs 18-22 ----------------------------------------------
+evaluation:
+  # Nearest LiDAR points for the local plane (paper: 6) [-].
+  knn: 6
+  # SRTM-based filter: drop points more than this from SRTM [m] (paper: 5 m).
+  srtm_threshold_m: 5.0
+  # Points within this distance of the reference count as "good" in Figs 20-21 [m].
+  near_threshold_m: 1.0
+
+# --- validation: real-data target `snakemake validation` -----------------------------------------
+validation:
+  # Folder of the real Pleiades pair (s2p test data); the rule reports its absence plainly.
+  s2p_pair_dir: ../shared/data/stereo/s2p

@@ -1,0 +1,43 @@
+# Paper 2.3, 3.4 (Tables 3-4, Figs 15-16): RPC block adjustment of the optical image to the SAR.
+
+
+rule adjust_optical_rpc:
+    input:
+        sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
+        sar="results/{area}/preprocess/sar.tif",
+        optical="results/{area}/preprocess/optical.tif",
+        tie_points="results/{area}/preprocess/tie_points.csv",
+        check_points="results/{area}/preprocess/check_points.csv",
+        lidar=raw_product("lidar"),
+        srtm=raw_product("srtm"),
+    output:
+        rpc_json="results/{area}/adjustment/optical_adjusted.rpc.json",
+        rpb="results/{area}/adjustment/optical_adjusted.RPB",
+        table3=report(
+            "results/{area}/adjustment/table3_block_adjustment.csv",
+            category="3.4 Block adjustment",
+            caption="../report/table3.rst",
+        ),
+        table4=report(
+            "results/{area}/adjustment/table4_check_points.csv",
+            category="3.4 Block adjustment",
+            caption="../report/table4.rst",
+        ),
+        summary="results/{area}/adjustment/summary_part.json",
+        figure=report(
+            "results/{area}/figures/fig15_tie_point_residuals.png",
+            category="3.4 Block adjustment",
+            caption="../report/fig15.rst",
+        ),
+    params:
+        area=area_cfg,
+        cfg=config["adjustment"],
+    log:
+        "logs/{area}/adjustment/adjust_optical_rpc.log",
+    benchmark:
+        "benchmarks/{area}/adjustment/adjust_optical_rpc.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+    script:
+        "../scripts/adjust_optical_rpc.py"

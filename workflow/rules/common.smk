@@ -1,0 +1,91 @@
+# Helpers shared by all rules: config validation, study areas, product paths.
+import json
+from pathlib import Path
+
+from saropt.config import load_area, validate_config, write_resolved_config
+
+# Validate the merged config (config.yaml + --config overrides) and fill defaults.
+SCHEMA_DIR = Path(workflow.basedir) / "workflow" / "schemas"
+config = validate_config(config, schema_path=SCHEMA_DIR / "config.schema.yaml")
+
+AREAS = list(config["areas"])
+AREA_CFG = {
+    name: load_area(
+        Path(config["area_dir"]) / f"{name}.yaml",
+        schema_path=SCHEMA_DIR / "area.schema.yaml",
+    )
+    for name in AREAS
+}
+COSTS = list(config["matching"]["costs"])
+
+
+wildcard_constraints:
+    area="|".join(AREAS) if AREAS else "[A-Za-z0-9_]+",
+    cost="mi|census|mi_census",
+
+
+def area_cfg(wildcards):
+    """The validated study-area dictionary of {area}."""
+    return AREA_CFG[wildcards.area]
+
+
+def is_synthetic(area):
+    return AREA_CFG[area]["kind"] == "synthetic"
+
+
+def raw_product(key):
+    """Input function: a raw product of {area}; generated for synthetic areas, the user's file otherwise.
+
+    key is one of sar, sar_annotation, optical, lidar, srtm, tie_points, check_points.
+    """
+    generated = {
+        "sar": "results/{area}/scene/sar.tif",
+        "sar_annotation": "results/{area}/scene/sar.xml",
+        "optical": "results/{area}/scene/optical.tif",
+        "lidar": "results/{area}/scene/lidar.laz",
+        "srtm": "results/{area}/scene/srtm.tif",
+        "tie_points": "results/{area}/scene/tie_points.csv",
+        "check_points": "results/{area}/scene/check_points.csv",
+    }
+
+    def _path(wildcards):
+        if is_synthetic(wildcards.area):
+            return generated[key].format(area=wildcards.area)
+        return AREA_CFG[wildcards.area]["products"][key]
+
+    return _path
+
+
+def truth_inputs(wildcards):
+    """Truth files of a synthetic area (empty for a real one): used only for reporting."""
+    if is_synthetic(wildcards.area):
+        return {
+            "truth_dsm": f"results/{wildcards.area}/scene/truth_dsm.tif",
+            "truth": f"results/{wildcards.area}/scene/truth.json",
+        }
+    return {}
+
+
+def summary_parts(wildcards):
+    """Every stage's summary fragment of {area}, merged into results/{area}/summary.json."""
+    a = wildcards.area
+    parts = [
+        f"results/{a}/preprocess/summary_part.json",
+        f"results/{a}/sar_rpc/summary_part.json",
+        f"results/{a}/adjustment/summary_part.json",
+        f"results/{a}/epipolar/summary_part.json",
+    ]
+    if is_synthetic(a):
+        parts.append(f"results/{a}/scene/summary_part.json")
+    for cost in COSTS:
+        parts += [
+            f"results/{a}/matching/{cost}/summary_part.json",
+            f"results/{a}/reconstruction/{cost}/summary_part.json",
+            f"results/{a}/evaluation/{cost}/summary_part.json",
+        ]
+    return parts
+
+
+# The resolved config is written beside the results at start-up, for provenance.
+onstart:
+    write_resolved_config(config, "results/config.resolved.yaml")

@@ -1,0 +1,27 @@
+# Paper 2.1, 3.2 (Table 2): terrain-independent RPCs fitted to the SAR range-Doppler model.
+
+
+rule fit_sar_rpc:
+    input:
+        annotation="results/{area}/preprocess/sar.xml",
+    output:
+        rpc_json="results/{area}/sar_rpc/sar.rpc.json",
+        rpb="results/{area}/sar_rpc/sar.RPB",
+        table2=report(
+            "results/{area}/sar_rpc/table2_rpc_fit.csv",
+            category="3.2 SAR RPCs",
+            caption="../report/table2.rst",
+        ),
+        summary="results/{area}/sar_rpc/summary_part.json",
+    params:
+        area=area_cfg,
+        cfg=config["sar_rpc"],
+    log:
+        "logs/{area}/sar_rpc/fit_sar_rpc.log",
+    benchmark:
+        "benchmarks/{area}/sar_rpc/fit_sar_rpc.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+    script:
+        "../scripts/fit_sar_rpc.py"

@@ -1,0 +1,90 @@
+# Paper 3.1 (Table 1, Figs 7-8): synthetic study areas, and the paper-like preprocessing
+# that applies to real products too.
+
+
+rule generate_scene:
+    """Procedural city seen by a TerraSAR-X-like SAR and a WorldView-2-like pushbroom camera."""
+    output:
+        sar="results/{area}/scene/sar.tif",
+        sar_annotation="results/{area}/scene/sar.xml",
+        optical="results/{area}/scene/optical.tif",
+        lidar="results/{area}/scene/lidar.laz",
+        srtm="results/{area}/scene/srtm.tif",
+        tie_points="results/{area}/scene/tie_points.csv",
+        check_points="results/{area}/scene/check_points.csv",
+        truth_dsm="results/{area}/scene/truth_dsm.tif",
+        truth="results/{area}/scene/truth.json",
+        figure=report(
+            "results/{area}/figures/fig07_scene_images.png",
+            category="3.1 Study areas",
+            caption="../report/scene.rst",
+        ),
+    params:
+        area=area_cfg,
+        cfg=config["scene"],
+    log:
+        "logs/{area}/scene/generate_scene.log",
+    benchmark:
+        "benchmarks/{area}/scene/generate_scene.tsv"
+    threads: 2
+    resources:
+        mem_mb=4000,
+    script:
+        "../scripts/generate_scene.py"
+
+
+rule preprocess:
+    """Resample both images to 1 m x 1 m, filter SAR speckle, crop the study sub-scenes (paper 3.1)."""
+    input:
+        sar=raw_product("sar"),
+        sar_annotation=raw_product("sar_annotation"),
+        optical=raw_product("optical"),
+        tie_points=raw_product("tie_points"),
+        check_points=raw_product("check_points"),
+    output:
+        sar="results/{area}/preprocess/sar.tif",
+        sar_annotation="results/{area}/preprocess/sar.xml",
+        optical="results/{area}/preprocess/optical.tif",
+        tie_points="results/{area}/preprocess/tie_points.csv",
+        check_points="results/{area}/preprocess/check_points.csv",
+        summary="results/{area}/preprocess/summary_part.json",
+    params:
+        area=area_cfg,
+        cfg=config["preprocess"],
+    log:
+        "logs/{area}/preprocess/preprocess.log",
+    benchmark:
+        "benchmarks/{area}/preprocess/preprocess.tsv"
+    threads: 2
+    resources:
+        mem_mb=3000,
+    script:
+        "../scripts/preprocess.py"
+
+
+rule scene_truth:
+    """The optical image resampled into the preprocessed SAR geometry through the truth DSM."""
+    input:
+        sar="results/{area}/preprocess/sar.tif",
+        sar_annotation="results/{area}/preprocess/sar.xml",
+        optical="results/{area}/preprocess/optical.tif",
+        truth_dsm="results/{area}/scene/truth_dsm.tif",
+        truth="results/{area}/scene/truth.json",
+    output:
+        coregistered="results/{area}/scene/truth_optical_in_sar.tif",
+        summary="results/{area}/scene/summary_part.json",
+        figure=report(
+            "results/{area}/figures/fig08_pair_in_sar_geometry.png",
+            category="3.1 Study areas",
+            caption="../report/scene.rst",
+        ),
+    params:
+        area=area_cfg,
+        cfg=config["scene"],
+    log:
+        "logs/{area}/scene/scene_truth.log",
+    threads: 1
+    resources:
+        mem_mb=2000,
+    script:
+        "../scripts/scene_truth.py"

@@ -1,0 +1,6 @@
+"""Rule filter_srtm: not implemented yet (placeholder so the workflow graph is complete).
+
+Running this rule fails loudly instead of writing fake outputs.
+"""
+
+raise NotImplementedError("workflow/scripts/filter_srtm.py is not implemented yet")

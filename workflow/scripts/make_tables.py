@@ -1,0 +1,24 @@
+"""Render results/tables.md: every paper table for every area, beside the paper's numbers."""
+
+import json
+import logging
+from pathlib import Path
+
+import yaml
+
+from saropt.io.atomic import write_text
+from saropt.summary import render_tables
+
+
+def main(snakemake):
+    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
+    layout = yaml.safe_load(Path(snakemake.params.paper).read_text())
+    summaries = {
+        area: json.loads(Path(path).read_text())
+        for area, path in zip(snakemake.params.areas, snakemake.input.summaries)
+    }
+    write_text(snakemake.output.tables, render_tables(summaries, layout["tables"], layout["paper"]))
+
+
+if "snakemake" in globals():
+    main(snakemake)  # noqa: F821
