@@ -1,0 +1,469 @@
+"""Rigorous SAR range-Doppler sensor model (zero-Doppler or with a Doppler centroid).
+
+Geometry (Curlander and McDonough 1991, ch. 8; paper 2.1 Eqs. 1-2): a ground point T (ECEF)
+is imaged at azimuth time t and slant range R where
+
+- range sphere:   |T - S(t)| = R
+- Doppler cone:   f_D = (2 / lambda) V(t) . (T - S(t)) / R       (f_D = 0 for zero-Doppler
+  products, or the Doppler-centroid polynomial of the two-way slant-range time)
+
+with S(t), V(t) the sensor position and velocity from :class:`saropt.sensors.orbit.Orbit`
+(Earth-fixed frame, so no Earth-rotation term is needed). Image coordinates:
+
+- row = (t - first_line_time) / line_interval
+- col = (R - near_range) / range_pixel_spacing          (slant-range products), or
+  col = (g - ground_range_origin) / ground_range_spacing, R = grsr(g)  (ground-range products,
+  see :class:`GroundRangeConversion`)
+
+``project`` solves the Doppler equation for t by Newton's method (derivative from the orbit's
+acceleration); ``localize`` intersects the range sphere, the Doppler cone and the ellipsoid
+raised by h (semi-axes a + h, b + h) by Newton in ECEF, then corrects the ellipsoid offset
+until the geodetic height is h exactly. Both are vectorised and converge to
+:data:`ROW_TOL` / :data:`COL_TOL`. No atmospheric or solid-Earth correction is applied.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from saropt.errors import ConvergenceError, InputError, LocalizationError
+from saropt.geodesy import SPEED_OF_LIGHT, WGS84_A, WGS84_B, ecef_to_geodetic, geodetic_to_ecef
+from saropt.sensors.base import SensorModel
+from saropt.sensors.orbit import Orbit, circular_orbit_states
+
+log = logging.getLogger(__name__)
+
+#: convergence of project / localize in rows [px] (issue 3)
+ROW_TOL = 1e-6
+#: convergence of project / localize in columns [px] (issue 3)
+COL_TOL = 1e-5
+#: Newton iterations before giving up [-]
+MAX_ITER = 30
+#: geodetic-height accuracy of localize [m]; 1e-4 m is far below 1e-5 px of any SAR pixel
+HEIGHT_TOL_M = 1e-4
+
+
+@dataclass(frozen=True)
+class Polynomial1D:
+    """p(x) = sum_i coefficients[i] * ((x - reference) / scale) ** i."""
+
+    coefficients: tuple[float, ...]
+    reference: float = 0.0
+    scale: float = 1.0
+
+    def __call__(self, x):
+        u = (np.asarray(x, dtype=np.float64) - self.reference) / self.scale
+        out = np.zeros_like(u)
+        for c in self.coefficients[::-1]:
+            out = out * u + c
+        return out
+
+    def derivative(self, x):
+        """dp/dx at x."""
+        u = (np.asarray(x, dtype=np.float64) - self.reference) / self.scale
+        out = np.zeros_like(u)
+        coef = self.coefficients
+        for i in range(len(coef) - 1, 0, -1):
+            out = out * u + i * coef[i]
+        return out / self.scale
+
+
+@dataclass(frozen=True)
+class GroundRangeConversion:
+    """Ground-range -> slant-range polynomials of a ground-range (GRD) product.
+
+    slant_range [m] = grsr[k](g), g = ground_range_origin_m + col * ground_range_spacing_m;
+    with several polynomials (Sentinel-1 ``coordinateConversionList``), the slant range is
+    interpolated linearly in azimuth time between the two nearest ``times`` (clamped).
+
+    Parameters
+    ----------
+    times : (k,) azimuth times [s from the orbit epoch] of the polynomials, increasing.
+    grsr : k polynomials of ground range [m] giving slant range [m].
+    ground_range_spacing_m : ground-range pixel spacing [m].
+    ground_range_origin_m : ground range of column 0 [m] (0 for Sentinel-1 and ICEYE).
+    """
+
+    times: tuple[float, ...]
+    grsr: tuple[Polynomial1D, ...]
+    ground_range_spacing_m: float
+    ground_range_origin_m: float = 0.0
+
+    def _weights(self, t):
+        tt = np.asarray(self.times)
+        t = np.asarray(t, dtype=np.float64)
+        if tt.size == 1:
+            return np.zeros(t.shape, int), np.zeros(t.shape, int), np.zeros(t.shape)
+        j = np.clip(np.searchsorted(tt, t) - 1, 0, tt.size - 2)
+        w = np.clip((t - tt[j]) / (tt[j + 1] - tt[j]), 0.0, 1.0)
+        return j, j + 1, w
+
+    def slant_range(self, col, t):
+        """Slant range [m] (and dR/dcol [m/px]) of columns ``col`` at azimuth times ``t``."""
+        g = self.ground_range_origin_m + np.asarray(col, float) * self.ground_range_spacing_m
+        j0, j1, w = self._weights(t)
+        g, j0, j1, w = np.broadcast_arrays(g, j0, j1, w)
+        r0 = np.empty(g.shape)
+        r1 = np.empty(g.shape)
+        d0 = np.empty(g.shape)
+        d1 = np.empty(g.shape)
+        for k, poly in enumerate(self.grsr):
+            m0, m1 = j0 == k, j1 == k
+            r0[m0], d0[m0] = poly(g[m0]), poly.derivative(g[m0])
+            r1[m1], d1[m1] = poly(g[m1]), poly.derivative(g[m1])
+        rng = (1 - w) * r0 + w * r1
+        drdc = ((1 - w) * d0 + w * d1) * self.ground_range_spacing_m
+        return rng, drdc
+
+
+@dataclass(frozen=True)
+class OrbitGeometry:
+    """Sensor position [m], velocity [m/s] and unit look vector of image points (ECEF)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    look: np.ndarray
+    slant_range: np.ndarray
+
+
+class RangeDopplerModel(SensorModel):
+    """Range-Doppler model of one SAR image, built in memory (no file needed).
+
+    Parameters
+    ----------
+    orbit : the platform orbit; all times below are seconds from ``orbit.epoch``.
+    first_line_time : zero-Doppler azimuth time of row 0 [s from orbit.epoch].
+    line_interval : azimuth time between rows [s] (may be negative for reversed images).
+    rows, cols : image size [px].
+    wavelength_m : radar wavelength [m] (c / centre frequency).
+    near_range_m : slant range of column 0 [m] (slant-range products); or give
+        ``first_pixel_time_s`` (two-way range time of column 0 [s]).
+    range_pixel_spacing_m : slant-range spacing of columns [m]; or give
+        ``range_sampling_rate_hz`` (spacing = c / (2 fs)).
+    look_side : "right" or "left".
+    doppler_centroid : optional :class:`Polynomial1D` of the two-way slant-range time [s]
+        giving the Doppler frequency [Hz] of the imaged geometry; None for zero-Doppler.
+    ground_range : optional :class:`GroundRangeConversion` for ground-range products; then
+        near_range / spacing are not used for columns.
+    height_range : (h_min, h_max) [m] the model is meant for, or None.
+    """
+
+    def __init__(self, orbit: Orbit, *, first_line_time: float, line_interval: float,
+                 rows: int, cols: int, wavelength_m: float, near_range_m: float | None = None,
+                 range_pixel_spacing_m: float | None = None,
+                 first_pixel_time_s: float | None = None,
+                 range_sampling_rate_hz: float | None = None, look_side: str = "right",
+                 doppler_centroid: Polynomial1D | None = None,
+                 ground_range: GroundRangeConversion | None = None,
+                 height_range: tuple[float, float] | None = None):
+        if near_range_m is None and first_pixel_time_s is not None:
+            near_range_m = 0.5 * SPEED_OF_LIGHT * float(first_pixel_time_s)
+        if range_pixel_spacing_m is None and range_sampling_rate_hz is not None:
+            range_pixel_spacing_m = 0.5 * SPEED_OF_LIGHT / float(range_sampling_rate_hz)
+        if ground_range is None and (near_range_m is None or range_pixel_spacing_m is None):
+            raise InputError("a slant-range model needs near_range_m (or first_pixel_time_s) "
+                             "and range_pixel_spacing_m (or range_sampling_rate_hz)",
+                             field="range")
+        if look_side not in ("right", "left"):
+            raise InputError(f"look side {look_side!r}; expected 'right' or 'left'",
+                             field="look_side")
+        for name, val in (("line_interval", line_interval), ("wavelength_m", wavelength_m)):
+            if not np.isfinite(val) or val == 0:
+                raise InputError(f"{name} = {val!r}; expected a finite non-zero number",
+                                 field=name)
+        if int(rows) < 1 or int(cols) < 1:
+            raise InputError(f"image size {rows} x {cols}; expected positive", field="shape")
+        self.orbit = orbit
+        self.first_line_time = float(first_line_time)
+        self.line_interval = float(line_interval)
+        self.shape = (int(rows), int(cols))
+        self.wavelength_m = float(wavelength_m)
+        self.near_range_m = None if near_range_m is None else float(near_range_m)
+        self.range_pixel_spacing_m = (None if range_pixel_spacing_m is None
+                                      else float(range_pixel_spacing_m))
+        self.look_side = look_side
+        self.doppler_centroid = doppler_centroid
+        self.ground_range = ground_range
+        self.height_range = None if height_range is None else tuple(map(float, height_range))
+        t_last = self.azimuth_time(self.shape[0] - 1)
+        orbit.check_times(np.array([self.first_line_time, t_last]), "image line time")
+
+    # -- image <-> (time, range) -----------------------------------------------------------
+    @property
+    def rows(self) -> int:
+        return self.shape[0]
+
+    @property
+    def cols(self) -> int:
+        return self.shape[1]
+
+    def azimuth_time(self, row):
+        """Zero-Doppler azimuth time [s from orbit.epoch] of rows."""
+        return self.first_line_time + np.asarray(row, np.float64) * self.line_interval
+
+    def row_of_time(self, t):
+        """Row [px] of azimuth times [s from orbit.epoch]."""
+        return (np.asarray(t, np.float64) - self.first_line_time) / self.line_interval
+
+    def slant_range(self, col, row=None):
+        """Slant range [m] of columns (row needed only for azimuth-varying GRD polynomials)."""
+        if self.ground_range is None:
+            return self.near_range_m + np.asarray(col, np.float64) * self.range_pixel_spacing_m
+        t = self.azimuth_time(0.5 * (self.rows - 1) if row is None else row)
+        return self.ground_range.slant_range(col, t)[0]
+
+    def col_of_range(self, rng, t):
+        """Column [px] of slant ranges [m] at azimuth times t (Newton for GRD products)."""
+        rng = np.asarray(rng, np.float64)
+        if self.ground_range is None:
+            return (rng - self.near_range_m) / self.range_pixel_spacing_m
+        rng, t = np.broadcast_arrays(rng, np.asarray(t, np.float64))
+        r_near, drdc = self.ground_range.slant_range(np.zeros(rng.shape), t)
+        col = (rng - r_near) / drdc
+        for _ in range(MAX_ITER):
+            r, drdc = self.ground_range.slant_range(col, t)
+            step = (rng - r) / drdc
+            col = col + step
+            if np.all(np.abs(step) < 0.01 * COL_TOL):
+                return col
+        raise ConvergenceError("ground-range polynomial inversion did not converge",
+                               np.flatnonzero(np.abs(step) >= 0.01 * COL_TOL))
+
+    def _doppler_hz(self, rng):
+        if self.doppler_centroid is None:
+            return np.zeros(np.shape(rng))
+        return self.doppler_centroid(2.0 * rng / SPEED_OF_LIGHT)
+
+    # -- ground -> image -------------------------------------------------------------------
+    def project(self, lon, lat, h):
+        """Ground (lon [deg], lat [deg], h [m]) to image (row, col) [px].
+
+        Newton on the azimuth time t of f(t) = V.(T - S) - lambda f_D R / 2 = 0, with
+        f'(t) = A.(T - S) - |V|^2 (Doppler-range coupling neglected in f', which only slows
+        convergence slightly when a Doppler centroid is given).
+        """
+        x, y, z = geodetic_to_ecef(lon, lat, h)
+        tgt = np.stack(np.broadcast_arrays(x, y, z), axis=-1)
+        t = np.full(tgt.shape[:-1], self.azimuth_time(0.5 * (self.rows - 1)))
+        lo, hi = self.orbit.interval
+        dt_tol = ROW_TOL * abs(self.line_interval) * 1e-2
+        done = False
+        for _ in range(MAX_ITER):
+            st = self.orbit.state(np.clip(t, lo, hi), check=False)
+            d = tgt - st.position
+            rng = np.linalg.norm(d, axis=-1)
+            f = np.einsum("...i,...i", st.velocity, d) - 0.5 * self.wavelength_m * \
+                self._doppler_hz(rng) * rng
+            fp = np.einsum("...i,...i", st.acceleration, d) - \
+                np.einsum("...i,...i", st.velocity, st.velocity)
+            step = -f / fp
+            t = t + step
+            if np.all(np.abs(step) < dt_tol):
+                done = True
+                break
+        if not done:
+            bad = np.flatnonzero(~(np.abs(step) < dt_tol))
+            raise ConvergenceError(f"zero-Doppler time did not converge for {bad.size} points",
+                                   bad)
+        self.orbit.check_times(t, "zero-Doppler time of a ground point")
+        st = self.orbit.state(t)
+        rng = np.linalg.norm(tgt - st.position, axis=-1)
+        return self.row_of_time(t), self.col_of_range(rng, t)
+
+    # -- image -> ground -------------------------------------------------------------------
+    def sensor_state(self, row):
+        """Sensor (position [m], velocity [m/s]) in ECEF at rows, each shape row.shape+(3,)."""
+        st = self.orbit.state(self.azimuth_time(row))
+        return st.position, st.velocity
+
+    def localize(self, row, col, h):
+        """Image (row, col) [px] at height h [m] to ground (lon [deg], lat [deg])."""
+        x, y, z = self._localize_xyz(row, col, h)
+        lon, lat, _ = ecef_to_geodetic(x, y, z)
+        return lon, lat
+
+    def localize_ecef(self, row, col, h):
+        """Image point at height h [m] to ECEF (x, y, z) [m]."""
+        return self._localize_xyz(row, col, h)
+
+    def _localize_xyz(self, row, col, h):
+        row, col, h = np.broadcast_arrays(np.asarray(row, np.float64),
+                                          np.asarray(col, np.float64),
+                                          np.asarray(h, np.float64))
+        t = self.azimuth_time(row)
+        st = self.orbit.state(t)
+        s, v = st.position, st.velocity
+        if self.ground_range is None:
+            rng = self.slant_range(col)
+        else:
+            rng = self.ground_range.slant_range(col, t)[0]
+        dop = 0.5 * self.wavelength_m * self._doppler_hz(rng) * rng  # = V.(T - S)
+        tgt = self._initial_guess(s, v, rng, h)
+        h_eff = h.copy()
+        for _ in range(MAX_ITER):
+            tgt = self._intersect(s, v, rng, dop, h_eff, tgt)
+            _, _, h_now = ecef_to_geodetic(tgt[..., 0], tgt[..., 1], tgt[..., 2])
+            dh = h - h_now
+            h_eff = h_eff + dh
+            if np.all(np.abs(dh) < HEIGHT_TOL_M):
+                break
+        else:
+            bad = np.flatnonzero(~(np.abs(dh) < HEIGHT_TOL_M))
+            raise LocalizationError(f"height correction did not converge for {bad.size} "
+                                    "points", bad)
+        side = np.einsum("...i,...i", tgt - s, self._right(s, v))
+        wrong = side * (1.0 if self.look_side == "right" else -1.0) <= 0
+        if np.any(wrong):
+            raise LocalizationError("localization converged on the wrong look side",
+                                    np.flatnonzero(wrong))
+        return tgt[..., 0], tgt[..., 1], tgt[..., 2]
+
+    @staticmethod
+    def _right(s, v):
+        down = -s / np.linalg.norm(s, axis=-1, keepdims=True)
+        r = np.cross(down, v)
+        return r / np.linalg.norm(r, axis=-1, keepdims=True)
+
+    def _initial_guess(self, s, v, rng, h):
+        """A point at range R on the look side, on a sphere of the local Earth radius + h."""
+        rs = np.linalg.norm(s, axis=-1)
+        down = -s / rs[..., None]
+        sign = 1.0 if self.look_side == "right" else -1.0
+        side = sign * self._right(s, v)
+        earth = WGS84_B + (WGS84_A - WGS84_B) * np.hypot(s[..., 0], s[..., 1]) / rs + h
+        # off-nadir angle from the triangle (sensor, Earth centre, target)
+        cos_look = np.clip((rs**2 + rng**2 - earth**2) / (2 * rs * rng), -1.0, 1.0)
+        sin_look = np.sqrt(1.0 - cos_look**2)
+        return s + rng[..., None] * (cos_look[..., None] * down + sin_look[..., None] * side)
+
+    @staticmethod
+    def _intersect(s, v, rng, dop, h, tgt):
+        """Newton on T for |T-S|^2 = R^2, V.(T-S) = dop, x^2/A^2+y^2/A^2+z^2/B^2 = 1."""
+        a2 = (WGS84_A + h) ** 2
+        b2 = (WGS84_B + h) ** 2
+        for _ in range(MAX_ITER):
+            d = tgt - s
+            f = np.stack([
+                np.einsum("...i,...i", d, d) - rng**2,
+                np.einsum("...i,...i", v, d) - dop,
+                (tgt[..., 0] ** 2 + tgt[..., 1] ** 2) / a2 + tgt[..., 2] ** 2 / b2 - 1.0,
+            ], axis=-1)
+            jac = np.stack([
+                2.0 * d,
+                v,
+                np.stack([2 * tgt[..., 0] / a2, 2 * tgt[..., 1] / a2, 2 * tgt[..., 2] / b2],
+                         axis=-1),
+            ], axis=-2)
+            step = np.linalg.solve(jac, -f[..., None])[..., 0]
+            tgt = tgt + step
+            if np.all(np.linalg.norm(step, axis=-1) < 1e-6):
+                return tgt
+        bad = np.flatnonzero(~(np.linalg.norm(step, axis=-1) < 1e-6))
+        raise LocalizationError(f"range-Doppler intersection did not converge for {bad.size} "
+                                "points", bad)
+
+    # -- line of sight ---------------------------------------------------------------------
+    def look_geometry(self, row, col, h) -> OrbitGeometry:
+        """Sensor state and unit look vector (sensor -> ground point at height h), ECEF.
+
+        The SAR renderer uses it for incidence angle, layover and shadow.
+        """
+        x, y, z = self._localize_xyz(row, col, h)
+        tgt = np.stack([x, y, z], axis=-1)
+        t = self.azimuth_time(np.broadcast_to(row, x.shape))
+        st = self.orbit.state(t)
+        d = tgt - st.position
+        rng = np.linalg.norm(d, axis=-1)
+        return OrbitGeometry(st.position, st.velocity, d / rng[..., None], rng)
+
+    def incidence_angle(self, row, col, h):
+        """Incidence angle [deg] on the ellipsoid normal at the ground point."""
+        x, y, z = self._localize_xyz(row, col, h)
+        lon, lat, _ = ecef_to_geodetic(x, y, z)
+        lo, la = np.radians(lon), np.radians(lat)
+        normal = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1)
+        look = self.look_geometry(row, col, h).look
+        return np.degrees(np.arccos(np.clip(-np.einsum("...i,...i", look, normal), -1, 1)))
+
+    def __repr__(self) -> str:
+        kind = "ground-range" if self.ground_range is not None else "slant-range"
+        return (f"RangeDopplerModel({self.rows}x{self.cols} {kind}, {self.look_side}-looking, "
+                f"lambda={self.wavelength_m:.4f} m, {self.orbit!r})")
+
+
+def synthetic_model(lon: float, lat: float, h: float, *, off_nadir_deg: float, rows: int,
+                    cols: int, line_interval: float, range_pixel_spacing_m: float,
+                    wavelength_m: float, look_side: str = "right", ascending: bool = True,
+                    altitude_m: float = 514e3, inclination_deg: float = 97.44,
+                    epoch="2015-06-01T05:00:00", state_vector_spacing_s: float = 10.0,
+                    n_state_vectors: int = 16, **kwargs) -> RangeDopplerModel:
+    """A slant-range model of a circular orbit whose centre pixel sees (lon, lat, h).
+
+    Builds a TerraSAR-X-like geometry in memory (defaults: 514 km, 97.44 deg): the ascending
+    node is found (Brent) so that the ground point is seen at ``off_nadir_deg`` on
+    ``look_side`` at zero Doppler; row 0 / col 0 are then placed so that pixel
+    ((rows-1)/2, (cols-1)/2) images the point. ``kwargs`` go to :class:`RangeDopplerModel`
+    (e.g. ``height_range``). The state vectors span ``n_state_vectors`` *
+    ``state_vector_spacing_s`` seconds centred on the scene.
+    """
+    from scipy.optimize import brentq
+
+    tgt = np.array(geodetic_to_ecef(lon, lat, h), dtype=np.float64)
+    sin_u = np.sin(np.radians(lat)) / np.sin(np.radians(inclination_deg))
+    if abs(sin_u) > 1:
+        raise InputError(f"latitude {lat} deg is never overflown at inclination "
+                         f"{inclination_deg} deg", field="lat")
+    u0 = np.degrees(np.arcsin(sin_u)) if ascending else 180.0 - np.degrees(np.arcsin(sin_u))
+    half = 0.5 * (n_state_vectors - 1) * state_vector_spacing_s
+    times = np.linspace(-half, half, n_state_vectors)
+    sign = 1.0 if look_side == "right" else -1.0
+
+    def orbit_for(raan):
+        p, v = circular_orbit_states(times, altitude_m=altitude_m,
+                                     inclination_deg=inclination_deg, raan_deg=raan,
+                                     arg_latitude0_deg=u0)
+        return Orbit(times, p, v, epoch)
+
+    def zero_doppler(orb):
+        t = 0.0
+        for _ in range(MAX_ITER):
+            st = orb.state(t)
+            d = tgt - st.position
+            step = -(st.velocity @ d) / (st.acceleration @ d - st.velocity @ st.velocity)
+            t += step
+            if abs(step) < 1e-12:
+                break
+        return t, orb.state(t)
+
+    def signed_off_nadir(raan):
+        orb = orbit_for(raan)
+        _, st = zero_doppler(orb)
+        d = tgt - st.position
+        ang = np.degrees(np.arccos(-st.position @ d / np.linalg.norm(st.position)
+                                   / np.linalg.norm(d)))
+        side = np.sign(d @ RangeDopplerModel._right(st.position, st.velocity))
+        return sign * side * ang - off_nadir_deg
+
+    p0, _ = circular_orbit_states(np.zeros(1), altitude_m=altitude_m,
+                                  inclination_deg=inclination_deg, raan_deg=0.0,
+                                  arg_latitude0_deg=u0)
+    raan0 = lon - np.degrees(np.arctan2(p0[0, 1], p0[0, 0]))
+    grid = raan0 + np.linspace(-15.0, 15.0, 61)
+    vals = np.array([signed_off_nadir(r) for r in grid])
+    cross = np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))
+    # keep the crossing nearest the guess (the other one is beyond the horizon)
+    if cross.size == 0:
+        raise InputError(f"off-nadir angle {off_nadir_deg} deg not reachable", field="off_nadir")
+    k = cross[np.argmin(np.abs(grid[cross] - raan0))]
+    raan = brentq(signed_off_nadir, grid[k], grid[k + 1], xtol=1e-12)
+    orb = orbit_for(raan)
+    tz, st = zero_doppler(orb)
+    rng = float(np.linalg.norm(tgt - st.position))
+    return RangeDopplerModel(
+        orb, first_line_time=tz - 0.5 * (rows - 1) * line_interval, line_interval=line_interval,
+        rows=rows, cols=cols, wavelength_m=wavelength_m,
+        near_range_m=rng - 0.5 * (cols - 1) * range_pixel_spacing_m,
+        range_pixel_spacing_m=range_pixel_spacing_m, look_side=look_side, **kwargs)
