@@ -1,0 +1,373 @@
+"""Tiles in SAR geometry: layout with overlap, seamless raster merge, point-cloud merge.
+
+A study area is matched and reconstructed tile by tile so that a large scene becomes many
+independent jobs whose memory does not grow with the scene (DESIGN.md, "Scale"). The image
+(rows, cols) is cut into a grid of **cores** that partition it exactly; each tile is
+processed on its **outer** window, the core grown by an overlap on every side (clipped to
+the image). Merging takes every output pixel from the one tile whose core contains it, so
+the merged raster has no seams and no pixel is written twice; a point cloud is merged by
+keeping, from each tile, only the points whose source SAR pixel lies in its core.
+
+Why an overlap, and how large (:func:`overlap_px`): semi-global matching aggregates costs
+along 8 or 16 straight paths that start at the image border (Hirschmueller 2008, Eq. 12);
+a tile border is an artificial path start. The cost a path carries is bounded by
+``C + P2`` and its memory of a distant disparity fades, but a slope crossing the whole
+search range in one-step (P1) jumps needs one pixel per hypothesis, so the context a path
+needs is at least the number of height hypotheses of the search range. To it are added the
+census / MI window half-size (a pixel's cost reads its neighbours) and a fixed SGM context
+for the P2 memory. Finally the overlap and the core edges are rounded up to multiples of
+``2**(levels - 1)`` so every hierarchy level of a tile samples the same pixels as the
+untiled image.
+
+Windows are half-open ``(row0, row1, col0, col1)`` in full-image pixel indices (row, col
+zero-based at pixel centres, the RPC LINE/SAMP convention).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from saropt.errors import InputError
+
+logger = logging.getLogger(__name__)
+
+#: SGM path context beyond the search range [px]: about the distance over which a
+#: path's memory of a P2 jump has faded for the default penalties; measured by
+#: tests/test_70_tiling.py (tiled == untiled matching away from tile borders).
+DEFAULT_SGM_CONTEXT_PX = 32
+#: tiles narrower than this [px] are merged into their neighbour by :func:`tile_layout`
+MIN_CORE_PX = 16
+
+
+@dataclass(frozen=True)
+class Tile:
+    """One tile of a layout.
+
+    Attributes
+    ----------
+    row, col : position in the tile grid (0-based).
+    core : (row0, row1, col0, col1) half-open window [px] the tile is responsible for.
+    outer : (row0, row1, col0, col1) half-open window [px] the tile is computed on
+        (core plus overlap, clipped to the image); contains ``core``.
+    """
+
+    row: int
+    col: int
+    core: tuple[int, int, int, int]
+    outer: tuple[int, int, int, int]
+
+    @property
+    def name(self) -> str:
+        """Stable identifier used in file paths, e.g. ``r000_c001``."""
+        return f"r{self.row:03d}_c{self.col:03d}"
+
+    @property
+    def outer_shape(self) -> tuple[int, int]:
+        r0, r1, c0, c1 = self.outer
+        return (r1 - r0, c1 - c0)
+
+    @property
+    def core_shape(self) -> tuple[int, int]:
+        r0, r1, c0, c1 = self.core
+        return (r1 - r0, c1 - c0)
+
+    @property
+    def core_in_outer(self) -> tuple[slice, slice]:
+        """Slices selecting the core inside an array of the outer window."""
+        r0, r1, c0, c1 = self.core
+        o0, _, q0, _ = self.outer
+        return slice(r0 - o0, r1 - o0), slice(c0 - q0, c1 - q0)
+
+    @property
+    def outer_slices(self) -> tuple[slice, slice]:
+        """Slices selecting the outer window in a full-image array."""
+        r0, r1, c0, c1 = self.outer
+        return slice(r0, r1), slice(c0, c1)
+
+    @property
+    def core_slices(self) -> tuple[slice, slice]:
+        """Slices selecting the core in a full-image array."""
+        r0, r1, c0, c1 = self.core
+        return slice(r0, r1), slice(c0, c1)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "row": self.row, "col": self.col,
+                "core": list(self.core), "outer": list(self.outer)}  # fmt: skip
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "Tile":
+        try:
+            tile = cls(int(d["row"]), int(d["col"]), tuple(int(v) for v in d["core"]),
+                       tuple(int(v) for v in d["outer"]))  # fmt: skip
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"not a tile record: {exc}", field="tiles") from exc
+        _check_window(tile.core, "core")
+        _check_window(tile.outer, "outer")
+        if not _contains(tile.outer, tile.core):
+            raise InputError(f"outer window {tile.outer} does not contain core {tile.core}", field="tiles")
+        return tile
+
+
+def _check_window(w, what: str) -> None:
+    if len(w) != 4 or not (0 <= w[0] < w[1] and 0 <= w[2] < w[3]):
+        raise InputError(f"{what} window {tuple(w)} is not (row0 < row1, col0 < col1) >= 0", field="tiles")
+
+
+def _contains(outer, inner) -> bool:
+    return outer[0] <= inner[0] and inner[1] <= outer[1] and outer[2] <= inner[2] and inner[3] <= outer[3]
+
+
+def hierarchy_alignment(levels: int) -> int:
+    """Pixel multiple that keeps every level of a ``levels``-level pyramid aligned [px]."""
+    if levels < 1:
+        raise InputError(f"levels must be >= 1, got {levels}", field="levels")
+    return 2 ** (levels - 1)
+
+
+def overlap_px(
+    n_hypotheses: int,
+    *,
+    window: Sequence[int] = (9, 7),
+    levels: int = 1,
+    sgm_context_px: int = DEFAULT_SGM_CONTEXT_PX,
+) -> int:
+    """Overlap of each tile on every side [px], from the search range and the SGM context.
+
+    ``overlap = ceil_align(n_hypotheses + max(window) // 2 + sgm_context_px)`` where
+    ``ceil_align`` rounds up to :func:`hierarchy_alignment` ``(levels)`` (see the module
+    docstring for the reasons).
+
+    Parameters
+    ----------
+    n_hypotheses : number of height hypotheses of the search range at full resolution
+        (e.g. ``2 * height_halfrange_m / height_step_m + 1``) [-].
+    window : matching window (width, height) [px] (census window; MI is pixel-wise).
+    levels : hierarchy levels of hierarchical matching [-].
+    sgm_context_px : SGM path context beyond the search range [px].
+    """
+    if n_hypotheses < 1:
+        raise InputError(f"n_hypotheses must be >= 1, got {n_hypotheses}", field="n_hypotheses")
+    if sgm_context_px < 0:
+        raise InputError(f"sgm_context_px must be >= 0, got {sgm_context_px}", field="sgm_context_px")
+    align = hierarchy_alignment(levels)
+    raw = int(n_hypotheses) + max(int(w) for w in window) // 2 + int(sgm_context_px)
+    return int(math.ceil(raw / align) * align)
+
+
+def _edges(n: int, size: int, align: int) -> list[int]:
+    """Core edges along one axis: equal aligned parts of at most ``size + align`` px.
+
+    The part length is ``n / ceil(n / size)`` rounded up to ``align`` (and to at least
+    MIN_CORE_PX); a last part thinner than MIN_CORE_PX is joined to the one before.
+    """
+    count = max(1, math.ceil(n / size))
+    step = max(math.ceil(n / count / align) * align, math.ceil(MIN_CORE_PX / align) * align)
+    edges = list(range(0, n, step)) + [n]
+    if len(edges) > 2 and edges[-1] - edges[-2] < MIN_CORE_PX:
+        del edges[-2]
+    return edges
+
+
+def tile_layout(
+    shape: Sequence[int],
+    tile_size: int | Sequence[int],
+    overlap: int,
+    *,
+    align: int = 1,
+) -> list[Tile]:
+    """Cut an image into tiles whose cores partition it exactly.
+
+    Parameters
+    ----------
+    shape : (rows, cols) of the image [px].
+    tile_size : largest core size [px], one number or (rows, cols). Cores are about equal
+        (no thin last tile); an image smaller than a tile gives one tile.
+    overlap : margin added on every side of a core, clipped to the image [px].
+    align : core edges are multiples of this [px] (hierarchy alignment).
+
+    Returns
+    -------
+    Tiles in row-major grid order.
+    """
+    rows, cols = (int(shape[0]), int(shape[1]))
+    if rows < 1 or cols < 1:
+        raise InputError(f"image shape must be positive, got {tuple(shape)}", field="shape")
+    ts = (tile_size, tile_size) if np.isscalar(tile_size) else tuple(tile_size)
+    if len(ts) != 2 or min(int(t) for t in ts) < MIN_CORE_PX:
+        raise InputError(f"tile_size must be >= {MIN_CORE_PX} px, got {tile_size!r}", field="tile_size_px")
+    if overlap < 0:
+        raise InputError(f"overlap must be >= 0, got {overlap}", field="overlap_px")
+    if align < 1:
+        raise InputError(f"align must be >= 1, got {align}", field="align")
+    redges = _edges(rows, int(ts[0]), align)
+    cedges = _edges(cols, int(ts[1]), align)
+    tiles = []
+    for i, (r0, r1) in enumerate(zip(redges[:-1], redges[1:])):
+        for j, (c0, c1) in enumerate(zip(cedges[:-1], cedges[1:])):
+            outer = (max(0, r0 - overlap), min(rows, r1 + overlap),
+                     max(0, c0 - overlap), min(cols, c1 + overlap))  # fmt: skip
+            tiles.append(Tile(i, j, (r0, r1, c0, c1), outer))
+    logger.info("tile layout of %dx%d px: %dx%d tiles, overlap %d px", rows, cols,
+                len(redges) - 1, len(cedges) - 1, overlap)
+    return tiles
+
+
+def layout_to_dict(shape: Sequence[int], tiles: Iterable[Tile], **info) -> dict[str, Any]:
+    """A JSON-ready record of a layout (``shape``, ``tiles`` and any extra ``info``)."""
+    return {"shape": [int(shape[0]), int(shape[1])], **info, "tiles": [t.to_dict() for t in tiles]}
+
+
+def layout_from_dict(d: Mapping[str, Any]) -> tuple[tuple[int, int], list[Tile]]:
+    """Inverse of :func:`layout_to_dict`; checks that the cores partition the image."""
+    try:
+        shape = (int(d["shape"][0]), int(d["shape"][1]))
+        tiles = [Tile.from_dict(t) for t in d["tiles"]]
+    except (KeyError, TypeError, IndexError) as exc:
+        raise InputError(f"not a tile layout record: {exc}", field="tiles") from exc
+    check_partition(shape, tiles)
+    return shape, tiles
+
+
+def check_partition(shape: Sequence[int], tiles: Sequence[Tile]) -> None:
+    """Raise InputError unless the tile cores cover ``shape`` exactly once."""
+    count = np.zeros((int(shape[0]), int(shape[1])), dtype=np.int32)
+    for t in tiles:
+        if t.outer[1] > count.shape[0] or t.outer[3] > count.shape[1]:
+            raise InputError(f"tile {t.name} outer window {t.outer} exceeds image {tuple(shape)}", field="tiles")
+        count[t.core_slices] += 1
+    if not np.all(count == 1):
+        bad = np.argwhere(count != 1)[0]
+        raise InputError(
+            f"tile cores do not partition the image: pixel {tuple(int(v) for v in bad)} is in "
+            f"{int(count[tuple(bad)])} cores (expected exactly 1)", field="tiles",
+        )
+
+
+def crop(full: np.ndarray, tile: Tile) -> np.ndarray:
+    """The tile's outer window of a full-image array (last two axes are rows, cols)."""
+    rs, cs = tile.outer_slices
+    return full[..., rs, cs]
+
+
+def merge_rasters(
+    shape: Sequence[int],
+    tiles: Sequence[Tile],
+    arrays: Sequence[np.ndarray],
+    *,
+    fill: Any = 0,
+    dtype=None,
+) -> np.ndarray:
+    """Join per-tile rasters (each of its tile's outer shape) into the full image.
+
+    Every output pixel is taken from the tile whose core contains it, so the result has no
+    seams from averaging and is exactly the untiled array when every tile was cut from it.
+
+    Parameters
+    ----------
+    shape : (rows, cols) of the full image [px].
+    tiles, arrays : the tiles and their rasters, shape (..., outer rows, outer cols).
+    fill : value of pixels no tile covers (none when the cores partition the image).
+    dtype : output type; default the first array's.
+    """
+    if len(tiles) != len(arrays):
+        raise InputError(f"{len(tiles)} tiles but {len(arrays)} rasters", field="arrays")
+    if not tiles:
+        raise InputError("no tiles to merge", field="tiles")
+    first = np.asarray(arrays[0])
+    out = np.full(first.shape[:-2] + (int(shape[0]), int(shape[1])), fill, dtype=dtype or first.dtype)
+    for tile, arr in zip(tiles, arrays):
+        arr = np.asarray(arr)
+        if arr.shape[-2:] != tile.outer_shape:
+            raise InputError(
+                f"tile {tile.name}: raster shape {arr.shape[-2:]} != outer window shape {tile.outer_shape}",
+                field=tile.name,
+            )
+        rs, cs = tile.core_in_outer
+        out[(...,) + tile.core_slices] = arr[..., rs, cs]
+    return out
+
+
+def in_core(tile: Tile, sar_row: np.ndarray, sar_col: np.ndarray) -> np.ndarray:
+    """True where the SAR pixel (row, col) [px, full-image, pixel centres] lies in the core.
+
+    A sub-pixel position belongs to the pixel whose centre is nearest
+    (``floor(x + 0.5)``), so every position belongs to exactly one core.
+    """
+    r = np.floor(np.asarray(sar_row, dtype=np.float64) + 0.5)
+    c = np.floor(np.asarray(sar_col, dtype=np.float64) + 0.5)
+    r0, r1, c0, c1 = tile.core
+    return (r >= r0) & (r < r1) & (c >= c0) & (c < c1)
+
+
+def merge_point_clouds(
+    tiles: Sequence[Tile],
+    clouds: Sequence[tuple[np.ndarray, Mapping[str, np.ndarray]]],
+    *,
+    row_key: str = "sar_row",
+    col_key: str = "sar_col",
+    local: bool = False,
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Join per-tile point clouds, keeping from each tile only the points of its core.
+
+    Parameters
+    ----------
+    tiles : the tiles.
+    clouds : per tile ``(xyz (N, 3), extra)`` where ``extra`` holds per-point arrays, among
+        them the source SAR pixel ``extra[row_key]``, ``extra[col_key]`` [px].
+    local : the SAR positions are relative to the tile's outer window (then they are
+        shifted to full-image indices, in the returned extra too).
+
+    Returns
+    -------
+    xyz : (M, 3) points, no SAR pixel twice when each tile had each pixel once.
+    extra : the extra arrays of the kept points (keys common to all tiles).
+    """
+    if len(tiles) != len(clouds):
+        raise InputError(f"{len(tiles)} tiles but {len(clouds)} point clouds", field="clouds")
+    keys = None
+    for _, extra in clouds:
+        keys = set(extra) if keys is None else keys & set(extra)
+    keys = sorted(keys or ())
+    for needed in (row_key, col_key):
+        if needed not in keys:
+            raise InputError(f"point clouds lack the source SAR pixel column {needed!r}", field=needed)
+    xyz_parts, extra_parts = [], {k: [] for k in keys}
+    for tile, (xyz, extra) in zip(tiles, clouds):
+        xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+        row = np.asarray(extra[row_key], dtype=np.float64)
+        col = np.asarray(extra[col_key], dtype=np.float64)
+        if row.shape != (len(xyz),) or col.shape != (len(xyz),):
+            raise InputError(f"tile {tile.name}: {len(xyz)} points but {row.shape} / {col.shape} SAR positions",
+                             field=row_key)
+        if local:
+            row, col = row + tile.outer[0], col + tile.outer[2]
+        keep = in_core(tile, row, col)
+        xyz_parts.append(xyz[keep])
+        for k in keys:
+            values = np.asarray(extra[k])
+            if local and k == row_key:
+                values = row.astype(values.dtype, copy=False)
+            elif local and k == col_key:
+                values = col.astype(values.dtype, copy=False)
+            extra_parts[k].append(values[keep])
+        logger.debug("tile %s: kept %d of %d points", tile.name, int(keep.sum()), len(xyz))
+    xyz_all = np.concatenate(xyz_parts) if xyz_parts else np.empty((0, 3))
+    return xyz_all, {k: np.concatenate(v) for k, v in extra_parts.items()}
+
+
+def border_mask(shape: Sequence[int], tiles: Sequence[Tile], margin: int) -> np.ndarray:
+    """Boolean mask of pixels within ``margin`` px of an inner core border (for tests and
+    reports: where tiled and untiled results may differ)."""
+    mask = np.zeros((int(shape[0]), int(shape[1])), dtype=bool)
+    for t in tiles:
+        r0, r1, c0, c1 = t.core
+        for e in {r0, r1} - {0, int(shape[0])}:
+            mask[max(0, e - margin):e + margin, c0:c1] = True
+        for e in {c0, c1} - {0, int(shape[1])}:
+            mask[r0:r1, max(0, e - margin):e + margin] = True
+    return mask
