@@ -15,11 +15,14 @@ the measured accuracy cost).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 
 from saropt.sensors.base import SensorModel
+
+logger = logging.getLogger(__name__)
 
 #: grid nodes per horizontal axis of the normalised cube used to refit an affine export
 EXPORT_GRID_N = 21
@@ -168,9 +171,7 @@ class BiasCorrectedModel(SensorModel):
         if b.is_shift:
             return rpc.copy(LINE_OFF=rpc.line_off + b.n[0], SAMP_OFF=rpc.samp_off + b.m[0])
         new_lo, new_so = (float(x) for x in b.apply(rpc.line_off, rpc.samp_off))
-        g = np.linspace(-1.0, 1.0, EXPORT_GRID_N)
-        gh = np.linspace(-1.0, 1.0, EXPORT_GRID_NH)
-        L, P, H = (a.ravel() for a in np.meshgrid(g, g, gh, indexing="ij"))
+        L, P, H = _export_grid(rpc)
         from saropt.sensors.rpc import _monomials, _poly
 
         mons = _monomials(L, P, H)
@@ -188,6 +189,33 @@ class BiasCorrectedModel(SensorModel):
             out[key] = num.tolist()
             out[den_key] = den.tolist()
         return rpc.copy(LINE_OFF=new_lo, SAMP_OFF=new_so, **out)
+
+
+def _export_grid(rpc):
+    """Normalised (L, P, H) fitting nodes of an affine export, flat arrays.
+
+    Where the image size is known: a 21 x 21 grid over the image (pixel centres 0 ..
+    rows-1, cols-1) at 9 heights over ``height_range``, localized with the RPC: the
+    domain the model is used on. Otherwise the normalised validity cube [-1, 1]^3. (For
+    RPCs whose ground box is far larger than the image, e.g. SkySat's 1 degree scales,
+    a fit over the whole cube would trade image accuracy for the empty extrapolation.)
+    """
+    g = np.linspace(-1.0, 1.0, EXPORT_GRID_N)
+    gh = np.linspace(-1.0, 1.0, EXPORT_GRID_NH)
+    if rpc.shape is not None and rpc.height_range is not None:
+        rows = np.linspace(0.0, rpc.shape[0] - 1.0, EXPORT_GRID_N)
+        cols = np.linspace(0.0, rpc.shape[1] - 1.0, EXPORT_GRID_N)
+        hs = np.linspace(rpc.height_range[0], rpc.height_range[1], EXPORT_GRID_NH)
+        r, c, h = (a.ravel() for a in np.meshgrid(rows, cols, hs, indexing="ij"))
+        try:
+            lon, lat = rpc.localize(r, c, h, check_validity=False)
+        except Exception:  # fall back to the cube where the image is not invertible
+            logger.debug("affine export: image grid not localizable, fitting on the cube")
+        else:
+            L, P, H = rpc._norm_ground(lon, lat, h)
+            return L.ravel(), P.ravel(), H.ravel()
+    L, P, H = (a.ravel() for a in np.meshgrid(g, g, gh, indexing="ij"))
+    return L, P, H
 
 
 #: measured worst difference [px] between an affine-bias RPC export and the corrected

@@ -29,6 +29,7 @@ import logging
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit, prange
 
 from saropt.errors import LocalizationError, OutsideValidityError, RPCFormatError
 from saropt.sensors.base import SensorModel
@@ -53,8 +54,8 @@ N_TERMS = 20
 #: tolerated excess over the validity box, in normalised units (0.1 = 10 % of each scale
 #: beyond OFF +- SCALE); RPCs are fitted on the box and extrapolate poorly beyond it
 VALIDITY_MARGIN = 0.1
-#: localization stops when the Newton step changes the image point by less than this [px]
-LOCALIZE_STEP_TOL_PX = 1e-10
+#: a point leaves the Newton loop once it reprojects within this [px]
+LOCALIZE_STOP_PX = 1e-10
 #: a localized point counts as converged when it reprojects within this [px]
 LOCALIZE_ACCEPT_PX = 1e-6
 #: Newton iterations before giving up
@@ -344,14 +345,17 @@ class RPCModel(SensorModel):
             self._cube_cache = (sol, tuple(float(b) for b in box))
         return self._cube_cache
 
-    def localize(self, row, col, h, *, check_validity: bool = True):
+    def localize(self, row, col, h, *, check_validity: bool = True, use_numba: bool = True):
         """Image (row, col) [px] at height h [m] to ground (lon [deg], lat [deg]).
 
         Newton's method on the normalised equations Num/Den(L, P, H) = (rn, cn), with the
         analytic 2x2 Jacobian, started from an affine inverse fitted on the validity cube.
-        Stops when the step moves the image point by less than
-        :data:`LOCALIZE_STEP_TOL_PX`; a point counts as converged when it reprojects
-        within :data:`LOCALIZE_ACCEPT_PX`.
+        A point leaves the loop once it reprojects within :data:`LOCALIZE_STOP_PX`
+        (or after :data:`LOCALIZE_MAX_ITER` steps); it counts as converged when it
+        reprojects within :data:`LOCALIZE_ACCEPT_PX`.
+
+        ``use_numba`` selects the compiled per-point kernel (default) or the vectorised
+        numpy reference :meth:`_newton` (same iteration, kept for tests).
 
         Raises
         ------
@@ -377,37 +381,17 @@ class RPCModel(SensorModel):
         r, c, H = r.ravel(), c.ravel(), H.ravel()
         L = A[0, 0] + A[1, 0] * r + A[2, 0] * c + A[3, 0] * H
         P = A[0, 1] + A[1, 1] * r + A[2, 1] * c + A[3, 1] * H
-        err_px = np.full(r.shape, np.inf)
-        active = np.ones(r.shape, dtype=bool)
-        for _ in range(LOCALIZE_MAX_ITER):
-            idx = np.flatnonzero(active)
-            if idx.size == 0:
-                break
-            Li, Pi, Hi = L[idx], P[idx], H[idx]
-            m = _monomials(Li, Pi, Hi)
-            dL, dP = _monomial_derivatives(Li, Pi, Hi)
-            nl, dl = _poly(self.line_num, m), _poly(self.line_den, m)
-            ns, ds = _poly(self.samp_num, m), _poly(self.samp_den, m)
-            fr, fc = nl / dl - r[idx], ns / ds - c[idx]
-            err_px[idx] = np.hypot(fr * self.line_scale, fc * self.samp_scale)
-            # Jacobian of (Num/Den) by the quotient rule
-            j11 = (_poly(self.line_num, dL) * dl - nl * _poly(self.line_den, dL)) / dl**2
-            j12 = (_poly(self.line_num, dP) * dl - nl * _poly(self.line_den, dP)) / dl**2
-            j21 = (_poly(self.samp_num, dL) * ds - ns * _poly(self.samp_den, dL)) / ds**2
-            j22 = (_poly(self.samp_num, dP) * ds - ns * _poly(self.samp_den, dP)) / ds**2
-            det = j11 * j22 - j12 * j21
-            with np.errstate(divide="ignore", invalid="ignore"):
-                dLs = (j22 * fr - j12 * fc) / det
-                dPs = (-j21 * fr + j11 * fc) / det
-            L[idx] = Li - dLs
-            P[idx] = Pi - dPs
-            # image-space size of the step (first order), in pixels
-            step_px = np.hypot(fr * self.line_scale, fc * self.samp_scale)
-            done = ~np.isfinite(step_px) | (step_px < LOCALIZE_STEP_TOL_PX)
-            active[idx[done]] = False
-        # final check of every point: reprojection error in pixels
-        rn, cn = self._project_normalised(L, P, H)
-        err_px = np.hypot((rn - r) * self.line_scale, (cn - c) * self.samp_scale)
+        with np.errstate(all="ignore"):  # diverging points are caught by the final check
+            if use_numba:
+                coef = np.stack([self.line_num, self.line_den, self.samp_num, self.samp_den])
+                L, P, _ = _newton_kernel(
+                    coef, r, c, H, L, P, abs(self.line_scale), abs(self.samp_scale),
+                    LOCALIZE_STOP_PX, LOCALIZE_MAX_ITER,
+                )
+            else:
+                L, P = self._newton(r, c, H, L, P)
+            rn, cn = self._project_normalised(L, P, H)
+            err_px = np.hypot((rn - r) * self.line_scale, (cn - c) * self.samp_scale)
         bad = ~(err_px <= LOCALIZE_ACCEPT_PX)
         if np.any(bad):
             idx = np.flatnonzero(bad)
@@ -421,6 +405,36 @@ class RPCModel(SensorModel):
         lon = (lon + 180.0) % 360.0 - 180.0
         lat = self.lat_off + P * self.lat_scale
         return lon.reshape(shape), lat.reshape(shape)
+
+    def _newton(self, r, c, H, L, P):
+        """Newton iterations on flat normalised arrays; returns the updated (L, P)."""
+        L, P = L.copy(), P.copy()
+        active = np.ones(r.shape, dtype=bool)
+        for _ in range(LOCALIZE_MAX_ITER):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            Li, Pi, Hi = L[idx], P[idx], H[idx]
+            m = _monomials(Li, Pi, Hi)
+            dL, dP = _monomial_derivatives(Li, Pi, Hi)
+            nl, dl = _poly(self.line_num, m), _poly(self.line_den, m)
+            ns, ds = _poly(self.samp_num, m), _poly(self.samp_den, m)
+            fr, fc = nl / dl - r[idx], ns / ds - c[idx]
+            # Jacobian of (Num/Den) by the quotient rule
+            j11 = (_poly(self.line_num, dL) * dl - nl * _poly(self.line_den, dL)) / dl**2
+            j12 = (_poly(self.line_num, dP) * dl - nl * _poly(self.line_den, dP)) / dl**2
+            j21 = (_poly(self.samp_num, dL) * ds - ns * _poly(self.samp_den, dL)) / ds**2
+            j22 = (_poly(self.samp_num, dP) * ds - ns * _poly(self.samp_den, dP)) / ds**2
+            det = j11 * j22 - j12 * j21
+            dLs = (j22 * fr - j12 * fc) / det
+            dPs = (-j21 * fr + j11 * fc) / det
+            L[idx] = Li - dLs
+            P[idx] = Pi - dPs
+            # image residual before this step [px]: below the tolerance, the point is done
+            res_px = np.hypot(fr * self.line_scale, fc * self.samp_scale)
+            done = ~np.isfinite(res_px) | (res_px < LOCALIZE_STOP_PX)
+            active[idx[done]] = False
+        return L, P
 
     # ------------------------------------------------------------------ helpers
     def image_box(self, margin: float = 0.0):
@@ -436,3 +450,55 @@ class RPCModel(SensorModel):
     def shifted(self, drow: float, dcol: float) -> "RPCModel":
         """The same RPC with the image shifted: new row = old row + drow (exact)."""
         return self.copy(LINE_OFF=self.line_off + drow, SAMP_OFF=self.samp_off + dcol)
+
+
+# --------------------------------------------------------------------------- numba kernels
+@njit(cache=True, inline="always")
+def _poly_and_grad(c, L, P, H):
+    """Value and d/dL, d/dP of one RPC00B polynomial at a scalar point."""
+    LP, LH, PH = L * P, L * H, P * H
+    L2, P2, H2 = L * L, P * P, H * H
+    v = (c[0] + c[1] * L + c[2] * P + c[3] * H + c[4] * LP + c[5] * LH + c[6] * PH
+         + c[7] * L2 + c[8] * P2 + c[9] * H2 + c[10] * LP * H + c[11] * L2 * L
+         + c[12] * L * P2 + c[13] * L * H2 + c[14] * L2 * P + c[15] * P2 * P
+         + c[16] * P * H2 + c[17] * L2 * H + c[18] * P2 * H + c[19] * H2 * H)  # fmt: skip
+    dl = (c[1] + c[4] * P + c[5] * H + 2 * c[7] * L + c[10] * PH + 3 * c[11] * L2
+          + c[12] * P2 + c[13] * H2 + 2 * c[14] * LP + 2 * c[17] * LH)  # fmt: skip
+    dp = (c[2] + c[4] * L + c[6] * H + 2 * c[8] * P + c[10] * LH + 2 * c[12] * LP
+          + c[14] * L2 + 3 * c[15] * P2 + c[16] * H2 + 2 * c[18] * PH)  # fmt: skip
+    return v, dl, dp
+
+
+@njit(cache=True, parallel=True)
+def _newton_kernel(coef, r, c, H, L0, P0, line_scale, samp_scale, stop_px, max_iter):
+    """Per-point Newton localization (the numba twin of :meth:`RPCModel._newton`).
+
+    coef : (4, 20) line num, line den, samp num, samp den. Returns (L, P, err_px) where
+    err_px is the reprojection error [px] of the returned point.
+    """
+    n = r.shape[0]
+    L = np.empty(n)
+    P = np.empty(n)
+    err = np.empty(n)
+    for i in prange(n):
+        x, y, z = L0[i], P0[i], H[i]
+        e = np.inf
+        for _ in range(max_iter + 1):
+            nl, nl_l, nl_p = _poly_and_grad(coef[0], x, y, z)
+            dl, dl_l, dl_p = _poly_and_grad(coef[1], x, y, z)
+            ns, ns_l, ns_p = _poly_and_grad(coef[2], x, y, z)
+            ds, ds_l, ds_p = _poly_and_grad(coef[3], x, y, z)
+            fr = nl / dl - r[i]
+            fc = ns / ds - c[i]
+            e = np.sqrt((fr * line_scale) ** 2 + (fc * samp_scale) ** 2)
+            if not np.isfinite(e) or e < stop_px:
+                break
+            j11 = (nl_l * dl - nl * dl_l) / (dl * dl)
+            j12 = (nl_p * dl - nl * dl_p) / (dl * dl)
+            j21 = (ns_l * ds - ns * ds_l) / (ds * ds)
+            j22 = (ns_p * ds - ns * ds_p) / (ds * ds)
+            det = j11 * j22 - j12 * j21
+            x -= (j22 * fr - j12 * fc) / det
+            y -= (-j21 * fr + j11 * fc) / det
+        L[i], P[i], err[i] = x, y, e
+    return L, P, err
