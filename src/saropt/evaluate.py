@@ -1,0 +1,246 @@
+"""Accuracy of a point cloud against a reference LiDAR cloud (paper 3.5, Tables 5 and 6).
+
+The paper's metric: for each reconstructed point p, the plane fitted (least squares) to its
+k = 6 nearest reference points; the perpendicular distance d = (p - c) . n from p to that
+plane (c the neighbours' centroid, n the unit normal, oriented upwards), and its split into
+X, Y and Z: d * n = (dx, dy, dz). Table 5 gives mean, STD and RMSE of dx, dy, dz; Table 6
+the 25 / 50 / 75 % quantiles and the mean of |d|, for
+
+* the original cloud,
+* the cloud after SRTM filtering: points farther than 5 m (vertically) from SRTM dropped,
+  both in ellipsoidal heights (``saropt.io.dem`` converts SRTM's EGM96 heights),
+* SRTM itself, sampled at the same (x, y) positions.
+
+Least-squares plane: the eigenvector of the smallest eigenvalue of the neighbours'
+covariance (total least squares, as CloudCompare's "LS" local model). Neighbours come from
+a ``scipy.spatial.cKDTree`` in 3-D; everything else is vectorised numpy, in chunks, so a
+few million points need a few seconds and bounded memory. :func:`knn_plane_distances_loop`
+is the plain per-point reference implementation kept for tests.
+
+CloudCompare's C2C distance with a local model (``-C2C_DIST -MODEL LS KNN 6``) differs in
+two details, reproduced with ``cloudcompare=True``: the k neighbours are those of the
+query's *nearest reference point* (itself included), and the distance reported is the
+smaller of |plane distance| and the nearest-neighbour distance.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import pyproj
+from scipy.spatial import cKDTree
+
+from saropt.errors import InputError
+
+log = logging.getLogger(__name__)
+
+#: nearest reference points per local plane (paper 3.5)
+DEFAULT_KNN = 6
+#: SRTM filter threshold (paper 3.5) [m]
+DEFAULT_SRTM_THRESHOLD_M = 5.0
+#: points per vectorised chunk: (chunk, k, 3) float64 temporaries stay ~100 MB
+CHUNK_POINTS = 250_000
+#: quantiles of |d| in Table 6 [-]
+QUANTILES = (0.25, 0.50, 0.75)
+
+
+@dataclass(frozen=True)
+class PlaneDistances:
+    """Point-to-local-plane distances of N points.
+
+    distance : (N,) signed perpendicular distance [m], positive above the plane.
+    components : (N, 3) the distance vector d * n split into X, Y, Z [m].
+    normal : (N, 3) unit plane normals (n_z >= 0).
+    nn_distance : (N,) 3-D distance to the nearest reference point [m].
+    """
+
+    distance: np.ndarray
+    components: np.ndarray
+    normal: np.ndarray
+    nn_distance: np.ndarray
+
+
+def _check_xyz(xyz, name: str) -> np.ndarray:
+    a = np.asarray(xyz, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise InputError(f"expected an (N, 3) array of x, y, z, got shape {a.shape}", field=name)
+    if len(a) == 0:
+        raise InputError("the point cloud is empty: nothing to evaluate", field=name)
+    if not np.all(np.isfinite(a)):
+        raise InputError("non-finite coordinates", field=name)
+    return a
+
+
+def build_reference_tree(reference: np.ndarray, k: int = DEFAULT_KNN):
+    """(cKDTree, origin) of a reference cloud, coordinates shifted by ``origin`` [m].
+
+    Shifting by the reference's mean keeps UTM-sized numbers (5e6 m) out of the covariance
+    sums, where they would cost digits.
+    """
+    ref = _check_xyz(reference, "reference")
+    if len(ref) < max(k, 3):
+        raise InputError(f"reference has {len(ref)} points, need at least {max(k, 3)}",
+                         field="reference")
+    origin = ref.mean(axis=0)
+    return cKDTree(ref - origin), origin
+
+
+def _planes(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids (n, 3) and upward unit normals (n, 3) of neighbour sets (n, k, 3)."""
+    centroid = nbr.mean(axis=1)
+    q = nbr - centroid[:, None, :]
+    cov = np.einsum("nki,nkj->nij", q, q)
+    _, vec = np.linalg.eigh(cov)  # ascending eigenvalues
+    normal = vec[:, :, 0]
+    normal = np.where(normal[:, 2:3] < 0, -normal, normal)
+    return centroid, normal
+
+
+def knn_plane_distances(
+    points: np.ndarray,
+    reference: np.ndarray | None = None,
+    *,
+    k: int = DEFAULT_KNN,
+    tree=None,
+    cloudcompare: bool = False,
+    workers: int = 1,
+) -> PlaneDistances:
+    """Distance of each point to the LS plane of its k nearest reference points (paper 3.5).
+
+    Parameters
+    ----------
+    points : (N, 3) x, y, z [m] in the same metric CRS as the reference.
+    reference : (M, 3) reference (LiDAR) points [m]; or give ``tree``.
+    k : neighbours per plane (paper: 6).
+    tree : ``build_reference_tree(reference)`` result, to reuse for several clouds.
+    cloudcompare : reproduce CloudCompare's C2C local-model distance (see module docstring);
+        then ``distance`` is unsigned and ``components`` is |d| * n.
+    workers : threads for the kd-tree queries (-1: all).
+
+    Returns
+    -------
+    PlaneDistances
+    """
+    pts = _check_xyz(points, "points")
+    if tree is None:
+        if reference is None:
+            raise InputError("give reference or tree", field="reference")
+        tree = build_reference_tree(reference, k)
+    kd, origin = tree
+    n = len(pts)
+    dist = np.empty(n)
+    normals = np.empty((n, 3))
+    nn = np.empty(n)
+    ref = kd.data
+    for s in range(0, n, CHUNK_POINTS):
+        p = pts[s:s + CHUNK_POINTS] - origin
+        if cloudcompare:
+            d0, i0 = kd.query(p, k=1, workers=workers)
+            _, idx = kd.query(ref[i0], k=k, workers=workers)
+            nn[s:s + len(p)] = d0
+        else:
+            dk, idx = kd.query(p, k=k, workers=workers)
+            nn[s:s + len(p)] = dk[:, 0]
+        centroid, normal = _planes(ref[idx])
+        d = np.einsum("ni,ni->n", p - centroid, normal)
+        if cloudcompare:
+            d = np.minimum(np.abs(d), nn[s:s + len(p)])
+        dist[s:s + len(p)] = d
+        normals[s:s + len(p)] = normal
+    return PlaneDistances(dist, dist[:, None] * normals, normals, nn)
+
+
+def knn_plane_distances_loop(points: np.ndarray, reference: np.ndarray, k: int = DEFAULT_KNN):
+    """Plain per-point reference of :func:`knn_plane_distances` (brute force, SVD): (N,) d."""
+    pts = _check_xyz(points, "points")
+    ref = _check_xyz(reference, "reference")
+    origin = ref.mean(axis=0)
+    out = np.empty(len(pts))
+    for i, p in enumerate(pts):
+        idx = np.argsort(np.sum((ref - p) ** 2, axis=1))[:k]
+        nbr = ref[idx] - origin
+        c = nbr.mean(axis=0)
+        normal = np.linalg.svd(nbr - c)[2][-1]
+        if normal[2] < 0:
+            normal = -normal
+        out[i] = (p - origin - c) @ normal
+    return out
+
+
+def axis_statistics(components: np.ndarray) -> dict[str, dict[str, float]]:
+    """Table 5: mean, STD and RMSE [m] of the X, Y and Z components of the distances."""
+    c = np.asarray(components, dtype=np.float64)
+    if c.ndim != 2 or c.shape[1] != 3 or len(c) == 0:
+        raise InputError(f"expected non-empty (N, 3) components, got shape {c.shape}",
+                         field="components")
+    out = {}
+    for j, axis in enumerate("xyz"):
+        v = c[:, j]
+        out[axis] = {"mean": float(v.mean()), "std": float(v.std()),
+                     "rmse": float(np.sqrt(np.mean(v * v)))}
+    return out
+
+
+def distance_quantiles(distance: np.ndarray) -> dict[str, float]:
+    """Table 6: 25 / 50 / 75 % quantiles and mean of |d| [m], and the point count."""
+    a = np.abs(np.asarray(distance, dtype=np.float64))
+    a = a[np.isfinite(a)]
+    if a.size == 0:
+        raise InputError("no finite distance: nothing to summarise", field="distance")
+    q = np.quantile(a, QUANTILES)
+    return {"q25": float(q[0]), "q50": float(q[1]), "q75": float(q[2]),
+            "mean": float(a.mean()), "points": int(a.size)}
+
+
+def srtm_filter_mask(z: np.ndarray, z_srtm: np.ndarray,
+                     threshold_m: float = DEFAULT_SRTM_THRESHOLD_M) -> np.ndarray:
+    """Points kept by the SRTM filter (paper 3.5): |z - z_srtm| <= threshold [m].
+
+    Both heights above the same datum (ellipsoidal in saropt). A point where SRTM is void
+    (NaN) cannot be checked and is dropped.
+    """
+    if not threshold_m > 0:
+        raise InputError(f"threshold must be > 0 m, got {threshold_m}", field="srtm_threshold_m")
+    z = np.asarray(z, dtype=np.float64)
+    zs = np.asarray(z_srtm, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(zs) & (np.abs(z - zs) <= threshold_m)
+
+
+def reproject_points(xyz: np.ndarray, src_crs, dst_crs) -> np.ndarray:
+    """Points from ``src_crs`` to ``dst_crs`` (horizontal reprojection; Z kept).
+
+    Both CRSs must be projected with metre axes (``saropt.io.las.read_points`` converts
+    feet). Z must already be in the same vertical datum; a compound source CRS whose
+    vertical part is not ellipsoidal is refused rather than compared in the wrong frame.
+    """
+    src = pyproj.CRS.from_user_input(src_crs)
+    dst = pyproj.CRS.from_user_input(dst_crs)
+    for crs, name in ((src, "source"), (dst, "target")):
+        if crs.is_compound:
+            vert = crs.sub_crs_list[1]
+            raise InputError(f"{name} CRS has the vertical datum {vert.name!r}; saropt compares "
+                             "ellipsoidal heights: convert Z first", field="crs")
+        if not crs.is_projected or any(ax.unit_conversion_factor != 1.0 for ax in crs.axis_info):
+            raise InputError(f"{name} CRS {crs.name!r} is not projected in metres", field="crs")
+    a = np.asarray(xyz, dtype=np.float64)
+    if src.equals(dst):
+        return a.copy()
+    t = pyproj.Transformer.from_crs(src, dst, always_xy=True)
+    x, y = t.transform(a[:, 0], a[:, 1])
+    out = np.column_stack([x, y, a[:, 2]])
+    if not np.all(np.isfinite(out)):
+        raise InputError(f"reprojection {src.name!r} -> {dst.name!r} failed for some points",
+                         field="crs")
+    return out
+
+
+def evaluate_cloud(points: np.ndarray, tree, *, k: int = DEFAULT_KNN,
+                   workers: int = 1) -> tuple[dict, PlaneDistances]:
+    """Tables 5 and 6 of one cloud against a reference tree: (figures dict, distances)."""
+    pd = knn_plane_distances(points, tree=tree, k=k, workers=workers)
+    figures = distance_quantiles(pd.distance)
+    figures["axes"] = axis_statistics(pd.components)
+    return figures, pd
