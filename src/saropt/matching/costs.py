@@ -1,0 +1,123 @@
+"""Cost-volume construction: Census, MI and their weighted sum (paper Eq. 43).
+
+A cost volume is (H, W, D) uint16 with D the hypothesis index. Costs are normalised: 0 is
+a perfect match, `COST_SCALE` the worst; unrelated pixels cost about COST_SCALE / 2 with
+either measure, so ``alpha * MI + (1 - alpha) * Census`` mixes comparable numbers.
+Hypotheses whose match falls outside the other image or on its nodata cost `COST_SCALE`;
+reference nodata pixels cost 0 everywhere (neutral for their neighbours' paths) and are
+masked in the result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from saropt.errors import InputError
+from saropt.matching.census import popcount64
+
+#: normalised cost of the worst match [cost units]; 16 paths x (COST_SCALE + P2) < 65536
+COST_SCALE = 1024
+#: the cost functions by name
+COSTS = ("census", "mi", "mi_census")
+
+
+def check_cost(cost: str, alpha: float) -> tuple[float, float]:
+    """(weight of MI, weight of Census) for a cost name and the alpha of Eq. 43."""
+    if cost not in COSTS:
+        raise InputError(f"cost must be one of {COSTS}, got {cost!r}", field="cost")
+    alpha = float(alpha)
+    if not (0.0 <= alpha <= 1.0):
+        raise InputError(f"alpha (weight of MI in Eq. 43) must lie in [0, 1], got {alpha}",
+                         field="alpha")
+    if cost == "census":
+        return 0.0, 1.0
+    if cost == "mi":
+        return 1.0, 0.0
+    return alpha, 1.0 - alpha
+
+
+@njit(parallel=True, cache=True)
+def rectified_cost_volume(cl, cr, bl, br, valid_l, valid_r, min_disp, ndisp,
+                          lut, table, w_mi, w_census, out):
+    """Fill ``out[r, c, k]`` for left (r, c) against right (r, c - min_disp - k).
+
+    cl, cr : (H, W) uint64 census codes; bl, br : (H, W) uint16 MI bins (any when w_mi = 0).
+    lut : Hamming distance -> normalised uint16; table : (nbins, nbins) uint16 MI cost.
+    w_mi, w_census : float weights (Eq. 43), summing to 1.
+    """
+    h, w = cl.shape
+    invalid = np.uint16(COST_SCALE)
+    use_mi = w_mi > 0.0
+    use_cen = w_census > 0.0
+    for r in prange(h):
+        for c in range(w):
+            k0 = max(0, c - min_disp - (w - 1))
+            k1 = min(ndisp, c - min_disp + 1)
+            o = out[r, c]
+            for k in range(0, min(k0, ndisp)):
+                o[k] = invalid
+            for k in range(max(k1, 0), ndisp):
+                o[k] = invalid
+            base = c - min_disp
+            if use_cen and not use_mi:
+                a = cl[r, c]
+                for k in range(k0, k1):
+                    o[k] = lut[popcount64(a ^ cr[r, base - k])]
+            elif use_mi and not use_cen:
+                row = table[bl[r, c]]
+                for k in range(k0, k1):
+                    o[k] = row[br[r, base - k]]
+            else:
+                a = cl[r, c]
+                row = table[bl[r, c]]
+                for k in range(k0, k1):
+                    v = w_mi * row[br[r, base - k]] + w_census * lut[popcount64(a ^ cr[r, base - k])]
+                    o[k] = np.uint16(v + 0.5)
+        for cc in range(w):
+            if not valid_r[r, cc]:
+                for k in range(ndisp):
+                    c = cc + min_disp + k
+                    if c >= 0 and c < w:
+                        out[r, c, k] = invalid
+        for c in range(w):
+            if not valid_l[r, c]:
+                for k in range(ndisp):
+                    out[r, c, k] = 0
+
+
+@njit(parallel=True, cache=True)
+def combined_cost_slice(cref, cwarp, bref, bwarp, valid_ref, valid_warp, k, lut, table,
+                        w_mi, w_census, out):
+    """Fill hypothesis slice ``out[:, :, k]`` from the reference and the other image warped
+    into reference geometry at hypothesis k (census codes and MI bins of both)."""
+    h, w = cref.shape
+    invalid = np.uint16(COST_SCALE)
+    for r in prange(h):
+        for c in range(w):
+            if not valid_ref[r, c]:
+                out[r, c, k] = 0
+            elif not valid_warp[r, c]:
+                out[r, c, k] = invalid
+            else:
+                v = 0.0
+                if w_mi > 0.0:
+                    v += w_mi * table[bref[r, c], bwarp[r, c]]
+                if w_census > 0.0:
+                    v += w_census * lut[popcount64(cref[r, c] ^ cwarp[r, c])]
+                out[r, c, k] = np.uint16(v + 0.5)
+
+
+@njit(parallel=True, cache=True)
+def apply_band(cost, lo, hi):
+    """Restrict each pixel to hypotheses lo[r, c] <= k <= hi[r, c] (hierarchical search
+    range): costs outside the band become COST_SCALE, in place."""
+    h, w, nd = cost.shape
+    for r in prange(h):
+        for c in range(w):
+            a = max(lo[r, c], 0)
+            b = min(hi[r, c], nd - 1)
+            for k in range(0, min(a, nd)):
+                cost[r, c, k] = COST_SCALE
+            for k in range(max(b + 1, 0), nd):
+                cost[r, c, k] = COST_SCALE

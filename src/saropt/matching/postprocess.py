@@ -1,0 +1,126 @@
+"""From the summed cost S to a disparity: winner-takes-all, quadratic subpixel refinement,
+left-right consistency check (Hirschmueller 2008, section 3.4 / 4.1) and an optional
+minimum-region-size (speckle) filter, off by default as in the paper.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numba import njit, prange
+
+#: left-right check threshold [px] (Hirschmueller 2008 uses 1)
+LR_THRESHOLD_PX = 1.0
+#: disparities are scaled by this factor to int16 for OpenCV's speckle filter
+SPECKLE_SCALE = 16
+
+
+@njit(parallel=True, cache=True)
+def wta(total):
+    """Winner-takes-all: (H, W) int32 index of the lowest S per pixel (first on ties),
+    and (H, W) int32 that lowest S."""
+    h, w, nd = total.shape
+    idx = np.empty((h, w), np.int32)
+    best = np.empty((h, w), np.int32)
+    for r in prange(h):
+        for c in range(w):
+            b = np.int32(total[r, c, 0])
+            bi = 0
+            for k in range(1, nd):
+                v = np.int32(total[r, c, k])
+                if v < b:
+                    b = v
+                    bi = k
+            idx[r, c] = bi
+            best[r, c] = b
+    return idx, best
+
+
+@njit(parallel=True, cache=True)
+def subpixel_quadratic(total, idx):
+    """Quadratic (parabola) refinement of a WTA index.
+
+    For S_-, S_0, S_+ at idx-1, idx, idx+1 the vertex is at
+    idx + (S_- - S_+) / (2 (S_- - 2 S_0 + S_+)); the offset is clipped to [-0.5, 0.5] and
+    left 0 at the ends of the range or where the curvature is not positive.
+    Returns (H, W) float32 refined index.
+    """
+    h, w, nd = total.shape
+    out = np.empty((h, w), np.float32)
+    for r in prange(h):
+        for c in range(w):
+            k = idx[r, c]
+            off = 0.0
+            if k > 0 and k < nd - 1:
+                a = float(total[r, c, k - 1])
+                b = float(total[r, c, k])
+                d = float(total[r, c, k + 1])
+                den = a - 2.0 * b + d
+                if den > 0.0:
+                    off = (a - d) / (2.0 * den)
+                    off = min(max(off, -0.5), 0.5)
+            out[r, c] = k + off
+    return out
+
+
+@njit(parallel=True, cache=True)
+def right_wta(total, min_disp):
+    """Disparity of the right view from the left volume (Hirschmueller 2008, 3.4):
+    for right pixel (r, x) the hypotheses are left pixels x + d, i.e.
+    D_r(r, x) = argmin_k S(r, x + min_disp + k, k). Returns (H, W) float32, NaN where no
+    hypothesis lies inside the left image."""
+    h, w, nd = total.shape
+    out = np.empty((h, w), np.float32)
+    for r in prange(h):
+        for x in range(w):
+            b = np.int32(1 << 30)
+            bi = -1
+            for k in range(nd):
+                c = x + min_disp + k
+                if c >= 0 and c < w:
+                    v = np.int32(total[r, c, k])
+                    if v < b:
+                        b = v
+                        bi = k
+            out[r, x] = np.nan if bi < 0 else np.float32(min_disp + bi)
+    return out
+
+
+@njit(parallel=True, cache=True)
+def lr_consistent(disp_left, disp_right, threshold):
+    """True where |D_l(x) - D_r(x - D_l(x))| <= threshold (right column rounded).
+
+    disp_left, disp_right : (H, W) float32 disparities, NaN invalid. Returns (H, W) bool.
+    """
+    h, w = disp_left.shape
+    ok = np.zeros((h, w), np.bool_)
+    for r in prange(h):
+        for c in range(w):
+            d = disp_left[r, c]
+            if np.isnan(d):
+                continue
+            x = int(np.floor(c - d + 0.5))
+            if x < 0 or x >= w:
+                continue
+            e = disp_right[r, x]
+            if not np.isnan(e) and abs(d - e) <= threshold:
+                ok[r, c] = True
+    return ok
+
+
+def min_region_filter(disp: np.ndarray, min_size: int, max_diff: float = 1.0) -> np.ndarray:
+    """Invalidate connected regions (4-neighbours differing <= max_diff) smaller than
+    min_size pixels (OpenCV filterSpeckles on disparity x 16). NaN stays NaN; returns a
+    new float32 array."""
+    d = np.asarray(disp, np.float32)
+    bad = ~np.isfinite(d)
+    lo = float(np.nanmin(d)) if (~bad).any() else 0.0
+    scaled = np.rint((np.where(bad, lo, d) - lo + 1.0) * SPECKLE_SCALE)
+    if scaled.max(initial=0) > 32000:
+        raise ValueError("disparity range too wide for the int16 speckle filter")
+    img = scaled.astype(np.int16)
+    img[bad] = 0
+    cv2.filterSpeckles(img, 0, int(min_size), int(round(max_diff * SPECKLE_SCALE)))
+    out = d.copy()
+    out[(img == 0) | bad] = np.nan
+    return out
