@@ -5,8 +5,8 @@ ellipsoid, in that order. ECEF is (x, y, z) in metres. UTM is (easting, northing
 always passed to pyproj with ``always_xy=True``.
 
 ECEF -> geodetic uses Bowring's closed form followed by two Newton refinements of the
-latitude, which is sub-millimetre for heights from -10 km to +100 000 km and exact at the
-poles (handled separately). Reference: NIMA TR8350.2 (WGS84 definition); Bowring (1976).
+latitude, which is sub-millimetre for heights from -10 km to +100 000 km, poles included
+(the height formula p cos(lat) + z sin(lat) - a^2 / N needs no special case there). Reference: NIMA TR8350.2 (WGS84 definition); Bowring (1976).
 """
 
 from __future__ import annotations
@@ -70,7 +70,10 @@ def ecef_to_geodetic(x, y, z):
     n = WGS84_A / np.sqrt(1.0 - WGS84_E2 * sl * sl)
     # height: stable form valid at all latitudes (poles included)
     h = p * cl + z * sl - WGS84_A * WGS84_A / n
-    return np.degrees(lon), np.degrees(lat), h
+    lon = np.degrees(lon)
+    # arctan2 gives -180 for y = -0.0 (e.g. lon = -180 on the way in): keep (-180, 180]
+    lon = np.where(lon <= -180.0, lon + 360.0, lon)
+    return lon, np.degrees(lat), h
 
 
 def utm_zone(lon: float, lat: float) -> int:
