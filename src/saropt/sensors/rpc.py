@@ -60,8 +60,12 @@ LOCALIZE_STOP_PX = 1e-10
 LOCALIZE_ACCEPT_PX = 1e-6
 #: Newton iterations before giving up
 LOCALIZE_MAX_ITER = 30
-#: grid nodes per axis of the normalised cube used to fit the affine starting inverse
+#: grid nodes per axis of the normalised cube used to fit the affine Newton start
 _INIT_GRID_N = 7
+#: grid nodes per horizontal axis of the cube sampled for restarts and the image box
+_SAMPLE_GRID_N = 15
+#: points per block when searching restart samples (bounds memory: block x samples)
+_RESTART_CHUNK = 4096
 
 
 def _monomials(L, P, H):
@@ -339,17 +343,38 @@ class RPCModel(SensorModel):
             ok = np.isfinite(rn) & np.isfinite(cn)
             A = np.column_stack([np.ones_like(rn), rn, cn, H])[ok]
             sol, *_ = np.linalg.lstsq(A, np.column_stack([L, P])[ok], rcond=None)
+            g = np.linspace(-1.0, 1.0, _SAMPLE_GRID_N)
+            L, P, H = (a.ravel() for a in np.meshgrid(g, g, np.linspace(-1, 1, 5), indexing="ij"))
+            rn, cn = self._project_normalised(L, P, H)
+            ok = np.isfinite(rn) & np.isfinite(cn)
             rows = self.line_off + self.line_scale * rn[ok]
             cols = self.samp_off + self.samp_scale * cn[ok]
             box = (rows.min(), rows.max(), cols.min(), cols.max())
-            self._cube_cache = (sol, tuple(float(b) for b in box))
-        return self._cube_cache
+            samples = np.column_stack([rn, cn, H, L, P])[ok]
+            self._cube_cache = (sol, tuple(float(b) for b in box), samples)
+        return self._cube_cache[:2]
+
+    def _restart_points(self, r, c, H):
+        """Newton starts (L, P) from the nearest cube sample in (rn, cn, H), for retries."""
+        self._cube()
+        s = self._cube_cache[2]
+        L0, P0 = np.empty(r.size), np.empty(r.size)
+        for a in range(0, r.size, _RESTART_CHUNK):
+            b = min(a + _RESTART_CHUNK, r.size)
+            d = ((r[a:b, None] - s[None, :, 0]) ** 2 + (c[a:b, None] - s[None, :, 1]) ** 2
+                 + (H[a:b, None] - s[None, :, 2]) ** 2)  # fmt: skip
+            k = np.argmin(d, axis=1)
+            L0[a:b], P0[a:b] = s[k, 3], s[k, 4]
+        return L0, P0
 
     def localize(self, row, col, h, *, check_validity: bool = True, use_numba: bool = True):
         """Image (row, col) [px] at height h [m] to ground (lon [deg], lat [deg]).
 
         Newton's method on the normalised equations Num/Den(L, P, H) = (rn, cn), with the
-        analytic 2x2 Jacobian, started from an affine inverse fitted on the validity cube.
+        analytic 2x2 Jacobian, started from an affine inverse fitted on the validity cube;
+        points that do not converge from there are restarted once from the nearest of the
+        15 x 15 x 5 cube samples (this brings in e.g. the far corners of SkySat's 2-degree
+        box).
         A point leaves the loop once it reprojects within :data:`LOCALIZE_STOP_PX`
         (or after :data:`LOCALIZE_MAX_ITER` steps); it counts as converged when it
         reprojects within :data:`LOCALIZE_ACCEPT_PX`.
@@ -382,16 +407,14 @@ class RPCModel(SensorModel):
         L = A[0, 0] + A[1, 0] * r + A[2, 0] * c + A[3, 0] * H
         P = A[0, 1] + A[1, 1] * r + A[2, 1] * c + A[3, 1] * H
         with np.errstate(all="ignore"):  # diverging points are caught by the final check
-            if use_numba:
-                coef = np.stack([self.line_num, self.line_den, self.samp_num, self.samp_den])
-                L, P, _ = _newton_kernel(
-                    coef, r, c, H, L, P, abs(self.line_scale), abs(self.samp_scale),
-                    LOCALIZE_STOP_PX, LOCALIZE_MAX_ITER,
-                )
-            else:
-                L, P = self._newton(r, c, H, L, P)
-            rn, cn = self._project_normalised(L, P, H)
-            err_px = np.hypot((rn - r) * self.line_scale, (cn - c) * self.samp_scale)
+            L, P, err_px = self._solve(r, c, H, L, P, use_numba)
+            retry = np.flatnonzero(~(err_px <= LOCALIZE_ACCEPT_PX))
+            if retry.size:  # second chance from the nearest sample of the validity cube
+                L0, P0 = self._restart_points(r[retry], c[retry], H[retry])
+                L2, P2, e2 = self._solve(r[retry], c[retry], H[retry], L0, P0, use_numba)
+                better = e2 < err_px[retry]
+                L[retry[better]], P[retry[better]] = L2[better], P2[better]
+                err_px[retry[better]] = e2[better]
         bad = ~(err_px <= LOCALIZE_ACCEPT_PX)
         if np.any(bad):
             idx = np.flatnonzero(bad)
@@ -405,6 +428,19 @@ class RPCModel(SensorModel):
         lon = (lon + 180.0) % 360.0 - 180.0
         lat = self.lat_off + P * self.lat_scale
         return lon.reshape(shape), lat.reshape(shape)
+
+    def _solve(self, r, c, H, L, P, use_numba: bool):
+        """Newton from (L, P); returns (L, P, reprojection error [px]) of the results."""
+        if use_numba:
+            coef = np.stack([self.line_num, self.line_den, self.samp_num, self.samp_den])
+            L, P, _ = _newton_kernel(
+                coef, r, c, H, L, P, abs(self.line_scale), abs(self.samp_scale),
+                LOCALIZE_STOP_PX, LOCALIZE_MAX_ITER,
+            )
+        else:
+            L, P = self._newton(r, c, H, L, P)
+        rn, cn = self._project_normalised(L, P, H)
+        return L, P, np.hypot((rn - r) * self.line_scale, (cn - c) * self.samp_scale)
 
     def _newton(self, r, c, H, L, P):
         """Newton iterations on flat normalised arrays; returns the updated (L, P)."""
