@@ -62,7 +62,7 @@ class SGMParams:
     census_window: tuple[int, int] = (5, 5)
     mi_bins: int = mi.DEFAULT_BINS
     coarse_iterations: int = 3
-    band_margin: int | None = 2
+    band_margin: int | None = None
     subpixel: bool = True
     lr_check: bool = True
     lr_threshold_px: float = 1.0
@@ -167,10 +167,11 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index):
     p2 = int(round(params.p2 * COST_SCALE))
     total = aggregate_paths(cost, p1, p2, paths=params.paths,
                             guide=level.guide if params.adaptive_p2 else None)
-    del cost
     idx, best = wta(total)
+    # a winner whose own match is outside the other image or on nodata is no match
+    valid = level.ref_valid & (np.take_along_axis(cost, idx[..., None], 2)[..., 0] < COST_SCALE)
+    del cost
     index = subpixel_quadratic(total, idx) if params.subpixel else idx.astype(np.float32)
-    valid = level.ref_valid.copy()
     if params.lr_check:
         ok = level.consistency(total, index, params.lr_threshold_px)
         if ok is not None:

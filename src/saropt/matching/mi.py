@@ -73,6 +73,7 @@ def mi_cost_table(hist: np.ndarray, *, sigma: float = PARZEN_SIGMA_BINS) -> np.n
     """Matching cost C = -mi(i, k) of every bin pair (Hirschmueller 2008, Eq. 5-10).
 
     hist : (nbins, nbins) joint histogram counts (axis 0 reference).
+    sigma : Parzen window [bins]; 0 switches the smoothing off.
     Returns (nbins, nbins) float64 cost, lower is better (not normalised).
     """
     n = hist.sum()
@@ -80,12 +81,17 @@ def mi_cost_table(hist: np.ndarray, *, sigma: float = PARZEN_SIGMA_BINS) -> np.n
         raise InputError("mutual information needs at least one valid correspondence; "
                          "the joint histogram is empty (all-nodata tile?)", field="hist")
     p = hist / n
-    p12 = np.maximum(gaussian_filter(p, sigma, mode="constant"), PROB_FLOOR)
-    h12 = gaussian_filter(-np.log(p12), sigma, mode="nearest")
-    p1 = np.maximum(gaussian_filter1d(p.sum(axis=1), sigma, mode="constant"), PROB_FLOOR)
-    p2 = np.maximum(gaussian_filter1d(p.sum(axis=0), sigma, mode="constant"), PROB_FLOOR)
-    h1 = gaussian_filter1d(-np.log(p1), sigma, mode="nearest")
-    h2 = gaussian_filter1d(-np.log(p2), sigma, mode="nearest")
+    if sigma > 0:
+        g2 = lambda a, mode: gaussian_filter(a, sigma, mode=mode)  # noqa: E731
+        g1 = lambda a, mode: gaussian_filter1d(a, sigma, mode=mode)  # noqa: E731
+    else:
+        g2 = g1 = lambda a, mode: a  # noqa: E731
+    p12 = np.maximum(g2(p, "constant"), PROB_FLOOR)
+    h12 = g2(-np.log(p12), "nearest")
+    p1 = np.maximum(g1(p.sum(axis=1), "constant"), PROB_FLOOR)
+    p2 = np.maximum(g1(p.sum(axis=0), "constant"), PROB_FLOOR)
+    h1 = g1(-np.log(p1), "nearest")
+    h2 = g1(-np.log(p2), "nearest")
     mi = h1[:, None] + h2[None, :] - h12
     return -mi
 

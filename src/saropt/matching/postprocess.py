@@ -120,7 +120,8 @@ def min_region_filter(disp: np.ndarray, min_size: int, max_diff: float = 1.0) ->
         raise ValueError("disparity range too wide for the int16 speckle filter")
     img = scaled.astype(np.int16)
     img[bad] = 0
-    cv2.filterSpeckles(img, 0, int(min_size), int(round(max_diff * SPECKLE_SCALE)))
+    if min_size > 1:   # OpenCV removes regions of at most maxSpeckleSize pixels
+        cv2.filterSpeckles(img, 0, int(min_size) - 1, int(round(max_diff * SPECKLE_SCALE)))
     out = d.copy()
     out[(img == 0) | bad] = np.nan
     return out

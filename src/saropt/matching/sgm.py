@@ -98,35 +98,35 @@ def _step(cst, prev, pmin, p1, p2, out):
 
 
 @njit(parallel=True, cache=True)
-def _horizontal_pass(cost, total, p1, p2, adaptive, guide):
-    """Paths (0, +1) and (0, -1); initialises ``total``."""
+def _horizontal_pass(cost, total, p1, p2, adaptive, guide, forward, init):
+    """Path (0, +1) (``forward``) or (0, -1), parallel over rows; ``init`` overwrites
+    ``total`` instead of adding to it."""
     h, w, nd = cost.shape
     for r in prange(h):
         a = np.empty(nd, np.uint16)
         b = np.empty(nd, np.uint16)
-        # left to right
+        c0 = 0 if forward else w - 1
+        step = 1 if forward else -1
         m = np.int32(1 << 30)
         for d in range(nd):
-            a[d] = cost[r, 0, d]
-            total[r, 0, d] = a[d]
+            a[d] = cost[r, c0, d]
             m = min(m, np.int32(a[d]))
-        for c in range(1, w):
-            pe = _p2_eff(p1, p2, adaptive, guide, r, c, r, c - 1)
-            m = _step(cost[r, c], a, m, p1, pe, b)
+        if init:
             for d in range(nd):
-                total[r, c, d] = b[d]
-            a, b = b, a
-        # right to left
-        m = np.int32(1 << 30)
-        for d in range(nd):
-            a[d] = cost[r, w - 1, d]
-            total[r, w - 1, d] += a[d]
-            m = min(m, np.int32(a[d]))
-        for c in range(w - 2, -1, -1):
-            pe = _p2_eff(p1, p2, adaptive, guide, r, c, r, c + 1)
-            m = _step(cost[r, c], a, m, p1, pe, b)
+                total[r, c0, d] = a[d]
+        else:
             for d in range(nd):
-                total[r, c, d] += b[d]
+                total[r, c0, d] += a[d]
+        for i in range(1, w):
+            c = c0 + i * step
+            pe = _p2_eff(p1, p2, adaptive, guide, r, c, r, c - step)
+            m = _step(cost[r, c], a, m, p1, pe, b)
+            if init:
+                for d in range(nd):
+                    total[r, c, d] = b[d]
+            else:
+                for d in range(nd):
+                    total[r, c, d] += b[d]
             a, b = b, a
 
 
@@ -215,9 +215,34 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
         raise InputError(f"guide image shape {g.shape} != cost volume {cost.shape[:2]}",
                          field="guide")
     total = np.empty(cost.shape, np.uint16)
-    _horizontal_pass(cost, total, np.int32(p1), np.int32(p2), adaptive, g)
+    _run_directions(cost, total, dirs, p1, p2, adaptive, g)
+    return total
+
+
+def _run_directions(cost, total, dirs, p1, p2, adaptive, g) -> None:
+    p1, p2 = np.int32(p1), np.int32(p2)
+    init = True
+    for dx in (1, -1):
+        if (0, dx) in dirs:
+            _horizontal_pass(cost, total, p1, p2, adaptive, g, dx > 0, init)
+            init = False
+    if init:
+        total[...] = 0
     down = np.array([d for d in dirs if d[0] > 0], np.int64).reshape(-1, 2)
     up = np.array([d for d in dirs if d[0] < 0], np.int64).reshape(-1, 2)
-    _vertical_pass(cost, total, down, np.int32(p1), np.int32(p2), adaptive, g, True)
-    _vertical_pass(cost, total, up, np.int32(p1), np.int32(p2), adaptive, g, False)
+    if len(down):
+        _vertical_pass(cost, total, down, p1, p2, adaptive, g, True)
+    if len(up):
+        _vertical_pass(cost, total, up, p1, p2, adaptive, g, False)
+
+
+def aggregate_direction(cost: np.ndarray, direction, p1: int, p2: int,
+                        guide: np.ndarray | None = None) -> np.ndarray:
+    """L_r of one path direction (dy, dx) with the fast kernels, uint16 (H, W, D); for
+    tests and figures."""
+    cost = np.ascontiguousarray(cost, np.uint16)
+    g = np.zeros((1, 1), np.float32) if guide is None else np.ascontiguousarray(guide, np.float32)
+    total = np.empty(cost.shape, np.uint16)
+    _run_directions(cost, total, [tuple(int(v) for v in direction)], p1, p2,
+                    guide is not None, g)
     return total
