@@ -244,3 +244,95 @@ def evaluate_cloud(points: np.ndarray, tree, *, k: int = DEFAULT_KNN,
     figures = distance_quantiles(pd.distance)
     figures["axes"] = axis_statistics(pd.components)
     return figures, pd
+
+
+#: a point farther than this (horizontally) from every reference point lies outside the
+#: LiDAR's coverage and is not evaluated [m]
+DEFAULT_COVERAGE_GAP_M = 5.0
+#: "good" points of Figs 20-21: within this distance of the reference [m]
+DEFAULT_NEAR_THRESHOLD_M = 1.0
+
+
+def inside_coverage(points: np.ndarray, reference: np.ndarray,
+                    gap_m: float = DEFAULT_COVERAGE_GAP_M, workers: int = 1) -> np.ndarray:
+    """(N,) bool: points whose nearest reference point is within ``gap_m`` horizontally."""
+    pts = np.asarray(points, dtype=np.float64)
+    ref = np.asarray(reference, dtype=np.float64)
+    origin = ref[:, :2].mean(axis=0)
+    d, _ = cKDTree(ref[:, :2] - origin).query(pts[:, :2] - origin, k=1, workers=workers,
+                                              distance_upper_bound=gap_m)
+    return np.isfinite(d)
+
+
+def accuracy_report(
+    points: np.ndarray,
+    filtered: np.ndarray,
+    reference: np.ndarray,
+    srtm_z: np.ndarray,
+    *,
+    k: int = DEFAULT_KNN,
+    near_threshold_m: float = DEFAULT_NEAR_THRESHOLD_M,
+    coverage_gap_m: float = DEFAULT_COVERAGE_GAP_M,
+    workers: int = 1,
+) -> tuple[dict, dict[str, np.ndarray]]:
+    """Tables 5 and 6 for the original cloud, the SRTM-filtered cloud and SRTM itself.
+
+    Parameters
+    ----------
+    points : (N, 3) reconstructed points [m], same metric CRS and height datum as reference.
+    filtered : (F, 3) the SRTM-filtered points.
+    reference : (M, 3) LiDAR points.
+    srtm_z : (N,) SRTM height at each of ``points``' (x, y) [m, same datum]; NaN = void.
+    k, near_threshold_m, coverage_gap_m, workers : see the module constants.
+
+    Returns
+    -------
+    report : dict with ``points`` (evaluated original points), ``outside_coverage``,
+        ``original`` / ``filtered`` / ``srtm`` (q25, q50, q75, mean [m], points, axes),
+        ``rmse_xyz_m`` [x, y, z] and ``table5`` (per axis mean / std / rmse) of the original
+        cloud, ``near_fraction`` (share within ``near_threshold_m``) and the parameters.
+    arrays : ``distance``, ``components``, ``inside`` (original, over all N points, NaN
+        outside coverage), ``filtered_distance``, ``srtm_distance`` for figures.
+    """
+    pts = _check_xyz(points, "points")
+    srtm_z = np.asarray(srtm_z, dtype=np.float64)
+    if srtm_z.shape != (len(pts),):
+        raise InputError(f"srtm_z must have shape ({len(pts)},), got {srtm_z.shape}",
+                         field="srtm_z")
+    tree = build_reference_tree(reference, k)
+    inside = inside_coverage(pts, reference, coverage_gap_m, workers)
+    if not inside.any():
+        raise InputError(f"none of the {len(pts)} points lies within {coverage_gap_m} m of the "
+                         "reference LiDAR: wrong CRS or no overlap?", field="points")
+    orig, pd = evaluate_cloud(pts[inside], tree, k=k, workers=workers)
+    filt_pts = _check_xyz(filtered, "filtered")
+    filt_in = filt_pts[inside_coverage(filt_pts, reference, coverage_gap_m, workers)]
+    filt, pdf = evaluate_cloud(filt_in, tree, k=k, workers=workers)
+    has_srtm = inside & np.isfinite(srtm_z)
+    if not has_srtm.any():
+        raise InputError("SRTM is void at every evaluated point", field="srtm")
+    srtm_pts = np.column_stack([pts[has_srtm, :2], srtm_z[has_srtm]])
+    srtm, pds = evaluate_cloud(srtm_pts, tree, k=k, workers=workers)
+    distance = np.full(len(pts), np.nan)
+    distance[inside] = pd.distance
+    components = np.full((len(pts), 3), np.nan)
+    components[inside] = pd.components
+    axes = orig["axes"]
+    report = {
+        "points": int(inside.sum()),
+        "outside_coverage": int((~inside).sum()),
+        "original": orig,
+        "filtered": filt,
+        "srtm": srtm,
+        "rmse_xyz_m": [axes[a]["rmse"] for a in "xyz"],
+        "table5": axes,
+        "near_threshold_m": float(near_threshold_m),
+        "near_fraction": float(np.mean(np.abs(pd.distance) <= near_threshold_m)),
+        "knn": int(k),
+        "coverage_gap_m": float(coverage_gap_m),
+    }
+    arrays = {"distance": distance, "components": components, "inside": inside,
+              "filtered_distance": pdf.distance, "srtm_distance": pds.distance}
+    log.info("accuracy: %d points, median |d| %.3f m (filtered %.3f m, SRTM %.3f m)",
+             report["points"], orig["q50"], filt["q50"], srtm["q50"])
+    return report, arrays

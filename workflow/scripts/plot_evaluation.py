@@ -1,6 +1,43 @@
-"""Rule plot_evaluation: not implemented yet (placeholder so the workflow graph is complete).
+"""Rule plot_evaluation: Figs 17-22 of one area (paper 3.5), one PNG each, in a folder."""
 
-Running this rule fails loudly instead of writing fake outputs.
-"""
+import json
+import logging
+from pathlib import Path
 
-raise NotImplementedError("workflow/scripts/plot_evaluation.py is not implemented yet")
+import numpy as np
+
+from saropt.plots import evaluation as figs
+
+log = logging.getLogger("plot_evaluation")
+
+
+def main(snakemake):
+    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
+    cfg = snakemake.params.cfg
+    costs = list(snakemake.params.costs)
+    out = Path(snakemake.output.figures)
+    out.mkdir(parents=True, exist_ok=True)
+    dist = {c: dict(np.load(p)) for c, p in zip(costs, snakemake.input.distances)}
+    acc = {c: json.loads(Path(p).read_text()) for c, p in zip(costs, snakemake.input.accuracy)}
+    thr = cfg["near_threshold_m"]
+
+    figs.plot_point_clouds(out / "fig17_point_clouds.png", {c: d["xyz"] for c, d in dist.items()})
+    figs.plot_histograms(out / "fig18_histograms.png",
+                         {c: {"original": d["distance"]} for c, d in dist.items()},
+                         "Distance to the LiDAR planes, original clouds")
+    figs.plot_histograms(out / "fig19_histograms_filtered.png",
+                         {c: {"SRTM-filtered": d["filtered_distance"], "SRTM": d["srtm_distance"]}
+                          for c, d in dist.items()},
+                         "Distance to the LiDAR planes after SRTM filtering, and of SRTM")
+    figs.plot_near_points(out / "fig20_within_1m_image.png",
+                          {c: {"u": d["sar_col"], "v": d["sar_row"], "distance": d["distance"]}
+                           for c, d in dist.items()}, thr, geometry="image")
+    figs.plot_near_points(out / "fig21_within_1m_map.png",
+                          {c: {"u": d["xyz"][:, 0], "v": d["xyz"][:, 1], "distance": d["distance"]}
+                           for c, d in dist.items()}, thr, geometry="map")
+    figs.plot_costs_compared(out / "fig22_costs_compared.png", acc)
+    log.info("wrote %d figures to %s", len(list(out.glob("*.png"))), out)
+
+
+if "snakemake" in globals():
+    main(snakemake)  # noqa: F821

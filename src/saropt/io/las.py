@@ -52,6 +52,9 @@ EXTRA_NAME_MAX = 32
 #: LAS standard dimensions of point format 6 that an extra dimension must not shadow
 _RESERVED = {d.lower() for d in laspy.PointFormat(POINT_FORMAT).dimension_names} | {"x", "y", "z"}
 
+#: standard LAS dimensions that read_points returns beside the extra dimensions
+STANDARD_FIELDS = ("classification", "intensity", "return_number")
+
 #: numpy types an ExtraBytes dimension can carry (LAS 1.4 R15 table 24)
 _EXTRA_TYPES = {
     np.dtype(t)
@@ -188,11 +191,17 @@ def read_points(
     extra: dict[str, np.ndarray] = {}
     for name in las.point_format.extra_dimension_names:
         extra[name] = np.asarray(las[name])
-    for name in ("classification", "intensity", "return_number"):
+    for name in STANDARD_FIELDS:
         extra[name] = np.asarray(las[name])
     if to_metres:
         xyz, the_crs = _to_metres(xyz, the_crs, path)
     return xyz, the_crs, extra
+
+
+def extra_dimensions(extra: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The ExtraBytes part of ``read_points``' extra dict (standard fields left out), ready
+    to pass to :func:`write_points` again."""
+    return {k: v for k, v in extra.items() if k not in STANDARD_FIELDS}
 
 
 def linear_units_m(crs: pyproj.CRS) -> tuple[float, float]:

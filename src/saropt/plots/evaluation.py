@@ -1,0 +1,128 @@
+"""Figures 17-22 of the paper (3.5): point clouds, distance histograms, points within 1 m
+of the reference over the image, and the cost functions compared.
+
+Each function takes arrays (per cost function: a dict cost -> data) and writes one PNG.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Mapping
+
+import numpy as np
+
+from saropt.plots import plt, save_figure
+
+#: points drawn at most per scatter panel (random, seeded subset) [-]
+MAX_SCATTER_POINTS = 200_000
+#: histogram range of |distance| [m] and bin width [m]
+HIST_MAX_M = 10.0
+HIST_BIN_M = 0.1
+#: order and labels of the cost functions
+COST_LABELS = {"mi": "MI", "census": "Census", "mi_census": "MI + Census"}
+
+
+def _subset(n: int, seed: int = 0) -> np.ndarray:
+    if n <= MAX_SCATTER_POINTS:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(seed).choice(n, MAX_SCATTER_POINTS, replace=False))
+
+
+def _panels(n: int, width: float = 5.0, height: float = 4.5):
+    fig, axes = plt.subplots(1, n, figsize=(width * n, height), squeeze=False)
+    return fig, axes[0]
+
+
+def _label(cost: str) -> str:
+    return COST_LABELS.get(cost, cost)
+
+
+def plot_point_clouds(path: str | os.PathLike, clouds: Mapping[str, np.ndarray]) -> None:
+    """Fig 17: top views of the reconstructed clouds (UTM), coloured by height."""
+    fig, axes = _panels(len(clouds))
+    zs = np.concatenate([c[:, 2] for c in clouds.values()])
+    lo, hi = np.percentile(zs, [1, 99]) if zs.size else (0.0, 1.0)
+    for ax, (cost, xyz) in zip(axes, clouds.items()):
+        i = _subset(len(xyz))
+        sc = ax.scatter(xyz[i, 0], xyz[i, 1], c=xyz[i, 2], s=0.3, cmap="viridis", vmin=lo, vmax=hi,
+                        rasterized=True)
+        ax.set_aspect("equal")
+        ax.set_title(f"{_label(cost)}: {len(xyz):,} points")
+        ax.set_xlabel("easting [m]")
+        ax.set_ylabel("northing [m]")
+    fig.colorbar(sc, ax=list(axes), label="ellipsoidal height [m]", shrink=0.8)
+    save_figure(fig, path)
+
+
+def plot_histograms(path: str | os.PathLike, distances: Mapping[str, Mapping[str, np.ndarray]],
+                    title: str) -> None:
+    """Figs 18-19: histograms of |distance| to the LiDAR planes, per cost function.
+
+    distances : cost -> {series label -> (N,) distances [m]} (e.g. original, SRTM).
+    """
+    fig, axes = _panels(len(distances))
+    bins = np.arange(0.0, HIST_MAX_M + HIST_BIN_M, HIST_BIN_M)
+    for ax, (cost, series) in zip(axes, distances.items()):
+        for label, d in series.items():
+            a = np.abs(d[np.isfinite(d)])
+            if a.size:
+                ax.hist(np.minimum(a, HIST_MAX_M), bins=bins, histtype="step",
+                        label=f"{label} (median {np.median(a):.2f} m)")
+        ax.set_title(_label(cost))
+        ax.set_xlabel(f"|distance| to the LiDAR plane [m] (last bin: >= {HIST_MAX_M:g})")
+        ax.set_ylabel("points")
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    save_figure(fig, path)
+
+
+def plot_near_points(path: str | os.PathLike, data: Mapping[str, Mapping[str, np.ndarray]],
+                     threshold_m: float, *, geometry: str = "image") -> None:
+    """Figs 20-21: points within ``threshold_m`` of the reference (green) and beyond (red).
+
+    data : cost -> {"u", "v", "distance"}: (N,) plot coordinates (image: sar_col, sar_row;
+        map: easting, northing) and distances [m] (NaN = not evaluated, drawn grey).
+    geometry : "image" (rows downwards) or "map".
+    """
+    fig, axes = _panels(len(data))
+    for ax, (cost, d) in zip(axes, data.items()):
+        u, v, dist = (np.asarray(d[k]) for k in ("u", "v", "distance"))
+        i = _subset(len(u))
+        u, v, dist = u[i], v[i], dist[i]
+        near = np.abs(dist) <= threshold_m
+        far = np.isfinite(dist) & ~near
+        none = ~np.isfinite(dist)
+        for mask, colour, label in ((none, "0.7", "not evaluated"), (far, "tab:red", f"> {threshold_m:g} m"),
+                                    (near, "tab:green", f"<= {threshold_m:g} m")):
+            ax.scatter(u[mask], v[mask], s=0.3, c=colour, label=label, rasterized=True)
+        share = near.sum() / max(int(np.isfinite(dist).sum()), 1)
+        ax.set_title(f"{_label(cost)}: {100 * share:.1f} % within {threshold_m:g} m")
+        ax.set_aspect("equal")
+        if geometry == "image":
+            ax.invert_yaxis()
+            ax.set_xlabel("SAR column [px]")
+            ax.set_ylabel("SAR row [px]")
+        else:
+            ax.set_xlabel("easting [m]")
+            ax.set_ylabel("northing [m]")
+        ax.legend(markerscale=10, fontsize=8, loc="upper right")
+    save_figure(fig, path)
+
+
+def plot_costs_compared(path: str | os.PathLike, accuracy: Mapping[str, Mapping]) -> None:
+    """Fig 22: Table 6 figures (q25, q50, q75, mean of |d|) of each cost, original and filtered."""
+    stats = ("q25", "q50", "q75", "mean")
+    sets = ("original", "filtered", "srtm")
+    fig, axes = _panels(len(sets), width=4.5)
+    costs = list(accuracy)
+    x = np.arange(len(stats))
+    w = 0.8 / max(len(costs), 1)
+    for ax, s in zip(axes, sets):
+        for j, cost in enumerate(costs):
+            vals = [accuracy[cost][s][q] for q in stats]
+            ax.bar(x + (j - (len(costs) - 1) / 2) * w, vals, width=w, label=_label(cost))
+        ax.set_xticks(x, stats)
+        ax.set_title(s)
+        ax.set_ylabel("|distance| [m]")
+    axes[0].legend(fontsize=8)
+    save_figure(fig, path)
