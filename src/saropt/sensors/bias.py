@@ -154,13 +154,16 @@ class BiasCorrectedModel(SensorModel):
           not an RPC00B term for term. The export keeps both denominators, moves the
           offsets to the corrected image of the old offsets, and refits the numerators by
           linear least squares (N' = target * D, exact when it is representable, e.g. equal
-          denominators or n1 = m2 = 0) on a 21 x 21 x 9 grid over the normalised validity
-          cube. Measured cost (tests/test_11_rpc_bias.py, checked on a grid offset from the
-          fitting nodes): for the real WorldView-2 / Pleiades / IKONOS / SkySat RPCs in
-          ../shared/data/rpc and an affine bias of m1 = n2 = 1e-4, m2 = n1 = -1e-4 with a
-          few-pixel shift, the exported RPC differs from the corrected model by at most
-          ``AFFINE_EXPORT_MAX_ERR_PX`` (saropt.sensors.bias; see its comment for the
-          measured value) over the validity box.
+          denominators or m2 = n1 = 0) on 21 x 21 x 9 nodes over the image and its height
+          range (the normalised validity cube when the image size is unknown).
+
+        Measured cost (``tests/test_11_rpc_bias.py::test_affine_export_cost_on_real_rpcs``,
+        on nodes between the fitting nodes): with cross terms |m2| = |n1| = 1e-4 (plus a
+        few-pixel shift and |m1| = |n2| = 1e-4) the export differs from the corrected
+        model by at most 4.6e-5 px (WorldView-1), 1.4e-5 px (WorldView-3), below 6e-6 px
+        for the WorldView-2, Pleiades, SPOT6, SkySat, Planet, IKONOS RPCs in
+        ../shared/data/rpc. The error grows linearly with the cross terms (4.6e-4 px at
+        1e-3 for WorldView-1). :data:`AFFINE_EXPORT_MAX_ERR_PX` is the bound tested.
         """
         from saropt.sensors.rpc import RPCModel
 
@@ -218,7 +221,7 @@ def _export_grid(rpc):
     return L, P, H
 
 
-#: measured worst difference [px] between an affine-bias RPC export and the corrected
-#: model, see :meth:`BiasCorrectedModel.to_rpc`; filled in from the measurement of
-#: tests/test_11_rpc_bias.py (which asserts it)
-AFFINE_EXPORT_MAX_ERR_PX = 1e-3
+#: bound [px] on the difference between an affine-bias RPC export and the corrected model
+#: for cross terms up to 1e-4 (measured worst 4.6e-5 px, WorldView-1; see
+#: :meth:`BiasCorrectedModel.to_rpc`), asserted by tests/test_11_rpc_bias.py
+AFFINE_EXPORT_MAX_ERR_PX = 1e-4
