@@ -80,32 +80,37 @@ def plot_near_points(path: str | os.PathLike, data: Mapping[str, Mapping[str, np
                      threshold_m: float, *, geometry: str = "image") -> None:
     """Figs 20-21: points within ``threshold_m`` of the reference (green) and beyond (red).
 
-    data : cost -> {"u", "v", "distance"}: (N,) plot coordinates (image: sar_col, sar_row;
-        map: easting, northing) and distances [m] (NaN = not evaluated, drawn grey).
-    geometry : "image" (rows downwards) or "map".
+    data : cost -> {"u", "v", "distance"}: (N,) plot coordinates (image: sar_col, sar_row
+        [px], drawn as a raster of the SAR image; map: easting, northing [m], a scatter) and
+        distances [m] (NaN = not evaluated, grey).
+    geometry : "image" or "map".
     """
     fig, axes = _panels(len(data))
+    colours = np.array([[1.0, 1.0, 1.0], [0.7, 0.7, 0.7], [0.84, 0.15, 0.16], [0.17, 0.63, 0.17]])
     for ax, (cost, d) in zip(axes, data.items()):
         u, v, dist = (np.asarray(d[k]) for k in ("u", "v", "distance"))
-        i = _subset(len(u))
-        u, v, dist = u[i], v[i], dist[i]
         near = np.abs(dist) <= threshold_m
         far = np.isfinite(dist) & ~near
-        none = ~np.isfinite(dist)
-        for mask, colour, label in ((none, "0.7", "not evaluated"), (far, "tab:red", f"> {threshold_m:g} m"),
-                                    (near, "tab:green", f"<= {threshold_m:g} m")):
-            ax.scatter(u[mask], v[mask], s=0.3, c=colour, label=label, rasterized=True)
-        share = near.sum() / max(int(np.isfinite(dist).sum()), 1)
-        ax.set_title(f"{_label(cost)}: {100 * share:.1f} % within {threshold_m:g} m")
-        ax.set_aspect("equal")
-        if geometry == "image":
-            ax.invert_yaxis()
+        # category: 1 not evaluated, 2 beyond, 3 within
+        cat = np.where(near, 3, np.where(far, 2, 1))
+        if geometry == "image" and u.size:
+            r, c = v.astype(np.int64), u.astype(np.int64)
+            img = np.zeros((r.max() + 1, c.max() + 1), dtype=np.int64)
+            img[r, c] = cat
+            ax.imshow(colours[img], interpolation="nearest")
             ax.set_xlabel("SAR column [px]")
             ax.set_ylabel("SAR row [px]")
         else:
+            i = _subset(len(u))
+            ax.scatter(u[i], v[i], s=0.3, c=colours[cat[i]], rasterized=True)
+            ax.set_aspect("equal")
             ax.set_xlabel("easting [m]")
             ax.set_ylabel("northing [m]")
-        ax.legend(markerscale=10, fontsize=8, loc="upper right")
+        for k, label in ((1, "not evaluated"), (2, f"> {threshold_m:g} m"), (3, f"<= {threshold_m:g} m")):
+            ax.scatter([], [], c=[colours[k]], label=label)
+        share = near.sum() / max(int(np.isfinite(dist).sum()), 1)
+        ax.set_title(f"{_label(cost)}: {100 * share:.1f} % within {threshold_m:g} m")
+        ax.legend(fontsize=8, loc="upper right")
     save_figure(fig, path)
 
 
