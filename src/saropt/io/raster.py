@@ -56,8 +56,11 @@ def read_raster(path: str | os.PathLike, band: int | None = 1):
     if not path.exists():
         raise InputError("raster file not found", path=path)
     try:
-        with warnings.catch_warnings(), rasterio.open(path) as src:
+        with warnings.catch_warnings():
+            # images in sensor geometry (RPC or none) have no transform: expected here
             warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+            src = rasterio.open(path)
+        with src:
             if band is not None and not 1 <= band <= src.count:
                 raise InputError(f"band {band} requested, the file has {src.count}", path=path, field="band")
             array = src.read(band) if band is not None else src.read()
@@ -130,21 +133,21 @@ def write_raster(
         transform = Affine.from_gdal(*transform)
     if rpc is not None and not hasattr(rpc, "to_gdal_metadata") and hasattr(rpc, "to_rpc"):
         rpc = rpc.to_rpc()
-    profile = {
-        "driver": "GTiff",
-        "height": arr.shape[1],
-        "width": arr.shape[2],
-        "count": arr.shape[0],
-        "dtype": dtype.name,
-        **GTIFF_OPTIONS,
-    }
-    if crs is not None:
-        profile["crs"] = rasterio.crs.CRS.from_user_input(crs)
-    if transform is not None:
-        profile["transform"] = transform
-    if nodata is not None:
-        profile["nodata"] = nodata
     try:
+        profile = {
+            "driver": "GTiff",
+            "height": arr.shape[1],
+            "width": arr.shape[2],
+            "count": arr.shape[0],
+            "dtype": dtype.name,
+            **GTIFF_OPTIONS,
+        }
+        if crs is not None:
+            profile["crs"] = rasterio.crs.CRS.from_user_input(crs)
+        if transform is not None:
+            profile["transform"] = transform
+        if nodata is not None:
+            profile["nodata"] = nodata
         with atomic_path(path) as tmp:
             with rasterio.Env(GDAL_TIFF_INTERNAL_MASK=True), warnings.catch_warnings():
                 # an image in sensor geometry (RPC, no transform) is expected here

@@ -1,0 +1,99 @@
+"""Layer 1, raster I/O: GeoTIFF written tiled / deflate / atomically, read back with RPC."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rasterio
+from affine import Affine
+
+from conftest import shared_file
+from saropt.errors import InputError
+from saropt.io.raster import TILE_SIZE, read_raster, write_raster
+from saropt.sensors.bias import BiasCorrectedModel, ImageBias
+from saropt.sensors.rpc import RPCModel
+
+
+def test_round_trip_georeferenced(tmp_path):
+    rng = np.random.default_rng(13)
+    a = rng.normal(size=(300, 520)).astype(np.float32)
+    t = Affine(1.0, 0.0, 690000.0, 0.0, -1.0, 5340000.0)
+    p = write_raster(tmp_path / "dsm.tif", a, crs=32632, transform=t, nodata=-9999.0,
+                     tags={"AREA": "munich", "STEP_M": 1.0})  # fmt: skip
+    b, meta = read_raster(p)
+    assert np.array_equal(a, b) and b.dtype == np.float32
+    assert meta["crs"].to_epsg() == 32632 and meta["transform"] == t
+    assert meta["nodata"] == -9999.0 and meta["rpc"] is None
+    assert meta["tags"]["AREA"] == "munich" and meta["tags"]["STEP_M"] == "1.0"
+    assert meta["shape"] == (300, 520) and meta["count"] == 1
+    with rasterio.open(p) as src:
+        prof = src.profile
+    assert prof["tiled"] and prof["blockxsize"] == TILE_SIZE and prof["compress"] == "deflate"
+    # a GDAL 6-tuple transform is accepted too
+    write_raster(tmp_path / "g.tif", a, transform=t.to_gdal())
+    assert read_raster(tmp_path / "g.tif")[1]["transform"] == t
+
+
+def test_multiband_dtype_and_bool(tmp_path):
+    a = np.arange(2 * 5 * 7, dtype=np.int32).reshape(2, 5, 7)
+    write_raster(tmp_path / "m.tif", a, dtype="uint16")
+    b, meta = read_raster(tmp_path / "m.tif", band=None)
+    assert b.shape == (2, 5, 7) and b.dtype == np.uint16 and np.array_equal(a, b)
+    assert np.array_equal(read_raster(tmp_path / "m.tif", band=2)[0], a[1])
+    write_raster(tmp_path / "v.tif", np.eye(4, dtype=bool))
+    v, _ = read_raster(tmp_path / "v.tif")
+    assert v.dtype == np.uint8 and np.array_equal(v, np.eye(4))
+
+
+def test_rpc_written_in_gdal_metadata(tmp_path):
+    m = RPCModel.from_file(shared_file("rpc", "rpc_WV2.xml"))
+    write_raster(tmp_path / "opt.tif", np.zeros((64, 80), np.uint16), rpc=m)
+    _, meta = read_raster(tmp_path / "opt.tif")
+    r = meta["rpc"]
+    assert isinstance(r, RPCModel) and r.shape == (64, 80)  # the raster's own size
+    for k in ("line_num", "line_den", "samp_num", "samp_den"):
+        assert np.allclose(getattr(r, k), getattr(m, k), rtol=1e-14, atol=0)
+    with rasterio.open(tmp_path / "opt.tif") as src:
+        assert src.rpcs is not None and src.rpcs.line_off == m.line_off
+    # a bias-corrected model is exported first
+    bm = BiasCorrectedModel(m, ImageBias.shift(5.0, -4.0))
+    write_raster(tmp_path / "adj.tif", np.zeros((4, 4), np.uint8), rpc=bm)
+    assert read_raster(tmp_path / "adj.tif")[1]["rpc"].line_off == m.line_off + 5.0
+
+
+def test_reads_nitf_rpc():
+    a, meta = read_raster(shared_file("rpc", "wv3_20.NTF"))
+    assert a.shape == (500, 500) and meta["rpc"].lat_off == pytest.approx(-34.5043)
+
+
+def test_atomic_failure_leaves_nothing(tmp_path):
+    dest = tmp_path / "x.tif"
+    write_raster(dest, np.ones((3, 3), np.uint8))
+    with pytest.raises(InputError) as exc:
+        write_raster(dest, np.ones((3, 3), np.uint8), crs="EPSG:not-a-code")
+    assert str(dest) in str(exc.value)
+
+    class Broken:  # fails half-way, after the pixels went to the temporary file
+        def to_gdal_metadata(self):
+            raise RuntimeError("boom")
+
+    with pytest.raises(InputError, match="boom"):
+        write_raster(dest, np.zeros((3, 3), np.uint8), rpc=Broken())
+    assert np.array_equal(read_raster(dest)[0], np.ones((3, 3)))  # old file intact
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.tif"]  # no temporaries
+
+
+def test_errors_name_the_file(tmp_path):
+    with pytest.raises(InputError, match="not found") as exc:
+        read_raster(tmp_path / "missing.tif")
+    assert "missing.tif" in str(exc.value)
+    (tmp_path / "junk.tif").write_text("not a tiff")
+    with pytest.raises(InputError) as exc:
+        read_raster(tmp_path / "junk.tif")
+    assert "junk.tif" in str(exc.value)
+    write_raster(tmp_path / "one.tif", np.zeros((2, 2), np.uint8))
+    with pytest.raises(InputError, match="band 3") as exc:
+        read_raster(tmp_path / "one.tif", band=3)
+    assert exc.value.field == "band"
+    with pytest.raises(InputError, match="2-D or 3-D"):
+        write_raster(tmp_path / "bad.tif", np.zeros(5))
