@@ -133,3 +133,18 @@ def test_grid_dsm_matches_per_cell_reference(statistic):
     assert np.all(np.isfinite(dsm[row, col]))
     if statistic == "max":
         assert np.all(pts[:, 2] <= dsm[row, col])
+
+
+def test_compare_dsms_by_hand():
+    from saropt.reconstruct import compare_dsms
+
+    ref = np.array([[1.0, 2.0, np.nan], [4.0, 5.0, 6.0]])
+    ours = np.array([[1.5, 1.0, 3.0], [np.nan, 5.0, 8.0]])
+    out = compare_dsms(ours, ref)  # differences 0.5, -1, 0, 2 -> median 0.25
+    assert out["cells_valid_both"] == 4 and out["cells_valid_reference"] == 5
+    assert out["median_abs_diff_m"] == 0.75 and out["median_diff_m"] == 0.25
+    # |d - 0.25| = 0.25, 1.25, 0.25, 1.75 -> median 0.75
+    assert out["nmad_m"] == pytest.approx(1.4826 * 0.75)
+    assert out["share_valid_both"] == 0.8
+    with pytest.raises(InputError, match="shapes"):
+        compare_dsms(ours[:1], ref)

@@ -278,3 +278,41 @@ def grid_dsm_loop(xyz: np.ndarray, resolution_m: float, origin, shape) -> np.nda
             if m.any():
                 out[r, c] = np.median(pts[m, 2])
     return out
+
+
+#: NMAD scale: 1.4826 * median absolute deviation estimates a Gaussian STD [-]
+NMAD_SCALE = 1.4826
+
+
+def compare_dsms(dsm: np.ndarray, reference: np.ndarray) -> dict:
+    """Compare two DSMs on the same grid (e.g. ours against s2p's, issue 7 validation).
+
+    Parameters
+    ----------
+    dsm, reference : (rows, cols) heights [m] on one grid; NaN = no data.
+
+    Returns
+    -------
+    dict: ``median_abs_diff_m``, ``nmad_m`` (1.4826 * median |d - median d|), ``median_diff_m``
+    (signed, dsm - reference), ``cells_valid`` / ``cells_valid_reference`` /
+    ``cells_valid_both``, ``share_valid_both`` (of the reference's valid cells).
+    """
+    a = np.asarray(dsm, dtype=np.float64)
+    b = np.asarray(reference, dtype=np.float64)
+    if a.shape != b.shape:
+        raise InputError(f"DSM shapes differ: {a.shape} vs reference {b.shape}; grid them alike",
+                         field="dsm")
+    both = np.isfinite(a) & np.isfinite(b)
+    if not both.any():
+        raise InputError("no cell is valid in both DSMs", field="dsm")
+    d = a[both] - b[both]
+    med = float(np.median(d))
+    return {
+        "median_abs_diff_m": float(np.median(np.abs(d))),
+        "nmad_m": float(NMAD_SCALE * np.median(np.abs(d - med))),
+        "median_diff_m": med,
+        "cells_valid": int(np.isfinite(a).sum()),
+        "cells_valid_reference": int(np.isfinite(b).sum()),
+        "cells_valid_both": int(both.sum()),
+        "share_valid_both": float(both.sum() / max(int(np.isfinite(b).sum()), 1)),
+    }
