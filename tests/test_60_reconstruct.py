@@ -148,3 +148,25 @@ def test_compare_dsms_by_hand():
     assert out["share_valid_both"] == 0.8
     with pytest.raises(InputError, match="shapes"):
         compare_dsms(ours[:1], ref)
+
+
+def test_pixels_the_sar_model_refuses_are_dropped():
+    from saropt.errors import OutsideValidityError
+
+    class Picky(TiltedCamera):
+        """Refuses heights above 530 m, as an RPC refuses heights beyond its box."""
+
+        def localize(self, row, col, h):
+            bad = np.flatnonzero(np.asarray(h) > 530.0)
+            if bad.size:
+                raise OutsideValidityError("height beyond the box", bad)
+            return super().localize(row, col, h)
+
+    sar = Picky(LON0, LAT0, tan_e=-2.36)
+    height = np.full((20, 30), 520.0)
+    height[3, 4] = 900.0
+    height[7, 8] = 531.0
+    cloud = points_from_height_map(sar, height)
+    assert len(cloud.xyz) == 20 * 30 - 2
+    pairs = set(zip(cloud.extra["sar_row"].tolist(), cloud.extra["sar_col"].tolist()))
+    assert (3, 4) not in pairs and (7, 8) not in pairs and (3, 5) in pairs

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from saropt.errors import InputError
+from saropt.errors import ConvergenceError, InputError, OutsideValidityError
 from saropt.geodesy import geodetic_to_ecef, lonlat_to_utm, utm_epsg
 from saropt.sensors.base import SensorModel
 
@@ -124,12 +124,10 @@ def points_from_height_map(
         raise InputError("no valid pixel in the height map: nothing to reconstruct",
                          field="valid")
     hh = h[rows, cols]
-    lon, lat = sar.localize(rows.astype(np.float64), cols.astype(np.float64), hh)
-    lon, lat = np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64)
-    good = np.isfinite(lon) & np.isfinite(lat)
-    if not np.all(good):
-        log.warning("%d of %d pixels could not be localized; dropped", (~good).sum(), good.size)
-        rows, cols, hh, lon, lat = rows[good], cols[good], hh[good], lon[good], lat[good]
+    keep, lon, lat = _localize_dropping_failures(sar, rows, cols, hh)
+    rows, cols, hh = rows[keep], cols[keep], hh[keep]
+    if rows.size == 0:
+        raise InputError("no valid pixel could be localized with the SAR model", field="height")
     if epsg is None:
         epsg = utm_epsg(float(np.median(lon)), float(np.median(lat)))
     e, n = lonlat_to_utm(lon, lat, epsg)
@@ -145,6 +143,42 @@ def points_from_height_map(
     xyz = np.column_stack([np.asarray(e), np.asarray(n), hh])
     log.info("%d points from %d valid pixels (EPSG:%d)", len(xyz), int(ok.sum()), epsg)
     return PointCloud(xyz, int(epsg), extra, np.column_stack([lon, lat]))
+
+
+def _localize_dropping_failures(model: SensorModel, rows, cols, h, attempts: int = 3):
+    """``model.localize`` of many pixels; the points it refuses are dropped, not fatal.
+
+    An :class:`OutsideValidityError` (a height beyond the RPC's box) or a
+    :class:`ConvergenceError` names the offending indices; they are removed and the rest is
+    localized again. Returns (kept mask, lon, lat) with lon, lat of the kept points.
+    """
+    keep = np.ones(rows.size, dtype=bool)
+    for _ in range(attempts):
+        idx = np.flatnonzero(keep)
+        try:
+            lon, lat = model.localize(rows[idx].astype(np.float64), cols[idx].astype(np.float64),
+                                      h[idx])
+        except (OutsideValidityError, ConvergenceError) as exc:
+            bad = np.asarray(exc.indices, dtype=np.int64)
+            if bad.size == 0:
+                raise
+            log.warning("%d of %d pixels not localized (%s); dropped", bad.size, idx.size,
+                        type(exc).__name__)
+            keep[idx[bad]] = False
+            continue
+        lon, lat = np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64)
+        fine = np.isfinite(lon) & np.isfinite(lat)
+        keep[idx[~fine]] = False
+        return keep, lon[fine], lat[fine]
+    raise InputError(f"SAR localization kept failing after {attempts} attempts", field="height")
+
+
+def _project_unchecked(model: SensorModel, lon, lat, h):
+    """``model.project`` without the validity-box check where the model has that switch."""
+    try:
+        return model.project(lon, lat, h, check_validity=False)
+    except TypeError:
+        return model.project(lon, lat, h)
 
 
 def two_ray_check(
@@ -174,7 +208,7 @@ def two_ray_check(
     col = cloud.extra["sar_col"][idx].astype(np.float64)
     lon, lat = cloud.lonlat[idx, 0], cloud.lonlat[idx, 1]
     h = cloud.xyz[idx, 2]
-    orow, ocol = optical.project(lon, lat, h)
+    orow, ocol = _project_unchecked(optical, lon, lat, h)
     tlon, tlat, th, res = triangulate([sar, optical], [row, np.asarray(orow)],
                                       [col, np.asarray(ocol)], h0=float(np.median(h)))
     a = np.stack(geodetic_to_ecef(lon, lat, h))
