@@ -175,7 +175,7 @@ class BiasCorrectedModel(SensorModel):
             return rpc.copy(LINE_OFF=rpc.line_off + b.n[0], SAMP_OFF=rpc.samp_off + b.m[0])
         new_lo, new_so = (float(x) for x in b.apply(rpc.line_off, rpc.samp_off))
         L, P, H = _export_grid(rpc)
-        from saropt.sensors.rpc import _monomials, _poly
+        from saropt.sensors.rpc_kernels import _monomials, _poly
 
         mons = _monomials(L, P, H)
         rn, cn = rpc._project_normalised(L, P, H)
