@@ -1,0 +1,172 @@
+"""WorldView-2-like panchromatic rendering of the city through the pushbroom model.
+
+For every image pixel the viewing ray (through :class:`~saropt.scene.geometry.
+LocalPolynomial` fits of the rigorous pushbroom localization at the top and bottom of the
+scene's height range) is marched through the DSM to its first hit (z-buffer-exact
+occlusion, relief displacement of walls and roofs). At the hit: material reflectance with
+texture (roof tiles, gravel, grass, trees, cars on the streets that the SAR does not see,
+facades with window rows), Lambertian sun shading with the surface normal, cast shadows
+(a second march towards the sun, for the acquisition date and time), sky light. Then the
+camera: Gaussian blur (MTF), shot and read noise, 11-bit quantisation.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import cv2
+import numpy as np
+from numba import njit, prange
+
+from saropt.scene import city as C
+from saropt.scene.geometry import poly_eval
+from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
+from saropt.scene.terrain import multiscale_noise
+
+log = logging.getLogger(__name__)
+
+#: pan reflectance of each material code (mean, spread between objects)
+REFLECTANCE = {C.ASPHALT: (0.09, 0.02), C.PAVEMENT: (0.22, 0.04), C.ROOF_TILE: (0.17, 0.05),
+               C.ROOF_FLAT: (0.26, 0.09), C.ROOF_METAL: (0.32, 0.03), C.GRASS: (0.12, 0.02),
+               C.TREE: (0.07, 0.015), C.WATER: (0.04, 0.005)}
+#: relative texture strength of each material [-]
+TEXTURE = {C.ASPHALT: 0.12, C.PAVEMENT: 0.10, C.ROOF_TILE: 0.12, C.ROOF_FLAT: 0.15,
+           C.ROOF_METAL: 0.05, C.GRASS: 0.25, C.TREE: 0.35, C.WATER: 0.05}
+#: facade reflectance range and window reflectance [-]
+FACADE_RANGE = (0.15, 0.45)
+WINDOW_REFLECTANCE = 0.06
+#: storey height of facades [m] and window pitch along facades [m]
+FLOOR_HEIGHT_M = 3.2
+WINDOW_PITCH_M = 2.8
+#: diffuse sky irradiance relative to the direct sun [-]
+SKY_FRACTION = 0.22
+#: cars per square metre of asphalt [1/m^2]
+CAR_DENSITY = 1.0 / 250.0
+#: a normal with vertical component below this is a facade [-]
+WALL_NZ = 0.35
+#: tolerance of the sun-shadow test above the surface [m]
+SHADOW_EPS_M = 0.25
+
+
+def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-cell pan reflectance (float32, DSM shape) and per-building facade reflectance."""
+    rng = np.random.default_rng([seed, 11])
+    mat = city.material
+    nb = len(city.buildings) + 1
+    per_building = rng.uniform(-1, 1, nb).astype(np.float32)
+    refl = np.zeros(mat.shape, np.float32)
+    p = city.grid.posting_m
+    fine = multiscale_noise(rng, mat.shape, [1.5, 4.0 / p, 20.0 / p], [0.6, 0.8, 0.5])
+    for code, (mean, spread) in REFLECTANCE.items():
+        sel = mat == code
+        if not sel.any():
+            continue
+        base = mean + spread * np.where(city.building[sel] > 0, per_building[city.building[sel]],
+                                        0.0)
+        refl[sel] = base * (1.0 + TEXTURE[code] * fine[sel])
+    # cars: small blobs of random brightness on the asphalt
+    asphalt = np.flatnonzero(mat.ravel() == C.ASPHALT)
+    ncar = int(asphalt.size * p * p * CAR_DENSITY)
+    if ncar:
+        cells = rng.choice(asphalt, ncar, replace=False)
+        ci, cj = np.unravel_index(cells, mat.shape)
+        r = max(int(round(1.0 / p)), 1)
+        val = rng.choice([0.03, 0.06, 0.25, 0.45, 0.6], ncar).astype(np.float32)
+        for di in range(-r, r + 1):
+            for dj in range(-2 * r, 2 * r + 1):
+                ii = np.clip(ci + di, 0, mat.shape[0] - 1)
+                jj = np.clip(cj + dj, 0, mat.shape[1] - 1)
+                refl[ii, jj] = val
+    facade = rng.uniform(*FACADE_RANGE, nb).astype(np.float32)
+    return np.clip(refl, 0.005, 0.95), facade
+
+
+@njit(cache=True, parallel=True)
+def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top, z_bot,
+            rows, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u, posting,
+            sky, out, hit):
+    z_max = dsm.max() + 1.0
+    nrows, ncols = dsm.shape
+    for r in prange(rows):
+        for c in range(cols):
+            rr = r + row0
+            cc = c + col0
+            it = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_top)
+            jt = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_top)
+            ib = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_bot)
+            jb = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_bot)
+            i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
+            hit[r, c, 0] = i
+            hit[r, c, 1] = j
+            hit[r, c, 2] = z
+            if not ok:
+                out[r, c] = 0.1
+                continue
+            gx = (bilinear(dsm, i, j + 0.5) - bilinear(dsm, i, j - 0.5)) / posting
+            gy = (bilinear(dsm, i - 0.5, j) - bilinear(dsm, i + 0.5, j)) / posting
+            nn = np.sqrt(gx * gx + gy * gy + 1.0)
+            ne, nno, nu = -gx / nn, -gy / nn, 1.0 / nn
+            ii = min(max(int(i + 0.5), 0), nrows - 1)
+            jj = min(max(int(j + 0.5), 0), ncols - 1)
+            if nu < WALL_NZ:
+                # facade: the building of the highest neighbouring cell, window rows
+                best = -1e9
+                bid = 0
+                for a in range(-1, 2):
+                    for b in range(-1, 2):
+                        ia = min(max(ii + a, 0), nrows - 1)
+                        jb2 = min(max(jj + b, 0), ncols - 1)
+                        if dsm[ia, jb2] > best:
+                            best = dsm[ia, jb2]
+                            bid = building[ia, jb2]
+                rho = facade[bid]
+                hh = z - bilinear(ground, i, j)
+                fl = (hh % FLOOR_HEIGHT_M) / FLOOR_HEIGHT_M
+                along = ((i * ne - j * nno) * posting) % WINDOW_PITCH_M
+                if fl > 0.35 and fl < 0.8 and along < 0.55 * WINDOW_PITCH_M and hh > 1.0:
+                    rho = WINDOW_REFLECTANCE + 0.04 * hash_uniform(bid, int(hh / FLOOR_HEIGHT_M),
+                                                                    int(along))
+            else:
+                rho = refl[ii, jj]
+            cos_s = ne * sun_e + nno * sun_n + nu * sun_u
+            direct = 0.0
+            if cos_s > 0.0:
+                if not occluded(dsm, zmax_map, i, j, z + 0.05, sun_di, sun_dj, sun_rise, z_max,
+                                SHADOW_EPS_M):
+                    direct = cos_s
+            out[r, c] = rho * (direct + sky * (0.6 + 0.4 * nu))
+
+
+def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *,
+                   blur_sigma_px: float, gain_dn: float, read_noise_dn: float, seed: int,
+                   bits: int = 11, block=None):
+    """Render the pan image (uint16 DN, ``shape``) and the hit map (rows, cols, 3).
+
+    Parameters
+    ----------
+    city : :class:`~saropt.scene.city.City`.
+    reflect, facade : from :func:`reflectance_map`.
+    inv_poly : LocalPolynomial (row, col, h) -> DSM (i, j) of the pushbroom model.
+    shape : (rows, cols) of the image.
+    sun_enu : unit vector towards the sun (east, north, up); sun_march its
+        :func:`~saropt.scene.raycast.march_direction`.
+    blur_sigma_px, gain_dn, read_noise_dn : camera: MTF blur, DN for unit radiance, read
+        noise [DN]; shot noise has variance = DN / 4 (a gain of 4 electrons per DN).
+    block : optional (row0, col0, rows, cols) to render a window only (tests).
+    """
+    z_top = float(city.dsm.max()) + 1.0
+    z_bot = float(city.dsm.min()) - 1.0
+    r0, c0, rows, cols = (0, 0, *shape) if block is None else block
+    out = np.zeros((rows, cols), np.float32)
+    hit = np.zeros((rows, cols, 3), np.float64)
+    _render(city.dsm, local_max_map(city.dsm), city.ground, reflect, city.building, facade, inv_poly.coeffs,
+            inv_poly.offset, inv_poly.scale, z_top, z_bot, rows, cols, r0, c0, *sun_march,
+            *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit)
+    rng = np.random.default_rng([seed, 12])
+    img = out * np.float32(gain_dn)
+    if blur_sigma_px > 0:
+        img = cv2.GaussianBlur(img, (0, 0), blur_sigma_px)
+    noise = rng.standard_normal(img.shape).astype(np.float32)
+    img = img + noise * np.sqrt(read_noise_dn ** 2 + np.maximum(img, 0) / 4.0)
+    dn = np.clip(np.round(img), 1, 2 ** bits - 1).astype(np.uint16)
+    return dn, hit

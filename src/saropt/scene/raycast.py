@@ -1,0 +1,167 @@
+"""Numba kernels shared by the renderers: bilinear DSM sampling, line-of-sight occlusion,
+first intersection of a ray with the DSM, and a deterministic hash for per-scatterer
+randomness that does not depend on thread scheduling.
+
+Grid coordinates are fractional (i, j) of DSM cell centres (i southwards, j eastwards);
+heights in metres. A direction towards a sensor or the sun is given per half-cell step as
+(di, dj) in cells and ``rise`` in metres.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: horizontal step of the line-of-sight marches [cells]
+MARCH_STEP_CELLS = 0.5
+
+
+@njit(cache=True, inline="always")
+def bilinear(a, i, j):
+    """Bilinear sample of 2-D array a at fractional (i, j), clamped at the border."""
+    rows, cols = a.shape
+    if i < 0.0:
+        i = 0.0
+    if j < 0.0:
+        j = 0.0
+    if i > rows - 1.0:
+        i = rows - 1.0
+    if j > cols - 1.0:
+        j = cols - 1.0
+    i0 = int(i)
+    j0 = int(j)
+    if i0 > rows - 2:
+        i0 = rows - 2
+    if j0 > cols - 2:
+        j0 = cols - 2
+    fi = i - i0
+    fj = j - j0
+    return ((1 - fi) * ((1 - fj) * a[i0, j0] + fj * a[i0, j0 + 1])
+            + fi * ((1 - fj) * a[i0 + 1, j0] + fj * a[i0 + 1, j0 + 1]))
+
+
+#: radius of the local-maximum map that lets marches skip empty space [cells]
+SKIP_RADIUS_CELLS = 8
+
+
+def local_max_map(dsm: np.ndarray) -> np.ndarray:
+    """Max of the DSM within SKIP_RADIUS_CELLS + 1 cells of each cell (float32)."""
+    import cv2
+
+    k = 2 * (SKIP_RADIUS_CELLS + 1) + 1
+    return cv2.dilate(np.ascontiguousarray(dsm, np.float32), np.ones((k, k), np.uint8))
+
+
+@njit(cache=True, inline="always")
+def _near(a, i, j):
+    rows, cols = a.shape
+    ii = min(max(int(i + 0.5), 0), rows - 1)
+    jj = min(max(int(j + 0.5), 0), cols - 1)
+    return a[ii, jj]
+
+
+@njit(cache=True)
+def occluded(dsm, zmax_map, i, j, z, di, dj, rise, z_max, eps):
+    """True if the line from (i, j, z) towards a distant source hits the DSM.
+
+    Marches in steps (di, dj) [cells] rising ``rise`` [m] per step until the ray is above
+    ``z_max`` or leaves the grid; a DSM sample more than ``eps`` [m] above the ray occludes.
+    Where the ray is above ``zmax_map`` (:func:`local_max_map`) it jumps
+    SKIP_RADIUS_CELLS at once: nothing that close can be higher.
+    """
+    rows, cols = dsm.shape
+    hor = np.sqrt(di * di + dj * dj)
+    jump = int(SKIP_RADIUS_CELLS / hor) if hor > 0 else 1
+    while True:
+        if z > _near(zmax_map, i, j) + eps and rise >= 0.0:
+            i += jump * di
+            j += jump * dj
+            z += jump * rise
+        else:
+            i += di
+            j += dj
+            z += rise
+        if z > z_max:
+            return False
+        if i < 0.0 or j < 0.0 or i > rows - 1.0 or j > cols - 1.0:
+            return False
+        if bilinear(dsm, i, j) > z + eps:
+            return True
+
+
+@njit(cache=True)
+def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
+    """First intersection of the straight ray (top -> bottom) with the DSM surface.
+
+    Returns (i, j, z, ok); ok is False when the ray leaves the grid or never hits.
+    """
+    rows, cols = dsm.shape
+    n = int(max(abs(i_bot - i_top), abs(j_bot - j_top)) / MARCH_STEP_CELLS) + 2
+    dz_step = (z_top - z_bot) / n
+    max_jump = int(2 * SKIP_RADIUS_CELLS / MARCH_STEP_CELLS)
+    prev_d = z_top - bilinear(dsm, i_top, j_top)
+    prev_f = 0.0
+    k = 0
+    while k < n:
+        i = i_top + prev_f * (i_bot - i_top)
+        j = j_top + prev_f * (j_bot - j_top)
+        z = z_top + prev_f * (z_bot - z_top)
+        room = z - _near(zmax_map, i, j)
+        step = 1
+        if room > 0.0:
+            step = min(max(int(room / dz_step), 1), max_jump // 2)
+        k = min(k + step, n)
+        f = k / n
+        i = i_top + f * (i_bot - i_top)
+        j = j_top + f * (j_bot - j_top)
+        z = z_top + f * (z_bot - z_top)
+        if i < 0.0 or j < 0.0 or i > rows - 1.0 or j > cols - 1.0:
+            return i, j, z, False
+        d = z - bilinear(dsm, i, j)
+        if d <= 0.0:
+            # bisection / secant refinement between the last two samples
+            fa, da, fb, db = prev_f, prev_d, f, d
+            for _ in range(12):
+                fm = 0.5 * (fa + fb) if step > 1 else fa + (fb - fa) * da / (da - db)
+                im = i_top + fm * (i_bot - i_top)
+                jm = j_top + fm * (j_bot - j_top)
+                zm = z_top + fm * (z_bot - z_top)
+                dm = zm - bilinear(dsm, im, jm)
+                if dm > 0.0:
+                    fa, da = fm, dm
+                else:
+                    fb, db = fm, dm
+                if fb - fa < 1e-7:
+                    break
+            fm = fa + (fb - fa) * da / (da - db) if da != db else fb
+            return (i_top + fm * (i_bot - i_top), j_top + fm * (j_bot - j_top),
+                    z_top + fm * (z_bot - z_top), True)
+        prev_d = d
+        prev_f = f
+    return i_bot, j_bot, z_bot, False
+
+
+@njit(cache=True, inline="always")
+def hash_uniform(a, b, c):
+    """Deterministic uniform [0, 1) number from three integers (splitmix64-style)."""
+    x = np.uint64(a) * np.uint64(0x9E3779B97F4A7C15)
+    x ^= np.uint64(b) * np.uint64(0xBF58476D1CE4E5B9)
+    x ^= np.uint64(c) * np.uint64(0x94D049BB133111EB)
+    x ^= x >> np.uint64(31)
+    x *= np.uint64(0xBF58476D1CE4E5B9)
+    x ^= x >> np.uint64(27)
+    x *= np.uint64(0x94D049BB133111EB)
+    x ^= x >> np.uint64(31)
+    return (x >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+def march_direction(enu_to_source, posting_m: float):
+    """(di, dj, rise) per half-cell step towards a source with unit ENU vector (e, n, u)."""
+    e, n, u = (float(x) for x in enu_to_source)
+    hor = float(np.hypot(e, n))
+    if hor < 1e-9:
+        return 0.0, 0.0, 1e9
+    di = -n / hor * MARCH_STEP_CELLS
+    dj = e / hor * MARCH_STEP_CELLS
+    rise = u / hor * MARCH_STEP_CELLS * posting_m
+    return di, dj, rise

@@ -1,0 +1,254 @@
+"""TerraSAR-X-like single-look SAR rendering of the city in slant-range / azimuth geometry.
+
+Every DSM cell is projected through a :class:`~saropt.scene.geometry.LocalPolynomial` fit of
+the rigorous range-Doppler model, (i, j, h) -> (row, col), and its backscattered power
+(material sigma0 times local-incidence law times true surface area, times an SAR-only
+texture) is added bilinearly into the image, so scatterers at equal range and azimuth add
+up (layover, foreshortening). Occlusion along the line of sight to the sensor (a march
+towards it) removes what lies in radar shadow. Walls that face the sensor are sampled
+vertically (they lay over towards near range), with bright facade point scatterers at
+window rows; each visible wall-ground corner facing the sensor adds a double-bounce return
+at the range of its foot, strongest where the wall runs parallel to the flight track;
+trees are volume scatterers spread over their crown depth. Then: complex circular Gaussian
+speckle (single look), coherent point scatterers, thermal noise, a sinc-like impulse
+response, and the amplitude image. On homogeneous areas the amplitude's coefficient of
+variation is that of a Rayleigh law, sqrt(4 / pi - 1) = 0.523.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from numba import get_num_threads, njit, prange
+
+from saropt.scene import city as C
+from saropt.scene.geometry import poly_eval
+from saropt.scene.raycast import MARCH_STEP_CELLS, bilinear, hash_uniform, local_max_map, occluded
+from saropt.scene.terrain import multiscale_noise
+
+log = logging.getLogger(__name__)
+
+#: sigma0 law per material: sigma0 = K * cos(local incidence) ** P  (linear, not dB)
+SIGMA0_K = np.array([0.012, 0.05, 0.25, 0.08, 0.02, 0.08, 0.18, 0.002], np.float64)
+SIGMA0_P = np.array([3.0, 2.0, 1.5, 2.0, 6.0, 1.2, 0.5, 4.0], np.float64)
+#: facade sigma0 law (K, P)
+WALL_K, WALL_P = 0.12, 1.0
+#: vertical sampling of walls [m]; a step below WALL_MIN_M is not a wall
+WALL_DZ_M = 0.3
+WALL_MIN_M = 1.0
+#: storey height [m] and probability of a facade point scatterer per window row and cell
+FLOOR_HEIGHT_M = 3.2
+FACADE_POINT_PROB = 0.06
+#: facade point scatterer power relative to a square metre of sigma0 = 1 [m^2]
+FACADE_POINT_RCS = 6.0
+#: double bounce: power per metre of wall height and cell edge [m^2 / m^2], angular width
+DOUBLE_BOUNCE_K = 2.5
+DOUBLE_BOUNCE_WIDTH = 0.02
+#: probability per metal-roof cell of a roof-structure point scatterer, its RCS [m^2]
+METAL_POINT_PROB = 0.01
+METAL_POINT_RCS = 4.0
+#: samples across the crown depth of trees [-]
+TREE_LAYERS = 4
+#: occlusion tolerance of the radar line of sight [m]
+SHADOW_EPS_M = 0.3
+#: std of the SAR-only log texture [-]
+SAR_TEXTURE_STD = 0.35
+#: impulse response: resolution / pixel spacing, taps either side [-]
+PSF_OVERSAMPLING = 1.2
+PSF_HALF_TAPS = 4
+#: noise-equivalent sigma0 (-19 dB) [-]
+NESZ = 10 ** (-19 / 10)
+
+
+@njit(cache=True, inline="always")
+def _splat(acc, r, c, v):
+    rows, cols = acc.shape
+    if r < 0.0 or c < 0.0 or r > rows - 1.0 or c > cols - 1.0:
+        return
+    r0 = int(r)
+    c0 = int(c)
+    if r0 > rows - 2:
+        r0 = rows - 2
+    if c0 > cols - 2:
+        c0 = cols - 2
+    fr = r - r0
+    fc = c - c0
+    acc[r0, c0] += (1 - fr) * (1 - fc) * v
+    acc[r0, c0 + 1] += (1 - fr) * fc * v
+    acc[r0 + 1, c0] += fr * (1 - fc) * v
+    acc[r0 + 1, c0 + 1] += fr * fc * v
+
+
+@njit(cache=True, parallel=True)
+def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, fc, foff, fsc,
+            look, sig_k, sig_p, posting, n_chunks, dist, pre, pim, visible):
+    rows, cols = dsm.shape
+    z_max = dsm.max() + 1.0
+    chunk = (rows + n_chunks - 1) // n_chunks
+    ni, nj = look.shape[0], look.shape[1]
+    for k in prange(n_chunks):
+        acc = dist[k]
+        are = pre[k]
+        aim = pim[k]
+        for i in range(k * chunk, min((k + 1) * chunk, rows)):
+            for j in range(cols):
+                # line of sight to the sensor (bilinear on the coarse look grid)
+                gi = i / (rows - 1.0) * (ni - 1.0)
+                gj = j / (cols - 1.0) * (nj - 1.0)
+                le = bilinear(look[:, :, 0], gi, gj)
+                ln = bilinear(look[:, :, 1], gi, gj)
+                lu = bilinear(look[:, :, 2], gi, gj)
+                hor = np.sqrt(le * le + ln * ln)
+                di = -ln / hor * MARCH_STEP_CELLS
+                dj = le / hor * MARCH_STEP_CELLS
+                rise = lu / hor * MARCH_STEP_CELLS * posting
+                z = dsm[i, j]
+                vis = not occluded(dsm, zmax_map, i, j, z + 0.05, di, dj, rise, z_max,
+                                   SHADOW_EPS_M)
+                visible[i, j] = vis
+                mat = material[i, j]
+                if vis:
+                    ip = min(i + 1, rows - 1)
+                    im = max(i - 1, 0)
+                    jp = min(j + 1, cols - 1)
+                    jm = max(j - 1, 0)
+                    gx = (dsm[i, jp] - dsm[i, jm]) / ((jp - jm) * posting)
+                    gy = (dsm[im, j] - dsm[ip, j]) / ((ip - im) * posting)
+                    nn = np.sqrt(gx * gx + gy * gy + 1.0)
+                    cos_l = (-gx * le - gy * ln + lu) / nn
+                    if cos_l > 0.0:
+                        s = sig_k[mat] * cos_l ** sig_p[mat] * texture[i, j] * posting * posting * nn
+                        if mat == C.TREE:
+                            depth = 0.5 * (z - ground[i, j])
+                            for t in range(TREE_LAYERS):
+                                zt = z - depth * t / TREE_LAYERS
+                                r = poly_eval(fc[0], foff, fsc, i, j, zt)
+                                c = poly_eval(fc[1], foff, fsc, i, j, zt)
+                                _splat(acc, r, c, s / TREE_LAYERS)
+                        else:
+                            r = poly_eval(fc[0], foff, fsc, i, j, z)
+                            c = poly_eval(fc[1], foff, fsc, i, j, z)
+                            _splat(acc, r, c, s)
+                            if mat == C.ROOF_METAL and hash_uniform(i, j, 7) < METAL_POINT_PROB:
+                                a = np.sqrt(METAL_POINT_RCS)
+                                ph = 2 * np.pi * hash_uniform(i, j, 8)
+                                _splat(are, r, c, a * np.cos(ph))
+                                _splat(aim, r, c, a * np.sin(ph))
+                # walls facing the sensor, towards each lower 4-neighbour
+                for q in range(4):
+                    oi = (0, 0, 1, -1)[q]
+                    oj = (1, -1, 0, 0)[q]
+                    ii = i + oi
+                    jj = j + oj
+                    if ii < 0 or jj < 0 or ii >= rows or jj >= cols:
+                        continue
+                    z_low = dsm[ii, jj]
+                    if z - z_low < WALL_MIN_M:
+                        continue
+                    we = float(oj)
+                    wn = float(-oi)
+                    cos_w = we * le + wn * ln
+                    if cos_w <= 0.0:
+                        continue
+                    ie = i + 0.5 * oi
+                    je = j + 0.5 * oj
+                    bid = building[i, j]
+                    base = ground[ii, jj]
+                    nk = int((z - z_low) / WALL_DZ_M) + 1
+                    dz = (z - z_low) / nk
+                    sw = WALL_K * cos_w ** WALL_P * wall_tex[bid] * posting * dz
+                    for t in range(nk):
+                        zk = z_low + (t + 0.5) * dz
+                        if occluded(dsm, zmax_map, ie, je, zk, di, dj, rise, z_max,
+                                    SHADOW_EPS_M):
+                            continue
+                        r = poly_eval(fc[0], foff, fsc, ie, je, zk)
+                        c = poly_eval(fc[1], foff, fsc, ie, je, zk)
+                        _splat(acc, r, c, sw)
+                        if ((zk - base) % FLOOR_HEIGHT_M) < dz and zk - base > 2.0:
+                            if hash_uniform(i * 4 + q, j, t) < FACADE_POINT_PROB:
+                                a = np.sqrt(FACADE_POINT_RCS * (0.2 + 2 * hash_uniform(i, j, t + 99)))
+                                ph = 2 * np.pi * hash_uniform(j, i * 4 + q, t)
+                                _splat(are, r, c, a * np.cos(ph))
+                                _splat(aim, r, c, a * np.sin(ph))
+                    # double bounce at the wall foot (ground in front must be visible)
+                    zf = z_low + 0.05
+                    if not occluded(dsm, zmax_map, ie, je, zf, di, dj, rise, z_max,
+                                    SHADOW_EPS_M):
+                        align = cos_w / hor
+                        gain = np.exp(-(1.0 - align) / DOUBLE_BOUNCE_WIDTH)
+                        p_db = DOUBLE_BOUNCE_K * (z - z_low) * posting * gain
+                        if p_db > 1e-6:
+                            r = poly_eval(fc[0], foff, fsc, ie, je, z_low)
+                            c = poly_eval(fc[1], foff, fsc, ie, je, z_low)
+                            a = np.sqrt(p_db)
+                            ph = 2 * np.pi * hash_uniform(i * 4 + q, j, 12345)
+                            _splat(are, r, c, a * np.cos(ph))
+                            _splat(aim, r, c, a * np.sin(ph))
+
+
+def _psf_kernel() -> np.ndarray:
+    x = np.arange(-PSF_HALF_TAPS, PSF_HALF_TAPS + 1, dtype=np.float64)
+    k = np.sinc(x / PSF_OVERSAMPLING) * np.hamming(2 * PSF_HALF_TAPS + 3)[1:-1]
+    return k / np.sqrt(np.sum(k * k))
+
+
+def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: float = 100.0):
+    """Single-look amplitude image (float32, ``shape``) and the radar visibility map.
+
+    Parameters
+    ----------
+    city : :class:`~saropt.scene.city.City`.
+    fwd_poly : LocalPolynomial DSM (i, j, h) -> SAR (row, col).
+    look_grid : (n, m, 3) unit ENU vectors ground -> sensor on a regular grid spanning the
+        DSM (corners included).
+    shape : (rows, cols) of the SAR image.
+    seed : speckle / texture seed.
+    calibration : amplitude of a unit sigma0 over one square metre [DN].
+
+    Returns
+    -------
+    amplitude : (rows, cols) float32; visible : DSM-shaped bool, cells not in radar shadow.
+    """
+    rng = np.random.default_rng([seed, 21])
+    p = city.grid.posting_m
+    texture = np.exp(SAR_TEXTURE_STD * multiscale_noise(rng, city.dsm.shape,
+                                                        [2.0 / p, 8.0 / p, 30.0 / p],
+                                                        [0.5, 0.7, 0.5])).astype(np.float32)
+    wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
+    n_chunks = max(get_num_threads(), 1)
+    dist = np.zeros((n_chunks, *shape), np.float32)
+    pre = np.zeros((n_chunks, *shape), np.float32)
+    pim = np.zeros((n_chunks, *shape), np.float32)
+    visible = np.zeros(city.dsm.shape, np.bool_)
+    _render(city.dsm, local_max_map(city.dsm), city.ground, city.material, city.building,
+            texture, wall_tex, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
+            np.ascontiguousarray(look_grid, np.float64), SIGMA0_K, SIGMA0_P, p, n_chunks,
+            dist, pre, pim, visible)
+    intensity = dist.sum(0)
+    points = pre.sum(0) + 1j * pim.sum(0)
+    del dist, pre, pim
+    return form_image(intensity, points, rng, calibration=calibration), visible
+
+
+def form_image(intensity, points, rng, *, calibration: float = 100.0, nesz_area: float = 0.3):
+    """Speckle, points, thermal noise and impulse response: intensity -> amplitude.
+
+    intensity : mean diffuse power per pixel [m^2]; points : complex point amplitudes;
+    nesz_area : ground area of one pixel used for the noise floor [m^2].
+    """
+    shape = intensity.shape
+    g = (rng.standard_normal(shape, np.float32) + 1j * rng.standard_normal(shape, np.float32))
+    field = (np.sqrt(np.maximum(intensity, 0)) + 0j) * g * np.float32(np.sqrt(0.5))
+    field += points
+    noise = (rng.standard_normal(shape, np.float32) + 1j * rng.standard_normal(shape, np.float32))
+    field += noise * np.float32(np.sqrt(0.5 * NESZ * nesz_area))
+    import cv2
+
+    k = _psf_kernel().astype(np.float32)
+    re = cv2.sepFilter2D(np.ascontiguousarray(field.real, np.float32), -1, k, k,
+                         borderType=cv2.BORDER_REFLECT)
+    im = cv2.sepFilter2D(np.ascontiguousarray(field.imag, np.float32), -1, k, k,
+                         borderType=cv2.BORDER_REFLECT)
+    return (np.hypot(re, im) * np.float32(calibration)).astype(np.float32)

@@ -1,0 +1,59 @@
+"""Gently undulating bare-earth terrain and multi-scale noise fields (seeded, vectorised).
+
+Terrain = mean height + a slight regional tilt + smooth noise of a given standard deviation,
+built by upsampling coarse random grids (cubic) at a few wavelengths: cheap for 10^7 cells.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+#: wavelengths of the terrain undulations [m] and their relative weights
+TERRAIN_WAVELENGTHS_M = (1200.0, 500.0, 200.0)
+TERRAIN_WEIGHTS = (1.0, 0.5, 0.2)
+
+
+def smooth_noise(rng: np.random.Generator, shape, wavelength_px: float) -> np.ndarray:
+    """Zero-mean, unit-std smooth random field with features of ~wavelength_px pixels."""
+    rows, cols = shape
+    ny = max(int(np.ceil(rows / wavelength_px)) + 3, 4)
+    nx = max(int(np.ceil(cols / wavelength_px)) + 3, 4)
+    coarse = rng.standard_normal((ny, nx)).astype(np.float32)
+    scale = wavelength_px
+    big = cv2.resize(coarse, (int(np.ceil(nx * scale)), int(np.ceil(ny * scale))),
+                     interpolation=cv2.INTER_CUBIC)
+    oy = int(scale)
+    ox = int(scale)
+    out = big[oy:oy + rows, ox:ox + cols]
+    if out.shape != (rows, cols):  # very small grids
+        out = cv2.resize(big, (cols, rows), interpolation=cv2.INTER_LINEAR)
+    out = out - out.mean()
+    sd = out.std()
+    return out / sd if sd > 0 else out
+
+
+def multiscale_noise(rng: np.random.Generator, shape, wavelengths_px, weights) -> np.ndarray:
+    """Weighted sum of :func:`smooth_noise` fields, normalised to unit std."""
+    acc = np.zeros(shape, np.float32)
+    for wl, w in zip(wavelengths_px, weights):
+        acc += np.float32(w) * smooth_noise(rng, shape, max(float(wl), 1.5))
+    sd = acc.std()
+    return acc / sd if sd > 0 else acc
+
+
+def make_terrain(rng: np.random.Generator, shape, posting_m: float, mean_height_m: float,
+                 std_m: float, tilt_m_per_km: float) -> np.ndarray:
+    """Bare-earth heights [m] (float32, shape) around ``mean_height_m``.
+
+    ``std_m``: standard deviation of the undulations; ``tilt_m_per_km``: regional slope in a
+    random direction (Munich's gravel plain falls ~3 m/km to the north).
+    """
+    rows, cols = shape
+    wl = [w / posting_m for w in TERRAIN_WAVELENGTHS_M]
+    und = multiscale_noise(rng, shape, wl, TERRAIN_WEIGHTS) * np.float32(std_m)
+    az = rng.uniform(0, 2 * np.pi)
+    yy = (np.arange(rows, dtype=np.float32) - rows / 2) * posting_m / 1000.0
+    xx = (np.arange(cols, dtype=np.float32) - cols / 2) * posting_m / 1000.0
+    tilt = tilt_m_per_km * (np.sin(az) * xx[None, :] - np.cos(az) * yy[:, None])
+    return (np.float32(mean_height_m) + und + tilt.astype(np.float32)).astype(np.float32)
