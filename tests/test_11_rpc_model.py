@@ -177,9 +177,13 @@ def test_whole_validity_box_converges_or_reports(name):
 
 def test_skysat_corners():
     """SkySat's RPC has 1-degree lat/lon scales and a 19 km height scale; localization
-    at the image corners (notably (0, 0)) at every height of its range must converge."""
+    at the image corners at every height of its range must converge. rpcm's iterative
+    localization does not converge at (0, 0) at 70 m (its test_localization_break)."""
     m = _model(SKYSAT)
     assert m.lat_scale == 1.0 and m.lon_scale == 1.0
+    for h in (70.0, 90.0):
+        lon, lat = m.localize(0.0, 0.0, h)
+        assert np.hypot(*(np.array(m.project(lon, lat, h)) - 0.0)) < IMAGE_ROUND_TRIP_PX
     rows, cols = m.shape
     r = np.array([0.0, 0.0, rows - 1.0, rows - 1.0, 0.0, -0.5])
     c = np.array([0.0, cols - 1.0, 0.0, cols - 1.0, 0.5, -0.5])
