@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyproj
+from numba import njit, prange
 from scipy.spatial import cKDTree
 
 from saropt.errors import InputError
@@ -98,6 +99,106 @@ def _planes(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return centroid, normal
 
 
+@njit(cache=True, parallel=True)
+def _planes_kernel(nbr: np.ndarray, centroid: np.ndarray, normal: np.ndarray) -> None:
+    """Numba version of :func:`_planes`: closed-form symmetric 3x3 eigen-decomposition.
+
+    Eigenvalues by Smith's trigonometric formula (Smith 1961, CACM 4(4) p. 168); the
+    eigenvector of the smallest one as the longest cross product of two rows of
+    (C - lambda_min I). When the two smallest eigenvalues coincide (collinear neighbours) the
+    plane normal is any vector orthogonal to the line: the one closest to vertical is taken.
+    """
+    n, k, _ = nbr.shape
+    for i in prange(n):
+        cx = cy = cz = 0.0
+        for j in range(k):
+            cx += nbr[i, j, 0]
+            cy += nbr[i, j, 1]
+            cz += nbr[i, j, 2]
+        cx /= k
+        cy /= k
+        cz /= k
+        a00 = a11 = a22 = a01 = a02 = a12 = 0.0
+        for j in range(k):
+            dx = nbr[i, j, 0] - cx
+            dy = nbr[i, j, 1] - cy
+            dz = nbr[i, j, 2] - cz
+            a00 += dx * dx
+            a11 += dy * dy
+            a22 += dz * dz
+            a01 += dx * dy
+            a02 += dx * dz
+            a12 += dy * dz
+        centroid[i, 0], centroid[i, 1], centroid[i, 2] = cx, cy, cz
+        q = (a00 + a11 + a22) / 3.0
+        p1 = a01 * a01 + a02 * a02 + a12 * a12
+        p2 = (a00 - q) ** 2 + (a11 - q) ** 2 + (a22 - q) ** 2 + 2.0 * p1
+        nx, ny, nz = 0.0, 0.0, 1.0
+        if p2 > 0.0:
+            pp = np.sqrt(p2 / 6.0)
+            b00, b11, b22 = (a00 - q) / pp, (a11 - q) / pp, (a22 - q) / pp
+            b01, b02, b12 = a01 / pp, a02 / pp, a12 / pp
+            det = (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+                   + b02 * (b01 * b12 - b11 * b02))
+            r = min(max(det / 2.0, -1.0), 1.0)
+            phi = np.arccos(r) / 3.0
+            l1 = q + 2.0 * pp * np.cos(phi)
+            l3 = q + 2.0 * pp * np.cos(phi + 2.0 * np.pi / 3.0)
+            l2 = 3.0 * q - l1 - l3
+            if l2 - l3 > 1e-12 * l1:
+                # rows of C - l3 I; the null vector is their cross product
+                r0x, r0y, r0z = a00 - l3, a01, a02
+                r1x, r1y, r1z = a01, a11 - l3, a12
+                r2x, r2y, r2z = a02, a12, a22 - l3
+                ax, ay, az = r0y * r1z - r0z * r1y, r0z * r1x - r0x * r1z, r0x * r1y - r0y * r1x
+                bx, by, bz = r0y * r2z - r0z * r2y, r0z * r2x - r0x * r2z, r0x * r2y - r0y * r2x
+                ex, ey, ez = r1y * r2z - r1z * r2y, r1z * r2x - r1x * r2z, r1x * r2y - r1y * r2x
+                na, nb, ne = ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz, ex * ex + ey * ey + ez * ez
+                if na >= nb and na >= ne:
+                    nx, ny, nz, nn = ax, ay, az, na
+                elif nb >= ne:
+                    nx, ny, nz, nn = bx, by, bz, nb
+                else:
+                    nx, ny, nz, nn = ex, ey, ez, ne
+                nn = np.sqrt(nn)
+                nx, ny, nz = nx / nn, ny / nn, nz / nn
+            else:
+                # collinear: line direction u from C - l1 I, normal = vertical minus its u part
+                r0x, r0y, r0z = a00 - l1, a01, a02
+                r1x, r1y, r1z = a01, a11 - l1, a12
+                r2x, r2y, r2z = a02, a12, a22 - l1
+                ax, ay, az = r0y * r1z - r0z * r1y, r0z * r1x - r0x * r1z, r0x * r1y - r0y * r1x
+                bx, by, bz = r0y * r2z - r0z * r2y, r0z * r2x - r0x * r2z, r0x * r2y - r0y * r2x
+                ex, ey, ez = r1y * r2z - r1z * r2y, r1z * r2x - r1x * r2z, r1x * r2y - r1y * r2x
+                na, nb, ne = ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz, ex * ex + ey * ey + ez * ez
+                if na >= nb and na >= ne:
+                    ux, uy, uz, nu = ax, ay, az, na
+                elif nb >= ne:
+                    ux, uy, uz, nu = bx, by, bz, nb
+                else:
+                    ux, uy, uz, nu = ex, ey, ez, ne
+                nu = np.sqrt(nu)
+                ux, uy, uz = ux / nu, uy / nu, uz / nu
+                if abs(uz) < 0.999999:
+                    nx, ny, nz = -uz * ux, -uz * uy, 1.0 - uz * uz
+                else:  # a vertical line: any horizontal normal
+                    nx, ny, nz = 1.0, 0.0, 0.0
+                nn = np.sqrt(nx * nx + ny * ny + nz * nz)
+                nx, ny, nz = nx / nn, ny / nn, nz / nn
+        if nz < 0.0:
+            nx, ny, nz = -nx, -ny, -nz
+        normal[i, 0], normal[i, 1], normal[i, 2] = nx, ny, nz
+
+
+def _planes_fast(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids and upward normals of neighbour sets (n, k, 3), by :func:`_planes_kernel`."""
+    nbr = np.ascontiguousarray(nbr, dtype=np.float64)
+    centroid = np.empty((nbr.shape[0], 3))
+    normal = np.empty((nbr.shape[0], 3))
+    _planes_kernel(nbr, centroid, normal)
+    return centroid, normal
+
+
 def knn_plane_distances(
     points: np.ndarray,
     reference: np.ndarray | None = None,
@@ -106,6 +207,7 @@ def knn_plane_distances(
     tree=None,
     cloudcompare: bool = False,
     workers: int = 1,
+    use_numba: bool = True,
 ) -> PlaneDistances:
     """Distance of each point to the LS plane of its k nearest reference points (paper 3.5).
 
@@ -118,6 +220,8 @@ def knn_plane_distances(
     cloudcompare : reproduce CloudCompare's C2C local-model distance (see module docstring);
         then ``distance`` is unsigned and ``components`` is |d| * n.
     workers : threads for the kd-tree queries (-1: all).
+    use_numba : planes by the compiled kernel (default) or the numpy reference
+        :func:`_planes` (LAPACK eigh).
 
     Returns
     -------
@@ -143,7 +247,7 @@ def knn_plane_distances(
         else:
             dk, idx = kd.query(p, k=k, workers=workers)
             nn[s:s + len(p)] = dk[:, 0]
-        centroid, normal = _planes(ref[idx])
+        centroid, normal = (_planes_fast if use_numba else _planes)(ref[idx])
         d = np.einsum("ni,ni->n", p - centroid, normal)
         if cloudcompare:
             d = np.minimum(np.abs(d), nn[s:s + len(p)])
