@@ -97,3 +97,27 @@ def test_errors_name_the_file(tmp_path):
     assert exc.value.field == "band"
     with pytest.raises(InputError, match="2-D or 3-D"):
         write_raster(tmp_path / "bad.tif", np.zeros(5))
+
+
+def test_gdal_orthorectifies_with_a_written_rpc(tmp_path):
+    """What `gdalwarp -rpc` does, through rasterio: a bright patch written in sensor
+    geometry with an (affine-bias exported) RPC lands where the RPC says on the ground."""
+    from rasterio.warp import Resampling, calculate_default_transform, reproject
+
+    m = BiasCorrectedModel(RPCModel.from_file(shared_file("rpc", "md_dg.RPB")),
+                           ImageBias.affine(2.0, 1e-4, 0.0, 1.0, 0.0, 1e-4)).to_rpc()  # fmt: skip
+    img = np.zeros(m.shape, np.uint8)
+    img[800:820, 840:860] = 255  # centre (809.5, 849.5)
+    write_raster(tmp_path / "opt.tif", img, rpc=m)
+    h = m.height_off
+    with rasterio.open(tmp_path / "opt.tif") as src:
+        t, w, hgt = calculate_default_transform(src.crs, "EPSG:4326", src.width, src.height,
+                                                rpcs=src.rpcs, RPC_HEIGHT=h)  # fmt: skip
+        dst = np.zeros((hgt, w), np.uint8)
+        reproject(rasterio.band(src, 1), dst, rpcs=src.rpcs, dst_transform=t, dst_crs="EPSG:4326",
+                  resampling=Resampling.nearest, RPC_HEIGHT=h)  # fmt: skip
+    ys, xs = np.nonzero(dst)
+    lon, lat = t * (xs.mean() + 0.5, ys.mean() + 0.5)
+    r, c = m.project(lon, lat, h)
+    # the centroid of a resampled 20 x 20 patch: within half a pixel
+    assert abs(r - 809.5) < 0.5 and abs(c - 849.5) < 0.5
