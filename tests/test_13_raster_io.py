@@ -117,7 +117,7 @@ def test_gdal_orthorectifies_with_a_written_rpc(tmp_path):
         reproject(rasterio.band(src, 1), dst, rpcs=src.rpcs, dst_transform=t, dst_crs="EPSG:4326",
                   resampling=Resampling.nearest, RPC_HEIGHT=h)  # fmt: skip
     ys, xs = np.nonzero(dst)
-    lon, lat = t * (xs.mean() + 0.5, ys.mean() + 0.5)
+    lon, lat = t @ (xs.mean() + 0.5, ys.mean() + 0.5)
     r, c = m.project(lon, lat, h)
     # the centroid of a resampled 20 x 20 patch: within half a pixel
     assert abs(r - 809.5) < 0.5 and abs(c - 849.5) < 0.5
