@@ -321,3 +321,54 @@ def check_point_residuals(sar_model, opt_model, sar_row, sar_col, opt_row, opt_c
     de, dn = np.sum(d * e, -1), np.sum(d * nn, -1)
     pr, pc = opt_model.project(lon_s, lat_s, h, **_kwargs(opt_model.project, True))
     return CheckResiduals(de, dn, np.hypot(de, dn), orow - pr, ocol - pc)
+
+
+# ------------------------------------------------------------------------ tables
+def residual_stats(row_px, col_px) -> dict:
+    """Mean, STD, MAD (median absolute deviation from the median), min, max per axis [px]."""
+    out = {}
+    for axis, v in (("row", np.asarray(row_px, float)), ("col", np.asarray(col_px, float))):
+        out[axis] = {
+            "mean": float(np.mean(v)), "std": float(np.std(v, ddof=1)) if v.size > 1 else 0.0,
+            "mad": float(np.median(np.abs(v - np.median(v)))), "min": float(np.min(v)),
+            "max": float(np.max(v)),
+        }
+    return out
+
+
+def table3_rows(result: AdjustmentResult, *, sar_label: str = "SAR",
+                opt_label: str = "optical") -> list[dict]:
+    """Table 3 rows: per sensor the bias coefficients with STD, and the tie-point residual
+    statistics (used tie points, after the adjustment) in rows and columns [px]."""
+    rows = [{"sensor": sar_label, "item": "bias (fixed)", "row_px": 0.0, "col_px": 0.0}]
+    pairs = [("n0", "m0", "shift")]
+    if result.model == "affine":
+        pairs += [("n1", "m1", "coefficient of col"), ("n2", "m2", "coefficient of row")]
+    for rn, cn, label in pairs:
+        (vr, sr), (vc, sc) = result.param(rn), result.param(cn)
+        rows.append({"sensor": opt_label, "item": f"bias {label} ({rn} / {cn})",
+                     "row_px": vr, "col_px": vc})
+        rows.append({"sensor": opt_label, "item": f"STD {label} ({rn} / {cn})",
+                     "row_px": sr, "col_px": sc})
+    u = result.used
+    st = residual_stats(result.residual_row_px[u], result.residual_col_px[u])
+    for k in ("mean", "std", "mad", "min", "max"):
+        rows.append({"sensor": opt_label, "item": f"tie-point residual {k.upper()}",
+                     "row_px": st["row"][k], "col_px": st["col"][k]})
+    rows.append({"sensor": opt_label, "item": "tie points used",
+                 "row_px": result.n_used, "col_px": result.n_used})
+    rows.append({"sensor": opt_label, "item": "sigma0 (Eq. 40)",
+                 "row_px": result.sigma0_px, "col_px": result.sigma0_px})
+    return rows
+
+
+def table4_rows(before: CheckResiduals, after: CheckResiduals) -> list[dict]:
+    """Table 4 rows: Eq. 44 check-point residuals before and after the adjustment [m]."""
+    out = []
+    for label, r in (("before", before), ("after", after)):
+        s = r.stats()
+        out.append({"adjustment": label, "count": s["count"], "mean_m": s["mean_m"],
+                    "max_m": s["max_m"], "rmse_m": s["rmse_m"],
+                    "rmse_east_m": s["rmse_east_m"], "rmse_north_m": s["rmse_north_m"],
+                    "rmse_row_px": s["rmse_row_px"], "rmse_col_px": s["rmse_col_px"]})
+    return out

@@ -136,6 +136,40 @@ def ray_surface_heights(sar_model, rows, cols, surface, h_range, *, step_m=RAY_S
     return heights, roots
 
 
+def point_heights(sar_model, opt_model, sar_row, sar_col, opt_row, opt_col, *,
+                  mean_height_m: float, surface=None, h_range=None, given=None):
+    """Height of each SAR-optical point pair [m above the ellipsoid].
+
+    Order of precedence: ``given`` (e.g. a ``height_m`` column; NaN = not given); else,
+    with a ``surface``, the ray-surface root (:func:`ray_surface_heights`) nearest to the
+    height triangulated from the two image points (so the right one of several layover
+    roots is taken); else, and where the ray meets no surface, ``mean_height_m``.
+
+    Returns
+    -------
+    heights : (n,) [m]; source : (n,) str array, 'given', 'surface' or 'mean'.
+    """
+    from saropt.triangulate import triangulate
+
+    n = np.size(sar_row)
+    h = np.full(n, float(mean_height_m))
+    src = np.full(n, "mean", dtype=object)
+    if surface is not None and n:
+        _, _, h_tri, _ = triangulate([sar_model, opt_model], [sar_row, opt_row],
+                                     [sar_col, opt_col], h0=mean_height_m)
+        hs, _ = ray_surface_heights(sar_model, sar_row, sar_col, surface, h_range,
+                                    hint=np.asarray(h_tri))
+        ok = np.isfinite(hs)
+        h[ok], src[ok] = hs[ok], "surface"
+    if given is not None:
+        g = np.asarray(given, dtype=float)
+        ok = np.isfinite(g)
+        h[ok], src[ok] = g[ok], "given"
+    log.info("point heights: %s", {k: int(np.sum(src == k)) for k in ("given", "surface",
+                                                                      "mean")})
+    return h, src.astype(str)
+
+
 # ------------------------------------------------------------------------- descriptors
 def sar_corners(image, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,
                 quality: float = 0.01):

@@ -1,6 +1,175 @@
-"""Rule adjust_optical_rpc: not implemented yet (placeholder so the workflow graph is complete).
+"""Rule adjust_optical_rpc (paper 2.3, 3.4; Tables 3-4, Fig 15): optical RPC block adjustment.
 
-Running this rule fails loudly instead of writing fake outputs.
+The SAR RPC is fixed. Tie points (manual, from the CSV) get heights (``height_source``:
+the area's mean, or where their SAR ray meets the SRTM / LiDAR surface; a ``height_m``
+column wins), and the optical bias (shift or affine) is estimated by iterative least
+squares with outlier removal. Check points with LiDAR heights give Table 4 (Eq. 44) before
+and after. Optionally, automatic tie points are found and adjusted the same way (robustly)
+and reported beside the manual result; the written RPC is the manual adjustment's.
+Nothing is written when the adjustment fails (too few tie points, no convergence).
 """
 
-raise NotImplementedError("workflow/scripts/adjust_optical_rpc.py is not implemented yet")
+import csv
+import io
+import json
+import logging
+
+import numpy as np
+
+from saropt.adjustment import (adjust_optical_rpc, check_point_residuals, estimate_bias,
+                               predict_in_optical, table3_rows, table4_rows)
+from saropt.errors import ConvergenceError, InputError
+from saropt.io.atomic import write_json, write_text
+from saropt.io.dem import read_dem, sample_dem
+from saropt.io.las import read_points as read_las
+from saropt.io.points import read_points
+from saropt.io.raster import read_raster
+from saropt.io.rpc_writers import write_rpb, write_rpc_json
+from saropt.plots.adjustment import plot_tie_point_residuals
+from saropt.sensors.rpc import RPCModel
+from saropt.tiepoints import PointSurface, find_tie_points, point_heights
+
+log = logging.getLogger("adjust_optical_rpc")
+
+#: margin added to a surface's height range for the ray search [m]
+SURFACE_MARGIN_M = 5.0
+
+
+def rows_csv(rows) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def load_surfaces(lidar_path, srtm_path):
+    """{'lidar': (surface, h_range), 'srtm': (surface, h_range)} for the inputs present."""
+    out = {}
+    if lidar_path:
+        xyz, crs, _ = read_las(lidar_path)
+        s = PointSurface(xyz, crs)
+        out["lidar"] = (s, (s.z_range[0] - SURFACE_MARGIN_M, s.z_range[1] + SURFACE_MARGIN_M))
+    if srtm_path:
+        dem = read_dem(srtm_path)
+        z = dem.heights[np.isfinite(dem.heights)]
+        out["srtm"] = (lambda lon, lat: sample_dem(dem, lon, lat),
+                       (float(z.min()) - SURFACE_MARGIN_M, float(z.max()) + SURFACE_MARGIN_M))
+    return out
+
+
+def mean_height(area: dict, surfaces: dict) -> float:
+    """The area's mean height [m]: the area file's ``mean_height_m``, else the surface's."""
+    if area and area.get("mean_height_m") is not None:
+        return float(area["mean_height_m"])
+    for key in ("lidar", "srtm"):
+        if key in surfaces:
+            lo, hi = surfaces[key][1]
+            return 0.5 * (lo + hi)
+    raise InputError("no mean_height_m in the area file and no LiDAR / SRTM to derive it",
+                     field="mean_height_m")
+
+
+def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dict:
+    sar = RPCModel.from_file(inputs["sar_rpc"])
+    sar_img, sar_meta = read_raster(inputs["sar"])
+    opt_img, opt_meta = read_raster(inputs["optical"])
+    opt = opt_meta["rpc"]
+    if opt is None:
+        raise InputError("the optical image carries no RPC metadata", path=inputs["optical"],
+                         field="RPC")
+    shapes = dict(sar_shape=sar_meta["shape"], opt_shape=opt_meta["shape"])
+    tie = read_points(inputs["tie_points"], **shapes)
+    chk = read_points(inputs["check_points"], **shapes)
+    surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"))
+    h0 = mean_height(area or {}, surfaces)
+    src = cfg.get("height_source", "lidar")
+    surf, h_range = surfaces.get(src, (None, None)) if src != "mean" else (None, None)
+    h_tie, _ = point_heights(sar, opt, *tie.sar, *tie.opt, mean_height_m=h0, surface=surf,
+                             h_range=h_range, given=tie.extra.get("height_m"))
+    ls = dict(model=cfg.get("model", "shift"), threshold_px=float(cfg["outlier_threshold_px"]),
+              max_iter=int(cfg["max_iterations"]), tol_px=float(cfg["tolerance_px"]))
+    adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
+    lsurf, lrange = surfaces.get("lidar", (surf, h_range))
+    h_chk, _ = point_heights(sar, opt, *chk.sar, *chk.opt, mean_height_m=h0, surface=lsurf,
+                             h_range=lrange, given=chk.extra.get("height_m"))
+    before = check_point_residuals(sar, opt, *chk.sar, *chk.opt, h_chk)
+    after = check_point_residuals(sar, adjusted, *chk.sar, *chk.opt, h_chk)
+    summary = {
+        "model": res.model, "bias_row_px": res.shift_row_px, "bias_col_px": res.shift_col_px,
+        "bias_row_std_px": res.param("n0")[1], "bias_col_std_px": res.param("m0")[1],
+        "sigma0_px": res.sigma0_px, "tie_points_used": res.n_used,
+        "tie_points_total": len(tie), "height_source": src, "mean_height_m": h0,
+        "check_points": len(chk), "check_rmse_before_m": before.stats()["rmse_m"],
+        "check_rmse_after_m": after.stats()["rmse_m"],
+        "parameters": {n: {"value": float(v), "std": float(s)}
+                       for n, v, s in zip(res.names, res.params, res.std)},
+    }
+    auto_plot = None
+    if cfg.get("auto_tie_points", False):
+        auto, auto_plot = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src), h0, ls)
+        summary.update(auto)
+    if inputs.get("truth"):
+        truth = json.loads(open(inputs["truth"]).read()).get("optical_rpc_bias_px")
+        if truth:
+            summary["truth_bias_row_px"] = float(truth["row"])
+            summary["truth_bias_col_px"] = float(truth["col"])
+            summary["bias_error_row_px"] = res.shift_row_px - float(truth["row"])
+            summary["bias_error_col_px"] = res.shift_col_px - float(truth["col"])
+    # everything computed: now write
+    write_rpc_json(outputs["rpc_json"], adjusted)
+    write_rpb(outputs["rpb"], adjusted)
+    write_text(outputs["table3"], rows_csv(table3_rows(res)))
+    write_text(outputs["table4"], rows_csv(table4_rows(before, after)))
+    plot_tie_point_residuals(outputs["figure"], opt_meta["shape"], tie.opt_row, tie.opt_col,
+                             res.before_row_px, res.before_col_px, res.residual_row_px,
+                             res.residual_col_px, res.used, auto=auto_plot,
+                             title=f"{(area or {}).get('name', '')} {res.model} adjustment")
+    write_json(outputs["summary"], {"adjustment": summary})
+    log.info("adjustment summary: %s", summary)
+    return summary
+
+
+def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls):
+    """Automatic tie points and their robust adjustment: (summary entries, plot data)."""
+    surf, h_range = surface if surface else (None, (h0 - 30.0, h0 + 80.0))
+    tp = find_tie_points(sar_img, opt_img, sar, opt, n_candidates=int(cfg["auto_candidates"]),
+                         h_range=h_range, surface=surf,
+                         similarity=cfg.get("auto_similarity", "mi"),
+                         template_px=int(cfg.get("auto_template_px", 20)),
+                         search_px=int(cfg.get("auto_search_px", 12)))
+    out = {"auto_candidates": tp.n_candidates, "auto_tie_points_found": len(tp)}
+    try:
+        pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
+        r = estimate_bias(pr, pc, tp.opt_row, tp.opt_col, robust_start=True,
+                          **dict(ls, threshold_px=float(cfg.get("auto_threshold_px", 1.0))))
+    except (InputError, ConvergenceError) as exc:
+        log.warning("automatic tie points: no adjustment (%s)", exc)
+        out["auto_status"] = f"failed: {exc}"
+        return out, None
+    u = r.used
+    out.update({
+        "auto_status": "ok", "auto_tie_points_used": r.n_used,
+        "auto_bias_row_px": r.shift_row_px, "auto_bias_col_px": r.shift_col_px,
+        "auto_bias_row_std_px": r.param("n0")[1], "auto_bias_col_std_px": r.param("m0")[1],
+        "auto_residual_rms_px": float(np.sqrt(np.mean(r.residual_row_px[u] ** 2 +
+                                                      r.residual_col_px[u] ** 2))),
+    })
+    plot = {"before_row": r.before_row_px, "before_col": r.before_col_px,
+            "after_row": r.residual_row_px, "after_col": r.residual_col_px, "used": u}
+    return out, plot
+
+
+def main(snakemake):
+    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
+    inp, out = snakemake.input, snakemake.output
+    inputs = {k: getattr(inp, k, None) for k in ("sar_rpc", "sar", "optical", "tie_points",
+                                                 "check_points", "lidar", "srtm", "truth")}
+    outputs = {k: getattr(out, k) for k in ("rpc_json", "rpb", "table3", "table4", "summary",
+                                            "figure")}
+    run(inputs, outputs, dict(snakemake.params.cfg), dict(snakemake.params.area))
+
+
+if "snakemake" in globals():
+    main(snakemake)  # noqa: F821

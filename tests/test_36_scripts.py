@@ -1,0 +1,144 @@
+"""The adjust_optical_rpc and analyse_epipolar scripts on a small written scene: every output,
+the injected bias found (manual and automatic tie points), nothing written on failure."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+
+from saropt.errors import ConvergenceError, InputError
+from saropt.geodesy import lonlat_to_utm, utm_epsg
+from saropt.io.las import write_points as write_las
+from saropt.io.points import PointTable, write_points
+from saropt.io.raster import write_raster
+from saropt.io.rpc_writers import write_rpc_json
+from saropt.sensors.bias import BiasCorrectedModel, ImageBias
+from saropt.sensors.rpc import RPCModel
+
+from tests.conftest import REPO_ROOT
+from tests.test_36_tiepoints import H0, LAT0, LON0, TRUE_SHIFT, pair  # noqa: F401
+
+#: issue targets [px]: manual shift, automatic shift
+SHIFT_TARGET_PX = 0.1
+AUTO_TARGET_PX = 0.2
+#: measurement noise of the written tie / check points [px]; with 8 tie points the mean's
+#: STD is 0.018 px, so the 0.1 px target tests the plumbing, not the luck of the draw
+NOISE_PX = 0.05
+CFG = {"model": "shift", "height_source": "lidar", "outlier_threshold_px": 3.0,
+       "max_iterations": 20, "tolerance_px": 1e-6, "auto_tie_points": True,
+       "auto_candidates": 60, "auto_template_px": 15, "auto_search_px": 8}
+EPI_CFG = {"height_min_m": -50.0, "height_max_m": 150.0, "height_step_m": 10.0}
+
+
+def _script(name):
+    spec = importlib.util.spec_from_file_location(name, REPO_ROOT / "workflow" / "scripts" /
+                                                  f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _points(sar, truth, n, rng, prefix):
+    lon = LON0 + rng.uniform(-0.0011, 0.0011, n)
+    lat = LAT0 + rng.uniform(-0.0007, 0.0007, n)
+    sr, sc = sar.project(lon, lat, H0)
+    orow, ocol = truth.project(lon, lat, H0)
+    e = rng.normal(0, NOISE_PX, (2, n))
+    return PointTable(np.array([f"{prefix}{i}" for i in range(n)]), sr, sc, orow + e[0],
+                      ocol + e[1])
+
+
+@pytest.fixture(scope="module")
+def scene(pair, tmp_path_factory):  # noqa: F811
+    sar, opt, sar_img, opt_img = pair
+    d = tmp_path_factory.mktemp("scene")
+    rng = np.random.default_rng(7)
+    truth = BiasCorrectedModel(opt, ImageBias.shift(*TRUE_SHIFT))
+    write_rpc_json(d / "sar.rpc.json", sar)
+    write_raster(d / "sar.tif", sar_img)
+    write_raster(d / "optical.tif", opt_img, rpc=opt)
+    write_points(d / "tie.csv", _points(sar, truth, 8, rng, "t"))
+    write_points(d / "check.csv", _points(sar, truth, 20, rng, "c"))
+    epsg = utm_epsg(LON0, LAT0)
+    x0, y0 = lonlat_to_utm(LON0, LAT0, epsg)
+    g = np.arange(-200.0, 200.0, 0.7)
+    xx, yy = np.meshgrid(x0 + g, y0 + g)
+    write_las(d / "lidar.laz", np.column_stack([xx.ravel(), yy.ravel(),
+                                                np.full(xx.size, H0)]), epsg=epsg)
+    (d / "truth.json").write_text(json.dumps(
+        {"optical_rpc_bias_px": {"row": TRUE_SHIFT[0], "col": TRUE_SHIFT[1]}}))
+    inputs = {"sar_rpc": d / "sar.rpc.json", "sar": d / "sar.tif", "optical": d / "optical.tif",
+              "tie_points": d / "tie.csv", "check_points": d / "check.csv",
+              "lidar": d / "lidar.laz", "srtm": None, "truth": d / "truth.json"}
+    return d, inputs
+
+
+def _outputs(d):
+    return {"rpc_json": d / "adj.rpc.json", "rpb": d / "adj.RPB", "table3": d / "t3.csv",
+            "table4": d / "t4.csv", "summary": d / "adj_summary.json",
+            "figure": d / "fig15.png"}
+
+
+def test_adjust_script_finds_the_bias(scene):
+    d, inputs = scene
+    out = _outputs(d)
+    s = _script("adjust_optical_rpc").run(inputs, out, CFG, {"mean_height_m": H0})
+    assert all(p.exists() for p in out.values())
+    written = json.loads(out["summary"].read_text())["adjustment"]
+    assert written["tie_points_used"] == 8
+    assert abs(written["bias_row_px"] - TRUE_SHIFT[0]) < SHIFT_TARGET_PX
+    assert abs(written["bias_col_px"] - TRUE_SHIFT[1]) < SHIFT_TARGET_PX
+    assert written["bias_row_std_px"] > 0 and written["bias_col_std_px"] > 0
+    assert written["check_rmse_after_m"] <= 0.5 * written["check_rmse_before_m"]
+    assert abs(s["bias_error_col_px"]) < SHIFT_TARGET_PX
+    assert s["auto_status"] == "ok" and s["auto_tie_points_used"] >= 10
+    assert abs(s["auto_bias_row_px"] - TRUE_SHIFT[0]) < AUTO_TARGET_PX
+    assert abs(s["auto_bias_col_px"] - TRUE_SHIFT[1]) < AUTO_TARGET_PX
+    # the written RPC is the adjusted one, readable, and shifted by the estimate
+    adj = RPCModel.from_file(out["rpc_json"])
+    opt = RPCModel.from_file(inputs["optical"])
+    r0, c0 = opt.project(LON0, LAT0, H0)
+    r1, c1 = adj.project(LON0, LAT0, H0)
+    assert abs((r1 - r0) - written["bias_row_px"]) < 1e-9
+    assert RPCModel.from_file(out["rpb"]).project(LON0, LAT0, H0)[1] == pytest.approx(c1)
+    t3 = out["table3"].read_text().splitlines()
+    assert t3[0] == "sensor,item,row_px,col_px" and any("STD shift" in x for x in t3)
+    t4 = out["table4"].read_text().splitlines()
+    assert t4[0].startswith("adjustment,count,mean_m,max_m,rmse_m") and len(t4) == 3
+
+    # the epipolar analysis on the same scene and the adjusted RPC
+    fig_dir = d / "figures"
+    e_out = {"table": d / "epi.csv", "summary": d / "epi_summary.json", "figures": fig_dir}
+    e_in = {"sar_rpc": inputs["sar_rpc"], "optical": inputs["optical"],
+            "optical_adjusted_rpc": out["rpc_json"], "sar": inputs["sar"]}
+    es = _script("analyse_epipolar").run(e_in, e_out, EPI_CFG, {"mean_height_m": H0})
+    for key in ("linear_max_abs_px", "quadratic_max_abs_px", "conjugacy_max_px",
+                "slope_diff_max", "eq32_residual_max_px"):
+        assert np.isfinite(es[key])
+    # these analytic RPCs are linear in height: the curves are straight lines
+    assert es["linear_max_abs_px"] < 1e-4 and es["quadratic_max_abs_px"] < 1e-4
+    names = sorted(p.name for p in fig_dir.glob("*.png"))
+    assert [n[:5] for n in names] == ["fig09", "fig10", "fig11", "fig12", "fig13", "fig14",
+                                      "fig16"]
+
+
+def test_adjust_script_writes_nothing_on_failure(scene, tmp_path):
+    d, inputs = scene
+    out = _outputs(tmp_path)
+    one = tmp_path / "one.csv"
+    one.write_text("id,sar_row,sar_col,opt_row,opt_col\nt0,100,100,98,97\n")
+    with pytest.raises(InputError, match="1 tie point"):
+        _script("adjust_optical_rpc").run(dict(inputs, tie_points=one), out, CFG,
+                                          {"mean_height_m": H0})
+    with pytest.raises(ConvergenceError, match="did not converge"):
+        _script("adjust_optical_rpc").run(inputs, out, dict(CFG, max_iterations=1),
+                                          {"mean_height_m": H0})
+    assert not any(p.exists() for p in out.values())
+    bad = tmp_path / "bad.csv"
+    bad.write_text("id,sar_row,sar_col,opt_row,opt_col\nt0,100,100,98,9999\n")
+    with pytest.raises(InputError, match="outside the optical image"):
+        _script("adjust_optical_rpc").run(dict(inputs, tie_points=bad), out, CFG,
+                                          {"mean_height_m": H0})
