@@ -118,3 +118,51 @@ def test_metre_crs_of_metric_crs_is_equivalent():
     utm = pyproj.CRS.from_epsg(32632)
     t = pyproj.Transformer.from_crs(utm, metre_crs(utm), always_xy=True)
     np.testing.assert_allclose(t.transform(691000.0, 5334000.0), (691000.0, 5334000.0), atol=1e-6)
+
+
+#: LAS 1.4 R15 table 24: ExtraBytes data_type codes
+EXTRA_BYTES_TYPE = {np.dtype("u1"): 1, np.dtype("i1"): 2, np.dtype("u2"): 3, np.dtype("i2"): 4,
+                    np.dtype("u4"): 5, np.dtype("i4"): 6, np.dtype("u8"): 7, np.dtype("i8"): 8,
+                    np.dtype("f4"): 9, np.dtype("f8"): 10}
+
+
+@pytest.mark.parametrize("ext", ["las", "laz"])
+def test_header_and_vlrs_follow_las14_byte_layout(tmp_path, ext):
+    """Parse the written bytes by the specification, as PDAL's or CloudCompare's readers do."""
+    import struct
+
+    xyz = _cloud(100)
+    extra = {"sar_row": np.arange(100, dtype=np.int32), "quality": np.ones(100, np.float32),
+             "cost_id": np.full(100, 2, np.uint8)}
+    path = tmp_path / f"c.{ext}"
+    write_points(path, xyz, epsg=32632, extra=extra)
+    raw = path.read_bytes()
+    assert raw[:4] == b"LASF" and raw[24:26] == bytes([1, 4])
+    (encoding,) = struct.unpack("<H", raw[6:8])
+    assert encoding & 0x10  # bit 4: the CRS is WKT
+    (header_size,) = struct.unpack("<H", raw[94:96])
+    (n_vlr,) = struct.unpack("<I", raw[100:104])
+    fmt = raw[104] & 0x3F  # LAZ sets the two high bits
+    (rec_len,) = struct.unpack("<H", raw[105:107])
+    assert header_size == 375 and fmt == 6 and rec_len == 30 + 4 + 4 + 1
+    (n_points,) = struct.unpack("<Q", raw[247:255])
+    assert n_points == 100
+    pos, vlrs = header_size, {}
+    for _ in range(n_vlr):
+        user, rid, length = struct.unpack("<2x16sHH", raw[pos:pos + 22])
+        vlrs[(user.rstrip(b"\0").decode(), rid)] = raw[pos + 54:pos + 54 + length]
+        pos += 54 + length
+    wkt = vlrs[("LASF_Projection", 2112)].rstrip(b"\0").decode()
+    assert wkt.startswith("PROJCS[") and pyproj.CRS.from_wkt(wkt).to_epsg() == 32632
+    eb = vlrs[("LASF_Spec", 4)]
+    assert len(eb) == 192 * len(extra)
+    for i, (name, arr) in enumerate(extra.items()):
+        rec = eb[192 * i:192 * (i + 1)]
+        assert rec[2] == EXTRA_BYTES_TYPE[arr.dtype]
+        assert rec[4:36].rstrip(b"\0").decode() == name
+    if ext == "laz":  # the reference LASzip library decodes what lazrs encoded
+        if not laspy.LazBackend.Laszip.is_available():
+            pytest.skip("laszip (LASzip bindings) not installed")
+        a = laspy.read(path, laz_backend=laspy.LazBackend.Laszip)
+        b = laspy.read(path, laz_backend=laspy.LazBackend.Lazrs)
+        assert np.array_equal(a.points.array, b.points.array)
