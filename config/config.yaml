@@ -59,6 +59,15 @@ adjustment:
   auto_tie_points: true
   # Number of SAR corner candidates to try for automatic tie points [-].
   auto_candidates: 200
+  # Similarity of automatic tie points: mi (Mutual Information) or orientation
+  # (gradient-orientation descriptor with NCC; more matches, less accurate on the tests).
+  auto_similarity: mi
+  # Half size of the SAR template [px] and of the search around the RPC prediction [px]
+  # (the search must cover the optical RPC's bias; raise it for a worse RPC).
+  auto_template_px: 20
+  auto_search_px: 12
+  # Rejection threshold of automatic tie points in the robust adjustment [px].
+  auto_threshold_px: 1.0
 
 # --- epipolar: paper 2.2, 3.3, Figs 9-14 ---------------------------------------------------------
 epipolar:

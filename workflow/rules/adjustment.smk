@@ -3,6 +3,9 @@
 
 rule adjust_optical_rpc:
     input:
+        # truth_dsm / truth.json of synthetic areas: truth.json's injected bias is reported
+        # beside the estimate (the adjustment itself never reads it)
+        unpack(truth_inputs),
         sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
         sar="results/{area}/preprocess/sar.tif",
         optical="results/{area}/preprocess/optical.tif",
@@ -38,6 +41,7 @@ rule adjust_optical_rpc:
         "benchmarks/{area}/adjustment/adjust_optical_rpc.tsv"
     threads: 1
     resources:
-        mem_mb=2000,
+        # the LiDAR point cloud and its k-d tree (about 10 M points per synthetic area)
+        mem_mb=4000,
     script:
         "../scripts/adjust_optical_rpc.py"

@@ -6,6 +6,9 @@ rule analyse_epipolar:
         sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
         optical="results/{area}/preprocess/optical.tif",
         optical_adjusted_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
+        # the SAR image (Figs 9, 12) and its rigorous model (Eq. 32 fitted on it)
+        sar="results/{area}/preprocess/sar.tif",
+        sar_annotation="results/{area}/preprocess/sar.xml",
     output:
         table=report(
             "results/{area}/epipolar/epipolar_analysis.csv",
