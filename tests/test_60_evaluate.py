@@ -194,3 +194,25 @@ def test_numba_planes_match_lapack():
     _, n = _planes_fast(line)
     assert np.abs(n @ u).max() < 1e-9 and np.all(n[:, 2] >= 0)
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
+
+
+def test_autzen_feet_reference_reprojected_to_utm():
+    """A reference in a foot-based state plane CRS compared with a cloud in UTM 10N."""
+    from saropt.io.las import read_points
+
+    xyz, crs, _ = read_points(shared_file("lidar", "autzen_trim.laz"))  # metres, metre LCC
+    with pytest.raises(InputError, match="metres"):
+        reproject_points(xyz, read_points(shared_file("lidar", "autzen_trim.laz"),
+                                          to_metres=False)[1], 32610)
+    utm = reproject_points(xyz, crs, 32610)
+    # Eugene, Oregon: UTM 10N easting ~ 490 km, northing ~ 4.88e6 m
+    assert 480_000 < utm[:, 0].mean() < 500_000 and 4.87e6 < utm[:, 1].mean() < 4.89e6
+    # conformal projections at 1 km scale: distances within a cloud change by < 0.1 %
+    i, j = 0, len(xyz) - 1
+    ratio = np.linalg.norm(utm[i, :2] - utm[j, :2]) / np.linalg.norm(xyz[i, :2] - xyz[j, :2])
+    assert abs(ratio - 1.0) < 1e-3
+    rng = np.random.default_rng(3)
+    q = utm[rng.integers(0, len(utm), 5000)] + [0.0, 0.0, 0.5]
+    d_utm = knn_plane_distances(q, utm).distance
+    d_back = knn_plane_distances(reproject_points(q, 32610, crs), xyz).distance
+    np.testing.assert_allclose(d_utm, d_back, atol=2e-3)  # scale-factor change at 1e-4
