@@ -159,3 +159,19 @@ def test_needs_two_views():
     a, _ = _synthetic_pair()
     with pytest.raises(ValueError):
         triangulate([a], [1.0], [1.0])
+
+
+def test_parallel_rays_are_flagged(caplog):
+    """A view and a slightly scaled copy of it see along the same rays: logged as weak."""
+    a, b = _synthetic_pair()
+    c = BiasCorrectedModel(a, ImageBias.affine(1.0, 1e-4, 0.0, -2.0, 0.0, 1e-4))
+    ra, ca = a.project(11.5, 48.1, 300.0)
+    rc, cc = c.project(11.5, 48.1, 300.0)
+    with caplog.at_level("WARNING", logger="saropt.triangulate"):
+        triangulate([a, c], [ra, rc], [ca, cc])
+    assert "near-parallel rays" in caplog.text
+    caplog.clear()
+    rb, cb = b.project(11.5, 48.1, 300.0)
+    with caplog.at_level("WARNING", logger="saropt.triangulate"):
+        triangulate([a, b], [ra, rb], [ca, cb])
+    assert "near-parallel" not in caplog.text

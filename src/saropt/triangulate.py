@@ -26,6 +26,9 @@ JACOBIAN_STEP_M = 0.5
 STEP_TOL_M = 1e-5
 #: Gauss-Newton iterations at most
 MAX_ITER = 20
+#: rays so close to parallel that moving the point 1 m changes the reprojection by less
+#: than this [px] in some direction are logged as weak geometry
+WEAK_GEOMETRY_PX_PER_M = 1e-3
 #: metres per degree of latitude (spherical, only used to scale steps: exactness not needed)
 _M_PER_DEG = np.pi * WGS84_A / 180.0
 
@@ -41,17 +44,17 @@ def _projector(model: SensorModel):
     return model.project
 
 
-def _accepts_check(model) -> bool:
-    """Whether model.project takes ``check_validity`` (directly or through a ``base``)."""
+def _accepts_check(model, method: str = "project") -> bool:
+    """Whether model.<method> takes ``check_validity`` (directly or through a ``base``)."""
     try:
-        params = inspect.signature(model.project).parameters
+        params = inspect.signature(getattr(model, method)).parameters
     except (TypeError, ValueError):
         return False
     if "check_validity" in params:
         return True
     if any(p.kind is p.VAR_KEYWORD for p in params.values()):
         base = getattr(model, "base", None)
-        return base is not None and _accepts_check(base)
+        return base is not None and _accepts_check(base, method)
     return False
 
 
@@ -103,7 +106,8 @@ def triangulate(
     for v, m in enumerate(models):
         todo = np.isnan(lon) & seen[v]
         if np.any(todo):
-            lo, la = m.localize(orow[v, todo], ocol[v, todo], h[todo])
+            kw = {"check_validity": False} if _accepts_check(m, "localize") else {}
+            lo, la = m.localize(orow[v, todo], ocol[v, todo], h[todo], **kw)
             lon[todo], lat[todo] = lo, la
     ok = (seen.sum(axis=0) >= 2) & np.isfinite(lon)
     w = seen.astype(np.float64)
@@ -118,6 +122,7 @@ def triangulate(
         return r
 
     active = ok.copy()
+    first, n_weak = True, 0
     for _ in range(max_iter):
         idx = np.flatnonzero(active)
         if idx.size == 0:
@@ -133,6 +138,9 @@ def triangulate(
         J[:, 2] = (residuals(lo, la, hh + s, idx) - residuals(lo, la, hh - s, idx)) / (2 * s)
         JtJ = np.einsum("kin,kjn->nij", J, J)
         Jtr = np.einsum("kin,kn->ni", J, r0)
+        if first:  # all points are active: the weakest direction [px per m] of each
+            weakest = np.sqrt(np.clip(np.linalg.eigvalsh(JtJ)[:, 0], 0.0, None))
+            n_weak, first = int(np.sum(weakest < WEAK_GEOMETRY_PX_PER_M)), False
         try:
             step = -np.linalg.solve(JtJ, Jtr[..., None])[..., 0]  # (n, 3) east, north, up [m]
         except np.linalg.LinAlgError:
@@ -144,6 +152,10 @@ def triangulate(
         active[idx[small]] = False
     if np.any(active):
         logger.warning("triangulation: %d point(s) still moving after %d iterations", active.sum(), max_iter)
+    if n_weak:
+        logger.warning("triangulation: %d point(s) with near-parallel rays (< %g px per m in "
+                       "the weakest direction): their position is poorly determined",
+                       n_weak, WEAK_GEOMETRY_PX_PER_M)  # fmt: skip
     lon[~ok], lat[~ok], h[~ok] = np.nan, np.nan, np.nan
     res = np.full((V, N), np.nan)
     idx = np.flatnonzero(ok)
