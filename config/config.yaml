@@ -111,6 +111,22 @@ matching:
   # Random seed of the coarsest-level MI initialisation [-].
   seed: 2018
 
+# --- tiling: matching and reconstruction per tile (DESIGN.md "Scale"), merged seamlessly ------
+tiling:
+  # Run match and reconstruct as one job per tile (false: one job per area and cost).
+  enabled: true
+  # Largest tile core (rows and cols) in SAR geometry [px]; chosen by measurement (README,
+  # "Scale"): peak memory per match job grows with its square. Lower it for small nodes.
+  tile_size_px: 1024
+  # Overlap on every side of a tile [px]; 0 = automatic: search-range hypotheses + census
+  # half-window + sgm_context_px, rounded up to the hierarchy alignment 2**(levels-1).
+  overlap_px: 0
+  # SGM path context added to the automatic overlap [px] (saropt.tiling).
+  sgm_context_px: 32
+  # Give each tile job only the optical window its SAR tile can see over the search range
+  # (memory independent of the scene); false passes the whole optical image.
+  crop_optical: true
+
 # --- reconstruction: paper 3.5, Fig 17 ------------------------------------------------------------
 reconstruction:
   # DSM grid spacing [m].

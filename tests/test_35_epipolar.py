@@ -135,3 +135,42 @@ def test_real_pleiades_pair_curve_is_nearly_straight():
     assert np.hypot(np.ptp(c.row), np.ptp(c.col)) > 10.0  # a real parallax
     assert lin.max_abs_px < 1.0
     assert quad.max_abs_px < 0.01
+
+
+#: the paper's findings (3.3) that a SAR-optical pair must reproduce [px]
+QUADRATIC_MAX_PX = 0.01  # quadratic fit residual over 0-1200 m
+CURVATURE_MAX_PX = 1.0  # linear fit residual ("curvature below a pixel")
+CONJUGACY_MAX_PX = 1.0  # the two back-traced SAR curves agree within a pixel
+EQ32_MAX_PX = 0.01  # Eq. 32 describes the rigorous SAR curve of an optical ray
+
+
+@pytest.fixture(scope="module")
+def munich_like():
+    """A rigorous TerraSAR-X-like SAR (22.99 deg off-nadir, real orbit mechanics) and a
+    5.2 deg off-nadir optical RPC over the same ground, 0-1200 m heights (paper 3.3)."""
+    from saropt.sensors.range_doppler import synthetic_model
+
+    sar = synthetic_model(11.57, 48.14, 570.0, off_nadir_deg=22.99, rows=1000, cols=1500,
+                          line_interval=1 / 7000.0, range_pixel_spacing_m=0.9,
+                          wavelength_m=0.031)
+    parallax = np.tan(np.radians(5.2)) * 700.0 / (0.01 * 111_320 * np.cos(np.radians(48.14)))
+    opt = _rpc({"P": -1.0}, {"L": 1.0, "H": parallax})
+    return sar, opt
+
+
+def test_rigorous_sar_curve_is_nearly_straight(munich_like):
+    sar, opt = munich_like
+    c = trace_epipolar_curve(sar, opt, 500.0, 750.0, PAPER_HEIGHTS_M, extrapolate=True)
+    lin, quad = fit_curve(c.row, c.col, 1), fit_curve(c.row, c.col, 2)
+    # a real curve: not a straight line, yet curved by less than a pixel
+    assert 0.01 < lin.max_abs_px < CURVATURE_MAX_PX
+    assert quad.max_abs_px < QUADRATIC_MAX_PX
+    cj = conjugacy(sar, opt, 500.0, 750.0, PAPER_HEIGHTS_M, extrapolate=True)
+    assert cj.max_abs_diff_px < CONJUGACY_MAX_PX
+    # the SAR curve of an optical pixel runs along range (col), as Eq. 32 has it
+    b = trace_epipolar_curve(opt, sar, 500.0, 750.0, PAPER_HEIGHTS_M, extrapolate=True)
+    assert np.ptp(b.col) > 10 * np.ptp(b.row)
+    fit = fit_eq32(b.row, b.col, r0_px=sar.near_range_m / sar.range_pixel_spacing_m)
+    assert fit.max_abs_px < EQ32_MAX_PX
+    # a straight line in place of Eq. 32 does markedly worse on the same curve
+    assert fit_curve(b.row, b.col, 1).max_abs_px > 10 * fit.max_abs_normal_px

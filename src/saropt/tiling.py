@@ -371,3 +371,61 @@ def border_mask(shape: Sequence[int], tiles: Sequence[Tile], margin: int) -> np.
         for e in {c0, c1} - {0, int(shape[1])}:
             mask[r0:r1, max(0, e - margin):e + margin] = True
     return mask
+
+
+def crop_rpc(rpc, window: Sequence[int]):
+    """The RPC of a crop ``window`` (row0, row1, col0, col1) of its image (exact: only the
+    LINE_OFF / SAMP_OFF change, row_crop = row - row0), with the crop's shape."""
+    from saropt.sensors.rpc import RPCModel
+
+    r0, r1, c0, c1 = (int(v) for v in window)
+    moved = rpc.shifted(-r0, -c0)
+    return RPCModel(moved.to_gdal(), shape=(r1 - r0, c1 - c0), height_range=rpc.height_range)
+
+
+#: spacing of the border samples of a window traced into the other image [px]
+FOOTPRINT_STEP_PX = 16
+
+
+def footprint_window(
+    ref_model,
+    other_model,
+    window: Sequence[int],
+    heights: Sequence[float],
+    other_shape: Sequence[int],
+    *,
+    margin_px: int = 0,
+    step_px: int = FOOTPRINT_STEP_PX,
+) -> tuple[int, int, int, int] | None:
+    """Window of the other image that a reference window sees over a height range.
+
+    The border of ``window`` (sampled every ``step_px``) is localized by ``ref_model`` at
+    every height of ``heights`` [m] and projected by ``other_model``; the bounding box of
+    those positions, grown by ``margin_px`` and clipped to ``other_shape``, is returned as
+    a half-open (row0, row1, col0, col1), or None when it misses the image. The epipolar
+    curves of a window's pixels are nearly straight (paper 3.3), so the border at the
+    extreme heights bounds them; ``margin_px`` covers the matching window and the curvature.
+    """
+    r0, r1, c0, c1 = (int(v) for v in window)
+    rs = np.unique(np.r_[np.arange(r0, r1, step_px), r1 - 1]).astype(np.float64)
+    cs = np.unique(np.r_[np.arange(c0, c1, step_px), c1 - 1]).astype(np.float64)
+    row = np.r_[rs, rs, np.full(cs.size, r0, float), np.full(cs.size, r1 - 1, float)]
+    col = np.r_[np.full(rs.size, c0, float), np.full(rs.size, c1 - 1, float), cs, cs]
+    orow, ocol = [], []
+    for h in heights:
+        lon, lat = ref_model.localize(row, col, np.full(row.shape, float(h)))
+        pr, pc = other_model.project(lon, lat, np.full(row.shape, float(h)))
+        orow.append(np.asarray(pr, float))
+        ocol.append(np.asarray(pc, float))
+    orow, ocol = np.concatenate(orow), np.concatenate(ocol)
+    ok = np.isfinite(orow) & np.isfinite(ocol)
+    if not ok.any():
+        return None
+    rows, cols = int(other_shape[0]), int(other_shape[1])
+    a0 = max(0, int(np.floor(orow[ok].min())) - margin_px)
+    a1 = min(rows, int(np.ceil(orow[ok].max())) + 1 + margin_px)
+    b0 = max(0, int(np.floor(ocol[ok].min())) - margin_px)
+    b1 = min(cols, int(np.ceil(ocol[ok].max())) + 1 + margin_px)
+    if a0 >= a1 or b0 >= b1:
+        return None
+    return (a0, a1, b0, b1)

@@ -1,25 +1,29 @@
 # Paper 3.5 (Fig 17): ground points from the SAR height map, point cloud (LAZ) and DSM.
 
 
-rule reconstruct:
-    input:
-        height="results/{area}/matching/{cost}/height.tif",
-        valid="results/{area}/matching/{cost}/valid.tif",
-        sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
-        optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
-    output:
-        points="results/{area}/reconstruction/{cost}/points.laz",
-        dsm="results/{area}/reconstruction/{cost}/dsm.tif",
-        summary="results/{area}/reconstruction/{cost}/summary_part.json",
-    params:
-        area=area_cfg,
-        cfg=config["reconstruction"],
-    log:
-        "logs/{area}/reconstruction/{cost}/reconstruct.log",
-    benchmark:
-        "benchmarks/{area}/reconstruction/{cost}/reconstruct.tsv"
-    threads: 1
-    resources:
-        mem_mb=2000,
-    script:
-        "../scripts/reconstruct.py"
+# With tiling.enabled (config), workflow/rules/tiles.smk defines this rule as the merge of
+# per-tile jobs instead, with the same outputs.
+if not config["tiling"]["enabled"]:
+
+    rule reconstruct:
+        input:
+            height="results/{area}/matching/{cost}/height.tif",
+            valid="results/{area}/matching/{cost}/valid.tif",
+            sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
+            optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
+        output:
+            points="results/{area}/reconstruction/{cost}/points.laz",
+            dsm="results/{area}/reconstruction/{cost}/dsm.tif",
+            summary="results/{area}/reconstruction/{cost}/summary_part.json",
+        params:
+            area=area_cfg,
+            cfg=config["reconstruction"],
+        log:
+            "logs/{area}/reconstruction/{cost}/reconstruct.log",
+        benchmark:
+            "benchmarks/{area}/reconstruction/{cost}/reconstruct.tsv"
+        threads: 1
+        resources:
+            mem_mb=2000,
+        script:
+            "../scripts/reconstruct.py"

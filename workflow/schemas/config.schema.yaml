@@ -114,6 +114,18 @@ properties:
       min_region_px: {type: integer, minimum: 0, default: 0, description: "minimum region size filter, 0 = off"}
       seed: {type: integer, minimum: 0, default: 2018, description: "seed of the coarsest-level MI initialisation"}
 
+  tiling:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: per-tile matching and reconstruction (saropt.tiling)
+    properties:
+      enabled: {type: boolean, default: true, description: "one match / reconstruct job per tile"}
+      tile_size_px: {type: integer, minimum: 64, maximum: 16384, default: 1024, description: "largest tile core in SAR geometry [px]"}
+      overlap_px: {type: integer, minimum: 0, maximum: 4096, default: 0, description: "overlap on every side [px], 0 = from search range + SGM context"}
+      sgm_context_px: {type: integer, minimum: 0, maximum: 4096, default: 32, description: "SGM path context in the automatic overlap [px]"}
+      crop_optical: {type: boolean, default: true, description: "give each tile only the optical window it can see"}
+
   reconstruction:
     type: object
     default: {}

@@ -1,0 +1,180 @@
+# Tiled matching and reconstruction (DESIGN.md "Scale", saropt.tiling): with
+# config tiling.enabled the study area is cut into tiles in SAR geometry (checkpoint
+# tile_layout), match_tile / reconstruct_tile run once per tile and cost as independent
+# jobs, and the rules `match` and `reconstruct` merge them into the contract paths
+# results/{area}/matching/{cost}/... and results/{area}/reconstruction/{cost}/..., so every
+# downstream rule is unchanged. match_tile runs the untiled rule's own script (match.py)
+# on cut-out inputs; reconstruct_tile calls the library function reconstruct.py calls.
+# With tiling off, matching.smk and reconstruction.smk define the one-job-per-area rules.
+
+TILED = bool(config["tiling"]["enabled"])
+
+# Peak resident memory of one match_tile job, measured with /usr/bin/time -v and the
+# benchmark files (README, "Scale"): a fixed part (Python, numba, GDAL, the optical window)
+# plus a part proportional to the tile's outer pixels times the height hypotheses.
+MATCH_TILE_BASE_MB = 600
+MATCH_TILE_MB_PER_MPX_HYP = 12.0
+RECONSTRUCT_TILE_BASE_MB = 500
+RECONSTRUCT_TILE_MB_PER_MPX = 400.0
+
+
+def _outer_mpx():
+    t = config["tiling"]
+    side = t["tile_size_px"] + 2 * (t["overlap_px"] or 128)
+    return side * side / 1e6
+
+
+def match_tile_mem_mb(wildcards, attempt):
+    """Declared memory of a match_tile job [MB]; a retry asks for 50 % more."""
+    n_hyp = 2 * config["matching"]["height_halfrange_m"] + 1
+    mb = MATCH_TILE_BASE_MB + MATCH_TILE_MB_PER_MPX_HYP * _outer_mpx() * n_hyp
+    return int(mb * (1 + 0.5 * (attempt - 1)))
+
+
+def reconstruct_tile_mem_mb(wildcards, attempt):
+    mb = RECONSTRUCT_TILE_BASE_MB + RECONSTRUCT_TILE_MB_PER_MPX * _outer_mpx()
+    return int(mb * (1 + 0.5 * (attempt - 1)))
+
+
+def tile_names(wildcards):
+    """Names of the tiles of {area}, from the tile_layout checkpoint."""
+    layout = checkpoints.tile_layout.get(area=wildcards.area).output.layout
+    with open(layout) as f:
+        return [t["name"] for t in json.load(f)["tiles"]]
+
+
+def per_tile(pattern):
+    """Input function: ``pattern`` expanded over the tiles of {area} (and its {cost})."""
+
+    def _files(wildcards):
+        return expand(pattern, area=wildcards.area, cost=wildcards.cost, tile=tile_names(wildcards))
+
+    return _files
+
+
+wildcard_constraints:
+    tile="r[0-9]{3}_c[0-9]{3}",
+
+
+checkpoint tile_layout:
+    input:
+        sar="results/{area}/preprocess/sar.tif",
+    output:
+        layout="results/{area}/tiles/layout.json",
+    params:
+        cfg=config["tiling"],
+        matching=config["matching"],
+    log:
+        "logs/{area}/tiles/tile_layout.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+    script:
+        "../scripts/tile_layout.py"
+
+
+if TILED:
+
+    rule match_tile:
+        input:
+            unpack(truth_inputs),
+            layout="results/{area}/tiles/layout.json",
+            sar="results/{area}/preprocess/sar.tif",
+            optical="results/{area}/preprocess/optical.tif",
+            sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
+            optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
+            srtm=raw_product("srtm"),
+        output:
+            height="results/{area}/tiles/matching/{cost}/{tile}/height.tif",
+            disparity="results/{area}/tiles/matching/{cost}/{tile}/disparity.tif",
+            valid="results/{area}/tiles/matching/{cost}/{tile}/valid.tif",
+            summary="results/{area}/tiles/matching/{cost}/{tile}/summary_part.json",
+        params:
+            area=area_cfg,
+            cfg=config["matching"],
+            tiling=config["tiling"],
+            script=str(Path(workflow.basedir) / "workflow" / "scripts" / "match.py"),
+        log:
+            "logs/{area}/matching/{cost}/tiles/{tile}.log",
+        benchmark:
+            "benchmarks/{area}/matching/{cost}/tiles/{tile}.tsv"
+        threads: 2
+        resources:
+            mem_mb=match_tile_mem_mb,
+        script:
+            "../scripts/match_tile.py"
+
+    rule match:
+        """Merge of the tiles: the contract outputs of paper 2.4 / 3.5 matching."""
+        input:
+            layout="results/{area}/tiles/layout.json",
+            sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
+            height=per_tile("results/{area}/tiles/matching/{cost}/{tile}/height.tif"),
+            disparity=per_tile("results/{area}/tiles/matching/{cost}/{tile}/disparity.tif"),
+            valid=per_tile("results/{area}/tiles/matching/{cost}/{tile}/valid.tif"),
+            summaries=per_tile("results/{area}/tiles/matching/{cost}/{tile}/summary_part.json"),
+        output:
+            height="results/{area}/matching/{cost}/height.tif",
+            disparity="results/{area}/matching/{cost}/disparity.tif",
+            valid="results/{area}/matching/{cost}/valid.tif",
+            summary="results/{area}/matching/{cost}/summary_part.json",
+        params:
+            area=area_cfg,
+            cfg=config["matching"],
+        log:
+            "logs/{area}/matching/{cost}/match.log",
+        benchmark:
+            "benchmarks/{area}/matching/{cost}/match.tsv"
+        threads: 1
+        resources:
+            mem_mb=2000,
+        script:
+            "../scripts/merge_match_tiles.py"
+
+    rule reconstruct_tile:
+        input:
+            layout="results/{area}/tiles/layout.json",
+            height="results/{area}/matching/{cost}/height.tif",
+            valid="results/{area}/matching/{cost}/valid.tif",
+            sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
+            optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
+        output:
+            points="results/{area}/tiles/reconstruction/{cost}/{tile}/points.npz",
+        params:
+            area=area_cfg,
+            cfg=config["reconstruction"],
+        log:
+            "logs/{area}/reconstruction/{cost}/tiles/{tile}.log",
+        benchmark:
+            "benchmarks/{area}/reconstruction/{cost}/tiles/{tile}.tsv"
+        threads: 1
+        resources:
+            mem_mb=reconstruct_tile_mem_mb,
+        script:
+            "../scripts/reconstruct_tile.py"
+
+    rule reconstruct:
+        """Merge of the tiles: the contract outputs of paper 3.5 reconstruction (Fig 17)."""
+        input:
+            layout="results/{area}/tiles/layout.json",
+            height="results/{area}/matching/{cost}/height.tif",
+            valid="results/{area}/matching/{cost}/valid.tif",
+            sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
+            optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
+            points=per_tile("results/{area}/tiles/reconstruction/{cost}/{tile}/points.npz"),
+        output:
+            points="results/{area}/reconstruction/{cost}/points.laz",
+            dsm="results/{area}/reconstruction/{cost}/dsm.tif",
+            summary="results/{area}/reconstruction/{cost}/summary_part.json",
+        params:
+            area=area_cfg,
+            cfg=config["reconstruction"],
+        log:
+            "logs/{area}/reconstruction/{cost}/reconstruct.log",
+        benchmark:
+            "benchmarks/{area}/reconstruction/{cost}/reconstruct.tsv"
+        threads: 1
+        resources:
+            mem_mb=3000,
+        script:
+            "../scripts/merge_reconstruct_tiles.py"

@@ -1,0 +1,190 @@
+"""File plumbing shared by the per-tile rule scripts (tile_layout, match_tile,
+reconstruct_tile, merge_match_tiles, merge_reconstruct_tiles).
+
+The tile math is in :mod:`saropt.tiling`; this module only reads and writes windows of
+files and calls another rule's script on per-tile files, so the tiled workflow runs the
+very code of the untiled rules (match.py, reconstruct.py) without changing them.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import logging
+import os
+import warnings
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from saropt import tiling
+from saropt.errors import InputError
+from saropt.io.raster import write_raster
+
+log = logging.getLogger("tiles")
+
+#: environment variable naming a tile (e.g. r000_c001) whose first match attempt fails,
+#: to test that Snakemake reruns it alone (tests/test_70_tiling.py)
+FAIL_ONCE_ENV = "SAROPT_FAIL_TILE_ONCE"
+
+
+def read_layout(path):
+    """(shape, tiles, record) of a layout.json written by tile_layout.py."""
+    record = json.loads(Path(path).read_text())
+    shape, tiles = tiling.layout_from_dict(record)
+    return shape, tiles, record
+
+
+def tile_by_name(tiles, name: str, path=None):
+    for t in tiles:
+        if t.name == name:
+            return t
+    raise InputError(f"tile {name!r} is not in the layout ({len(tiles)} tiles)", path=path, field="tile")
+
+
+def raster_shape(path) -> tuple[int, int]:
+    import rasterio
+
+    with rasterio.open(path) as src:
+        return (src.height, src.width)
+
+
+def read_window(path, window):
+    """Pixels of band 1 in ``window`` (row0, row1, col0, col1) and the file's metadata,
+    with the RPC (when the file has one) cropped to the window."""
+    import rasterio
+    from rasterio.windows import Window
+
+    from saropt.sensors.rpc import RPCModel
+
+    r0, r1, c0, c1 = window
+    try:
+        with warnings.catch_warnings(), rasterio.open(path) as src:
+            warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+            arr = src.read(1, window=Window(c0, r0, c1 - c0, r1 - r0))
+            meta = {"nodata": src.nodata, "tags": dict(src.tags()), "crs": src.crs,
+                    "transform": src.window_transform(Window(c0, r0, c1 - c0, r1 - r0)),
+                    "rpc_md": src.tags(ns="RPC"), "shape": (src.height, src.width)}  # fmt: skip
+    except Exception as exc:
+        raise InputError(f"cannot read window {tuple(window)}: {exc}", path=path) from exc
+    meta["rpc"] = None
+    if meta["rpc_md"]:
+        full = RPCModel.from_gdal(meta["rpc_md"], shape=meta["shape"], path=path)
+        meta["rpc"] = tiling.crop_rpc(full, window)
+    return arr, meta
+
+
+def write_crop(src, dst, window) -> Path:
+    """Write ``window`` of raster ``src`` to ``dst`` (GeoTIFF, RPC cropped), atomically."""
+    arr, meta = read_window(src, window)
+    transform = None if meta["crs"] is None else meta["transform"]
+    return write_raster(dst, arr, crs=meta["crs"], transform=transform, nodata=meta["nodata"],
+                        rpc=meta["rpc"], tags=meta["tags"])
+
+
+def load_script(path):
+    """Import a rule script as a module (its `main(snakemake)` is not run on import)."""
+    path = Path(path)
+    spec = importlib.util.spec_from_file_location(f"saropt_rule_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    if not hasattr(module, "main"):
+        raise InputError("rule script has no main(snakemake)", path=path)
+    return module
+
+
+class NamedList(list):
+    """A list whose items also have names (attribute and key access), like Snakemake's."""
+
+    def __init__(self, named: dict):
+        super().__init__(named.values())
+        self._names = list(named)
+        for k, v in named.items():
+            setattr(self, k, v)
+
+    def keys(self):
+        return list(self._names)
+
+    def items(self):
+        return [(k, getattr(self, k)) for k in self._names]
+
+    def get(self, key, default=None):
+        return getattr(self, key) if key in self._names else default
+
+    def __getitem__(self, key):
+        return getattr(self, key) if isinstance(key, str) else super().__getitem__(key)
+
+    def __contains__(self, key):
+        return key in self._names if isinstance(key, str) else super().__contains__(key)
+
+
+def snakemake_like(*, input: dict, output: dict, params: dict, log: list, wildcards: dict,
+                   threads: int, resources=None, rule: str = ""):
+    """An object with the attributes a rule script reads from `snakemake`."""
+
+    def nl(d):
+        return NamedList({k: (str(v) if isinstance(v, os.PathLike) else
+                              [str(x) for x in v] if isinstance(v, (list, tuple)) else v)
+                          for k, v in d.items()})
+
+    return SimpleNamespace(input=nl(input), output=nl(output), params=nl(params), log=[str(p) for p in log],
+                           wildcards=nl(wildcards), threads=threads, resources=resources or nl({}),
+                           rule=rule, config={})
+
+
+def fail_once_if_asked(tile_name: str, marker: Path, outputs) -> None:
+    """Simulate a job killed while writing: when $SAROPT_FAIL_TILE_ONCE names this tile and
+    its marker does not exist yet, leave a truncated output behind and exit like SIGKILL."""
+    if os.environ.get(FAIL_ONCE_ENV) != tile_name or marker.exists():
+        return
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.write_text("failed once on purpose\n")
+    out = Path(outputs[0])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_bytes(b"II*\x00truncated")  # a half-written TIFF, as a killed non-atomic writer leaves
+    log.error("tile %s: failing on purpose ($%s), marker %s", tile_name, FAIL_ONCE_ENV, marker)
+    logging.shutdown()
+    os._exit(137)
+
+
+#: per-point arrays of saropt.reconstruct.PointCloud, with their types (for empty tiles)
+CLOUD_EXTRA = {"sar_row": np.int32, "sar_col": np.int32, "cost_id": np.uint8, "quality": np.float32}
+
+
+def write_cloud_npz(path, cloud, *, epsg: int, origin) -> None:
+    """A tile's PointCloud, unrounded, atomically: xyz, lonlat, extras, epsg and the tile's
+    outer origin (row0, col0) to which its sar_row / sar_col are relative."""
+    from saropt.io.atomic import atomic_path
+
+    if cloud is None:
+        arrays = {"xyz": np.empty((0, 3)), "lonlat": np.empty((0, 2)),
+                  **{f"extra_{k}": np.empty(0, t) for k, t in CLOUD_EXTRA.items()}}
+    else:
+        arrays = {"xyz": cloud.xyz, "lonlat": cloud.lonlat, **{f"extra_{k}": v for k, v in cloud.extra.items()}}
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez(f, epsg=np.int64(epsg), origin=np.asarray(origin, np.int64), **arrays)
+
+
+def read_cloud_npz(path):
+    """(xyz, lonlat, extra, epsg, origin) of a file written by :func:`write_cloud_npz`."""
+    try:
+        with np.load(path) as z:
+            extra = {k[6:]: z[k] for k in z.files if k.startswith("extra_")}
+            return z["xyz"], z["lonlat"], extra, int(z["epsg"]), tuple(int(v) for v in z["origin"])
+    except Exception as exc:
+        raise InputError(f"not a tile point file: {exc}", path=path) from exc
+
+
+def setup_logging(path) -> None:
+    logging.basicConfig(filename=str(path), level=logging.INFO, force=True,
+                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+
+
+def finite_range(values: np.ndarray) -> tuple[float, float]:
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        raise InputError("no finite value to take a height range from", field="srtm")
+    return float(v.min()), float(v.max())

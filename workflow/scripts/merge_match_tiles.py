@@ -1,0 +1,52 @@
+"""Rule match (tiled): join the per-tile height, disparity and valid rasters (saropt.tiling).
+
+Every pixel comes from the tile whose core contains it (no seams, no averaging). The merged
+rasters keep the tiles' data type, nodata and tags, with the full SAR RPC where the tiles
+carried the tile's; the summary fragment is the merge of the tiles' (merge_tile_summaries).
+"""
+
+import json
+import logging
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _tile_io import read_layout, setup_logging  # noqa: E402
+from _tile_summary import merge_tile_summaries  # noqa: E402
+
+from saropt import tiling  # noqa: E402
+from saropt.io.atomic import write_json  # noqa: E402
+from saropt.io.raster import read_raster, write_raster  # noqa: E402
+from saropt.io.rpc_readers import read_rpc  # noqa: E402
+
+log = logging.getLogger("merge_match_tiles")
+
+RASTERS = ("height", "disparity", "valid")
+
+
+def main(snakemake):
+    setup_logging(snakemake.log[0])
+    shape, tiles, record = read_layout(snakemake.input.layout)
+    sar_rpc = read_rpc(snakemake.input.sar_rpc)
+    for key in RASTERS:
+        paths = list(getattr(snakemake.input, key))
+        arrays, meta = [], None
+        for p in paths:
+            a, m = read_raster(p)
+            arrays.append(a)
+            meta = meta or m
+        fill = meta["nodata"] if meta["nodata"] is not None else 0
+        merged = tiling.merge_rasters(shape, tiles, arrays, fill=fill)
+        write_raster(getattr(snakemake.output, key), merged, nodata=meta["nodata"], tags=meta["tags"],
+                     rpc=sar_rpc if meta["rpc"] is not None else None, dtype=meta["dtype"])
+        log.info("%s: merged %d tiles into %s", key, len(tiles), shape)
+    parts = [json.loads(Path(p).read_text()) for p in snakemake.input.summaries]
+    summary = merge_tile_summaries(parts, tiles, snakemake=snakemake)
+    summary_cost = summary["matching"][snakemake.wildcards.cost]
+    summary_cost.setdefault("tiles", {}).update({"count": len(tiles), "tile_size_px": record["tile_size_px"],
+                             "overlap_px": record["overlap_px"]})
+    write_json(snakemake.output.summary, summary)
+
+
+if "snakemake" in globals():
+    main(snakemake)  # noqa: F821
