@@ -170,3 +170,14 @@ def test_pixels_the_sar_model_refuses_are_dropped():
     assert len(cloud.xyz) == 20 * 30 - 2
     pairs = set(zip(cloud.extra["sar_row"].tolist(), cloud.extra["sar_col"].tolist()))
     assert (3, 4) not in pairs and (7, 8) not in pairs and (3, 5) in pairs
+
+
+def test_offset_of_a_crop_gives_the_same_points():
+    sar, _, height, valid = _scene()
+    full = points_from_height_map(sar, height, valid)
+    crop = points_from_height_map(sar, height[40:100, 30:90], valid[40:100, 30:90],
+                                  offset=(40, 30), epsg=full.epsg)
+    sel = ((full.extra["sar_row"] >= 40) & (full.extra["sar_row"] < 100)
+           & (full.extra["sar_col"] >= 30) & (full.extra["sar_col"] < 90))
+    np.testing.assert_array_equal(crop.extra["sar_row"], full.extra["sar_row"][sel])
+    np.testing.assert_allclose(crop.xyz, full.xyz[sel], atol=1e-9)

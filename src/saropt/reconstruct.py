@@ -91,6 +91,7 @@ def points_from_height_map(
     cost: str | None = None,
     quality: np.ndarray | None = None,
     epsg: int | None = None,
+    offset: tuple[int, int] = (0, 0),
 ) -> PointCloud:
     """Localize every valid SAR pixel at its matched height (paper 3.5).
 
@@ -102,6 +103,8 @@ def points_from_height_map(
     cost : cost function name (``census``, ``mi``, ``mi_census``) stored as ``cost_id``.
     quality : (rows, cols) per-pixel quality; default :func:`height_consistency`.
     epsg : UTM EPSG code; default the zone of the cloud's centre.
+    offset : (row0, col0) of the height map's pixel (0, 0) in the sensor image, for a crop
+        or a tile; ``sar_row`` / ``sar_col`` are image coordinates.
 
     Returns
     -------
@@ -120,11 +123,12 @@ def points_from_height_map(
     if cost is not None and cost not in COST_IDS:
         raise InputError(f"unknown cost {cost!r}; expected one of {sorted(COST_IDS)}", field="cost")
     rows, cols = np.nonzero(ok)
+    r_off, c_off = int(offset[0]), int(offset[1])
     if rows.size == 0:
         raise InputError("no valid pixel in the height map: nothing to reconstruct",
                          field="valid")
     hh = h[rows, cols]
-    keep, lon, lat = _localize_dropping_failures(sar, rows, cols, hh)
+    keep, lon, lat = _localize_dropping_failures(sar, rows + r_off, cols + c_off, hh)
     rows, cols, hh = rows[keep], cols[keep], hh[keep]
     if rows.size == 0:
         raise InputError("no valid pixel could be localized with the SAR model", field="height")
@@ -135,8 +139,8 @@ def points_from_height_map(
         quality = height_consistency(h, ok)
     q = np.asarray(quality, dtype=np.float32)[rows, cols]
     extra = {
-        "sar_row": rows.astype(np.int32),
-        "sar_col": cols.astype(np.int32),
+        "sar_row": (rows + r_off).astype(np.int32),
+        "sar_col": (cols + c_off).astype(np.int32),
         "cost_id": np.full(rows.size, COST_IDS.get(cost, 0), dtype=np.uint8),
         "quality": q,
     }
