@@ -136,3 +136,21 @@ def test_bad_vectors_are_errors():
         Orbit(t, p2, v, "2020-01-01")
     with pytest.raises(InputError, match="method"):
         Orbit(t, p, v, "2020-01-01", method="spline")
+
+
+def test_polyfit_smooths_noisy_vectors():
+    """A least-squares orbit through noisy vectors stays within the noise of the truth."""
+    times = np.arange(0.0, 8.05, 0.1)
+    kw = dict(altitude_m=540e3, inclination_deg=97.7, raan_deg=10.0, arg_latitude0_deg=45.0)
+    p, v = circular_orbit_states(times, **kw)
+    rng = np.random.default_rng(5)
+    noisy = Orbit(times, p + rng.normal(0, 3e-4, p.shape), v + rng.normal(0, 1.3e-5, v.shape),
+                  "2021-04-27", method="polyfit")
+    tq = np.linspace(0.05, 7.95, 50)
+    pq, vq = circular_orbit_states(tq, **kw)
+    st = noisy.state(tq)
+    assert noisy.fit_residual_m < 6e-4
+    assert np.abs(st.position - pq).max() < 3e-4      # below the 0.3 mm noise
+    assert np.abs(st.velocity - vq).max() < 1.3e-5   # below the velocity noise
+    with pytest.raises(InputError, match="needs at least 6"):
+        Orbit(times[:5], p[:5], v[:5], "2021-04-27", method="polyfit")

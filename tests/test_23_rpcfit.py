@@ -78,6 +78,37 @@ def test_gdal_reproduces_s1_grid_with_our_rpc(s1_fit, tmp_path):
     assert np.abs(cols - col_ref).max() < GDAL_GRID_TOL_PX
 
 
+@pytest.mark.realdata
+def test_iceye_real_xband_orbit_fit():
+    """The real ICEYE X-band orbit: a spotlight like the paper's, fitted at Table 2 level."""
+    from saropt.io.iceye import read_iceye_geotiff
+
+    model, meta = read_iceye_geotiff(shared_file(
+        "sar", "iceye", "ICEYE_GRD_54549_20210427T215124_hollow_10x10pixels_fake_0.tif"))
+    _, report = fit_rpc(model, grid_size=12, layers=6)  # the GCPs' 80-143 m heights
+    assert report.check.row_std_px <= PAPER_TABLE2_MIN_STD_PX
+    assert report.check.col_std_px <= PAPER_TABLE2_MIN_STD_PX
+    assert max(report.check.row_max_px, report.check.col_max_px) < S1_CHECK_MAX_PX
+
+
+@pytest.mark.realdata
+def test_denominator_stays_away_from_poles():
+    """With the interpolated (wiggly) ICEYE orbit, an unregularised fit puts a pole of the
+    row denominator inside the cube (measured: check max 0.06-0.7 px); the guard raises the
+    weight until Den >= DEN_MIN over the cube and the check points stay at 1e-3 px."""
+    from saropt.io.iceye import read_iceye_geotiff
+    from saropt.rpcfit import DEN_MIN
+
+    model, _ = read_iceye_geotiff(shared_file(
+        "sar", "iceye", "ICEYE_GRD_54549_20210427T215124_hollow_10x10pixels_fake_0.tif"),
+        orbit_method="lagrange")
+    rpc, report = fit_rpc(model, grid_size=12, layers=6, regularization=0.0)
+    g = np.linspace(-1, 1, 9)
+    terms = rpc00b_terms(*np.meshgrid(g, g, g))
+    assert (terms @ rpc.line_den).min() >= DEN_MIN and (terms @ rpc.samp_den).min() >= DEN_MIN
+    assert report.check.row_max_px < 5e-3
+
+
 def tsx_spotlight():
     """Paper Table 1, Munich: TerraSAR-X spotlight, 22.99 deg off-nadir, 1 m spacing."""
     return synthetic_model(11.57, 48.14, 520.0, off_nadir_deg=22.99, rows=6000, cols=5000,
@@ -183,3 +214,67 @@ def test_bad_arguments():
                 regularization="ridge")
     with pytest.raises(InputError, match="regularization"):
         fit_rpc(model, height_range=(0.0, 100.0), grid_size=5, layers=4, regularization=-1.0)
+
+
+def _script(name):
+    import importlib.util
+
+    from tests.conftest import REPO_ROOT
+
+    spec = importlib.util.spec_from_file_location(name, REPO_ROOT / "workflow" / "scripts" /
+                                                  f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_fit_sar_rpc_script(tmp_path):
+    import csv
+    import json
+
+    from saropt.io.rpc_readers import read_rpc
+    from saropt.io.terrasarx import write_tsx_annotation
+
+    model = tsx_spotlight()
+    xml = tmp_path / "sar.xml"
+    write_tsx_annotation(xml, model, {"scene_average_height_m": 520.0})
+    out = {k: tmp_path / n for k, n in (("rpc_json", "sar.rpc.json"), ("rpb", "sar.RPB"),
+                                         ("table2", "table2_rpc_fit.csv"),
+                                         ("summary", "summary_part.json"))}
+    cfg = {"grid_size": 8, "layers": 5, "height_min_m": -200.0, "height_max_m": 1300.0,
+           "regularization": "gcv"}
+    _script("fit_sar_rpc").run(xml, out, cfg, {"mean_height_m": 520.0})
+    part = json.loads(out["summary"].read_text())["sar_rpc"]
+    assert part["height_min_m"] == 320.0 and part["height_max_m"] == 1820.0
+    assert part["check_max_px"] < PAPER_TABLE2_MIN_STD_PX
+    rows = list(csv.DictReader(out["table2"].open()))
+    assert [r["points"] for r in rows] == ["vgcp", "check"]
+    assert float(rows[1]["row_std_px"]) == pytest.approx(part["check_row_std_px"], rel=1e-5)
+    # both written RPCs are the same RPC and project like the rigorous model
+    lon, lat = model.localize(100.0, 4000.0, 900.0)
+    for path in (out["rpc_json"], out["rpb"]):
+        rpc = read_rpc(path)
+        r, c = rpc.project(lon, lat, 900.0)
+        assert r == pytest.approx(100.0, abs=1e-3) and c == pytest.approx(4000.0, abs=1e-3)
+
+
+@pytest.mark.realdata
+def test_validate_sar_rpc_script(tmp_path):
+    import csv
+
+    from tests.conftest import REPO_ROOT
+
+    cfg = {"grid_size": 10, "layers": 5, "regularization": "gcv"}
+    cases = ["s1_stripmap", "iceye_grd"]
+    rows = _script("validate_sar_rpc").run(
+        cases, REPO_ROOT / "resources" / "validation", cfg,
+        [tmp_path / c / "sar.rpc.json" for c in cases], tmp_path / "table.csv")
+    assert [r["case"] for r in rows] == cases
+    s1, ice = rows
+    assert s1["n_reference_points"] == 945 and ice["n_reference_points"] == 810
+    assert s1["model_line_max_abs"] < 0.01 and s1["model_sample_max_abs"] < 0.01
+    assert s1["check_row_rmse_px"] < S1_CHECK_RMS_PX and s1["check_max_px"] < S1_CHECK_MAX_PX
+    assert s1["rpc_vs_reference_line_max_abs"] < 0.01
+    assert ice["model_line_max_abs"] < 0.01 and ice["model_sample_max_abs"] < 0.12
+    assert len(list(csv.DictReader((tmp_path / "table.csv").open()))) == 2
+    assert all((tmp_path / c / "sar.rpc.json").is_file() for c in cases)

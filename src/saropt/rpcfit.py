@@ -47,6 +47,9 @@ MAX_REWEIGHT = 10
 REWEIGHT_TOL_PX = 1e-7
 #: lambda search bounds relative to the largest squared singular value [-]
 LAMBDA_REL_RANGE = (1e-24, 1e-2)
+#: smallest denominator accepted anywhere in the normalised cube [-] (Den = 1 + ..., so
+#: 0.5 allows the denominator to halve but never to approach a pole)
+DEN_MIN = 0.5
 #: default VGCP grid per image side and height layers (paper: a dense cube)
 GRID_SIZE = 20
 LAYERS = 10
@@ -61,6 +64,12 @@ def rpc00b_terms(L, P, H) -> np.ndarray:
         P * L * H, L**3, L * P * P, L * H * H, L * L * P, P**3, P * H * H, L * L * H,
         P * P * H, H**3,
     ], axis=-1)
+
+
+_g = np.linspace(-1.0, 1.0, 11)
+#: RPC00B terms on an 11^3 grid of the normalised cube, for the denominator test
+_CUBE_TERMS = rpc00b_terms(*np.meshgrid(_g, _g, _g, indexing="ij"))
+_CUBE_TERMS = _CUBE_TERMS.reshape(-1, N_TERMS)
 
 
 @dataclass(frozen=True)
@@ -164,68 +173,69 @@ def _lcurve_lambda(s, beta, resid0, lam_grid):
     return lam_grid[int(np.nanargmax(kappa[2:-2])) + 2]
 
 
-def _tikhonov(design, y, regularization):
-    """Solve min ||M x - y||^2 + lam ||x||^2; returns (x, lam)."""
-    # QR first, then the SVD of the small triangular factor (5x faster than a tall SVD)
-    q, rfac = np.linalg.qr(np.asfortranarray(design))
-    u, s, vt = np.linalg.svd(rfac)
-    beta = u.T @ (q.T @ y)
-    resid0 = max(float(y @ y - beta @ beta), 0.0)
-    n = y.size
-    if isinstance(regularization, str):
-        lam_grid = s[0] ** 2 * np.logspace(np.log10(LAMBDA_REL_RANGE[0]),
-                                           np.log10(LAMBDA_REL_RANGE[1]), 241)
-        if regularization == "gcv":
-            g = _gcv_lambda(s, beta, resid0, n, lam_grid)
-            k = int(np.argmin(g))
-            # refine around the grid minimum (golden section on log lambda)
-            from scipy.optimize import minimize_scalar
-
-            lo = np.log(lam_grid[max(k - 1, 0)])
-            hi = np.log(lam_grid[min(k + 1, lam_grid.size - 1)])
-            opt = minimize_scalar(
-                lambda t: _gcv_lambda(s, beta, resid0, n, np.array([np.exp(t)]))[0],
-                bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
-            lam = float(np.exp(opt.x))
-        elif regularization == "lcurve":
-            lam = float(_lcurve_lambda(s, beta, resid0, lam_grid))
-        else:
-            raise InputError(f"regularization {regularization!r}; expected 'gcv', 'lcurve' "
-                             "or a non-negative number", field="regularization")
-    else:
+def _choose_lambda(s, beta, resid0, n, regularization) -> float:
+    """Tikhonov weight by GCV, L-curve or as given (see the module docstring)."""
+    if not isinstance(regularization, str):
         lam = float(regularization)
         if not lam >= 0:
             raise InputError(f"regularization weight {lam!r}; expected >= 0",
                              field="regularization")
-    x = vt.T @ (s / (s**2 + lam) * beta)
-    return x, lam
+        return lam
+    lam_grid = s[0] ** 2 * np.logspace(np.log10(LAMBDA_REL_RANGE[0]),
+                                       np.log10(LAMBDA_REL_RANGE[1]), 241)
+    if regularization == "gcv":
+        from scipy.optimize import minimize_scalar
+
+        k = int(np.argmin(_gcv_lambda(s, beta, resid0, n, lam_grid)))
+        lo = np.log(lam_grid[max(k - 1, 0)])
+        hi = np.log(lam_grid[min(k + 1, lam_grid.size - 1)])
+        opt = minimize_scalar(
+            lambda t: _gcv_lambda(s, beta, resid0, n, np.array([np.exp(t)]))[0],
+            bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
+        return float(np.exp(opt.x))
+    if regularization == "lcurve":
+        return float(_lcurve_lambda(s, beta, resid0, lam_grid))
+    raise InputError(f"regularization {regularization!r}; expected 'gcv', 'lcurve' or a "
+                     "non-negative number", field="regularization")
 
 
 def _fit_ratio(terms, target, regularization, scale_px):
     """Fit target = Num/Den (Den[0] = 1) with reweighting; returns (num, den, lam, iters).
 
-    ``target`` is normalised; ``scale_px`` converts it to pixels for the stopping test.
+    ``target`` is normalised; ``scale_px`` converts it to pixels. Each iteration solves the
+    reweighted Tikhonov system by QR + SVD, re-chooses the weight, and raises it by decades
+    while the denominator is not bounded away from zero (>= :data:`DEN_MIN`) over the
+    normalised validity cube (a pole inside the cube would ruin the RPC between the
+    VGCPs). The iterate with the smallest largest VGCP residual is kept.
     """
     w = np.ones(target.size)
-    den = np.zeros(N_TERMS)
-    den[0] = 1.0
+    best = (np.inf, None, None, 0.0, 0)
     prev = np.inf
-    lam = 0.0
-    it = 0
     for it in range(1, MAX_REWEIGHT + 1):
         design = np.hstack([terms, -target[:, None] * terms[:, 1:]]) * w[:, None]
-        x, lam = _tikhonov(design, target * w, regularization)
+        y = target * w
+        # QR first, then the SVD of the small triangular factor (5x faster than a tall SVD)
+        q, rfac = np.linalg.qr(np.asfortranarray(design))
+        u, s, vt = np.linalg.svd(rfac)
+        beta = u.T @ (q.T @ y)
+        resid0 = max(float(y @ y - beta @ beta), 0.0)
+        lam = _choose_lambda(s, beta, resid0, y.size, regularization)
+        for _ in range(40):
+            x = vt.T @ (s / (s**2 + lam) * beta)
+            den = np.concatenate([[1.0], x[N_TERMS:]])
+            if (_CUBE_TERMS @ den).min() >= DEN_MIN:
+                break
+            lam = max(10.0 * lam, s[0] ** 2 * LAMBDA_REL_RANGE[0])
         num = x[:N_TERMS]
-        den = np.concatenate([[1.0], x[N_TERMS:]])
         d = terms @ den
-        if np.any(d == 0):
-            break
-        w = 1.0 / np.abs(d)
         res = np.abs(terms @ num / d - target).max() * scale_px
+        if res < best[0]:
+            best = (res, num, den, lam, it)
         if abs(prev - res) < REWEIGHT_TOL_PX:
             break
         prev = res
-    return num, den, lam, it
+        w = 1.0 / np.abs(d)
+    return best[1], best[2], best[3], best[4]
 
 
 def fit_rpc(model: SensorModel, *, rows: int | None = None, cols: int | None = None,

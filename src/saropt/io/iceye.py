@@ -3,7 +3,11 @@
 Follows the ICEYE SAR Product Format specification (v2.x; field names as in the files):
 
 - orbit: ``STATE_VECTOR_TIME_UTC``, ``POSX/POSY/POSZ``, ``VELX/VELY/VELZ`` (ECEF, 0.1 s
-  spacing in precise orbits), 8-point Lagrange;
+  spacing in precise orbits), by default one least-squares polynomial of degree 5 over the
+  few seconds they span (``orbit_method="polyfit"``): the vectors carry 0.3 mm / 1.3e-5 m/s
+  noise, which an interpolating Lagrange polynomial turns into 0.002-row wiggles of the
+  zero-Doppler time that no RPC can follow (check-point STD 7e-4 px instead of 1e-9 px,
+  measured on the GRD below); pass ``orbit_method="lagrange"`` to interpolate instead;
 - azimuth: ``ZERODOPPLER_START_UTC`` (row 0) and ``AZIMUTH_TIME_INTERVAL``;
 - GRD range: ground range g = ``GRSR_GROUND_RANGE_ORIGIN`` + col * ``RANGE_SPACING`` [m],
   slant range = the ``GRSR_COEFFICIENTS`` polynomial of g (ICEYE GRD are zero-Doppler
@@ -105,7 +109,7 @@ class _Fields:
                                      field=self._key(name)) from None
 
 
-def _orbit(f: _Fields) -> Orbit:
+def _orbit(f: _Fields, method: str) -> Orbit:
     times = f.times("STATE_VECTOR_TIME_UTC")
     cols = [f.floats(n) for n in ("POSX", "POSY", "POSZ", "VELX", "VELY", "VELZ")]
     n = times.size
@@ -115,7 +119,7 @@ def _orbit(f: _Fields) -> Orbit:
                                      path=f.path, field=f._key(name))
     pos = np.stack(cols[:3], -1)
     vel = np.stack(cols[3:], -1)
-    return Orbit.from_datetimes(times, pos, vel, source=str(f.path))
+    return Orbit.from_datetimes(times, pos, vel, method=method, source=str(f.path))
 
 
 def _common(f: _Fields, orbit: Orbit):
@@ -134,7 +138,7 @@ def _common(f: _Fields, orbit: Orbit):
                 wavelength_m=SPEED_OF_LIGHT / f.float("CARRIER_FREQUENCY"), look_side=look), t0
 
 
-def read_iceye_geotiff(path):
+def read_iceye_geotiff(path, *, orbit_method: str = "polyfit"):
     """Read an ICEYE GRD GeoTIFF's metadata into a ground-range range-Doppler model.
 
     Returns
@@ -154,7 +158,7 @@ def read_iceye_geotiff(path):
     except rasterio.errors.RasterioIOError as exc:
         raise ProductFormatError(f"cannot open as GeoTIFF ({exc})", path=path) from None
     f = _Fields(path, tags.get, upper=True)
-    orbit = _orbit(f)
+    orbit = _orbit(f, orbit_method)
     kw, t0 = _common(f, orbit)
     level = f.text("PRODUCT_LEVEL")
     if level != "GRD":
@@ -179,7 +183,7 @@ def read_iceye_geotiff(path):
     return model, meta
 
 
-def read_iceye_h5(path):
+def read_iceye_h5(path, *, orbit_method: str = "polyfit"):
     """Read an ICEYE SLC HDF5 product's metadata into a slant-range range-Doppler model.
 
     Returns
@@ -201,7 +205,7 @@ def read_iceye_h5(path):
             return h5[k][()] if k is not None and isinstance(h5[k], h5py.Dataset) else None
 
         f = _Fields(path, get, upper=False)
-        orbit = _orbit(f)
+        orbit = _orbit(f, orbit_method)
         kw, t0 = _common(f, orbit)
         model = RangeDopplerModel(orbit, near_range_m=f.float("slant_range_to_first_pixel"),
                                   range_pixel_spacing_m=f.float("slant_range_spacing"), **kw)

@@ -179,3 +179,15 @@ def _ground_range(doc: XmlAnnotation, orbit: Orbit) -> GroundRangeConversion:
     spacing = doc.float(f"{_INFO}/rangePixelSpacing")
     return GroundRangeConversion(tuple(np.array(times)[order]), tuple(polys[i] for i in order),
                                  ground_range_spacing_m=spacing)
+
+
+def grid_image_coordinates(model: RangeDopplerModel, grid: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Exact (row, col) of geolocation-grid points from their annotated times.
+
+    row from ``azimuth_time`` (the annotated integer ``line`` is rounded), col from
+    ``slant_range_time`` (through the ground-range polynomials for GRD products): the
+    reference a rigorous model should reproduce.
+    """
+    t = to_seconds(grid["azimuth_time"], model.orbit.epoch)
+    rng = 0.5 * SPEED_OF_LIGHT * np.asarray(grid["slant_range_time"], np.float64)
+    return model.row_of_time(t), model.col_of_range(rng, t)

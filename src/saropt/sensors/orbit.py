@@ -18,6 +18,15 @@ Two interpolators:
   positions and velocities at the nodes; velocity and acceleration are its derivatives, so
   the three quantities are mutually consistent.
 
+- ``"polyfit"`` (``order=5``, the degree): one least-squares polynomial of the given degree
+  fitted to all positions and velocities jointly (velocity equations are the derivative of
+  the position polynomial, weighted by the ratio of the position and velocity residual
+  RMS, estimated from the data). For dense orbits over a few seconds (ICEYE: 81 vectors at
+  0.1 s) whose vectors carry sub-millimetre / 1e-5 m/s noise: interpolating the noisy
+  velocities makes the zero-Doppler time wiggle by 1e-7 s (0.002 rows of ICEYE), which no
+  smooth RPC can follow; the fitted polynomial is smooth and leaves 0.3 mm / 1.3e-5 m/s
+  residuals on the ICEYE vectors (measured).
+
 Each polynomial is built once per window of nodes in a centred, scaled time variable
 (``u = (t - t_mid) / half_span`` in [-1, 1]), so the Vandermonde systems stay well
 conditioned, and evaluated by Horner's scheme for any array of times (vectorised).
@@ -45,6 +54,8 @@ HERMITE_ORDER = 4
 EARTH_ROTATION_RAD_S = 7.2921151467e-5
 #: Earth's gravitational constant GM [m^3/s^2] (WGS84)
 GM_EARTH = 3.986004418e14
+#: default degree of the least-squares "polyfit" orbit [-]
+POLYFIT_DEGREE = 5
 #: tolerance on the end of the covered interval [s]; 1 us is 7 mm of along-track motion
 COVERAGE_SLACK_S = 1e-6
 _NS_PER_S = 1_000_000_000
@@ -86,9 +97,10 @@ class Orbit:
     positions : (n, 3) ECEF positions [m].
     velocities : (n, 3) ECEF (Earth-fixed) velocities [m/s].
     epoch : numpy.datetime64 (or ISO string) that ``times`` count from.
-    method : "lagrange" or "hermite".
+    method : "lagrange", "hermite" or "polyfit".
     order : number of state vectors per interpolation window (default 8 for Lagrange,
-        4 for Hermite). Fewer state vectors than ``order`` is an :class:`InputError`.
+        4 for Hermite); for "polyfit" the polynomial degree (default 5, needing at least
+        degree + 1 vectors). Too few state vectors is an :class:`InputError`.
     source : where the vectors came from (a file path), named in error messages.
 
     Raises
@@ -104,11 +116,12 @@ class Orbit:
         p = np.asarray(positions, dtype=np.float64)
         v = np.asarray(velocities, dtype=np.float64)
         self.source = source
-        if method not in ("lagrange", "hermite"):
-            raise InputError(f"orbit interpolation method {method!r}; expected 'lagrange' "
-                             "or 'hermite'", path=source, field="method")
+        if method not in ("lagrange", "hermite", "polyfit"):
+            raise InputError(f"orbit interpolation method {method!r}; expected 'lagrange', "
+                             "'hermite' or 'polyfit'", path=source, field="method")
         if order is None:
-            order = LAGRANGE_ORDER if method == "lagrange" else HERMITE_ORDER
+            order = {"lagrange": LAGRANGE_ORDER, "hermite": HERMITE_ORDER,
+                     "polyfit": POLYFIT_DEGREE}[method]
         if t.ndim != 1 or p.shape != (t.size, 3) or v.shape != (t.size, 3):
             raise InputError(f"state vectors: times {t.shape}, positions {p.shape}, "
                              f"velocities {v.shape}; expected (n,), (n, 3), (n, 3)",
@@ -116,9 +129,10 @@ class Orbit:
         if order < 2:
             raise InputError(f"interpolation order {order}; expected at least 2",
                              path=source, field="order")
-        if t.size < order:
+        need = order + 1 if method == "polyfit" else order
+        if t.size < need:
             raise InputError(f"{t.size} state vectors, but the {method} interpolator needs "
-                             f"at least {order}", path=source, field="stateVectors")
+                             f"at least {need}", path=source, field="stateVectors")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
             raise InputError("state vectors hold non-finite values", path=source,
                              field="stateVectors")
@@ -150,6 +164,9 @@ class Orbit:
 
     # -- construction of the per-window polynomials --------------------------------------
     def _build(self) -> None:
+        if self.method == "polyfit":
+            self._build_polyfit()
+            return
         n, k = self.times.size, self.order
         starts = np.arange(n - k + 1)
         self._starts = starts
@@ -182,6 +199,33 @@ class Orbit:
                 vc[:-1] = (powers[1:, None] * pc[1:]) / half
                 self._vel_c[w] = vc
 
+    def _build_polyfit(self) -> None:
+        t, deg = self.times, self.order
+        mid, half = 0.5 * (t[0] + t[-1]), 0.5 * (t[-1] - t[0])
+        u = (t - mid) / half
+        powers = np.arange(deg + 1)
+        vander = u[:, None] ** powers
+        dvander = np.zeros_like(vander)
+        dvander[:, 1:] = powers[1:] * u[:, None] ** (powers[1:] - 1) / half
+        # weighted least squares with the velocity rows weighted by sigma_p / sigma_v,
+        # the two variance components estimated from the residuals (3 passes)
+        w_v = 1.0
+        for _ in range(3):
+            coef = np.linalg.lstsq(np.vstack([vander, w_v * dvander]),
+                                   np.vstack([self.positions, w_v * self.velocities]),
+                                   rcond=None)[0]
+            sp = np.sqrt(np.mean((vander @ coef - self.positions) ** 2))
+            sv = np.sqrt(np.mean((dvander @ coef - self.velocities) ** 2))
+            if sp == 0 or sv == 0:
+                break
+            w_v = sp / sv
+        vc = np.zeros_like(coef)
+        vc[:-1] = powers[1:, None] * coef[1:] / half
+        self._starts = np.zeros(1, int)
+        self._mid, self._half = np.array([mid]), np.array([half])
+        self._pos_c, self._vel_c = coef[None], vc[None]
+        self.fit_residual_m = float(np.sqrt(np.mean((vander @ coef - self.positions) ** 2)))
+
     # -- evaluation ------------------------------------------------------------------------
     @property
     def interval(self) -> tuple[float, float]:
@@ -202,6 +246,8 @@ class Orbit:
         return t
 
     def _window(self, t: np.ndarray) -> np.ndarray:
+        if self.method == "polyfit":
+            return np.zeros(np.shape(t), int)
         k = self.order
         i = np.searchsorted(self.times, t) - k // 2
         return np.clip(i, 0, self.times.size - k)
