@@ -270,6 +270,17 @@ def test_scalars_and_arrays_agree():
     assert np.shape(los) == () and abs(los - lo[0, 1]) < 1e-12 and abs(las - la[0, 1]) < 1e-12
 
 
+def test_nan_in_nan_out():
+    m = RPCModel.from_gdal(_synthetic())
+    r, c = m.project(11.5, np.array([48.1, np.nan]), 100.0)
+    assert np.isfinite(r[0]) and np.isnan(r[1]) and np.isnan(c[1])
+    for numba in (True, False):
+        lo, la = m.localize(np.array([r[0], np.nan, r[0]]), np.array([c[0], c[0], c[0]]),
+                            np.array([100.0, 100.0, np.nan]), use_numba=numba)  # fmt: skip
+        assert lo[0] == pytest.approx(11.5, abs=1e-12)
+        assert np.isnan(lo[1:]).all() and np.isnan(la[1:]).all()
+
+
 def test_outside_validity_is_reported_not_extrapolated():
     m = RPCModel.from_gdal(_synthetic())
     lat = np.array([48.1, 48.1 + 0.05 * (1 + 2 * VALIDITY_MARGIN), 48.1])

@@ -257,7 +257,7 @@ class RPCModel(SensorModel):
     def _check_box(arrays, names, what: str):
         bad = np.zeros(arrays[0].shape, dtype=bool)
         for a in arrays:
-            bad |= ~(np.abs(a) <= 1.0 + VALIDITY_MARGIN)
+            bad |= np.abs(a) > 1.0 + VALIDITY_MARGIN  # NaN (no point) is not outside
         if np.any(bad):
             idx = np.flatnonzero(bad)
             raise OutsideValidityError(
@@ -277,7 +277,8 @@ class RPCModel(SensorModel):
     def project(self, lon, lat, h, *, check_validity: bool = True):
         """Ground (lon [deg], lat [deg], h [m]) to image (row, col) [px], closed form.
 
-        Broadcasts its inputs; returns float64 arrays of the broadcast shape.
+        Broadcasts its inputs; returns float64 arrays of the broadcast shape. NaN inputs
+        give NaN outputs (they are neither outside the box nor an error).
 
         Raises
         ------
@@ -344,7 +345,7 @@ class RPCModel(SensorModel):
         (or after :data:`LOCALIZE_MAX_ITER` steps); it counts as converged when it
         reprojects within :data:`LOCALIZE_ACCEPT_PX`.
 
-        ``use_numba`` selects the compiled per-point kernel (default) or the vectorised
+        NaN inputs give NaN outputs. ``use_numba`` selects the compiled per-point kernel (default) or the vectorised
         numpy reference :meth:`_newton` (same iteration, kept for tests).
 
         Raises
@@ -380,7 +381,8 @@ class RPCModel(SensorModel):
                 better = e2 < err_px[retry]
                 L[retry[better]], P[retry[better]] = L2[better], P2[better]
                 err_px[retry[better]] = e2[better]
-        bad = ~(err_px <= LOCALIZE_ACCEPT_PX)
+        missing = np.isnan(r) | np.isnan(c) | np.isnan(H)  # NaN in, NaN out
+        bad = ~(err_px <= LOCALIZE_ACCEPT_PX) & ~missing
         if np.any(bad):
             idx = np.flatnonzero(bad)
             raise LocalizationError(
@@ -389,6 +391,7 @@ class RPCModel(SensorModel):
                 f"iterations), first indices {idx[:10].tolist()}",
                 idx,
             )
+        L[missing], P[missing] = np.nan, np.nan
         lon = self.lon_off + L * self.lon_scale
         lon = (lon + 180.0) % 360.0 - 180.0
         lat = self.lat_off + P * self.lat_scale
