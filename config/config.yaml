@@ -47,7 +47,8 @@ sar_rpc:
 adjustment:
   # Bias model of the optical RPC in image space: shift (2 unknowns) or affine (6, Eq. 33).
   model: shift
-  # Height at which SAR tie points are localized: mean (area mean height), srtm or lidar.
+  # Height at which SAR tie points are localized: mean (area mean height), srtm or lidar
+  # (where the SAR ray meets that surface), or column (the tie-point CSV's height_m).
   height_source: lidar
   # Tie points whose residual exceeds this are dropped, iteratively [px].
   outlier_threshold_px: 3.0

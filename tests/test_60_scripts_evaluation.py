@@ -14,7 +14,7 @@ import pytest
 from affine import Affine
 
 from saropt.errors import InputError
-from saropt.geodesy import lonlat_to_utm, utm_to_lonlat
+from saropt.geodesy import lonlat_to_utm
 from saropt.geoid import egm96_undulation
 from saropt.io.dem import write_dem
 from saropt.io.las import read_points, write_points

@@ -99,6 +99,26 @@ def _planes(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return centroid, normal
 
 
+@njit(cache=True)
+def _null_vector(a00, a11, a22, a01, a02, a12, lam):
+    """Unit eigenvector of the symmetric 3x3 (a..) for eigenvalue ``lam``: the longest
+    cross product of two rows of (A - lam I)."""
+    r0x, r0y, r0z = a00 - lam, a01, a02
+    r1x, r1y, r1z = a01, a11 - lam, a12
+    r2x, r2y, r2z = a02, a12, a22 - lam
+    best, vx, vy, vz = -1.0, 0.0, 0.0, 1.0
+    for px, py, pz, qx, qy, qz in ((r0x, r0y, r0z, r1x, r1y, r1z), (r0x, r0y, r0z, r2x, r2y, r2z),
+                                   (r1x, r1y, r1z, r2x, r2y, r2z)):
+        cx, cy, cz = py * qz - pz * qy, pz * qx - px * qz, px * qy - py * qx
+        n2 = cx * cx + cy * cy + cz * cz
+        if n2 > best:
+            best, vx, vy, vz = n2, cx, cy, cz
+    n = np.sqrt(best)
+    if n == 0.0:
+        return 0.0, 0.0, 1.0
+    return vx / n, vy / n, vz / n
+
+
 @njit(cache=True, parallel=True)
 def _planes_kernel(nbr: np.ndarray, centroid: np.ndarray, normal: np.ndarray) -> None:
     """Numba version of :func:`_planes`: closed-form symmetric 3x3 eigen-decomposition.
@@ -146,39 +166,11 @@ def _planes_kernel(nbr: np.ndarray, centroid: np.ndarray, normal: np.ndarray) ->
             l3 = q + 2.0 * pp * np.cos(phi + 2.0 * np.pi / 3.0)
             l2 = 3.0 * q - l1 - l3
             if l2 - l3 > 1e-12 * l1:
-                # rows of C - l3 I; the null vector is their cross product
-                r0x, r0y, r0z = a00 - l3, a01, a02
-                r1x, r1y, r1z = a01, a11 - l3, a12
-                r2x, r2y, r2z = a02, a12, a22 - l3
-                ax, ay, az = r0y * r1z - r0z * r1y, r0z * r1x - r0x * r1z, r0x * r1y - r0y * r1x
-                bx, by, bz = r0y * r2z - r0z * r2y, r0z * r2x - r0x * r2z, r0x * r2y - r0y * r2x
-                ex, ey, ez = r1y * r2z - r1z * r2y, r1z * r2x - r1x * r2z, r1x * r2y - r1y * r2x
-                na, nb, ne = ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz, ex * ex + ey * ey + ez * ez
-                if na >= nb and na >= ne:
-                    nx, ny, nz, nn = ax, ay, az, na
-                elif nb >= ne:
-                    nx, ny, nz, nn = bx, by, bz, nb
-                else:
-                    nx, ny, nz, nn = ex, ey, ez, ne
-                nn = np.sqrt(nn)
-                nx, ny, nz = nx / nn, ny / nn, nz / nn
+                nx, ny, nz = _null_vector(a00, a11, a22, a01, a02, a12, l3)
             else:
-                # collinear: line direction u from C - l1 I, normal = vertical minus its u part
-                r0x, r0y, r0z = a00 - l1, a01, a02
-                r1x, r1y, r1z = a01, a11 - l1, a12
-                r2x, r2y, r2z = a02, a12, a22 - l1
-                ax, ay, az = r0y * r1z - r0z * r1y, r0z * r1x - r0x * r1z, r0x * r1y - r0y * r1x
-                bx, by, bz = r0y * r2z - r0z * r2y, r0z * r2x - r0x * r2z, r0x * r2y - r0y * r2x
-                ex, ey, ez = r1y * r2z - r1z * r2y, r1z * r2x - r1x * r2z, r1x * r2y - r1y * r2x
-                na, nb, ne = ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz, ex * ex + ey * ey + ez * ez
-                if na >= nb and na >= ne:
-                    ux, uy, uz, nu = ax, ay, az, na
-                elif nb >= ne:
-                    ux, uy, uz, nu = bx, by, bz, nb
-                else:
-                    ux, uy, uz, nu = ex, ey, ez, ne
-                nu = np.sqrt(nu)
-                ux, uy, uz = ux / nu, uy / nu, uz / nu
+                # collinear: the line direction u is the eigenvector of l1; the normal is
+                # the vertical minus its component along u
+                ux, uy, uz = _null_vector(a00, a11, a22, a01, a02, a12, l1)
                 if abs(uz) < 0.999999:
                     nx, ny, nz = -uz * ux, -uz * uy, 1.0 - uz * uz
                 else:  # a vertical line: any horizontal normal

@@ -59,7 +59,7 @@ properties:
     description: paper 2.3, 3.4 (Tables 3-4) optical RPC block adjustment
     properties:
       model: {type: string, enum: [shift, affine], default: shift, description: "image-space bias model"}
-      height_source: {type: string, enum: [mean, srtm, lidar], default: lidar, description: "height of the SAR tie points"}
+      height_source: {type: string, enum: [mean, srtm, lidar, column], default: lidar, description: "height of the SAR tie points (column: the CSV's height_m)"}
       outlier_threshold_px: {type: number, exclusiveMinimum: 0, maximum: 100, default: 3.0, description: "tie-point rejection threshold [px]"}
       max_iterations: {type: integer, minimum: 1, maximum: 1000, default: 20, description: "least-squares iterations"}
       tolerance_px: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0e-6, description: "convergence threshold on the update [px]"}
