@@ -148,3 +148,27 @@ def test_auto_tie_points_recover_bias(pair, similarity, tol):
     assert abs(res.shift_row_px - TRUE_SHIFT[0]) < tol
     assert abs(res.shift_col_px - TRUE_SHIFT[1]) < tol
     assert res.n_used >= 10
+
+
+def test_point_heights_precedence_and_layover_choice():
+    from saropt.tiepoints import point_heights
+
+    sar, opt = _models()
+    # a 'building' 20 m high east of a line, seen by both sensors
+    lon_edge = sar.localize(120.0, 120.0, H0)[0]
+    step = lambda lon, lat: np.where(np.asarray(lon) > lon_edge, H0 + 20.0, H0)  # noqa: E731
+    # one point on the roof, one on the ground, both measured exactly
+    lon = np.array([lon_edge + 0.0003, lon_edge - 0.0003])
+    lat = np.full(2, LAT0)
+    h = np.array([H0 + 20.0, H0])
+    sr, sc = sar.project(lon, lat, h)
+    orow, ocol = opt.project(lon, lat, h)
+    got, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0, surface=step,
+                             h_range=(H0 - 10, H0 + 40))
+    np.testing.assert_allclose(got, h, atol=0.3)
+    assert list(src) == ["surface", "surface"]
+    given, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0, surface=step,
+                               h_range=(H0 - 10, H0 + 40), given=[np.nan, H0 + 1.0])
+    assert list(src) == ["surface", "given"] and given[1] == H0 + 1.0
+    none, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0 + 5.0)
+    assert list(src) == ["mean", "mean"] and np.all(none == H0 + 5.0)

@@ -1,8 +1,9 @@
 """Rule adjust_optical_rpc (paper 2.3, 3.4; Tables 3-4, Fig 15): optical RPC block adjustment.
 
 The SAR RPC is fixed. Tie points (manual, from the CSV) get heights (``height_source``:
-the area's mean, or where their SAR ray meets the SRTM / LiDAR surface; a ``height_m``
-column wins), and the optical bias (shift or affine) is estimated by iterative least
+``mean`` the area's mean; ``lidar`` / ``srtm`` where their SAR ray meets that surface, the
+root nearest to the SAR-optical triangulation, the mean where it meets none; ``column``
+the CSV's ``height_m``), and the optical bias (shift or affine) is estimated by iterative least
 squares with outlier removal. Check points with LiDAR heights give Table 4 (Eq. 44) before
 and after. Optionally, automatic tie points are found and adjusted the same way (robustly)
 and reported beside the manual result; the written RPC is the manual adjustment's.
@@ -85,15 +86,25 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
     surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"))
     h0 = mean_height(area or {}, surfaces)
     src = cfg.get("height_source", "lidar")
-    surf, h_range = surfaces.get(src, (None, None)) if src != "mean" else (None, None)
+    if src in ("lidar", "srtm") and src not in surfaces:
+        raise InputError(f"height_source {src!r} but no {src} input", field="height_source")
+    surf, h_range = surfaces.get(src, (None, None))
+    given = None
+    if src == "column":
+        if "height_m" not in tie.extra:
+            raise InputError("height_source 'column' needs a height_m column",
+                             path=inputs["tie_points"], field="height_m")
+        given = tie.extra["height_m"]
     h_tie, _ = point_heights(sar, opt, *tie.sar, *tie.opt, mean_height_m=h0, surface=surf,
-                             h_range=h_range, given=tie.extra.get("height_m"))
+                             h_range=h_range, given=given)
     ls = dict(model=cfg.get("model", "shift"), threshold_px=float(cfg["outlier_threshold_px"]),
               max_iter=int(cfg["max_iterations"]), tol_px=float(cfg["tolerance_px"]))
     adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
-    lsurf, lrange = surfaces.get("lidar", (surf, h_range))
+    # check points: LiDAR heights (paper 3.4); a height_m column only without a LiDAR
+    lsurf, lrange = surfaces.get("lidar", (None, None))
     h_chk, _ = point_heights(sar, opt, *chk.sar, *chk.opt, mean_height_m=h0, surface=lsurf,
-                             h_range=lrange, given=chk.extra.get("height_m"))
+                             h_range=lrange,
+                             given=None if lsurf is not None else chk.extra.get("height_m"))
     before = check_point_residuals(sar, opt, *chk.sar, *chk.opt, h_chk)
     after = check_point_residuals(sar, adjusted, *chk.sar, *chk.opt, h_chk)
     summary = {
