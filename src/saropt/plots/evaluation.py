@@ -47,6 +47,7 @@ def plot_point_clouds(path: str | os.PathLike, clouds: Mapping[str, np.ndarray])
         sc = ax.scatter(xyz[i, 0], xyz[i, 1], c=xyz[i, 2], s=0.3, cmap="viridis", vmin=lo, vmax=hi,
                         rasterized=True)
         ax.set_aspect("equal")
+        ax.ticklabel_format(useOffset=False, style="plain")
         ax.set_title(f"{_label(cost)}: {len(xyz):,} points")
         ax.set_xlabel("easting [m]")
         ax.set_ylabel("northing [m]")
@@ -104,6 +105,7 @@ def plot_near_points(path: str | os.PathLike, data: Mapping[str, Mapping[str, np
             i = _subset(len(u))
             ax.scatter(u[i], v[i], s=0.3, c=colours[cat[i]], rasterized=True)
             ax.set_aspect("equal")
+            ax.ticklabel_format(useOffset=False, style="plain")
             ax.set_xlabel("easting [m]")
             ax.set_ylabel("northing [m]")
         for k, label in ((1, "not evaluated"), (2, f"> {threshold_m:g} m"), (3, f"<= {threshold_m:g} m")):
