@@ -153,8 +153,8 @@ CLOUD_EXTRA = {"sar_row": np.int32, "sar_col": np.int32, "cost_id": np.uint8, "q
 
 
 def write_cloud_npz(path, cloud, *, epsg: int, origin) -> None:
-    """A tile's PointCloud, unrounded, atomically: xyz, lonlat, extras, epsg and the tile's
-    outer origin (row0, col0) to which its sar_row / sar_col are relative."""
+    """A tile's PointCloud, unrounded, atomically: xyz, lonlat, extras (sar_row / sar_col in
+    full-image pixels), epsg and the tile's outer origin (row0, col0), as a check."""
     from saropt.io.atomic import atomic_path
 
     if cloud is None:

@@ -35,14 +35,14 @@ def main(snakemake):
     for tile, p in zip(tiles, snakemake.input.points):
         xyz, lonlat, extra, epsg, origin = read_cloud_npz(p)
         if origin != tile.outer[::2]:
-            raise InputError(f"points of tile {tile.name} are relative to {origin}, expected {tile.outer[::2]}",
+            raise InputError(f"points of tile {tile.name} come from window origin {origin}, expected {tile.outer[::2]}",
                              path=p, field="origin")
         epsgs.add(epsg)
         clouds.append((xyz, {**extra, "_lon": lonlat[:, 0], "_lat": lonlat[:, 1]}))
     if len(epsgs) != 1:
         raise InputError(f"tiles in different UTM zones {sorted(epsgs)}", path=snakemake.input.points[0], field="epsg")
     epsg = epsgs.pop()
-    xyz, extra = tiling.merge_point_clouds(tiles, clouds, local=True)
+    xyz, extra = tiling.merge_point_clouds(tiles, clouds)
     order = np.lexsort((extra["sar_col"], extra["sar_row"]))  # SAR row-major, as untiled
     xyz, extra = xyz[order], {k: v[order] for k, v in extra.items()}
     lonlat = np.column_stack([extra.pop("_lon"), extra.pop("_lat")])

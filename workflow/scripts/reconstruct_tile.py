@@ -1,8 +1,8 @@
 """Rule reconstruct_tile: ground points of one tile (paper 3.5), as reconstruct.py makes them.
 
-The tile's outer window of the merged height / valid maps is read with the SAR RPC shifted
-to it, and :func:`saropt.reconstruct.points_from_height_map` is called exactly as
-reconstruct.py calls it. The points are kept unrounded (float64 .npz, not 1 mm LAZ), so that
+The tile's outer window of the merged height / valid maps is read and
+:func:`saropt.reconstruct.points_from_height_map` is called as reconstruct.py calls it, with
+the window's offset in the SAR image. The points are kept unrounded (float64 .npz, not 1 mm LAZ), so that
 the merge (merge_reconstruct_tiles.py, which keeps each tile's core points only) grids the
 same DSM as an untiled run. The UTM zone is fixed for the whole area (the area's utm_epsg,
 else the zone of the SAR image centre) so that no tile picks another zone.
@@ -17,7 +17,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _tile_io import read_layout, read_window, setup_logging, tile_by_name, write_cloud_npz  # noqa: E402
 
-from saropt import tiling  # noqa: E402
 from saropt.geodesy import utm_epsg  # noqa: E402
 from saropt.io.rpc_readers import read_rpc  # noqa: E402
 from saropt.reconstruct import points_from_height_map  # noqa: E402
@@ -51,8 +50,8 @@ def main(snakemake):
         log.warning("tile %s has no valid pixel: empty point set", tile_name)
         write_cloud_npz(snakemake.output.points, None, epsg=epsg, origin=tile.outer[::2])
         return
-    cloud = points_from_height_map(tiling.crop_rpc(sar_rpc, tile.outer), height, valid != 0,
-                                   cost=cost, epsg=epsg)
+    cloud = points_from_height_map(sar_rpc, height, valid != 0, cost=cost, epsg=epsg,
+                                   offset=tile.outer[::2])  # sar_row / sar_col in image pixels
     write_cloud_npz(snakemake.output.points, cloud, epsg=epsg, origin=tile.outer[::2])
     log.info("tile %s: %d points (outer %s)", tile_name, len(cloud.xyz), tile.outer)
 
