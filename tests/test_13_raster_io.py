@@ -121,3 +121,21 @@ def test_gdal_orthorectifies_with_a_written_rpc(tmp_path):
     r, c = m.project(lon, lat, h)
     # the centroid of a resampled 20 x 20 patch: within half a pixel
     assert abs(r - 809.5) < 0.5 and abs(c - 849.5) < 0.5
+
+
+def test_window_read_shifts_transform_and_rpc(tmp_path):
+    m = RPCModel.from_file(shared_file("rpc", "md_dg.RPB"))
+    a = np.arange(40 * 50, dtype=np.uint16).reshape(40, 50)
+    t = Affine(0.5, 0.0, 1000.0, 0.0, -0.5, 2000.0)
+    write_raster(tmp_path / "w.tif", a, rpc=m, transform=t, crs=32633)
+    b, meta = read_raster(tmp_path / "w.tif", window=(10, 30, 5, 45))
+    assert np.array_equal(b, a[10:30, 5:45]) and meta["shape"] == (20, 40)
+    assert meta["transform"] @ (0, 0) == t @ (5, 10)
+    w = meta["rpc"]
+    assert w.shape == (20, 40)
+    r, c = m.project(m.lon_off, m.lat_off, m.height_off)
+    rw, cw = w.project(m.lon_off, m.lat_off, m.height_off)
+    assert abs(rw - (r - 10)) < 1e-9 and abs(cw - (c - 5)) < 1e-9
+    with pytest.raises(InputError, match="window") as exc:
+        read_raster(tmp_path / "w.tif", window=(0, 41, 0, 10))
+    assert exc.value.field == "window"

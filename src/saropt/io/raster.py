@@ -34,13 +34,16 @@ def _rasterio():
     return rasterio
 
 
-def read_raster(path: str | os.PathLike, band: int | None = 1):
+def read_raster(path: str | os.PathLike, band: int | None = 1, *, window=None):
     """Read a raster band (or all bands) and its georeferencing.
 
     Parameters
     ----------
     path : any GDAL-readable raster (GeoTIFF, NITF, ...).
     band : 1-based band number, or None for all bands.
+    window : (row0, row1, col0, col1), half-open, to read only that part; ``transform``
+        and ``rpc`` then describe the window (the RPC shifted exactly by (-row0, -col0),
+        with the window's shape) and ``shape`` is the window's.
 
     Returns
     -------
@@ -63,13 +66,22 @@ def read_raster(path: str | os.PathLike, band: int | None = 1):
         with src:
             if band is not None and not 1 <= band <= src.count:
                 raise InputError(f"band {band} requested, the file has {src.count}", path=path, field="band")
-            array = src.read(band) if band is not None else src.read()
+            win = None
+            if window is not None:
+                from rasterio.windows import Window
+
+                r0, r1, c0, c1 = (int(v) for v in window)
+                if not (0 <= r0 < r1 <= src.height and 0 <= c0 < c1 <= src.width):
+                    raise InputError(f"window {tuple(window)} is not inside the {src.height} x "
+                                     f"{src.width} raster", path=path, field="window")  # fmt: skip
+                win = Window(c0, r0, c1 - c0, r1 - r0)
+            array = src.read(band, window=win) if band is not None else src.read(window=win)
             meta = {
                 "crs": src.crs,
-                "transform": src.transform,
+                "transform": src.transform if win is None else _window_transform(src.transform, r0, c0),
                 "nodata": src.nodata,
                 "tags": dict(src.tags()),
-                "shape": (src.height, src.width),
+                "shape": (src.height, src.width) if win is None else (r1 - r0, c1 - c0),
                 "count": src.count,
                 "dtype": str(src.dtypes[0]),
                 "path": str(path),
@@ -83,8 +95,19 @@ def read_raster(path: str | os.PathLike, band: int | None = 1):
     if rpc_md:
         from saropt.sensors.rpc import RPCModel
 
-        meta["rpc"] = RPCModel.from_gdal(rpc_md, shape=meta["shape"], path=path)
+        rpc = RPCModel.from_gdal(rpc_md, path=path)
+        if window is not None:
+            rpc = rpc.shifted(-r0, -c0)
+        rpc.shape = meta["shape"]
+        meta["rpc"] = rpc
     return array, meta
+
+
+def _window_transform(transform, row0: int, col0: int):
+    """The transform of a window starting at (row0, col0) (rasterio's warns in affine 2.4)."""
+    from affine import Affine
+
+    return transform @ Affine.translation(col0, row0)
 
 
 def write_raster(
