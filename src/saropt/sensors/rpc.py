@@ -8,7 +8,7 @@ cubic polynomials (NIMA STDI-0002 RPC00B, the term order GDAL uses)::
     row = LINE_OFF + LINE_SCALE * Num_L(L, P, H) / Den_L(L, P, H)
     col = SAMP_OFF + SAMP_SCALE * Num_S(L, P, H) / Den_S(L, P, H)
 
-with the 20 terms, in this order (paper Eq. 1-3, RPC00B)::
+with the 20 terms, in this order (RPC00B; the paper's section 2.1)::
 
     1, L, P, H, LP, LH, PH, L^2, P^2, H^2, PLH, L^3, LP^2, LH^2, L^2P, P^3, PH^2,
     L^2H, P^2H, H^3
