@@ -160,3 +160,34 @@ def test_bad_parameters_are_errors():
     with pytest.raises(InputError, match="look side"):
         RangeDopplerModel(model.orbit, **base, near_range_m=6e5, range_pixel_spacing_m=1.0,
                           look_side="up")
+
+
+@pytest.mark.parametrize("doppler", [None, Polynomial1D((150.0, -2e6), reference=3.8e-3)])
+def test_numba_kernels_match_numpy_reference(doppler):
+    zd = tsx_like()
+    model = RangeDopplerModel(zd.orbit, first_line_time=zd.first_line_time,
+                              line_interval=zd.line_interval, rows=zd.rows, cols=zd.cols,
+                              wavelength_m=zd.wavelength_m, near_range_m=zd.near_range_m,
+                              range_pixel_spacing_m=zd.range_pixel_spacing_m,
+                              doppler_centroid=doppler)
+    rng = np.random.default_rng(11)
+    row, col, h = rng.uniform(0, 2000, 200), rng.uniform(0, 1800, 200), rng.uniform(0, 2e3, 200)
+    lon, lat = model.localize(row, col, h)
+    lon_ref, lat_ref = model.localize(row, col, h, use_numba=False)
+    assert np.abs(lon - lon_ref).max() < 1e-10 and np.abs(lat - lat_ref).max() < 1e-10
+    r, c = model.project(lon, lat, h)
+    r_ref, c_ref = model.project(lon, lat, h, use_numba=False)
+    assert np.abs(r - r_ref).max() < ROW_TOL and np.abs(c - c_ref).max() < COL_TOL
+    assert np.abs(r - row).max() < ROW_TOL and np.abs(c - col).max() < COL_TOL
+
+
+@pytest.mark.realdata
+def test_numba_matches_numpy_on_ground_range_products():
+    model, meta = _load(S1_GRD)
+    g = meta["geolocation_grid"]
+    a = model.project(g["longitude"], g["latitude"], g["height"])
+    b = model.project(g["longitude"], g["latitude"], g["height"], use_numba=False)
+    assert np.abs(a[0] - b[0]).max() < ROW_TOL and np.abs(a[1] - b[1]).max() < COL_TOL
+    lon, lat = model.localize(g["line"], g["pixel"], g["height"])
+    lon2, lat2 = model.localize(g["line"], g["pixel"], g["height"], use_numba=False)
+    assert np.abs(lon - lon2).max() < 1e-10 and np.abs(lat - lat2).max() < 1e-10

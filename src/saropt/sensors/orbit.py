@@ -279,6 +279,11 @@ class Orbit:
         acc = self._horner(vc, u, 1) / half[..., None]
         return OrbitState(pos, vel, acc)
 
+    def kernel_arrays(self) -> tuple:
+        """(times, mid, half, pos_coef, vel_coef, order, single_window) for numba kernels."""
+        return (self.times, self._mid, self._half, np.ascontiguousarray(self._pos_c),
+                np.ascontiguousarray(self._vel_c), self.order, self.method == "polyfit")
+
     def position(self, t) -> np.ndarray:
         """ECEF position [m], shape t.shape + (3,)."""
         return self.state(t).position

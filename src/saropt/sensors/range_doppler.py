@@ -42,8 +42,9 @@ ROW_TOL = 1e-6
 COL_TOL = 1e-5
 #: Newton iterations before giving up [-]
 MAX_ITER = 30
-#: geodetic-height accuracy of localize [m]; 1e-4 m is far below 1e-5 px of any SAR pixel
-HEIGHT_TOL_M = 1e-4
+#: geodetic-height accuracy of localize [m]; 1e-6 m moves a point by < 2e-6 m on the
+#: ground, far below 1e-5 of any SAR pixel
+HEIGHT_TOL_M = 1e-6
 
 
 @dataclass(frozen=True)
@@ -238,14 +239,23 @@ class RangeDopplerModel(SensorModel):
         return self.doppler_centroid(2.0 * rng / SPEED_OF_LIGHT)
 
     # -- ground -> image -------------------------------------------------------------------
-    def project(self, lon, lat, h):
+    def _kernel_args(self):
+        dc = self.doppler_centroid
+        dop = ((np.zeros(0), 0.0, 1.0) if dc is None else
+               (np.asarray(dc.coefficients, float), float(dc.reference), float(dc.scale)))
+        return self.orbit.kernel_arrays(), dop
+
+    def project(self, lon, lat, h, *, use_numba: bool = True):
         """Ground (lon [deg], lat [deg], h [m]) to image (row, col) [px].
 
         Newton on the azimuth time t of f(t) = V.(T - S) - lambda f_D R / 2 = 0, with
         f'(t) = A.(T - S) - |V|^2 (Doppler-range coupling neglected in f', which only slows
-        convergence slightly when a Doppler centroid is given).
+        convergence slightly when a Doppler centroid is given). ``use_numba`` runs the
+        per-point kernel of :mod:`range_doppler_kernels`; False the numpy reference.
         """
         x, y, z = geodetic_to_ecef(lon, lat, h)
+        if use_numba:
+            return self._project_numba(*np.broadcast_arrays(x, y, z))
         tgt = np.stack(np.broadcast_arrays(x, y, z), axis=-1)
         t = np.full(tgt.shape[:-1], self.azimuth_time(0.5 * (self.rows - 1)))
         lo, hi = self.orbit.interval
@@ -273,27 +283,52 @@ class RangeDopplerModel(SensorModel):
         rng = np.linalg.norm(tgt - st.position, axis=-1)
         return self.row_of_time(t), self.col_of_range(rng, t)
 
+    def _project_numba(self, x, y, z):
+        from saropt.sensors.range_doppler_kernels import zero_doppler_kernel
+
+        (times, mid, half, pc, vc, order, single), (dc, dref, dscale) = self._kernel_args()
+        lo, hi = self.orbit.interval
+        shape = x.shape
+        t, rng = zero_doppler_kernel(
+            np.ascontiguousarray(x, float).ravel(), np.ascontiguousarray(y, float).ravel(),
+            np.ascontiguousarray(z, float).ravel(),
+            float(self.azimuth_time(0.5 * (self.rows - 1))), lo, hi, times, mid, half, pc, vc,
+            order, single, self.wavelength_m, dc, dref, dscale,
+            ROW_TOL * abs(self.line_interval) * 1e-2, MAX_ITER)
+        bad = np.flatnonzero(~np.isfinite(t))
+        if bad.size:
+            raise ConvergenceError(f"zero-Doppler time did not converge for {bad.size} points",
+                                   bad)
+        self.orbit.check_times(t, "zero-Doppler time of a ground point")
+        t, rng = t.reshape(shape), rng.reshape(shape)
+        return self.row_of_time(t), self.col_of_range(rng, t)
+
     # -- image -> ground -------------------------------------------------------------------
     def sensor_state(self, row):
         """Sensor (position [m], velocity [m/s]) in ECEF at rows, each shape row.shape+(3,)."""
         st = self.orbit.state(self.azimuth_time(row))
         return st.position, st.velocity
 
-    def localize(self, row, col, h):
-        """Image (row, col) [px] at height h [m] to ground (lon [deg], lat [deg])."""
-        x, y, z = self._localize_xyz(row, col, h)
+    def localize(self, row, col, h, *, use_numba: bool = True):
+        """Image (row, col) [px] at height h [m] to ground (lon [deg], lat [deg]).
+
+        ``use_numba`` runs the per-point kernel; False the numpy reference.
+        """
+        x, y, z = self._localize_xyz(row, col, h, use_numba)
         lon, lat, _ = ecef_to_geodetic(x, y, z)
         return lon, lat
 
-    def localize_ecef(self, row, col, h):
+    def localize_ecef(self, row, col, h, *, use_numba: bool = True):
         """Image point at height h [m] to ECEF (x, y, z) [m]."""
-        return self._localize_xyz(row, col, h)
+        return self._localize_xyz(row, col, h, use_numba)
 
-    def _localize_xyz(self, row, col, h):
+    def _localize_xyz(self, row, col, h, use_numba: bool = True):
         row, col, h = np.broadcast_arrays(np.asarray(row, np.float64),
                                           np.asarray(col, np.float64),
                                           np.asarray(h, np.float64))
         t = self.azimuth_time(row)
+        if use_numba:
+            return self._localize_numba(t, col, h)
         st = self.orbit.state(t)
         s, v = st.position, st.velocity
         if self.ground_range is None:
@@ -307,9 +342,9 @@ class RangeDopplerModel(SensorModel):
             tgt = self._intersect(s, v, rng, dop, h_eff, tgt)
             _, _, h_now = ecef_to_geodetic(tgt[..., 0], tgt[..., 1], tgt[..., 2])
             dh = h - h_now
-            h_eff = h_eff + dh
             if np.all(np.abs(dh) < HEIGHT_TOL_M):
                 break
+            h_eff = h_eff + dh
         else:
             bad = np.flatnonzero(~(np.abs(dh) < HEIGHT_TOL_M))
             raise LocalizationError(f"height correction did not converge for {bad.size} "
@@ -320,6 +355,27 @@ class RangeDopplerModel(SensorModel):
             raise LocalizationError("localization converged on the wrong look side",
                                     np.flatnonzero(wrong))
         return tgt[..., 0], tgt[..., 1], tgt[..., 2]
+
+    def _localize_numba(self, t, col, h):
+        from saropt.sensors.range_doppler_kernels import localize_kernel
+
+        self.orbit.check_times(t, "image line time")
+        if self.ground_range is None:
+            rng = self.slant_range(col)
+        else:
+            rng = self.ground_range.slant_range(col, t)[0]
+        (times, mid, half, pc, vc, order, single), (dc, dref, dscale) = self._kernel_args()
+        shape = t.shape
+        xyz = localize_kernel(
+            np.ascontiguousarray(t).ravel(), np.ascontiguousarray(rng, float).ravel(),
+            np.ascontiguousarray(h).ravel(), times, mid, half, pc, vc, order, single,
+            self.wavelength_m, dc, dref, dscale, 1.0 if self.look_side == "right" else -1.0,
+            HEIGHT_TOL_M, MAX_ITER)
+        bad = np.flatnonzero(~np.isfinite(xyz[:, 0]))
+        if bad.size:
+            raise LocalizationError(f"range-Doppler localization failed for {bad.size} "
+                                    "points (no intersection on the look side)", bad)
+        return (xyz[:, 0].reshape(shape), xyz[:, 1].reshape(shape), xyz[:, 2].reshape(shape))
 
     @staticmethod
     def _right(s, v):
