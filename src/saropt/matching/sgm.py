@@ -18,9 +18,13 @@ With ``adaptive_p2`` the penalty for a jump becomes P2 / |I(p) - I(p-r)| (Hirsch
 2008, Eq. 13), bounded below by P1 and above by P2: the intensity difference is taken
 from a guide image in 8-bit grey-level units (`guide_image`).
 
-The kernels process the volume in three passes: the two horizontal paths, parallel over
-rows; then all paths going down, then all going up, row by row and parallel over columns,
-keeping ring buffers of the last rows of each path instead of a volume per path.
+As in Hirschmueller's and OpenCV's implementations, the paths are computed in two raster
+scans: a forward scan (top to bottom, left to right) carries all paths whose predecessor
+it has already visited (4 of 8, 8 of 16), a backward scan the opposite ones. Each scan
+keeps a ring of the last |dy| + 1 rows of L per path (no volume per path) and writes the
+sum of its paths once per pixel. The two scans run on two threads at once into two
+volumes that are then added (a row-parallel sweep would need a barrier per row, which
+collapses when the cores are shared by other jobs).
 """
 
 from __future__ import annotations
@@ -56,85 +60,17 @@ def _p2_eff(p1, p2, adaptive, guide, r, c, rp, cp):
     return max(v, p1)
 
 
-@njit(inline="always")
-def _step(cst, prev, pmin, p1, p2, out):
-    """One SGM recursion step over all hypotheses; returns min_d of the new L."""
-    nd = cst.shape[0]
-    jump = pmin + p2
-    newmin = np.int32(1 << 30)
-    if nd == 1:
-        v = np.int32(cst[0]) + np.int32(prev[0]) - pmin
-        out[0] = v
-        return v
-    # d = 0
-    v = np.int32(prev[0])
-    t = np.int32(prev[1]) + p1
-    if t < v:
-        v = t
-    if jump < v:
-        v = jump
-    v = np.int32(cst[0]) + v - pmin
-    out[0] = v
-    newmin = min(newmin, v)
-    for d in range(1, nd - 1):
-        v = np.int32(prev[d])
-        t = min(np.int32(prev[d - 1]), np.int32(prev[d + 1])) + p1
-        v = min(v, t)
-        v = min(v, jump)
-        v = np.int32(cst[d]) + v - pmin
-        out[d] = v
-        newmin = min(newmin, v)
-    d = nd - 1
-    v = np.int32(prev[d])
-    t = np.int32(prev[d - 1]) + p1
-    if t < v:
-        v = t
-    if jump < v:
-        v = jump
-    v = np.int32(cst[d]) + v - pmin
-    out[d] = v
-    newmin = min(newmin, v)
-    return newmin
+@njit(cache=True)
+def _raster_pass(cost, out, dirs, forward, p1, p2, adaptive, guide):
+    """All paths of ``dirs`` in one raster scan (single thread), writing their sum to out.
 
-
-@njit(parallel=True, cache=True)
-def _horizontal_pass(cost, total, p1, p2, adaptive, guide, forward, init):
-    """Path (0, +1) (``forward``) or (0, -1), parallel over rows; ``init`` overwrites
-    ``total`` instead of adding to it."""
-    h, w, nd = cost.shape
-    for r in prange(h):
-        a = np.empty(nd, np.uint16)
-        b = np.empty(nd, np.uint16)
-        c0 = 0 if forward else w - 1
-        step = 1 if forward else -1
-        m = np.int32(1 << 30)
-        for d in range(nd):
-            a[d] = cost[r, c0, d]
-            m = min(m, np.int32(a[d]))
-        if init:
-            for d in range(nd):
-                total[r, c0, d] = a[d]
-        else:
-            for d in range(nd):
-                total[r, c0, d] += a[d]
-        for i in range(1, w):
-            c = c0 + i * step
-            pe = _p2_eff(p1, p2, adaptive, guide, r, c, r, c - step)
-            m = _step(cost[r, c], a, m, p1, pe, b)
-            if init:
-                for d in range(nd):
-                    total[r, c, d] = b[d]
-            else:
-                for d in range(nd):
-                    total[r, c, d] += b[d]
-            a, b = b, a
-
-
-@njit(parallel=True, cache=True)
-def _vertical_pass(cost, total, dirs, p1, p2, adaptive, guide, downward):
-    """All paths with dy > 0 (``downward``) or dy < 0, row by row, parallel over columns.
-
-    dirs : (n, 2) int64 (dy, dx) with |dy| >= 1 all of the sign given by ``downward``.
+    forward : scan rows top to bottom and columns left to right (dirs with dy > 0, or
+        dy = 0 and dx > 0), else bottom to top, right to left (the opposite dirs); every
+        predecessor is then visited before its successor.
+    A ring of the last |dy| + 1 rows of L per direction replaces a volume per path; its
+    hypothesis axis is padded with a sentinel at both ends (65535 - P1, never the
+    minimum) so that the d - 1 and d + 1 neighbours need no special case and the loop
+    over hypotheses vectorises in 16-bit lanes.
     """
     h, w, nd = cost.shape
     ndir = dirs.shape[0]
@@ -142,30 +78,76 @@ def _vertical_pass(cost, total, dirs, p1, p2, adaptive, guide, downward):
     for j in range(ndir):
         maxdy = max(maxdy, abs(dirs[j, 0]))
     nslot = maxdy + 1
-    ring = np.empty((ndir, nslot, w, nd), np.uint16)
-    mins = np.empty((ndir, nslot, w), np.int32)
+    q1 = np.uint16(p1)
+    sentinel = np.uint16(65535 - p1)
+    ring = np.full((ndir, nslot, w, nd + 2), sentinel, np.uint16)
+    mins = np.zeros((ndir, nslot, w), np.uint16)
+    acc = np.empty(nd, np.uint16)
     for step in range(h):
-        r = step if downward else h - 1 - step
+        r = step if forward else h - 1 - step
         slot = step % nslot
-        for c in prange(w):
+        for cstep in range(w):
+            c = cstep if forward else w - 1 - cstep
+            for d in range(nd):
+                acc[d] = 0
             for j in range(ndir):
                 dy = dirs[j, 0]
                 dx = dirs[j, 1]
                 rp = r - dy
                 cp = c - dx
-                out = ring[j, slot, c]
                 if rp < 0 or rp >= h or cp < 0 or cp >= w:
-                    m = np.int32(1 << 30)
+                    m = np.uint16(65535)
                     for d in range(nd):
-                        out[d] = cost[r, c, d]
-                        m = min(m, np.int32(out[d]))
+                        v = cost[r, c, d]
+                        ring[j, slot, c, d + 1] = v
+                        acc[d] = np.uint16(acc[d] + v)
+                        m = min(m, v)
                 else:
                     pslot = (step - abs(dy)) % nslot
+                    pmin = mins[j, pslot, cp]
                     pe = _p2_eff(p1, p2, adaptive, guide, r, c, rp, cp)
-                    m = _step(cost[r, c], ring[j, pslot, cp], mins[j, pslot, cp], p1, pe, out)
+                    jump = np.uint16(pmin + pe)
+                    m = np.uint16(65535)
+                    for d in range(nd):
+                        t = np.uint16(min(ring[j, pslot, cp, d], ring[j, pslot, cp, d + 2]) + q1)
+                        v = min(ring[j, pslot, cp, d + 1], t)
+                        v = min(v, jump)
+                        v = np.uint16(cost[r, c, d] + v - pmin)
+                        ring[j, slot, c, d + 1] = v
+                        acc[d] = np.uint16(acc[d] + v)
+                        m = min(m, v)
                 mins[j, slot, c] = m
-                for d in range(nd):
-                    total[r, c, d] += out[d]
+            for d in range(nd):
+                out[r, c, d] = acc[d]
+
+
+@njit(parallel=True, cache=True)
+def _two_passes(cost, out_f, out_b, dirs_f, dirs_b, p1, p2, adaptive, guide):
+    """The forward and the backward raster pass, one per thread."""
+    for t in prange(2):
+        if t == 0:
+            if dirs_f.shape[0] > 0:
+                _raster_pass(cost, out_f, dirs_f, True, p1, p2, adaptive, guide)
+        else:
+            if dirs_b.shape[0] > 0:
+                _raster_pass(cost, out_b, dirs_b, False, p1, p2, adaptive, guide)
+
+
+@njit(parallel=True, cache=True)
+def _add_into(a, b):
+    h, w, nd = a.shape
+    for r in prange(h):
+        for c in range(w):
+            for d in range(nd):
+                a[r, c, d] += b[r, c, d]
+
+
+def split_directions(dirs):
+    """(forward, backward) (n, 2) int64 arrays: forward dirs have dy > 0 or dy = 0 < dx."""
+    fwd = [d for d in dirs if d[0] > 0 or (d[0] == 0 and d[1] > 0)]
+    bwd = [d for d in dirs if d not in fwd]
+    as_arr = lambda x: np.array(x, np.int64).reshape(-1, 2)  # noqa: E731
+    return as_arr(fwd), as_arr(bwd)
 
 
 def guide_image(image: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
@@ -195,6 +177,9 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
     Returns
     -------
     (H, W, D) uint16 summed cost S.
+
+    Memory: the cost volume plus two uint16 volumes of its size (the two scans), and
+    rings of (|dy| + 1) x W x D per path.
     """
     cost = np.ascontiguousarray(cost)
     if cost.ndim != 3 or cost.dtype != np.uint16:
@@ -214,26 +199,19 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
     if adaptive and g.shape != cost.shape[:2]:
         raise InputError(f"guide image shape {g.shape} != cost volume {cost.shape[:2]}",
                          field="guide")
+    return _run_directions(cost, dirs, p1, p2, adaptive, g)
+
+
+def _run_directions(cost, dirs, p1, p2, adaptive, g) -> np.ndarray:
+    fwd, bwd = split_directions(list(dirs))
     total = np.empty(cost.shape, np.uint16)
-    _run_directions(cost, total, dirs, p1, p2, adaptive, g)
-    return total
-
-
-def _run_directions(cost, total, dirs, p1, p2, adaptive, g) -> None:
-    p1, p2 = np.int32(p1), np.int32(p2)
-    init = True
-    for dx in (1, -1):
-        if (0, dx) in dirs:
-            _horizontal_pass(cost, total, p1, p2, adaptive, g, dx > 0, init)
-            init = False
-    if init:
+    other = np.empty(cost.shape, np.uint16) if len(fwd) and len(bwd) else total
+    if not len(fwd) or not len(bwd):
         total[...] = 0
-    down = np.array([d for d in dirs if d[0] > 0], np.int64).reshape(-1, 2)
-    up = np.array([d for d in dirs if d[0] < 0], np.int64).reshape(-1, 2)
-    if len(down):
-        _vertical_pass(cost, total, down, p1, p2, adaptive, g, True)
-    if len(up):
-        _vertical_pass(cost, total, up, p1, p2, adaptive, g, False)
+    _two_passes(cost, total, other, fwd, bwd, np.int32(p1), np.int32(p2), adaptive, g)
+    if other is not total:
+        _add_into(total, other)
+    return total
 
 
 def aggregate_direction(cost: np.ndarray, direction, p1: int, p2: int,
@@ -242,7 +220,5 @@ def aggregate_direction(cost: np.ndarray, direction, p1: int, p2: int,
     tests and figures."""
     cost = np.ascontiguousarray(cost, np.uint16)
     g = np.zeros((1, 1), np.float32) if guide is None else np.ascontiguousarray(guide, np.float32)
-    total = np.empty(cost.shape, np.uint16)
-    _run_directions(cost, total, [tuple(int(v) for v in direction)], p1, p2,
-                    guide is not None, g)
-    return total
+    return _run_directions(cost, [tuple(int(v) for v in direction)], p1, p2,
+                           guide is not None, g)
