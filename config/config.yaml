@@ -63,9 +63,10 @@ adjustment:
   # Similarity of automatic tie points: mi (Mutual Information) or orientation
   # (gradient-orientation descriptor with NCC; more matches, less accurate on the tests).
   auto_similarity: mi
-  # Half size of the SAR template [px] and of the search around the RPC prediction [px]
-  # (the search must cover the optical RPC's bias; raise it for a worse RPC).
+  # Half size of the SAR template of an automatic tie point [px].
   auto_template_px: 20
+  # Half size of the search around the RPC prediction [px] (it must cover the optical
+  # RPC's bias; raise it for a worse RPC).
   auto_search_px: 12
   # Rejection threshold of automatic tie points in the robust adjustment [px].
   auto_threshold_px: 1.0
