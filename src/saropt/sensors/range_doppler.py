@@ -32,7 +32,8 @@ import numpy as np
 from saropt.errors import ConvergenceError, InputError, LocalizationError
 from saropt.geodesy import SPEED_OF_LIGHT, WGS84_A, WGS84_B, ecef_to_geodetic, geodetic_to_ecef
 from saropt.sensors.base import SensorModel
-from saropt.sensors.orbit import Orbit, circular_orbit_states
+from saropt.sensors.orbit import Orbit
+from saropt.sensors.sar_polynomials import GroundRangeConversion, Polynomial1D
 
 log = logging.getLogger(__name__)
 
@@ -45,79 +46,6 @@ MAX_ITER = 30
 #: geodetic-height accuracy of localize [m]; 1e-6 m moves a point by < 2e-6 m on the
 #: ground, far below 1e-5 of any SAR pixel
 HEIGHT_TOL_M = 1e-6
-
-
-@dataclass(frozen=True)
-class Polynomial1D:
-    """p(x) = sum_i coefficients[i] * ((x - reference) / scale) ** i."""
-
-    coefficients: tuple[float, ...]
-    reference: float = 0.0
-    scale: float = 1.0
-
-    def __call__(self, x):
-        u = (np.asarray(x, dtype=np.float64) - self.reference) / self.scale
-        out = np.zeros_like(u)
-        for c in self.coefficients[::-1]:
-            out = out * u + c
-        return out
-
-    def derivative(self, x):
-        """dp/dx at x."""
-        u = (np.asarray(x, dtype=np.float64) - self.reference) / self.scale
-        out = np.zeros_like(u)
-        coef = self.coefficients
-        for i in range(len(coef) - 1, 0, -1):
-            out = out * u + i * coef[i]
-        return out / self.scale
-
-
-@dataclass(frozen=True)
-class GroundRangeConversion:
-    """Ground-range -> slant-range polynomials of a ground-range (GRD) product.
-
-    slant_range [m] = grsr[k](g), g = ground_range_origin_m + col * ground_range_spacing_m;
-    with several polynomials (Sentinel-1 ``coordinateConversionList``), the slant range is
-    interpolated linearly in azimuth time between the two nearest ``times`` (clamped).
-
-    Parameters
-    ----------
-    times : (k,) azimuth times [s from the orbit epoch] of the polynomials, increasing.
-    grsr : k polynomials of ground range [m] giving slant range [m].
-    ground_range_spacing_m : ground-range pixel spacing [m].
-    ground_range_origin_m : ground range of column 0 [m] (0 for Sentinel-1 and ICEYE).
-    """
-
-    times: tuple[float, ...]
-    grsr: tuple[Polynomial1D, ...]
-    ground_range_spacing_m: float
-    ground_range_origin_m: float = 0.0
-
-    def _weights(self, t):
-        tt = np.asarray(self.times)
-        t = np.asarray(t, dtype=np.float64)
-        if tt.size == 1:
-            return np.zeros(t.shape, int), np.zeros(t.shape, int), np.zeros(t.shape)
-        j = np.clip(np.searchsorted(tt, t) - 1, 0, tt.size - 2)
-        w = np.clip((t - tt[j]) / (tt[j + 1] - tt[j]), 0.0, 1.0)
-        return j, j + 1, w
-
-    def slant_range(self, col, t):
-        """Slant range [m] (and dR/dcol [m/px]) of columns ``col`` at azimuth times ``t``."""
-        g = self.ground_range_origin_m + np.asarray(col, float) * self.ground_range_spacing_m
-        j0, j1, w = self._weights(t)
-        g, j0, j1, w = np.broadcast_arrays(g, j0, j1, w)
-        r0 = np.empty(g.shape)
-        r1 = np.empty(g.shape)
-        d0 = np.empty(g.shape)
-        d1 = np.empty(g.shape)
-        for k, poly in enumerate(self.grsr):
-            m0, m1 = j0 == k, j1 == k
-            r0[m0], d0[m0] = poly(g[m0]), poly.derivative(g[m0])
-            r1[m1], d1[m1] = poly(g[m1]), poly.derivative(g[m1])
-        rng = (1 - w) * r0 + w * r1
-        drdc = ((1 - w) * d0 + w * d1) * self.ground_range_spacing_m
-        return rng, drdc
 
 
 @dataclass(frozen=True)
@@ -450,76 +378,11 @@ class RangeDopplerModel(SensorModel):
                 f"lambda={self.wavelength_m:.4f} m, {self.orbit!r})")
 
 
-def synthetic_model(lon: float, lat: float, h: float, *, off_nadir_deg: float, rows: int,
-                    cols: int, line_interval: float, range_pixel_spacing_m: float,
-                    wavelength_m: float, look_side: str = "right", ascending: bool = True,
-                    altitude_m: float = 514e3, inclination_deg: float = 97.44,
-                    epoch="2015-06-01T05:00:00", state_vector_spacing_s: float = 10.0,
-                    n_state_vectors: int = 16, **kwargs) -> RangeDopplerModel:
-    """A slant-range model of a circular orbit whose centre pixel sees (lon, lat, h).
 
-    Builds a TerraSAR-X-like geometry in memory (defaults: 514 km, 97.44 deg): the ascending
-    node is found (Brent) so that the ground point is seen at ``off_nadir_deg`` on
-    ``look_side`` at zero Doppler; row 0 / col 0 are then placed so that pixel
-    ((rows-1)/2, (cols-1)/2) images the point. ``kwargs`` go to :class:`RangeDopplerModel`
-    (e.g. ``height_range``). The state vectors span ``n_state_vectors`` *
-    ``state_vector_spacing_s`` seconds centred on the scene.
-    """
-    from scipy.optimize import brentq
+def __getattr__(name):
+    # synthetic_model lives in saropt.sensors.sar_synthetic (kept importable from here)
+    if name == "synthetic_model":
+        from saropt.sensors.sar_synthetic import synthetic_model
 
-    tgt = np.array(geodetic_to_ecef(lon, lat, h), dtype=np.float64)
-    sin_u = np.sin(np.radians(lat)) / np.sin(np.radians(inclination_deg))
-    if abs(sin_u) > 1:
-        raise InputError(f"latitude {lat} deg is never overflown at inclination "
-                         f"{inclination_deg} deg", field="lat")
-    u0 = np.degrees(np.arcsin(sin_u)) if ascending else 180.0 - np.degrees(np.arcsin(sin_u))
-    half = 0.5 * (n_state_vectors - 1) * state_vector_spacing_s
-    times = np.linspace(-half, half, n_state_vectors)
-    sign = 1.0 if look_side == "right" else -1.0
-
-    def orbit_for(raan):
-        p, v = circular_orbit_states(times, altitude_m=altitude_m,
-                                     inclination_deg=inclination_deg, raan_deg=raan,
-                                     arg_latitude0_deg=u0)
-        return Orbit(times, p, v, epoch)
-
-    def zero_doppler(orb):
-        t = 0.0
-        for _ in range(MAX_ITER):
-            st = orb.state(t)
-            d = tgt - st.position
-            step = -(st.velocity @ d) / (st.acceleration @ d - st.velocity @ st.velocity)
-            t += step
-            if abs(step) < 1e-12:
-                break
-        return t, orb.state(t)
-
-    def signed_off_nadir(raan):
-        orb = orbit_for(raan)
-        _, st = zero_doppler(orb)
-        d = tgt - st.position
-        ang = np.degrees(np.arccos(-st.position @ d / np.linalg.norm(st.position)
-                                   / np.linalg.norm(d)))
-        side = np.sign(d @ RangeDopplerModel._right(st.position, st.velocity))
-        return sign * side * ang - off_nadir_deg
-
-    p0, _ = circular_orbit_states(np.zeros(1), altitude_m=altitude_m,
-                                  inclination_deg=inclination_deg, raan_deg=0.0,
-                                  arg_latitude0_deg=u0)
-    raan0 = lon - np.degrees(np.arctan2(p0[0, 1], p0[0, 0]))
-    grid = raan0 + np.linspace(-15.0, 15.0, 61)
-    vals = np.array([signed_off_nadir(r) for r in grid])
-    cross = np.flatnonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))
-    # keep the crossing nearest the guess (the other one is beyond the horizon)
-    if cross.size == 0:
-        raise InputError(f"off-nadir angle {off_nadir_deg} deg not reachable", field="off_nadir")
-    k = cross[np.argmin(np.abs(grid[cross] - raan0))]
-    raan = brentq(signed_off_nadir, grid[k], grid[k + 1], xtol=1e-12)
-    orb = orbit_for(raan)
-    tz, st = zero_doppler(orb)
-    rng = float(np.linalg.norm(tgt - st.position))
-    return RangeDopplerModel(
-        orb, first_line_time=tz - 0.5 * (rows - 1) * line_interval, line_interval=line_interval,
-        rows=rows, cols=cols, wavelength_m=wavelength_m,
-        near_range_m=rng - 0.5 * (cols - 1) * range_pixel_spacing_m,
-        range_pixel_spacing_m=range_pixel_spacing_m, look_side=look_side, **kwargs)
+        return synthetic_model
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
