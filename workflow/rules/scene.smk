@@ -22,6 +22,7 @@ rule generate_scene:
     params:
         area=area_cfg,
         cfg=config["scene"],
+        preprocess=config["preprocess"],
     log:
         "logs/{area}/scene/generate_scene.log",
     benchmark:

@@ -222,7 +222,7 @@ def sun_position(lon: float, lat: float, when) -> tuple[float, float]:
     NOAA general solar position (Spencer 1971 series), accurate to ~0.1 deg, ample for
     cast shadows of a synthetic scene. ``when``: numpy.datetime64 or ISO string (UTC).
     """
-    t = np.datetime64(when, "s")
+    t = np.datetime64(str(when).rstrip("Z"), "s")
     year = t.astype("datetime64[Y]")
     doy = (t.astype("datetime64[D]") - year).astype(int) + 1
     hours = (t - t.astype("datetime64[D]")).astype(float) / 3600.0

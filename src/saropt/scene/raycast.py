@@ -40,16 +40,22 @@ def bilinear(a, i, j):
             + fi * ((1 - fj) * a[i0 + 1, j0] + fj * a[i0 + 1, j0 + 1]))
 
 
-#: radius of the local-maximum map that lets marches skip empty space [cells]
+#: radii of the two local-maximum maps that let marches skip empty space [cells]
 SKIP_RADIUS_CELLS = 8
+SKIP_RADIUS_FAR_CELLS = 40
 
 
 def local_max_map(dsm: np.ndarray) -> np.ndarray:
-    """Max of the DSM within SKIP_RADIUS_CELLS + 1 cells of each cell (float32)."""
+    """(2, rows, cols) float32: max of the DSM within SKIP_RADIUS_CELLS + 1 and
+    SKIP_RADIUS_FAR_CELLS + 1 cells of each cell."""
     import cv2
 
-    k = 2 * (SKIP_RADIUS_CELLS + 1) + 1
-    return cv2.dilate(np.ascontiguousarray(dsm, np.float32), np.ones((k, k), np.uint8))
+    d = np.ascontiguousarray(dsm, np.float32)
+    out = np.empty((2, *d.shape), np.float32)
+    for n, r in enumerate((SKIP_RADIUS_CELLS, SKIP_RADIUS_FAR_CELLS)):
+        k = 2 * (r + 1) + 1
+        out[n] = cv2.dilate(d, np.ones((k, k), np.uint8))
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -72,8 +78,15 @@ def occluded(dsm, zmax_map, i, j, z, di, dj, rise, z_max, eps):
     rows, cols = dsm.shape
     hor = np.sqrt(di * di + dj * dj)
     jump = int(SKIP_RADIUS_CELLS / hor) if hor > 0 else 1
+    jump_far = int(SKIP_RADIUS_FAR_CELLS / hor) if hor > 0 else 1
+    near_map = zmax_map[0]
+    far_map = zmax_map[1]
     while True:
-        if z > _near(zmax_map, i, j) + eps and rise >= 0.0:
+        if z > _near(far_map, i, j) + eps and rise >= 0.0:
+            i += jump_far * di
+            j += jump_far * dj
+            z += jump_far * rise
+        elif z > _near(near_map, i, j) + eps and rise >= 0.0:
             i += jump * di
             j += jump * dj
             z += jump * rise
@@ -106,10 +119,14 @@ def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
         i = i_top + prev_f * (i_bot - i_top)
         j = j_top + prev_f * (j_bot - j_top)
         z = z_top + prev_f * (z_bot - z_top)
-        room = z - _near(zmax_map, i, j)
+        room = z - _near(zmax_map[0], i, j)
         step = 1
         if room > 0.0:
             step = min(max(int(room / dz_step), 1), max_jump // 2)
+        room_far = z - _near(zmax_map[1], i, j)
+        if room_far > 0.0:
+            step = max(step, min(max(int(room_far / dz_step), 1),
+                                 int(2 * SKIP_RADIUS_FAR_CELLS / MARCH_STEP_CELLS) // 2))
         k = min(k + step, n)
         f = k / n
         i = i_top + f * (i_bot - i_top)

@@ -17,17 +17,10 @@ TERRAIN_WEIGHTS = (1.0, 0.5, 0.2)
 def smooth_noise(rng: np.random.Generator, shape, wavelength_px: float) -> np.ndarray:
     """Zero-mean, unit-std smooth random field with features of ~wavelength_px pixels."""
     rows, cols = shape
-    ny = max(int(np.ceil(rows / wavelength_px)) + 3, 4)
-    nx = max(int(np.ceil(cols / wavelength_px)) + 3, 4)
+    ny = max(int(np.ceil(rows / wavelength_px)) + 1, 2)
+    nx = max(int(np.ceil(cols / wavelength_px)) + 1, 2)
     coarse = rng.standard_normal((ny, nx)).astype(np.float32)
-    scale = wavelength_px
-    big = cv2.resize(coarse, (int(np.ceil(nx * scale)), int(np.ceil(ny * scale))),
-                     interpolation=cv2.INTER_CUBIC)
-    oy = int(scale)
-    ox = int(scale)
-    out = big[oy:oy + rows, ox:ox + cols]
-    if out.shape != (rows, cols):  # very small grids
-        out = cv2.resize(big, (cols, rows), interpolation=cv2.INTER_LINEAR)
+    out = cv2.resize(coarse, (int(cols), int(rows)), interpolation=cv2.INTER_CUBIC)
     out = out - out.mean()
     sd = out.std()
     return out / sd if sd > 0 else out

@@ -1,0 +1,69 @@
+"""Figures of the study areas (paper Figs 7-8): both images beside the truth DSM, and the
+pair co-registered in the preprocessed SAR geometry."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from saropt.plots import plt, save_figure
+
+#: percentiles of the display stretch [%]
+STRETCH = (1.0, 99.0)
+
+
+def _stretch(a, mask=None):
+    a = np.asarray(a, float)
+    v = a[mask] if mask is not None else a[np.isfinite(a)]
+    if v.size == 0:
+        return a
+    lo, hi = np.percentile(v, STRETCH)
+    return np.clip((a - lo) / max(hi - lo, 1e-12), 0, 1)
+
+
+def sar_db(amplitude):
+    """Amplitude to dB (20 log10), floored at the 0.1 % quantile."""
+    a = np.asarray(amplitude, float)
+    floor = max(np.percentile(a[a > 0], 0.1) if np.any(a > 0) else 1e-6, 1e-6)
+    return 20 * np.log10(np.maximum(a, floor))
+
+
+def plot_scene_images(path, sar_amplitude, optical, dsm, *, title: str = "",
+                      dsm_extent=None) -> None:
+    """Fig 7-8 style: SAR (dB, radar geometry), optical (sensor geometry), truth DSM (UTM).
+
+    dsm_extent : (left, right, bottom, top) in metres for the DSM axes, or None.
+    """
+    fig, ax = plt.subplots(1, 3, figsize=(18, 6))
+    ax[0].imshow(_stretch(sar_db(sar_amplitude)), cmap="gray", interpolation="nearest")
+    ax[0].set_title("SAR amplitude [dB] (azimuth x slant range)")
+    ax[1].imshow(_stretch(optical), cmap="gray", interpolation="nearest")
+    ax[1].set_title("optical pan (sensor geometry)")
+    im = ax[2].imshow(dsm, cmap="terrain", extent=dsm_extent, interpolation="nearest")
+    ax[2].set_title("truth DSM [m, ellipsoidal] (UTM)")
+    fig.colorbar(im, ax=ax[2], fraction=0.046)
+    for a in ax[:2]:
+        a.set_xlabel("col [px]")
+        a.set_ylabel("row [px]")
+    if title:
+        fig.suptitle(title)
+    save_figure(fig, path)
+
+
+def plot_pair_in_sar(path, sar, optical_in_sar, mask, height, *, title: str = "") -> None:
+    """The preprocessed SAR, the optical image resampled into it through the truth DSM, the
+    mask of what both sensors see and the truth height per SAR pixel."""
+    fig, ax = plt.subplots(2, 2, figsize=(14, 10))
+    m = mask > 0
+    ax[0, 0].imshow(_stretch(sar_db(sar)), cmap="gray", interpolation="nearest")
+    ax[0, 0].set_title("preprocessed SAR [dB]")
+    ax[0, 1].imshow(_stretch(optical_in_sar, m), cmap="gray", interpolation="nearest")
+    ax[0, 1].set_title("optical in SAR geometry (truth DSM)")
+    ax[1, 0].imshow(m, cmap="gray", interpolation="nearest")
+    ax[1, 0].set_title(f"seen by both ({100 * m.mean():.0f} %)")
+    im = ax[1, 1].imshow(np.where(np.isfinite(height), height, np.nan), cmap="terrain",
+                         interpolation="nearest")
+    ax[1, 1].set_title("truth height per SAR pixel [m]")
+    fig.colorbar(im, ax=ax[1, 1], fraction=0.046)
+    if title:
+        fig.suptitle(title)
+    save_figure(fig, path)
