@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from saropt.errors import InputError, OutsideValidityError
 from saropt.geodesy import SPEED_OF_LIGHT, ecef_to_geodetic
@@ -191,3 +195,19 @@ def test_numba_matches_numpy_on_ground_range_products():
     lon, lat = model.localize(g["line"], g["pixel"], g["height"])
     lon2, lat2 = model.localize(g["line"], g["pixel"], g["height"], use_numba=False)
     assert np.abs(lon - lon2).max() < 1e-10 and np.abs(lat - lat2).max() < 1e-10
+
+
+
+@functools.lru_cache(maxsize=1)
+def _tsx_cached():
+    return tsx_like()
+
+
+@settings(max_examples=40, deadline=None)
+@given(row=st.floats(-500, 2500), col=st.floats(-500, 2300), h=st.floats(-400, 8000))
+def test_round_trip_property(row, col, h):
+    """localize then project returns the pixel, anywhere near the image, at any height."""
+    model = _tsx_cached()
+    lon, lat = model.localize(row, col, h)
+    r, c = model.project(lon, lat, h)
+    assert abs(float(r) - row) < ROW_TOL and abs(float(c) - col) < COL_TOL
