@@ -22,10 +22,9 @@ HAND_MADE_TSX = REPO_ROOT / "tests" / "data" / "tsx_level1product_small.xml"
 
 #: issue 3: the 810 ICEYE GCPs within 0.01 line ...
 ICEYE_LINE_TOL = 0.01
-#: ... and within 0.1 GRD pixel for 99 % of them; the largest of the 810 residuals is
-#: 0.110 px (measured: median -0.053, 99th percentile -0.081, an alternating +-0.035 px
-#: pattern between neighbouring GCP columns, i.e. +-1.8 cm on the ground, that no smooth
-#: geometry can follow), so the maximum is bounded at 0.12 px
+#: ... and within 0.1 GRD pixel for 99 % of them. Measured: mean -0.048 px, scatter 0.021 px
+#: STD that is not smooth over the GCP grid (1 cm on the ground, no geometric term follows
+#: it); 1 of the 810 reaches 0.110 px, so the maximum is bounded at 0.12 px
 ICEYE_COL_TOL = 0.1
 ICEYE_COL_MAX = 0.12
 #: a model written and read back: row times are rounded to 1 ns (<= 1e-5 row at 1e-4 s)
