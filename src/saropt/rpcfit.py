@@ -17,11 +17,17 @@ points placed between the grid nodes and between the layers.
 Regularisation weight. ``"gcv"`` (default) minimises Golub, Heath and Wahba's (1979)
 generalised cross-validation function G(lambda) = n ||(I - A) y||^2 / trace(I - A)^2 over
 the SVD of the weighted design matrix; ``"lcurve"`` takes the point of maximum curvature of
-(log ||residual||, log ||x||) (Hansen 1992); a float is used as is. GCV is the default
-because it needs no curvature estimate on a discrete, often nearly flat L-curve: for
-noise-free VGCPs the residual is pure model error and GCV then picks a small weight that
-keeps the fit at the rigorous model's accuracy while damping the near-null directions
-(cubic terms in H over a thin height range) that would otherwise blow up off the grid.
+(log ||residual||, log ||x||) (Hansen 1992); a float is used as is. Whatever the choice,
+the weight is then raised by decades until the denominator stays >= :data:`DEN_MIN` over
+the whole normalised cube, so the RPC has no pole between the VGCPs.
+
+Why GCV: it needs neither a noise level nor a curvature estimate, and the L-curve of
+noise-free VGCPs (the residual is pure model error) is nearly flat, so its corner is
+ill-defined; measured with 20 x 20 x 10 VGCPs, GCV's check points are as good as or better
+than the L-curve's (Sentinel-1 StripMap: max 3.8e-5 vs 4.0e-5 px, row RMSE 8.9e-8 vs
+3.3e-7 px; TSX-like spotlight: col RMSE 7.5e-9 vs 4.0e-8 px). Neither guards against
+poles alone: with the interpolated (noisy) ICEYE orbit GCV chose 1.4e-14 and the check
+points reached 0.7 px until the denominator guard was added (then 1.1e-3 px).
 
 Term order (GDAL / RPC00B): 1, L, P, H, LP, LH, PH, L^2, P^2, H^2, PLH, L^3, LP^2, LH^2,
 L^2P, P^3, PH^2, L^2H, P^2H, H^3 with L, P, H the normalised lon, lat, height.
