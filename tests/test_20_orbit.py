@@ -69,7 +69,7 @@ def test_lagrange_leave_one_out_on_sentinel1():
 @pytest.mark.parametrize("method", ["lagrange", "hermite"])
 def test_kepler_circle_interpolation(method):
     times = np.arange(0.0, 160.0, 10.0)
-    kw = dict(altitude_m=514e3, inclination_deg=97.44, raan_deg=30.0, arg_latitude0_deg=40.0)
+    kw = {"altitude_m": 514e3, "inclination_deg": 97.44, "raan_deg": 30.0, "arg_latitude0_deg": 40.0}
     p, v = circular_orbit_states(times, **kw)
     orbit = Orbit(times, p, v, "2015-01-01T00:00:00", method=method)
     tq = times[3:-3] + 5.0
@@ -141,7 +141,7 @@ def test_bad_vectors_are_errors():
 def test_polyfit_smooths_noisy_vectors():
     """A least-squares orbit through noisy vectors stays within the noise of the truth."""
     times = np.arange(0.0, 8.05, 0.1)
-    kw = dict(altitude_m=540e3, inclination_deg=97.7, raan_deg=10.0, arg_latitude0_deg=45.0)
+    kw = {"altitude_m": 540e3, "inclination_deg": 97.7, "raan_deg": 10.0, "arg_latitude0_deg": 45.0}
     p, v = circular_orbit_states(times, **kw)
     rng = np.random.default_rng(5)
     noisy = Orbit(times, p + rng.normal(0, 3e-4, p.shape), v + rng.normal(0, 1.3e-5, v.shape),

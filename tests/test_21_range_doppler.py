@@ -12,8 +12,13 @@ from hypothesis import strategies as st
 from saropt.errors import InputError, OutsideValidityError
 from saropt.geodesy import SPEED_OF_LIGHT, ecef_to_geodetic
 from saropt.sensors.orbit import to_seconds
-from saropt.sensors.range_doppler import (COL_TOL, ROW_TOL, Polynomial1D, RangeDopplerModel,
-                                          synthetic_model)
+from saropt.sensors.range_doppler import (
+    COL_TOL,
+    ROW_TOL,
+    Polynomial1D,
+    RangeDopplerModel,
+    synthetic_model,
+)
 from tests.conftest import shared_file
 
 S1 = "sar/sentinel1"
@@ -118,7 +123,7 @@ def test_localize_satisfies_the_three_equations():
 
 def test_shapes_broadcast():
     model = tsx_like()
-    lon, lat = model.localize(np.array([[0.0], [100.0]]), np.array([0.0, 50.0, 90.0]), 500.0)
+    lon, _lat = model.localize(np.array([[0.0], [100.0]]), np.array([0.0, 50.0, 90.0]), 500.0)
     assert lon.shape == (2, 3)
     r, c = model.project(11.57, 48.14, 520.0)
     assert np.shape(r) == () and np.shape(c) == ()
@@ -157,8 +162,8 @@ def test_scene_outside_the_orbit_is_an_error():
 
 def test_bad_parameters_are_errors():
     model = tsx_like()
-    base = dict(first_line_time=model.first_line_time, line_interval=1e-4, rows=10, cols=10,
-                wavelength_m=0.031)
+    base = {"first_line_time": model.first_line_time, "line_interval": 1e-4, "rows": 10,
+            "cols": 10, "wavelength_m": 0.031}
     with pytest.raises(InputError, match="near_range_m"):
         RangeDopplerModel(model.orbit, **base)
     with pytest.raises(InputError, match="look side"):

@@ -103,7 +103,7 @@ def test_tsx_hand_made_file():
 
 def _mutated(tmp_path, pattern, repl):
     text = HAND_MADE_TSX.read_text()
-    new = re.sub(pattern, repl, text, count=1, flags=re.S)
+    new = re.sub(pattern, repl, text, count=1, flags=re.DOTALL)
     assert new != text
     path = tmp_path / "bad.xml"
     path.write_text(new)
@@ -111,8 +111,8 @@ def _mutated(tmp_path, pattern, repl):
 
 
 @pytest.mark.parametrize("pattern, repl, element", [
-    (r"<numberOfRows>.*?</numberOfRows>", "", "level1Product/productInfo/imageDataInfo/"
-     "imageRaster/numberOfRows"),
+    (r"<numberOfRows>.*?</numberOfRows>", "", ("level1Product/productInfo/imageDataInfo/"
+     "imageRaster/numberOfRows")),
     (r"<firstPixel>.*?</firstPixel>", "<firstPixel>abc</firstPixel>",
      "level1Product/productInfo/sceneInfo/rangeTime/firstPixel"),
     (r"<lookDirection>.*?</lookDirection>", "<lookDirection>UP</lookDirection>",
@@ -141,7 +141,7 @@ def test_tsx_scene_outside_orbit(tmp_path):
 
 def test_tsx_too_few_state_vectors(tmp_path):
     text = HAND_MADE_TSX.read_text()
-    vecs = re.findall(r"<stateVec.*?</stateVec>\s*", text, flags=re.S)
+    vecs = re.findall(r"<stateVec.*?</stateVec>\s*", text, flags=re.DOTALL)
     for v in vecs[7:]:
         text = text.replace(v, "")
     path = tmp_path / "few.xml"

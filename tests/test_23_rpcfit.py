@@ -7,7 +7,7 @@ import pytest
 
 from saropt.errors import InputError, OutsideValidityError
 from saropt.geodesy import SPEED_OF_LIGHT, geodetic_to_ecef
-from saropt.rpcfit import rpc00b_terms, fit_rpc
+from saropt.rpcfit import fit_rpc, rpc00b_terms
 from saropt.sensors.orbit import circular_orbit_states, to_seconds
 from saropt.sensors.range_doppler import synthetic_model
 from saropt.sensors.rpc import RPCModel
@@ -83,7 +83,7 @@ def test_iceye_real_xband_orbit_fit():
     """The real ICEYE X-band orbit: a spotlight like the paper's, fitted at Table 2 level."""
     from saropt.io.iceye import read_iceye_geotiff
 
-    model, meta = read_iceye_geotiff(shared_file(
+    model, _meta = read_iceye_geotiff(shared_file(
         "sar", "iceye", "ICEYE_GRD_54549_20210427T215124_hollow_10x10pixels_fake_0.tif"))
     _, report = fit_rpc(model, grid_size=12, layers=6)  # the GCPs' 80-143 m heights
     assert report.check.row_std_px <= PAPER_TABLE2_MIN_STD_PX
@@ -120,7 +120,7 @@ def tsx_spotlight():
 def test_tsx_spotlight_at_most_paper_table2(regularization):
     model = tsx_spotlight()
     # the workflow's default cube: mean height -200 m .. +1300 m
-    rpc, report = fit_rpc(model, height_range=(320.0, 1820.0), grid_size=12, layers=6,
+    _rpc, report = fit_rpc(model, height_range=(320.0, 1820.0), grid_size=12, layers=6,
                           regularization=regularization)
     for s in (report.vgcp, report.check):
         assert s.row_std_px <= PAPER_TABLE2_MIN_STD_PX

@@ -93,7 +93,7 @@ class ResidualStats:
     col_max_px: float
 
     @classmethod
-    def of(cls, drow: np.ndarray, dcol: np.ndarray) -> "ResidualStats":
+    def of(cls, drow: np.ndarray, dcol: np.ndarray) -> ResidualStats:
         def four(d):
             return (float(d.mean()), float(d.std()), float(np.sqrt(np.mean(d * d))),
                     float(np.abs(d).max()))

@@ -35,7 +35,11 @@ import numpy as np
 from saropt.errors import ProductFormatError
 from saropt.geodesy import SPEED_OF_LIGHT
 from saropt.sensors.orbit import Orbit, to_seconds
-from saropt.sensors.range_doppler import GroundRangeConversion, Polynomial1D, RangeDopplerModel
+from saropt.sensors.range_doppler import (
+    GroundRangeConversion,
+    Polynomial1D,
+    RangeDopplerModel,
+)
 
 log = logging.getLogger(__name__)
 
@@ -132,10 +136,11 @@ def _common(f: _Fields, orbit: Orbit):
     if corner.size != 4:
         raise ProductFormatError(f"{corner.size} values; expected (col, line, lat, lon)",
                                  path=f.path, field=f._key("COORD_LAST_FAR"))
-    return dict(first_line_time=float(to_seconds(t0, orbit.epoch)),
-                line_interval=f.float("AZIMUTH_TIME_INTERVAL"),
-                rows=int(round(corner[1])), cols=int(round(corner[0])),
-                wavelength_m=SPEED_OF_LIGHT / f.float("CARRIER_FREQUENCY"), look_side=look), t0
+    kw = {"first_line_time": float(to_seconds(t0, orbit.epoch)),
+          "line_interval": f.float("AZIMUTH_TIME_INTERVAL"),
+          "rows": round(corner[1]), "cols": round(corner[0]),
+          "wavelength_m": SPEED_OF_LIGHT / f.float("CARRIER_FREQUENCY"), "look_side": look}
+    return kw, t0
 
 
 def read_iceye_geotiff(path, *, orbit_method: str = "polyfit"):
@@ -198,7 +203,7 @@ def read_iceye_h5(path, *, orbit_method: str = "polyfit"):
     except OSError as exc:
         raise ProductFormatError(f"cannot open as HDF5 ({exc})", path=path) from None
     with h5:
-        names = {k.lower(): k for k in h5.keys()}
+        names = {k.lower(): k for k in h5}
 
         def get(key):
             k = names.get(key.lower())

@@ -31,7 +31,11 @@ from saropt.errors import ProductFormatError
 from saropt.geodesy import SPEED_OF_LIGHT
 from saropt.io._xml import XmlAnnotation
 from saropt.sensors.orbit import Orbit, to_seconds
-from saropt.sensors.range_doppler import GroundRangeConversion, Polynomial1D, RangeDopplerModel
+from saropt.sensors.range_doppler import (
+    GroundRangeConversion,
+    Polynomial1D,
+    RangeDopplerModel,
+)
 
 log = logging.getLogger(__name__)
 

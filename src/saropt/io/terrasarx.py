@@ -47,7 +47,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from saropt.errors import InputError, ProductFormatError
+from saropt.errors import InputError, OutsideValidityError, ProductFormatError
 from saropt.geodesy import SPEED_OF_LIGHT
 from saropt.io._xml import XmlAnnotation
 from saropt.io.atomic import atomic_path
@@ -140,7 +140,7 @@ def read_tsx_annotation(path):
             line_interval=col_sp, rows=rows, cols=cols, wavelength_m=SPEED_OF_LIGHT / f0,
             first_pixel_time_s=tau0, range_sampling_rate_hz=1.0 / row_sp,
             look_side=look.lower(), height_range=height_range)
-    except Exception as exc:  # scene outside the orbit, ...
+    except (InputError, OutsideValidityError) as exc:  # scene outside the orbit, ...
         raise ProductFormatError(f"{exc}", path=doc.path, field=f"{ROOT}/{_SCENE}/start/"
                                  "timeUTC") from None
     meta = {

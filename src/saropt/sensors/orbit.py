@@ -155,7 +155,7 @@ class Orbit:
         self._build()
 
     @classmethod
-    def from_datetimes(cls, times, positions, velocities, *, epoch=None, **kwargs) -> "Orbit":
+    def from_datetimes(cls, times, positions, velocities, *, epoch=None, **kwargs) -> Orbit:
         """Build from ``datetime64`` times; ``epoch`` defaults to the first state vector."""
         t64 = np.asarray(times, dtype="datetime64[ns]")
         if epoch is None:

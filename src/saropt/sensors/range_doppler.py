@@ -30,7 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from saropt.errors import ConvergenceError, InputError, LocalizationError
-from saropt.geodesy import SPEED_OF_LIGHT, WGS84_A, WGS84_B, ecef_to_geodetic, geodetic_to_ecef
+from saropt.geodesy import (
+    SPEED_OF_LIGHT,
+    WGS84_A,
+    WGS84_B,
+    ecef_to_geodetic,
+    geodetic_to_ecef,
+)
 from saropt.sensors.base import SensorModel
 from saropt.sensors.orbit import Orbit
 from saropt.sensors.sar_polynomials import GroundRangeConversion, Polynomial1D

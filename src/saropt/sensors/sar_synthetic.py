@@ -15,6 +15,7 @@ from saropt.geodesy import geodetic_to_ecef
 from saropt.sensors.orbit import Orbit, circular_orbit_states
 from saropt.sensors.range_doppler import MAX_ITER, RangeDopplerModel
 
+
 def synthetic_model(lon: float, lat: float, h: float, *, off_nadir_deg: float, rows: int,
                     cols: int, line_interval: float, range_pixel_spacing_m: float,
                     wavelength_m: float, look_side: str = "right", ascending: bool = True,
