@@ -195,3 +195,14 @@ def test_iceye_missing_field(tmp_path):
     with pytest.raises(ProductFormatError) as err:
         read_iceye_geotiff(dst)
     assert err.value.field == "GRSR_COEFFICIENTS"
+
+
+@pytest.mark.realdata
+def test_tsx_writer_refuses_ground_range_models(tmp_path):
+    from saropt.errors import InputError
+    from saropt.io.iceye import read_iceye_geotiff
+
+    grd, _ = read_iceye_geotiff(shared_file(*ICEYE_GRD))
+    with pytest.raises(InputError, match="slant-range"):
+        write_tsx_annotation(tmp_path / "x.xml", grd)
+    assert not (tmp_path / "x.xml").exists()
