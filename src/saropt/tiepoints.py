@@ -49,6 +49,10 @@ RAY_STEP_M = 0.25
 #: sub-pixel refinement: resample-and-remeasure iterations, and their stop [px]
 REFINE_ITER = 4
 REFINE_TOL_PX = 0.01
+#: |dz/dh| of the surface along the ray above which a root is an edge crossing [-]
+EDGE_SLOPE = 0.5
+#: an edge-crossing root this close to a smooth-surface root is dropped [m]
+EDGE_MERGE_M = 2.0
 #: a grid height within this of the surface counts as a touching root [m]
 TOUCH_TOL_M = 0.5
 
@@ -81,9 +85,12 @@ class PointSurface:
         x, y = self._to.transform(lon.ravel(), lat.ravel())
         d, i = self._tree.query(np.column_stack([x, y]), k=self.k,
                                 distance_upper_bound=self.radius_m)
+        d, i = d.reshape(-1, self.k), i.reshape(-1, self.k)
         z = np.where(np.isfinite(d), self._z[np.minimum(i, self._z.size - 1)], np.nan)
-        with np.errstate(all="ignore"):
-            out = np.nanmedian(z, axis=1) if np.any(np.isfinite(z)) else z[:, 0]
+        out = np.full(z.shape[0], np.nan)
+        some = np.any(np.isfinite(z), axis=1)
+        if some.any():
+            out[some] = np.nanmedian(z[some], axis=1)
         return out.reshape(lon.shape)
 
 
@@ -104,7 +111,10 @@ def ray_surface_heights(sar_model, rows, cols, surface, h_range, *, step_m=RAY_S
     Returns
     -------
     heights : (n,) [m], NaN where the ray meets no surface.
-    roots : list of n arrays of all roots found (layover gives several).
+    roots : list of n arrays of the roots found (layover gives several); a root where the
+        ray crosses a step edge of the surface (|dz/dh| > :data:`EDGE_SLOPE`, or only
+        touches it) is dropped when a root on smooth surface lies within
+        :data:`EDGE_MERGE_M`.
     """
     rows, cols = np.ravel(rows).astype(float), np.ravel(cols).astype(float)
     grid = np.arange(h_range[0], h_range[1] + 0.5 * step_m, step_m)
@@ -118,14 +128,27 @@ def ray_surface_heights(sar_model, rows, cols, surface, h_range, *, step_m=RAY_S
         k = np.flatnonzero(ok & (np.sign(fi[:-1]) != np.sign(fi[1:])))
         t = fi[k] / (fi[k] - fi[k + 1])
         r: list[float] = []
-        for x in grid[k] + t * step_m:  # a root on a grid node shows up twice
+        smooth: list[bool] = []
+        # the surface's own change along the ray at the crossing, dz/dh = 1 - df/dh: small
+        # on a roof or the ground, large where the ray crosses a step edge
+        dz_dh = 1.0 - (fi[k + 1] - fi[k]) / step_m
+        for x, sl in zip(grid[k] + t * step_m, dz_dh):  # a node root shows up twice
             if not any(abs(x - y) < 0.5 * step_m for y in r):
                 r.append(float(x))
+                smooth.append(bool(abs(sl) <= EDGE_SLOPE))
         # touching roots (a ray grazing a step edge): local minima of |f| near zero
         a = np.abs(fi)
         m = np.flatnonzero((a[1:-1] <= a[:-2]) & (a[1:-1] <= a[2:]) & (a[1:-1] < TOUCH_TOL_M))
-        r += [grid[j + 1] for j in m if not any(abs(grid[j + 1] - x) < 2 * step_m for x in r)]
-        roots.append(np.sort(np.asarray(r, dtype=float)))
+        for j in m:
+            if not any(abs(grid[j + 1] - x) < 2 * step_m for x in r):
+                r.append(float(grid[j + 1]))
+                smooth.append(False)
+        r_arr, sm = np.asarray(r, dtype=float), np.asarray(smooth, dtype=bool)
+        # an edge crossing next to a root on the smooth surface beside it is the same
+        # surface seen through the blurred edge: keep only the smooth one
+        near = np.array([np.any(sm & (np.abs(r_arr - x) < EDGE_MERGE_M)) for x in r_arr],
+                        dtype=bool)
+        roots.append(np.sort(r_arr[sm | ~near]))
     heights = np.full(rows.size, np.nan)
     for i, r in enumerate(roots):
         if r.size:
