@@ -6,7 +6,6 @@ Builds the procedural city and renders it through the rigorous SAR and pushbroom
 SRTM-like DEM, tie / check points) and the truth (DSM, truth.json), and Fig 7.
 """
 
-from __future__ import annotations
 
 import logging
 import resource

@@ -3,7 +3,6 @@ filter SAR speckle (non-local means on log amplitude), crop the study sub-scenes
 the area's centre, and carry the sensor models and the points along exactly
 (:mod:`saropt.scene.preprocess`). Works on real products as on synthetic ones."""
 
-from __future__ import annotations
 
 import logging
 import time
