@@ -1,0 +1,418 @@
+"""SAR-optical dense matching along epipolar curves, without normal images (paper 2.4).
+
+The reference image (the SAR) keeps its geometry. Hypothesis k of reference pixel p is a
+height h_k(p) = h0(p) + k * step over the search range (the area's mean height +- 20 m,
+or per pixel around an SRTM height); its match is the other image (the optical) sampled
+bilinearly where p at h_k projects: ``other.project(*ref.localize(p, h_k), h_k)``, i.e. a
+step along p's epipolar curve. The height step is chosen so one step moves about
+``step_px`` (1) pixel of the other image along the curve. Positions come from a coarse
+projection grid whose interpolation error is measured and kept below 0.05 px
+(`saropt.matching.projection_grid`).
+
+The generic kernels then do the rest: for each hypothesis the other image is warped into
+reference geometry, its census (in the reference pixel neighbourhood) and MI bins give a
+cost slice; SGM, WTA, subpixel refinement and the hierarchy are those of
+`saropt.matching.hierarchy`. The left-right check uses the same summed cost S: every
+(p, k) votes for the other-image pixel it lands on, the other pixel keeps the height of
+its lowest S (the "right-view" winner, as Hirschmueller 2008 3.4 reads the right
+disparity off the left volume), and p is kept where its own height agrees with that of
+the pixel it lands on within ``lr_threshold_px`` height steps.
+
+Written against `SensorModel` only: SAR-optical, optical-optical (Pleiades) and SAR-SAR
+pairs go through the same code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numba import njit, prange
+
+from saropt.errors import InputError
+from saropt.matching import mi
+from saropt.matching.census import (census_transform, check_census_window, hamming_lut,
+                                     popcount64)
+from saropt.matching.costs import COST_SCALE
+from saropt.matching.hierarchy import LevelProblem, SGMParams, match_pyramid
+from saropt.matching.projection_grid import (GRID_TOLERANCE_PX, ProjectionGrid,
+                                             fit_projection_grid)
+from saropt.matching.rectified import downsample, valid_mask
+from saropt.matching.sgm import guide_image
+from saropt.sensors.base import SensorModel
+
+log = logging.getLogger(__name__)
+
+#: paper's height search half-range [m]
+DEFAULT_HALFRANGE_M = 20.0
+#: movement along the epipolar curve per height step [px of the other image]
+DEFAULT_STEP_PX = 1.0
+
+
+@njit(inline="always")
+def _position(coef, r, c, t):
+    m = coef.shape[2]
+    pr = coef[r, c, m - 1, 0]
+    pc = coef[r, c, m - 1, 1]
+    for a in range(m - 2, -1, -1):
+        pr = pr * t + coef[r, c, a, 0]
+        pc = pc * t + coef[r, c, a, 1]
+    return pr, pc
+
+
+@njit(parallel=True, cache=True)
+def warp_slice(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid):
+    """The other image sampled (bilinear) at every reference pixel's position for
+    hypothesis k (height h0 + k * step); out_valid False outside the image or where any of
+    the four samples is nodata or the position is unknown (NaN)."""
+    h, w = h0.shape
+    ho, wo = other.shape
+    for r in prange(h):
+        for c in range(w):
+            t = (h0[r, c] + k * step - h_mid) / h_half
+            y, x = _position(coef, r, c, t)
+            out[r, c] = 0.0
+            out_valid[r, c] = False
+            if not (y >= 0.0 and x >= 0.0 and y <= ho - 1.0 and x <= wo - 1.0):
+                continue
+            y0 = min(int(y), ho - 2) if ho > 1 else 0
+            x0 = min(int(x), wo - 2) if wo > 1 else 0
+            y1 = min(y0 + 1, ho - 1)
+            x1 = min(x0 + 1, wo - 1)
+            if not (other_valid[y0, x0] and other_valid[y0, x1] and other_valid[y1, x0]
+                    and other_valid[y1, x1]):
+                continue
+            fy = y - y0
+            fx = x - x0
+            out[r, c] = ((1 - fy) * ((1 - fx) * other[y0, x0] + fx * other[y0, x1])
+                         + fy * ((1 - fx) * other[y1, x0] + fx * other[y1, x1]))
+            out_valid[r, c] = True
+
+
+@njit(cache=True)
+def _warp_serial(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid):
+    h, w = h0.shape
+    ho, wo = other.shape
+    for r in range(h):
+        for c in range(w):
+            t = (h0[r, c] + k * step - h_mid) / h_half
+            y, x = _position(coef, r, c, t)
+            out[r, c] = 0.0
+            out_valid[r, c] = False
+            if not (y >= 0.0 and x >= 0.0 and y <= ho - 1.0 and x <= wo - 1.0):
+                continue
+            y0 = min(int(y), ho - 2)
+            x0 = min(int(x), wo - 2)
+            if not (other_valid[y0, x0] and other_valid[y0, x0 + 1]
+                    and other_valid[y0 + 1, x0] and other_valid[y0 + 1, x0 + 1]):
+                continue
+            fy = y - y0
+            fx = x - x0
+            out[r, c] = ((1 - fy) * ((1 - fx) * other[y0, x0] + fx * other[y0, x0 + 1])
+                         + fy * ((1 - fx) * other[y0 + 1, x0] + fx * other[y0 + 1, x0 + 1]))
+            out_valid[r, c] = True
+
+
+@njit(parallel=True, cache=True)
+def epipolar_cost_volume(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref,
+                         ref_valid, win_rows, win_cols, lut, table, w_mi, w_census,
+                         q_offset, q_scale, nbins, out):
+    """The whole (H, W, D) cost volume, parallel over hypotheses: for each k the other
+    image is warped into reference geometry at height h0 + k * step, its census (window
+    win_rows x win_cols, replicate border) compared with the reference census ``cref``
+    and its MI bin looked up with the reference bin ``bref`` in ``table`` (Eq. 43 mix
+    with weights w_mi, w_census)."""
+    h, w = h0.shape
+    nd = out.shape[2]
+    hr = win_rows // 2
+    hc = win_cols // 2
+    for k in prange(nd):
+        img = np.empty((h, w), np.float32)
+        ok = np.empty((h, w), np.bool_)
+        _warp_serial(coef, h0, float(k), step, h_mid, h_half, other, other_valid, img, ok)
+        for r in range(h):
+            for c in range(w):
+                if not ref_valid[r, c]:
+                    out[r, c, k] = 0
+                    continue
+                if not ok[r, c]:
+                    out[r, c, k] = COST_SCALE
+                    continue
+                v = 0.0
+                centre = img[r, c]
+                if w_census > 0.0:
+                    code = np.uint64(0)
+                    for i in range(-hr, hr + 1):
+                        rr = min(max(r + i, 0), h - 1)
+                        for j in range(-hc, hc + 1):
+                            if i == 0 and j == 0:
+                                continue
+                            cc = min(max(c + j, 0), w - 1)
+                            code = code << np.uint64(1)
+                            if img[rr, cc] < centre:
+                                code = code | np.uint64(1)
+                    v += w_census * lut[popcount64(code ^ cref[r, c])]
+                if w_mi > 0.0:
+                    b = np.rint((centre - q_offset) * q_scale)
+                    b = min(max(b, 0.0), nbins - 1.0)
+                    v += w_mi * table[bref[r, c], int(b)]
+                out[r, c, k] = np.uint16(v + 0.5)
+
+
+@njit(cache=True)
+def _other_view_heights(total, coef, h0, step, h_mid, h_half, ho, wo):
+    """For every other-image pixel, the height of the (p, k) with the lowest S landing on
+    it (nearest pixel); NaN where none lands."""
+    h, w, nd = total.shape
+    best = np.full((ho, wo), 1 << 30, np.int64)
+    height = np.full((ho, wo), np.nan)
+    for r in range(h):
+        for c in range(w):
+            for k in range(nd):
+                hk = h0[r, c] + k * step
+                y, x = _position(coef, r, c, (hk - h_mid) / h_half)
+                if not (y > -0.5 and x > -0.5 and y < ho - 0.5 and x < wo - 0.5):
+                    continue
+                yi = int(y + 0.5)
+                xi = int(x + 0.5)
+                s = np.int64(total[r, c, k])
+                if s < best[yi, xi]:
+                    best[yi, xi] = s
+                    height[yi, xi] = hk
+    return height
+
+
+@njit(parallel=True, cache=True)
+def _consistent(index, coef, h0, step, h_mid, h_half, other_height, threshold):
+    h, w = index.shape
+    ho, wo = other_height.shape
+    ok = np.zeros((h, w), np.bool_)
+    for r in prange(h):
+        for c in range(w):
+            i = index[r, c]
+            if np.isnan(i):
+                continue
+            hk = h0[r, c] + np.floor(i + 0.5) * step
+            y, x = _position(coef, r, c, (hk - h_mid) / h_half)
+            if not (y > -0.5 and x > -0.5 and y < ho - 0.5 and x < wo - 0.5):
+                continue
+            e = other_height[int(y + 0.5), int(x + 0.5)]
+            if not np.isnan(e) and abs(e - (h0[r, c] + i * step)) <= threshold * step:
+                ok[r, c] = True
+    return ok
+
+
+class EpipolarLevel(LevelProblem):
+    """One pyramid level: reference and other image at 1 / 2**level, positions in that
+    level's pixels of the other image, height step 2**level times the finest."""
+
+    def __init__(self, ref, ref_valid, other, other_valid, coef, h0, step, n_hyp, h_mid,
+                 h_half, quant_ref, quant_other, nbins):
+        self.ref, self.ref_valid = ref, ref_valid
+        self.other, self.other_valid = other, other_valid
+        self.coef, self.h0, self.step = coef, h0, float(step)
+        self.h_mid, self.h_half = float(h_mid), float(h_half)
+        self.shape = ref.shape
+        self.n_hyp = int(n_hyp)
+        self.value0, self.value_step = 0.0, self.step     # per pixel: see value_of
+        self.guide = guide_image(ref, ref_valid)
+        self.nbins = nbins
+        self.quant_other = quant_other
+        self.bref = mi.quantise(ref, *quant_ref, nbins=nbins)
+        self._census_ref = {}
+
+    def value_of(self, index):
+        return self.h0 + index * self.step
+
+    def index_of(self, value):
+        return (value - self.h0) / self.step
+
+    def warped(self, k):
+        out = np.empty(self.shape, np.float32)
+        ok = np.empty(self.shape, np.bool_)
+        warp_slice(self.coef, self.h0, float(k), self.step, self.h_mid, self.h_half,
+                   self.other, self.other_valid, out, ok)
+        return out, ok
+
+    def cost_volume(self, w_mi, w_census, table, census_window):
+        rows, cols = check_census_window(census_window)
+        h, w = self.shape
+        cost = np.empty((h, w, self.n_hyp), np.uint16)
+        lut = hamming_lut(rows * cols - 1, COST_SCALE)
+        if w_census > 0 and (rows, cols) not in self._census_ref:
+            self._census_ref[(rows, cols)] = census_transform(self.ref, (rows, cols))
+        cref = self._census_ref.get((rows, cols), np.zeros((h, w), np.uint64))
+        table = np.zeros((1, 1), np.uint16) if table is None else table
+        epipolar_cost_volume(self.coef, self.h0, self.step, self.h_mid, self.h_half,
+                             self.other, self.other_valid, cref, self.bref, self.ref_valid,
+                             rows, cols, lut, table, float(w_mi), float(w_census),
+                             float(self.quant_other[0]), float(self.quant_other[1]),
+                             int(self.nbins), cost)
+        return cost
+
+    def mi_pairs(self, index):
+        k = np.where(np.isfinite(index), index, 0.0)
+        out = np.empty(self.shape, np.float32)
+        ok = np.empty(self.shape, np.bool_)
+        # per-pixel hypothesis: warp with h0 shifted by the pixel's own index
+        warp_slice(self.coef, self.h0 + k * self.step, 0.0, self.step, self.h_mid,
+                   self.h_half, self.other, self.other_valid, out, ok)
+        sel = ok & self.ref_valid & np.isfinite(index)
+        return self.bref[sel], mi.quantise(out[sel], *self.quant_other, nbins=self.nbins)
+
+    def consistency(self, total, index, threshold_px):
+        ho, wo = self.other.shape
+        other_h = _other_view_heights(total, self.coef, self.h0, self.step, self.h_mid,
+                                      self.h_half, ho, wo)
+        return _consistent(index, self.coef, self.h0, self.step, self.h_mid, self.h_half,
+                           other_h, float(threshold_px))
+
+
+@dataclass
+class EpipolarMatch:
+    """Result of `match_epipolar`, all (H, W) in reference geometry.
+
+    height : float32 matched height [m above the ellipsoid], NaN invalid.
+    disparity : float32 signed position along the epipolar curve relative to the search
+        centre (base height) [px of the other image, about step_px per hypothesis].
+    valid : bool.
+    base_height : float64 search centre [m]; step_m : height step [m]; n_hyp : hypotheses.
+    grid : the projection grid (its measured max_error_px, spacing).
+    """
+
+    height: np.ndarray
+    disparity: np.ndarray
+    valid: np.ndarray
+    base_height: np.ndarray
+    step_m: float
+    n_hyp: int
+    px_per_m: float
+    grid: ProjectionGrid
+
+    def info(self) -> dict:
+        return {"step_m": self.step_m, "hypotheses": self.n_hyp,
+                "px_per_m": self.px_per_m, "grid_spacing_px": int(self.grid.spacing),
+                "grid_max_error_px": float(self.grid.max_error_px),
+                "grid_p99_error_px": float(self.grid.p99_error_px),
+                "valid_fraction": float(self.valid.mean())}
+
+
+def _level_coef(grid: ProjectionGrid, shape_l, factor: int) -> np.ndarray:
+    off = (factor - 1) / 2.0
+    rows = factor * np.arange(shape_l[0]) + off
+    cols = factor * np.arange(shape_l[1]) + off
+    coef = grid.pixel_coefficients(rows, cols)
+    coef[:, :, 0, :] = (coef[:, :, 0, :] - off) / factor
+    coef[:, :, 1:, :] /= factor
+    return coef
+
+
+def _sensitivity(grid: ProjectionGrid, base: np.ndarray) -> float:
+    """Median |d position / d h| at the nodes [px of the other image per metre]."""
+    t = (np.nanmedian(base) - grid.h_mid) / grid.h_half
+    m = grid.coef.shape[2]
+    deriv = sum(a * grid.coef[:, :, a, :] * t ** (a - 1) for a in range(1, m)) / grid.h_half
+    speed = np.hypot(deriv[..., 0], deriv[..., 1])
+    speed = speed[np.isfinite(speed)]
+    if speed.size == 0 or not np.median(speed) > 0:
+        raise InputError("the epipolar curves do not move with height (same viewing "
+                         "geometry, or no projection succeeded)", field="models")
+    return float(np.median(speed))
+
+
+def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: SensorModel,
+                   *, base_height, halfrange_m: float = DEFAULT_HALFRANGE_M,
+                   params: SGMParams = SGMParams(), ref_valid=None, other_valid=None,
+                   nodata=None, step_px: float = DEFAULT_STEP_PX,
+                   grid_tolerance_px: float = GRID_TOLERANCE_PX) -> EpipolarMatch:
+    """Dense matching of a reference image against another along epipolar curves.
+
+    Parameters
+    ----------
+    ref_image : (H, W) reference (SAR) image, any real dtype; other_image : (Ho, Wo).
+    ref_model, other_model : their sensor models (RPC or rigorous).
+    base_height : search centre [m above the ellipsoid]: a scalar (area mean height) or an
+        (H, W) map (e.g. SRTM in reference geometry, `projection_grid.base_height_map`).
+    halfrange_m : the search covers base_height +- halfrange_m (paper: 20 m).
+    params : SGM and cost parameters (`SGMParams`: cost, alpha, paths, levels, ...).
+    ref_valid, other_valid : optional bool masks; nodata : optional nodata value of both.
+    step_px : movement along the curve per height step [px of the other image].
+    grid_tolerance_px : largest interpolation error of the projection grid [px].
+
+    Returns
+    -------
+    EpipolarMatch with height, disparity and validity maps in reference geometry.
+    """
+    ref = np.asarray(ref_image)
+    other = np.asarray(other_image)
+    for name, img in (("reference", ref), ("other", other)):
+        if img.ndim != 2 or img.dtype.kind not in "uif" or min(img.shape) < 2:
+            raise InputError(f"{name} image must be a 2-D real array of at least 2 x 2, got "
+                             f"shape {img.shape} dtype {img.dtype}", field=name)
+    if not (halfrange_m > 0 and step_px > 0):
+        raise InputError(f"halfrange_m and step_px must be positive, got {halfrange_m}, "
+                         f"{step_px}", field="halfrange_m")
+    params.validate()
+    rvalid = valid_mask(ref, ref_valid, nodata, "ref")
+    ovalid = valid_mask(other, other_valid, nodata, "other")
+    if not rvalid.any() or not ovalid.any():
+        raise InputError("reference or other image has no valid pixel (all nodata)",
+                         field="reference" if not rvalid.any() else "other")
+    base = np.broadcast_to(np.asarray(base_height, np.float64), ref.shape).copy()
+    if not np.isfinite(base).all():
+        raise InputError("base height map must be finite everywhere", field="base_height")
+    lo, hi = float(base.min()) - halfrange_m, float(base.max()) + halfrange_m
+    grid = fit_projection_grid(ref_model, other_model, ref.shape, lo - 1.0, hi + 1.0,
+                               tolerance_px=grid_tolerance_px)
+    px_per_m = _sensitivity(grid, base)
+    step = step_px / px_per_m
+    half_n = int(math.ceil(halfrange_m / step - 1e-9))
+    n_hyp = 2 * half_n + 1
+    h0 = base - half_n * step
+    log.info("height step %.3f m (%.2f px/m), %d hypotheses, grid %d px, max error %.4f px",
+             step, px_per_m, n_hyp, grid.spacing, grid.max_error_px)
+    quant_ref = mi.quantisation(ref, rvalid, params.mi_bins)
+    quant_other = mi.quantisation(other, ovalid, params.mi_bins)
+    rf = np.where(rvalid, ref, 0).astype(np.float32)
+    of = np.where(ovalid, other, 0).astype(np.float32)
+    rv, ov, hl = rvalid, ovalid, h0.astype(np.float32)
+    levels = []
+    for lev in range(int(params.levels)):
+        f = 2 ** lev
+        if lev > 0:
+            rf, rv = downsample(rf, rv)
+            of, ov = downsample(of, ov)
+            hl = cv2.resize(hl, (rf.shape[1], rf.shape[0]), interpolation=cv2.INTER_AREA)
+        levels.append(EpipolarLevel(
+            rf, rv, of, ov, _level_coef(grid, rf.shape, f), hl.astype(np.float64), step * f,
+            int(math.ceil((n_hyp - 1) / f)) + 1, grid.h_mid, grid.h_half, quant_ref,
+            quant_other, params.mi_bins))
+    index = match_pyramid(levels, params)
+    valid = np.isfinite(index)
+    height = np.where(valid, h0 + index * step, np.nan).astype(np.float32)
+    disparity = np.where(valid, (index - half_n) * step_px, np.nan).astype(np.float32)
+    return EpipolarMatch(height, disparity, valid, base, float(step), n_hyp, px_per_m, grid)
+
+
+def params_from_config(cfg: dict, cost: str) -> SGMParams:
+    """`SGMParams` from the workflow's ``matching`` config section and a cost name.
+
+    census_window in the config is (width, height) [px]; SGMParams wants (rows, cols).
+    """
+    width, height = cfg.get("census_window", (9, 7))
+    fields = {f.name for f in dataclasses.fields(SGMParams)}
+    kw = dict(cost=cost, alpha=cfg.get("alpha", 0.5), paths=cfg.get("paths", 16),
+              levels=cfg.get("levels", 4), census_window=(int(height), int(width)),
+              adaptive_p2=bool(cfg.get("p2_adaptive", False)),
+              lr_check=bool(cfg.get("lr_check", True)),
+              lr_threshold_px=float(cfg.get("lr_threshold", 1.0)),
+              subpixel=bool(cfg.get("subpixel", True)),
+              min_region=int(cfg.get("min_region_px", 0)), seed=int(cfg.get("seed", 0)))
+    for key in ("p1", "p2", "mi_bins", "coarse_iterations"):
+        if key in cfg and key in fields:
+            kw[key] = cfg[key]
+    return SGMParams(**kw)
