@@ -12,7 +12,6 @@ import importlib.util
 import json
 import logging
 import os
-import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -20,7 +19,7 @@ import numpy as np
 
 from saropt import tiling
 from saropt.errors import InputError
-from saropt.io.raster import write_raster
+from saropt.io.raster import read_raster, write_raster
 
 log = logging.getLogger("tiles")
 
@@ -51,36 +50,17 @@ def raster_shape(path) -> tuple[int, int]:
 
 
 def read_window(path, window):
-    """Pixels of band 1 in ``window`` (row0, row1, col0, col1) and the file's metadata,
-    with the RPC (when the file has one) cropped to the window."""
-    import rasterio
-    from rasterio.windows import Window
-
-    from saropt.sensors.rpc import RPCModel
-
-    r0, r1, c0, c1 = window
-    try:
-        with warnings.catch_warnings(), rasterio.open(path) as src:
-            warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
-            arr = src.read(1, window=Window(c0, r0, c1 - c0, r1 - r0))
-            meta = {"nodata": src.nodata, "tags": dict(src.tags()), "crs": src.crs,
-                    "transform": src.window_transform(Window(c0, r0, c1 - c0, r1 - r0)),
-                    "rpc_md": src.tags(ns="RPC"), "shape": (src.height, src.width)}  # fmt: skip
-    except Exception as exc:
-        raise InputError(f"cannot read window {tuple(window)}: {exc}", path=path) from exc
-    meta["rpc"] = None
-    if meta["rpc_md"]:
-        full = RPCModel.from_gdal(meta["rpc_md"], shape=meta["shape"], path=path)
-        meta["rpc"] = tiling.crop_rpc(full, window)
-    return arr, meta
+    """Pixels of band 1 in ``window`` (row0, row1, col0, col1) and the metadata of the
+    window (transform and RPC shifted to it), via :func:`saropt.io.raster.read_raster`."""
+    return read_raster(path, window=window)
 
 
 def write_crop(src, dst, window) -> Path:
     """Write ``window`` of raster ``src`` to ``dst`` (GeoTIFF, RPC cropped), atomically."""
     arr, meta = read_window(src, window)
-    transform = None if meta["crs"] is None else meta["transform"]
-    return write_raster(dst, arr, crs=meta["crs"], transform=transform, nodata=meta["nodata"],
-                        rpc=meta["rpc"], tags=meta["tags"])
+    georef = meta["crs"] is not None
+    return write_raster(dst, arr, crs=meta["crs"], transform=meta["transform"] if georef else None,
+                        nodata=meta["nodata"], rpc=meta["rpc"], tags=meta["tags"])
 
 
 def load_script(path):
