@@ -51,6 +51,8 @@ log = logging.getLogger(__name__)
 DEFAULT_HALFRANGE_M = 20.0
 #: movement along the epipolar curve per height step [px of the other image]
 DEFAULT_STEP_PX = 1.0
+#: below this sensitivity [px/m] the pair has no usable parallax (10 km per pixel)
+MIN_PX_PER_M = 1e-4
 
 
 @njit(inline="always")
@@ -318,7 +320,7 @@ def _sensitivity(grid: ProjectionGrid, base: np.ndarray) -> float:
     deriv = sum(a * grid.coef[:, :, a, :] * t ** (a - 1) for a in range(1, m)) / grid.h_half
     speed = np.hypot(deriv[..., 0], deriv[..., 1])
     speed = speed[np.isfinite(speed)]
-    if speed.size == 0 or not np.median(speed) > 0:
+    if speed.size == 0 or not np.median(speed) > MIN_PX_PER_M:
         raise InputError("the epipolar curves do not move with height (same viewing "
                          "geometry, or no projection succeeded)", field="models")
     return float(np.median(speed))
