@@ -17,10 +17,10 @@ city:
 sar:
   mode: spotlight
   off_nadir_deg: 22.99
-  pass: ascending             # right-looking: looks east
+  pass: descending            # right-looking: looks west (same track direction as WorldView-2)
   range_spacing_m: 0.45
   azimuth_spacing_m: 0.85
-  acquisition: "2015-03-22T16:58:00Z"
+  acquisition: "2015-03-22T05:25:00Z"
 optical:
   off_nadir_deg: 5.2
   look_azimuth_deg: 100.0     # nearly nadir, across-track

@@ -15,7 +15,7 @@ city:
   tower_count: 1
 sar:
   off_nadir_deg: 22.99
-  pass: ascending
+  pass: descending
   range_spacing_m: 0.45
   azimuth_spacing_m: 0.85
 optical:

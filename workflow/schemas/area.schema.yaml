@@ -120,12 +120,12 @@ properties:
     properties:
       mode: {type: string, enum: [spotlight, staring_spotlight, stripmap], default: spotlight, description: "imaging mode (annotation only)"}
       off_nadir_deg: {type: number, minimum: 10, maximum: 60, default: 22.99, description: "off-nadir angle at the scene centre [deg]"}
-      pass: {type: string, enum: [ascending, descending], default: ascending, description: "orbit direction (right-looking - ascending looks east)"}
+      pass: {type: string, enum: [ascending, descending], default: descending, description: "orbit direction (right-looking - ascending looks east, descending west)"}
       altitude_m: {type: number, minimum: 300000, maximum: 1000000, default: 514000.0, description: "orbit altitude [m]"}
       frequency_hz: {type: number, minimum: 1.0e+9, maximum: 40.0e+9, default: 9.65e+9, description: "centre frequency [Hz] (X band)"}
       range_spacing_m: {type: number, minimum: 0.1, maximum: 5, default: 0.45, description: "slant-range pixel spacing [m]"}
       azimuth_spacing_m: {type: number, minimum: 0.1, maximum: 5, default: 0.85, description: "azimuth pixel spacing on the ground [m]"}
-      acquisition: {type: string, default: "2011-03-06T16:20:00Z", description: "acquisition time (UTC ISO 8601)"}
+      acquisition: {type: string, default: "2015-03-22T05:25:00Z", description: "acquisition time (UTC ISO 8601)"}
       aim_offset_m:
         type: array
         items: {type: number}

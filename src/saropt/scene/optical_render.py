@@ -26,8 +26,8 @@ from saropt.scene.terrain import multiscale_noise
 log = logging.getLogger(__name__)
 
 #: pan reflectance of each material code (mean, spread between objects)
-REFLECTANCE = {C.ASPHALT: (0.09, 0.02), C.PAVEMENT: (0.22, 0.04), C.ROOF_TILE: (0.17, 0.05),
-               C.ROOF_FLAT: (0.26, 0.09), C.ROOF_METAL: (0.32, 0.03), C.GRASS: (0.12, 0.02),
+REFLECTANCE = {C.ASPHALT: (0.09, 0.02), C.PAVEMENT: (0.22, 0.04), C.ROOF_TILE: (0.17, 0.07),
+               C.ROOF_FLAT: (0.26, 0.12), C.ROOF_METAL: (0.32, 0.03), C.GRASS: (0.12, 0.02),
                C.TREE: (0.07, 0.015), C.WATER: (0.04, 0.005)}
 #: relative texture strength of each material [-]
 TEXTURE = {C.ASPHALT: 0.12, C.PAVEMENT: 0.10, C.ROOF_TILE: 0.12, C.ROOF_FLAT: 0.15,
@@ -42,6 +42,8 @@ WINDOW_PITCH_M = 2.8
 SKY_FRACTION = 0.22
 #: cars per square metre of asphalt [1/m^2]
 CAR_DENSITY = 1.0 / 250.0
+#: roof clutter objects per square metre of roof [1/m^2]
+ROOF_CLUTTER_DENSITY = 1.0 / 60.0
 #: a normal with vertical component below this is a facade [-]
 WALL_NZ = 0.35
 #: tolerance of the sun-shadow test above the surface [m]
@@ -74,6 +76,18 @@ def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
         val = rng.choice([0.03, 0.06, 0.25, 0.45, 0.6], ncar).astype(np.float32)
         for di in range(-r, r + 1):
             for dj in range(-2 * r, 2 * r + 1):
+                ii = np.clip(ci + di, 0, mat.shape[0] - 1)
+                jj = np.clip(cj + dj, 0, mat.shape[1] - 1)
+                refl[ii, jj] = val
+    # roof clutter (vents, skylights, plant): blobs of random brightness on roofs
+    roofs = np.flatnonzero(city.building.ravel() > 0)
+    nclut = int(roofs.size * p * p * ROOF_CLUTTER_DENSITY)
+    if nclut:
+        cells = rng.choice(roofs, nclut, replace=False)
+        ci, cj = np.unravel_index(cells, mat.shape)
+        val = rng.uniform(0.03, 0.6, nclut).astype(np.float32)
+        for di in range(0, max(int(round(1.5 / p)), 1)):
+            for dj in range(0, max(int(round(1.5 / p)), 1)):
                 ii = np.clip(ci + di, 0, mat.shape[0] - 1)
                 jj = np.clip(cj + dj, 0, mat.shape[1] - 1)
                 refl[ii, jj] = val

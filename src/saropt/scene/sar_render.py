@@ -30,10 +30,10 @@ from saropt.scene.terrain import multiscale_noise
 log = logging.getLogger(__name__)
 
 #: sigma0 law per material: sigma0 = K * cos(local incidence) ** P  (linear, not dB)
-SIGMA0_K = np.array([0.012, 0.05, 0.25, 0.08, 0.02, 0.08, 0.18, 0.002], np.float64)
+SIGMA0_K = np.array([0.012, 0.05, 0.25, 0.04, 0.02, 0.08, 0.18, 0.002], np.float64)
 SIGMA0_P = np.array([3.0, 2.0, 1.5, 2.0, 6.0, 1.2, 0.5, 4.0], np.float64)
 #: facade sigma0 law (K, P)
-WALL_K, WALL_P = 0.12, 1.0
+WALL_K, WALL_P = 0.25, 1.0
 #: vertical sampling of walls [m]; a step below WALL_MIN_M is not a wall
 WALL_DZ_M = 0.3
 WALL_MIN_M = 1.0
@@ -48,12 +48,21 @@ DOUBLE_BOUNCE_WIDTH = 0.02
 #: probability per metal-roof cell of a roof-structure point scatterer, its RCS [m^2]
 METAL_POINT_PROB = 0.01
 METAL_POINT_RCS = 4.0
+#: probability per roof / ground cell of a clutter point scatterer (vents, chimneys, street
+#: furniture, cars), and its mean RCS [m^2]
+ROOF_POINT_PROB = 0.008
+GROUND_POINT_PROB = 0.002
+CLUTTER_POINT_RCS = 3.0
 #: samples across the crown depth of trees [-]
 TREE_LAYERS = 4
 #: occlusion tolerance of the radar line of sight [m]
 SHADOW_EPS_M = 0.3
 #: std of the SAR-only log texture [-]
-SAR_TEXTURE_STD = 0.35
+SAR_TEXTURE_STD = 0.6
+#: std of the log sigma0 factor of each building (roof materials, structures) and of the
+#: coarse ground field [-]: what makes the same material look different from roof to roof
+BUILDING_LOG_STD = 1.0
+GROUND_LOG_STD = 0.7
 #: impulse response: resolution / pixel spacing, taps either side [-]
 PSF_OVERSAMPLING = 1.2
 PSF_HALF_TAPS = 4
@@ -130,8 +139,11 @@ def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, fc, fo
                             r = poly_eval(fc[0], foff, fsc, i, j, z)
                             c = poly_eval(fc[1], foff, fsc, i, j, z)
                             _splat(acc, r, c, s)
-                            if mat == C.ROOF_METAL and hash_uniform(i, j, 7) < METAL_POINT_PROB:
-                                a = np.sqrt(METAL_POINT_RCS)
+                            prob = METAL_POINT_PROB if mat == C.ROOF_METAL else (
+                                ROOF_POINT_PROB if building[i, j] > 0 else GROUND_POINT_PROB)
+                            if hash_uniform(i, j, 7) < prob:
+                                a = np.sqrt(CLUTTER_POINT_RCS * (0.1 - np.log(
+                                    1e-6 + hash_uniform(i, j, 9))))
                                 ph = 2 * np.pi * hash_uniform(i, j, 8)
                                 _splat(are, r, c, a * np.cos(ph))
                                 _splat(aim, r, c, a * np.sin(ph))
@@ -216,6 +228,12 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     texture = np.exp(SAR_TEXTURE_STD * multiscale_noise(rng, city.dsm.shape,
                                                         [2.0 / p, 8.0 / p, 30.0 / p],
                                                         [0.5, 0.7, 0.5])).astype(np.float32)
+    per_building = np.exp(BUILDING_LOG_STD * rng.standard_normal(len(city.buildings) + 1))
+    per_building[0] = 1.0
+    texture *= per_building[city.building].astype(np.float32)
+    ground = city.building == 0
+    texture[ground] *= np.exp(GROUND_LOG_STD * multiscale_noise(
+        rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])[ground]).astype(np.float32)
     wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
     n_chunks = max(get_num_threads(), 1)
     dist = np.zeros((n_chunks, *shape), np.float32)

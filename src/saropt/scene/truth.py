@@ -1,0 +1,140 @@
+"""The synthetic pair as a perfect matcher would see it, and how hard it is.
+
+:func:`optical_in_sar` resamples the (preprocessed) optical image into the (preprocessed)
+SAR geometry through the truth DSM: for every SAR pixel the range-Doppler locus (the
+pixel's localization as the height runs from the top of the scene to its bottom; a straight
+segment to within a centimetre over the scene's height span) is marched through the DSM to
+its first, i.e. highest, intersection, which is where layover puts the brightest, nearest
+scatterer; that point is projected into the optical image with the true (bias-corrected)
+optical model. A pixel counts as seen by both when the point is neither in radar shadow nor
+hidden from the optical camera (both tested by a march towards each sensor).
+
+:func:`pair_statistics` gives the global correlation and the mutual information (32 bins)
+of the pair over that mask, the numbers the issue compares with real urban SAR-optical
+pairs (0.09-0.25 and 0.05-0.16 bits).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from numba import njit, prange
+
+from saropt.scene.geometry import poly_eval
+from saropt.scene.raycast import bilinear, first_hit, occluded
+
+log = logging.getLogger(__name__)
+
+#: bins of the mutual information histogram (per image) [-]
+MI_BINS = 32
+#: percentiles clipping each image before binning [%]
+MI_CLIP_PERCENT = (0.5, 99.5)
+#: occlusion tolerance of the visibility tests [m]
+VIS_EPS_M = 0.3
+
+
+@njit(cache=True, parallel=True)
+def _coregister(dsm, zmax_map, ic, ioff, isc, z_top, z_bot, sar_dir, opt_dir, fc, foff, fsc,
+                optical, out_opt, out_mask, out_h):
+    rows, cols = out_opt.shape
+    orows, ocols = optical.shape
+    z_max = dsm.max() + 1.0
+    for r in prange(rows):
+        for c in range(cols):
+            it = poly_eval(ic[0], ioff, isc, r, c, z_top)
+            jt = poly_eval(ic[1], ioff, isc, r, c, z_top)
+            ib = poly_eval(ic[0], ioff, isc, r, c, z_bot)
+            jb = poly_eval(ic[1], ioff, isc, r, c, z_bot)
+            i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
+            out_opt[r, c] = np.nan
+            out_h[r, c] = np.nan
+            out_mask[r, c] = 0
+            if not ok:
+                continue
+            out_h[r, c] = z
+            if occluded(dsm, zmax_map, i, j, z + 0.05, sar_dir[0], sar_dir[1], sar_dir[2],
+                        z_max, VIS_EPS_M):
+                continue
+            orr = poly_eval(fc[0], foff, fsc, i, j, z)
+            occ = poly_eval(fc[1], foff, fsc, i, j, z)
+            if orr < 0.0 or occ < 0.0 or orr > orows - 1.0 or occ > ocols - 1.0:
+                continue
+            out_opt[r, c] = bilinear(optical, orr, occ)
+            if occluded(dsm, zmax_map, i, j, z + 0.05, opt_dir[0], opt_dir[1], opt_dir[2],
+                        z_max, VIS_EPS_M):
+                continue
+            out_mask[r, c] = 1
+
+
+def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_enu,
+                   opt_to_sensor_enu):
+    """Optical image in SAR geometry, mask of what both see, truth height per SAR pixel.
+
+    Parameters
+    ----------
+    dsm : (rows, cols) truth DSM on ``grid`` [m ellipsoidal].
+    sar_model : SensorModel of the SAR image (its ``shape`` is the output shape).
+    optical_model : true SensorModel of the optical image (bias removed).
+    optical : the optical image array.
+    sar_to_sensor_enu, opt_to_sensor_enu : unit ENU vectors ground -> sensor.
+
+    Returns
+    -------
+    optical_in_sar (float32, NaN where not imaged), mask (uint8), height (float32).
+    """
+    from saropt.scene.geometry import LocalPolynomial, inverse_poly
+    from saropt.scene.raycast import local_max_map, march_direction
+
+    rows, cols = sar_model.shape
+    h_range = (float(np.nanmin(dsm)) - 1.0, float(np.nanmax(dsm)) + 1.0)
+    inv = inverse_poly(sar_model, grid, ((-0.5, rows - 0.5), (-0.5, cols - 0.5)), h_range,
+                       "SAR (row, col, h) -> (i, j)")
+    # the part of the DSM the SAR sub-scene sees, where the optical model must be valid
+    rr = np.array([0, 0, rows - 1, rows - 1] * 2, float)
+    cc = np.array([0, cols - 1, 0, cols - 1] * 2, float)
+    hh = np.repeat(h_range, 4)
+    ii, jj = inv(rr, cc, hh)
+    i0, i1 = max(float(ii.min()) - 20, 0.0), min(float(ii.max()) + 20, grid.shape[0] - 1.0)
+    j0, j1 = max(float(jj.min()) - 20, 0.0), min(float(jj.max()) + 20, grid.shape[1] - 1.0)
+    def func(i, j, h):
+        lon, lat = grid.ij_to_lonlat(i, j)
+        return optical_model.project(lon, lat, h, check_validity=False)
+
+    fwd = LocalPolynomial.fit(func, ((i0, i1), (j0, j1), h_range), what="optical forward")
+    out_opt = np.empty((rows, cols), np.float32)
+    out_mask = np.empty((rows, cols), np.uint8)
+    out_h = np.empty((rows, cols), np.float32)
+    d = np.ascontiguousarray(dsm, np.float32)
+    _coregister(d, local_max_map(d), inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
+                np.array(march_direction(sar_to_sensor_enu, grid.posting_m)),
+                np.array(march_direction(opt_to_sensor_enu, grid.posting_m)),
+                fwd.coeffs, fwd.offset, fwd.scale, np.ascontiguousarray(optical, np.float32),
+                out_opt, out_mask, out_h)
+    return out_opt, out_mask, out_h
+
+
+def mutual_information_bits(a, b, bins: int = MI_BINS) -> float:
+    """Mutual information [bits] of two samples, equal-width bins between the
+    MI_CLIP_PERCENT percentiles of each."""
+    a = np.asarray(a, float).ravel()
+    b = np.asarray(b, float).ravel()
+    la, ha = np.percentile(a, MI_CLIP_PERCENT)
+    lb, hb = np.percentile(b, MI_CLIP_PERCENT)
+    joint, _, _ = np.histogram2d(np.clip(a, la, ha), np.clip(b, lb, hb), bins=bins,
+                                 range=[[la, ha + 1e-12], [lb, hb + 1e-12]])
+    p = joint / joint.sum()
+    pa = p.sum(1, keepdims=True)
+    pb = p.sum(0, keepdims=True)
+    nz = p > 0
+    return float(np.sum(p[nz] * np.log2(p[nz] / (pa @ pb)[nz])))
+
+
+def pair_statistics(sar, optical_in_sar_img, mask) -> dict:
+    """Correlation and MI of SAR amplitude vs optical grey value over ``mask``."""
+    m = (mask > 0) & np.isfinite(optical_in_sar_img) & np.isfinite(sar)
+    a, b = np.asarray(sar, float)[m], np.asarray(optical_in_sar_img, float)[m]
+    if a.size < 100:
+        return {"pixels": int(a.size), "correlation": None, "mutual_information_bits": None}
+    return {"pixels": int(a.size), "correlation": float(np.corrcoef(a, b)[0, 1]),
+            "mutual_information_bits": mutual_information_bits(a, b), "mi_bins": MI_BINS}
