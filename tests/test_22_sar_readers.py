@@ -20,30 +20,113 @@ S1_S3 = ("sar", "sentinel1",
          "annotation", "s1a-s3-slc-vh-20210401t152855-20210401t152914-037258-04638e-001.xml")
 HAND_MADE_TSX = REPO_ROOT / "tests" / "data" / "tsx_level1product_small.xml"
 
-#: issue 3: the 810 ICEYE GCPs within 0.01 line ...
+#: issue 3: every one of the 810 ICEYE GCPs within 0.01 line ...
 ICEYE_LINE_TOL = 0.01
-#: ... and within 0.1 GRD pixel for 99 % of them. Measured: mean -0.048 px, scatter 0.021 px
-#: STD that is not smooth over the GCP grid (1 cm on the ground, no geometric term follows
-#: it); 1 of the 810 reaches 0.110 px, so the maximum is bounded at 0.12 px
-ICEYE_COL_TOL = 0.1
+#: ... and within 0.1 px in the unit of the reference figure the issue quotes: PROVENANCE.md's
+#: "-0.058..-0.002 GRD pixels" of an independent model is the slant-range residual divided by
+#: RANGE_SPACING (0.5 m), not a ground-range pixel (measured below: the recipe gives
+#: -0.0581..-0.0017 in that unit and -0.110..-0.003 in GRD px), so every GCP within 0.05 m of
+#: slant range ...
+ICEYE_RANGE_SPACING_M = 0.5
+ICEYE_SLANT_TOL_M = 0.1 * ICEYE_RANGE_SPACING_M
+#: ... which is 0.19 px of the 0.5 m ground-range grid (dR/dcol = 0.5 m x sin(incidence) =
+#: 0.262-0.266 m/px). In GRD px the GCPs scatter -0.110..-0.003 (mean -0.048, STD 0.021): a
+#: per-GCP ~1 cm displacement, within 2 deg of the ground-range direction, that no smooth term
+#: follows (STD 0.0209 -> 0.0208 px after a cubic fit in row, col, height); 1 of the 810 GCPs
+#: is beyond 0.1 GRD px (0.110), so every GCP is bounded at 0.12 GRD px
 ICEYE_COL_MAX = 0.12
+#: the model (Lagrange orbit) vs the independent recipe coded in the test: both solve the same
+#: equations; 1e-4 line / 1e-3 GRD px leaves room only for solver tolerances (1e-6 / 1e-5)
+ICEYE_RECIPE_ROW = 1e-4
+ICEYE_RECIPE_COL = 1e-3
 #: a model written and read back: row times are rounded to 1 ns (<= 1e-5 row at 1e-4 s)
 TSX_ROUND_TRIP_ROW = 1e-4
 
 
 @pytest.mark.realdata
-def test_iceye_grd_reproduces_its_gcps():
+@pytest.mark.parametrize("orbit_method", ["polyfit", "lagrange"])
+def test_iceye_grd_reproduces_its_gcps(orbit_method):
     from saropt.io.iceye import read_iceye_geotiff
 
-    model, meta = read_iceye_geotiff(shared_file(*ICEYE_GRD))
+    model, meta = read_iceye_geotiff(shared_file(*ICEYE_GRD), orbit_method=orbit_method)
     g = meta["gcps"]
     assert g["row"].size == 810
     assert model.shape == (10779, 11748) and meta["raster_shape"] == (10, 10)
     row, col = model.project(g["lon"], g["lat"], g["height"])
     assert np.abs(row - g["row"]).max() < ICEYE_LINE_TOL
-    dcol = np.abs(col - g["col"])
-    assert np.percentile(dcol, 99) < ICEYE_COL_TOL
-    assert dcol.max() < ICEYE_COL_MAX
+    # slant range of the ground point at its zero-Doppler time vs the GCP column's
+    dslant = model.slant_range(col, row) - model.slant_range(g["col"], g["row"])
+    assert np.abs(dslant).max() < ICEYE_SLANT_TOL_M
+    assert np.abs(col - g["col"]).max() < ICEYE_COL_MAX
+
+
+def _lagrange(times, values, t, k=8):
+    """Plain k-point Lagrange interpolation of values (n, 3) at times t (m,)."""
+    i0 = np.clip(np.searchsorted(times, t) - k // 2, 0, times.size - k)
+    idx = i0[:, None] + np.arange(k)
+    tn = times[idx]
+    w = np.ones(idx.shape)
+    for j in range(k):
+        for m in range(k):
+            if m != j:
+                w[:, j] *= (t - tn[:, m]) / (tn[:, j] - tn[:, m])
+    return np.einsum("mj,mjc->mc", w, values[idx])
+
+
+@pytest.mark.realdata
+def test_iceye_grd_equals_independent_recipe():
+    """PROVENANCE.md's recipe, coded from the GeoTIFF tags alone: 8-point Lagrange of the 81
+    state vectors, zero Doppler, t = ZERODOPPLER_START_UTC + line * AZIMUTH_TIME_INTERVAL,
+    slant range = GRSR polynomial at col * RANGE_SPACING. The model gives the same image
+    coordinates, so the GCP scatter is in the GCPs, and the recipe's own residual in its
+    unit (slant range / 0.5 m) is what PROVENANCE.md calls GRD pixels."""
+    import rasterio
+
+    from saropt.geodesy import geodetic_to_ecef
+    from saropt.io.iceye import read_iceye_geotiff
+
+    path = shared_file(*ICEYE_GRD)
+    with rasterio.open(path) as ds:
+        tags, (gcps, _) = ds.tags(), ds.gcps
+
+    def nums(key):
+        return np.array([float(v) for v in re.findall(r"[-+]?[\d.]+(?:e[-+]?\d+)?", tags[key])])
+
+    def secs(key):
+        return np.array([np.datetime64(s, "ns") for s in
+                         re.findall(r"\d{4}-\d\d-\d\dT[\d:.]+", tags[key])])
+
+    tsv = secs("STATE_VECTOR_TIME_UTC")
+    epoch = tsv[0]
+    times = (tsv - epoch) / np.timedelta64(1, "ns") * 1e-9
+    pos = np.stack([nums(k) for k in ("POSX", "POSY", "POSZ")], -1)
+    vel = np.stack([nums(k) for k in ("VELX", "VELY", "VELZ")], -1)
+    t0 = (secs("ZERODOPPLER_START_UTC")[0] - epoch) / np.timedelta64(1, "ns") * 1e-9
+    dt = float(tags["AZIMUTH_TIME_INTERVAL"])
+    spacing = float(tags["RANGE_SPACING"])
+    assert spacing == ICEYE_RANGE_SPACING_M
+    grsr = np.polynomial.Polynomial(nums("GRSR_COEFFICIENTS"))
+    lon, lat, h = (np.array([getattr(p, a) for p in gcps]) for a in "xyz")
+    g_row, g_col = np.array([p.row for p in gcps]), np.array([p.col for p in gcps])
+    tgt = np.stack(geodetic_to_ecef(lon, lat, h), -1)
+    t = np.full(lon.shape, t0 + 0.5 * 10778 * dt)
+    for _ in range(20):  # f(t) = V.(T - S) = 0, f' ~ -|V|^2
+        s, v = _lagrange(times, pos, t), _lagrange(times, vel, t)
+        t = t + np.einsum("mc,mc->m", v, tgt - s) / np.einsum("mc,mc->m", v, v)
+    rng = np.linalg.norm(tgt - _lagrange(times, pos, t), axis=-1)
+    row = (t - t0) / dt
+    ground = g_col * spacing
+    for _ in range(10):  # invert the GRSR polynomial
+        ground = ground + (rng - grsr(ground)) / grsr.deriv()(ground)
+    col = ground / spacing
+
+    model, _ = read_iceye_geotiff(path, orbit_method="lagrange")
+    m_row, m_col = model.project(lon, lat, h)
+    assert np.abs(m_row - row).max() < ICEYE_RECIPE_ROW
+    assert np.abs(m_col - col).max() < ICEYE_RECIPE_COL
+    # the recipe's residuals in the units PROVENANCE.md reports (lines; slant m / 0.5 m)
+    assert np.abs(row - g_row).max() < ICEYE_LINE_TOL
+    assert np.abs(rng - grsr(g_col * spacing)).max() < ICEYE_SLANT_TOL_M
 
 
 @pytest.mark.realdata
