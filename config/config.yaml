@@ -124,7 +124,7 @@ tiling:
   # half-window + sgm_context_px, rounded up to the hierarchy alignment 2**(levels-1).
   overlap_px: 0
   # SGM path context added to the automatic overlap [px] (saropt.tiling).
-  sgm_context_px: 32
+  sgm_context_px: 48
   # Give each tile job only the optical window its SAR tile can see over the search range
   # (memory independent of the scene); false passes the whole optical image.
   crop_optical: true

@@ -30,6 +30,8 @@ START_TIMEOUT_S = 300
 TOY_TIMEOUT_S = 300
 #: the tiny area on Slurm: every rule is one Slurm job starting its own snakemake [s]
 TINY_TIMEOUT_S = 1800
+#: tile size giving 6 tiles on the tiny area [px]
+TINY_TILE_PX = 128
 #: relative difference allowed between Slurm and local summary figures: the same code on
 #: the same machine; only thread scheduling inside numba kernels can reorder float sums
 SUMMARY_RTOL = 1e-9
@@ -131,8 +133,10 @@ def compare_summaries(local: dict, slurm_: dict) -> list[str]:
 
 def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
     """The unchanged workflow, submitted to Slurm, gives the local run's summary.json."""
+    # one cost and 128 px tiles: several tiles per job kind on the 200 x 300 px area, in minutes
     common = ("--configfile", str(REPO_ROOT / "config" / "config.yaml"),
-              "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}")  # fmt: skip
+              "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
+              "matching={'costs': ['census']}", f"tiling={{'tile_size_px': {TINY_TILE_PX}}}")  # fmt: skip
     snakefile = REPO_ROOT / "Snakefile"
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
     res = run_snakemake(local_dir, "--cores", "2", *common, snakefile=snakefile, timeout_s=TINY_TIMEOUT_S)

@@ -10,14 +10,19 @@ keeping, from each tile, only the points whose source SAR pixel lies in its core
 
 Why an overlap, and how large (:func:`overlap_px`): semi-global matching aggregates costs
 along 8 or 16 straight paths that start at the image border (Hirschmueller 2008, Eq. 12);
-a tile border is an artificial path start. The cost a path carries is bounded by
-``C + P2`` and its memory of a distant disparity fades, but a slope crossing the whole
-search range in one-step (P1) jumps needs one pixel per hypothesis, so the context a path
-needs is at least the number of height hypotheses of the search range. To it are added the
-census / MI window half-size (a pixel's cost reads its neighbours) and a fixed SGM context
-for the P2 memory. Finally the overlap and the core edges are rounded up to multiples of
-``2**(levels - 1)`` so every hierarchy level of a tile samples the same pixels as the
-untiled image.
+a tile border is an artificial path start. A path's memory of its start fades within a few
+P2 jumps: on noisy cost volumes of 21 and 61 hypotheses, 16-path winners computed in tiles
+equal the untiled ones with 48 px of context and differ at 1-2 pixels in 65 000 with 32
+px (:data:`DEFAULT_SGM_CONTEXT_PX`, measured by ``tests/test_70_tiling.py``). The
+left-right check of epipolar matching compares a pixel with every reference pixel whose
+hypotheses land on the same pixel of the other image: those lie along the conjugate
+epipolar curve, as many pixels away as the search range is long (one hypothesis moves the
+sample about one pixel, so about ``n_hypotheses`` px), and their own costs need the SGM
+context too. Hence ``overlap = n_hypotheses + window // 2 + sgm_context``, with the census
+/ MI window half-size because a pixel's cost reads its neighbours. Finally the overlap and
+the core edges are rounded up to multiples of ``2**(levels - 1)`` so every hierarchy level
+of a tile samples the same pixels as the untiled image. The search range also sizes the
+window of the other image a tile needs (:func:`footprint_window`).
 
 Windows are half-open ``(row0, row1, col0, col1)`` in full-image pixel indices (row, col
 zero-based at pixel centres, the RPC LINE/SAMP convention).
@@ -36,10 +41,10 @@ from saropt.errors import InputError
 
 logger = logging.getLogger(__name__)
 
-#: SGM path context beyond the search range [px]: about the distance over which a
-#: path's memory of a P2 jump has faded for the default penalties; measured by
-#: tests/test_70_tiling.py (tiled == untiled matching away from tile borders).
-DEFAULT_SGM_CONTEXT_PX = 32
+#: SGM path context [px]: the distance after which a path's memory of its start has faded;
+#: 16-path winners on noisy 21- and 61-hypothesis volumes: 0 of 65 536 pixels differ from
+#: untiled at 48 px, 1-2 at 32 px, 25-47 at 16 px (see the module docstring)
+DEFAULT_SGM_CONTEXT_PX = 48
 #: tiles narrower than this [px] are merged into their neighbour by :func:`tile_layout`
 MIN_CORE_PX = 16
 
@@ -120,6 +125,24 @@ def _check_window(w, what: str) -> None:
 
 def _contains(outer, inner) -> bool:
     return outer[0] <= inner[0] and inner[1] <= outer[1] and outer[2] <= inner[2] and inner[3] <= outer[3]
+
+
+def parallax_px_per_m(ref_model, other_model, row: float, col: float, height_m: float,
+                      dh_m: float = 1.0) -> float:
+    """How far a reference pixel's match moves in the other image per metre of height [px/m].
+
+    The reference pixel (row, col) is localized at ``height_m`` and ``height_m + dh_m`` and
+    both points are projected into the other image: the distance over ``dh_m``.
+    """
+    pos = []
+    for h in (height_m, height_m + dh_m):
+        lon, lat = ref_model.localize(np.float64(row), np.float64(col), np.float64(h))
+        pos.append(np.asarray(other_model.project(lon, lat, np.float64(h)), dtype=np.float64))
+    speed = float(np.hypot(*(pos[1] - pos[0])) / dh_m)
+    if not np.isfinite(speed) or speed <= 0:
+        raise InputError(f"no parallax between the images at pixel ({row}, {col}): {speed} px/m",
+                         field="models")
+    return speed
 
 
 def hierarchy_alignment(levels: int) -> int:

@@ -59,9 +59,12 @@ wildcard_constraints:
 checkpoint tile_layout:
     input:
         sar="results/{area}/preprocess/sar.tif",
+        sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
+        optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
     output:
         layout="results/{area}/tiles/layout.json",
     params:
+        area=area_cfg,
         cfg=config["tiling"],
         matching=config["matching"],
     log:

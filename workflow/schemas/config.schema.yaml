@@ -123,7 +123,7 @@ properties:
       enabled: {type: boolean, default: true, description: "one match / reconstruct job per tile"}
       tile_size_px: {type: integer, minimum: 64, maximum: 16384, default: 1024, description: "largest tile core in SAR geometry [px]"}
       overlap_px: {type: integer, minimum: 0, maximum: 4096, default: 0, description: "overlap on every side [px], 0 = from search range + SGM context"}
-      sgm_context_px: {type: integer, minimum: 0, maximum: 4096, default: 32, description: "SGM path context in the automatic overlap [px]"}
+      sgm_context_px: {type: integer, minimum: 0, maximum: 4096, default: 48, description: "SGM path context in the automatic overlap [px]"}
       crop_optical: {type: boolean, default: true, description: "give each tile only the optical window it can see"}
 
   reconstruction:

@@ -14,17 +14,23 @@ from _tile_io import raster_shape, setup_logging  # noqa: E402
 
 from saropt import tiling  # noqa: E402
 from saropt.io.atomic import write_json  # noqa: E402
+from saropt.io.rpc_readers import read_rpc  # noqa: E402
 
 log = logging.getLogger("tile_layout")
 
-#: height step of one matching hypothesis assumed for the automatic overlap [m]: at the
-#: paper's 1 m pixels a 1 m height step moves the optical sample by at most about a pixel
-HYPOTHESIS_STEP_M = 1.0
+#: movement of the match along the epipolar curve per height hypothesis [px of the other
+#: image]: the matcher's (saropt.matching.epipolar_volume.DEFAULT_STEP_PX)
+STEP_PX = 1.0
 
 
-def layout(shape, cfg, matching):
+def n_hypotheses(halfrange_m: float, px_per_m: float, step_px: float = STEP_PX) -> int:
+    """Height hypotheses of the search range, as the matcher counts them."""
+    step_m = step_px / px_per_m
+    return 2 * int(math.ceil(halfrange_m / step_m - 1e-9)) + 1
+
+
+def layout(shape, cfg, matching, n_hyp: int):
     """(tiles, record) for an image ``shape`` from the tiling and matching config sections."""
-    n_hyp = int(math.ceil(2.0 * matching["height_halfrange_m"] / HYPOTHESIS_STEP_M)) + 1
     levels = int(matching["levels"])
     overlap = int(cfg["overlap_px"]) or tiling.overlap_px(
         n_hyp, window=matching["census_window"], levels=levels, sgm_context_px=int(cfg["sgm_context_px"]))
@@ -37,10 +43,15 @@ def layout(shape, cfg, matching):
 def main(snakemake):
     setup_logging(snakemake.log[0])
     shape = raster_shape(snakemake.input.sar)
-    tiles, record = layout(shape, snakemake.params.cfg, snakemake.params.matching)
+    sar, optical = read_rpc(snakemake.input.sar_rpc), read_rpc(snakemake.input.optical_rpc)
+    h = float(snakemake.params.area.get("mean_height_m", sar.height_off))
+    px_per_m = tiling.parallax_px_per_m(sar, optical, 0.5 * (shape[0] - 1), 0.5 * (shape[1] - 1), h)
+    n_hyp = n_hypotheses(float(snakemake.params.matching["height_halfrange_m"]), px_per_m)
+    tiles, record = layout(shape, snakemake.params.cfg, snakemake.params.matching, n_hyp)
+    record["parallax_px_per_m"] = round(px_per_m, 4)
     write_json(snakemake.output.layout, record)
-    log.info("%s: %d tiles of at most %d px, overlap %d px", shape, len(tiles),
-             record["tile_size_px"], record["overlap_px"])
+    log.info("%s: %d tiles of at most %d px, overlap %d px (%d hypotheses, %.3f px/m)", shape, len(tiles),
+             record["tile_size_px"], record["overlap_px"], n_hyp, px_per_m)
 
 
 if "snakemake" in globals():
