@@ -418,3 +418,34 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
         if key in cfg and key in fields:
             kw[key] = cfg[key]
     return SGMParams(**kw)
+
+
+def height_map_summary(model: SensorModel, height: np.ndarray, valid: np.ndarray,
+                       truth_height_at=None) -> dict:
+    """Figures of a height map: share of valid pixels and, with a truth surface, the error
+    of every valid pixel against it.
+
+    truth_height_at : optional function (lon, lat) -> true surface height [m, same datum],
+        NaN outside; each valid pixel is localized at its matched height with ``model``.
+    Returns a JSON-ready dict: valid_fraction, valid_pixels, and with truth
+    median_abs_height_error_m, within_1m / within_2m / within_5m (shares of the valid
+    pixels with truth) and truth_pixels.
+    """
+    valid = np.asarray(valid, bool) & np.isfinite(height)
+    out = {"valid_fraction": float(valid.mean()), "valid_pixels": int(valid.sum())}
+    if truth_height_at is None or not valid.any():
+        return out
+    rr, cc = np.nonzero(valid)
+    h = height[rr, cc].astype(np.float64)
+    kw = {"check_validity": False} if "check_validity" in \
+        __import__("inspect").signature(model.localize).parameters else {}
+    lon, lat = model.localize(rr.astype(float), cc.astype(float), h, **kw)
+    truth = np.asarray(truth_height_at(lon, lat), float)
+    err = np.abs(h - truth)
+    err = err[np.isfinite(err)]
+    out["truth_pixels"] = int(err.size)
+    if err.size:
+        out["median_abs_height_error_m"] = float(np.median(err))
+        for tol in (1, 2, 5):
+            out[f"within_{tol}m"] = float((err <= tol).mean())
+    return out
