@@ -164,9 +164,13 @@ def test_tiled_matching_equals_untiled(matched):
         np.testing.assert_array_equal(b, a, err_msg=key)
         assert ma["dtype"] == mb["dtype"] and ma["nodata"] == mb["nodata"]
     summary = json.loads(merged["summary"].read_text())["matching"]["census"]
+    untiled = json.loads(full["summary"].read_text())["matching"]["census"]
     assert summary["window_px"] == 5  # the same in every tile: kept
     assert summary["tiles"]["count"] == 9
-    assert summary["tiles"]["not_merged"] == ["matching.census.valid_pixels"]  # differs: not averaged
+    # recomputed on the merged rasters (height_map_summary), not summed over overlapping tiles
+    assert summary["valid_pixels"] == untiled["valid_pixels"]
+    assert summary["valid_fraction"] == pytest.approx(untiled["valid_pixels"] / (SAR_SHAPE[0] * SAR_SHAPE[1]))
+    assert summary["tiles"]["not_merged"] == []
     # each tile saw only a window of the optical image, not all of it
     log = (tmp / "r000_c000.log").read_text()
     assert "optical window" in log
@@ -206,3 +210,16 @@ def test_tiled_reconstruction_equals_untiled(matched):
     assert sa == sb
     for k, v in check_a.items():
         assert check_b[k] == pytest.approx(v, abs=TWO_RAY_TOL_M), k
+
+
+def test_tile_summaries_combine_only_measured_figures():
+    merge = _load("_tile_summary").merge_tile_summaries
+    parts = [{"matching": {"mi": {"seconds": 2.0, "grid_max_error_px": 0.01, "step_m": 0.41,
+                                  "height_source": "srtm", "valid_fraction": 0.5}}},
+             {"matching": {"mi": {"seconds": 3.5, "grid_max_error_px": 0.03, "step_m": 0.43,
+                                  "height_source": "srtm", "valid_fraction": 0.9}}}]
+    out = merge(parts, "mi", {"valid_fraction": 0.7})["matching"]["mi"]
+    assert out["seconds"] == 5.5 and out["grid_max_error_px"] == 0.03  # sum, max
+    assert out["height_source"] == "srtm" and out["valid_fraction"] == 0.7  # alike; recomputed
+    assert "step_m" not in out and out["step_m_tiles"] == [0.41, 0.43]  # never averaged
+    assert out["tiles"]["not_merged"] == ["step_m"]

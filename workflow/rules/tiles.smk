@@ -110,6 +110,7 @@ if TILED:
     rule match:
         """Merge of the tiles: the contract outputs of paper 2.4 / 3.5 matching."""
         input:
+            unpack(truth_inputs),
             layout="results/{area}/tiles/layout.json",
             sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
             height=per_tile("results/{area}/tiles/matching/{cost}/{tile}/height.tif"),

@@ -1,58 +1,55 @@
-"""Summary fragment of a tiled match: the merge of the per-tile fragments.
+"""Summary fragment of a tiled match, from the merged rasters and the tiles' fragments.
 
-Figures every tile reports alike (parameters, units) are kept as they are; figures that
-differ between tiles are recomputed from the merged rasters where a recipe is known
-(:data:`RECOMPUTE`), and otherwise left out with a warning (never averaged into a number
-nobody measured); their names are listed under ``tiles.not_merged``.
+* The figures of the height map (valid share, truth errors: ``height_map_summary``) are
+  computed again on the merged height / valid rasters, as match.py computes them on its own.
+* Figures of the tiles' own runs are combined where the combination is a measured number:
+  ``seconds`` (job time, summed), ``grid_max_error_px`` (largest of the tiles' largest).
+* Figures every tile reports alike (height_source, ...) are kept as they are.
+* Anything else that differs between tiles (the height step each tile chose from its own
+  parallax, its grid's 99th percentile, ...) is not averaged into a number nobody
+  measured: it is reported as ``{key}_tiles: [min, max]`` and listed in ``tiles.not_merged``.
 """
 
 from __future__ import annotations
 
 import logging
 
+import numpy as np
+
 log = logging.getLogger("merge_match_tiles")
 
-#: summary leaves recomputed from the merged outputs: dotted key -> f(snakemake) -> value
-RECOMPUTE: dict = {}
+#: per-tile figures combined by a reduction that is itself a measurement
+REDUCE = {"seconds": lambda v: round(float(np.sum(v)), 2), "grid_max_error_px": lambda v: float(np.max(v))}
 
 
-def _flatten(d, prefix=""):
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}.{k}" if prefix else str(k)
-        if isinstance(v, dict) and v:
-            out.update(_flatten(v, key))
-        else:
-            out[key] = v
-    return out
+def merge_tile_summaries(parts, cost: str, recomputed: dict) -> dict:
+    """One ``{"matching": {cost: {...}}}`` fragment.
 
-
-def _set(d, dotted, value):
-    keys = dotted.split(".")
-    for k in keys[:-1]:
-        d = d.setdefault(k, {})
-    d[keys[-1]] = value
-
-
-def merge_tile_summaries(parts, tiles, *, snakemake):
-    """One ``{"matching": {cost: {...}}}`` fragment from the tiles' fragments."""
-    flat = [_flatten(p) for p in parts]
-    keys = sorted(set().union(*flat)) if flat else []
+    Parameters
+    ----------
+    parts : the tiles' fragments ``{"matching": {cost: {...}}}``.
+    cost : the cost function name.
+    recomputed : figures computed on the merged outputs (they win over the tiles').
+    """
+    tiles = [p["matching"][cost] for p in parts]
+    keys = list(dict.fromkeys(k for t in tiles for k in t))
     out: dict = {}
     not_merged = []
     for key in keys:
-        values = [f.get(key) for f in flat]
-        if key in RECOMPUTE:
-            _set(out, key, RECOMPUTE[key](snakemake))
+        if key in recomputed:
+            continue
+        values = [t.get(key) for t in tiles]
+        if key in REDUCE and all(isinstance(v, (int, float)) for v in values):
+            out[key] = REDUCE[key](values)
         elif all(v == values[0] for v in values):
-            _set(out, key, values[0])
+            out[key] = values[0]
+        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            out[f"{key}_tiles"] = [min(values), max(values)]
+            not_merged.append(key)
         else:
             not_merged.append(key)
+    out.update(recomputed)
     if not_merged:
-        log.warning("summary figures that differ between tiles and have no merge recipe (left out): %s",
-                    not_merged)
-    cost = snakemake.wildcards.cost
-    out.setdefault("matching", {}).setdefault(cost, {})
-    if not_merged:
-        out["matching"][cost].setdefault("tiles", {})["not_merged"] = not_merged
-    return out
+        log.info("per-tile figures reported as [min, max] over tiles: %s", not_merged)
+    out["tiles"] = {"not_merged": not_merged}
+    return {"matching": {cost: out}}

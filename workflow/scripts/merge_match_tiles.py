@@ -2,7 +2,8 @@
 
 Every pixel comes from the tile whose core contains it (no seams, no averaging). The merged
 rasters keep the tiles' data type, nodata and tags, with the full SAR RPC where the tiles
-carried the tile's; the summary fragment is the merge of the tiles' (merge_tile_summaries).
+carried the tile's. The summary fragment recomputes the height-map figures on the merged
+rasters as match.py does and combines the tiles' own figures (see _tile_summary.py).
 """
 
 import json
@@ -16,8 +17,10 @@ from _tile_summary import merge_tile_summaries  # noqa: E402
 
 from saropt import tiling  # noqa: E402
 from saropt.io.atomic import write_json  # noqa: E402
+from saropt.io.dem import read_dem, sample_dem  # noqa: E402
 from saropt.io.raster import read_raster, write_raster  # noqa: E402
 from saropt.io.rpc_readers import read_rpc  # noqa: E402
+from saropt.matching.epipolar_volume import height_map_summary  # noqa: E402
 
 log = logging.getLogger("merge_match_tiles")
 
@@ -26,6 +29,7 @@ RASTERS = ("height", "disparity", "valid")
 
 def main(snakemake):
     setup_logging(snakemake.log[0])
+    cost = snakemake.wildcards.cost
     shape, tiles, record = read_layout(snakemake.input.layout)
     sar_rpc = read_rpc(snakemake.input.sar_rpc)
     for key in RASTERS:
@@ -41,10 +45,16 @@ def main(snakemake):
                      rpc=sar_rpc if meta["rpc"] is not None else None, dtype=meta["dtype"])
         log.info("%s: merged %d tiles into %s", key, len(tiles), shape)
     parts = [json.loads(Path(p).read_text()) for p in snakemake.input.summaries]
-    summary = merge_tile_summaries(parts, tiles, snakemake=snakemake)
-    summary_cost = summary["matching"][snakemake.wildcards.cost]
-    summary_cost.setdefault("tiles", {}).update({"count": len(tiles), "tile_size_px": record["tile_size_px"],
-                             "overlap_px": record["overlap_px"]})
+    height, _ = read_raster(snakemake.output.height)
+    valid, _ = read_raster(snakemake.output.valid)
+    truth_at = None
+    if snakemake.input.get("truth_dsm"):
+        truth = read_dem(snakemake.input.truth_dsm)
+        truth_at = lambda lo, la: sample_dem(truth, lo, la)  # noqa: E731
+    recomputed = height_map_summary(sar_rpc, height, valid != 0, truth_at)
+    summary = merge_tile_summaries(parts, cost, recomputed)
+    summary["matching"][cost]["tiles"].update(
+        {"count": len(tiles), "tile_size_px": record["tile_size_px"], "overlap_px": record["overlap_px"]})
     write_json(snakemake.output.summary, summary)
 
 
