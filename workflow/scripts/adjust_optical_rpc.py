@@ -34,6 +34,9 @@ log = logging.getLogger("adjust_optical_rpc")
 
 #: margin added to a surface's height range for the ray search [m]
 SURFACE_MARGIN_M = 5.0
+#: rounds of (tie-point heights from the surface, adjustment) at most, and their stop [m]
+HEIGHT_ITERATIONS = 4
+HEIGHT_TOL_M = 0.01
 
 
 def rows_csv(rows) -> str:
@@ -95,15 +98,23 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
             raise InputError("height_source 'column' needs a height_m column",
                              path=inputs["tie_points"], field="height_m")
         given = tie.extra["height_m"]
-    h_tie, _ = point_heights(sar, opt, *tie.sar, *tie.opt, mean_height_m=h0, surface=surf,
-                             h_range=h_range, given=given)
     ls = dict(model=cfg.get("model", "shift"), threshold_px=float(cfg["outlier_threshold_px"]),
               max_iter=int(cfg["max_iterations"]), tol_px=float(cfg["tolerance_px"]))
-    adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
-    # check points: LiDAR heights (paper 3.4); a height_m column only without a LiDAR
+    # surface heights pick the ray-surface root nearest to the SAR-optical triangulation,
+    # which the optical bias shifts: adjust, re-triangulate with the adjusted model, re-pick
+    adjusted = opt
+    for it in range(HEIGHT_ITERATIONS):
+        h_tie, _ = point_heights(sar, adjusted, *tie.sar, *tie.opt, mean_height_m=h0,
+                                 surface=surf, h_range=h_range, given=given)
+        if it and np.max(np.abs(h_tie - h_prev)) < HEIGHT_TOL_M:
+            break
+        adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
+        h_prev = h_tie
+    # check points: LiDAR heights (paper 3.4), roots picked with the adjusted optical model;
+    # a height_m column only without a LiDAR
     lsurf, lrange = surfaces.get("lidar", (None, None))
-    h_chk, _ = point_heights(sar, opt, *chk.sar, *chk.opt, mean_height_m=h0, surface=lsurf,
-                             h_range=lrange,
+    h_chk, _ = point_heights(sar, adjusted, *chk.sar, *chk.opt, mean_height_m=h0,
+                             surface=lsurf, h_range=lrange,
                              given=None if lsurf is not None else chk.extra.get("height_m"))
     before = check_point_residuals(sar, opt, *chk.sar, *chk.opt, h_chk)
     after = check_point_residuals(sar, adjusted, *chk.sar, *chk.opt, h_chk)
