@@ -37,6 +37,10 @@ SURFACE_MARGIN_M = 5.0
 #: rounds of (tie-point heights from the surface, adjustment) at most, and their stop [m]
 HEIGHT_ITERATIONS = 4
 HEIGHT_TOL_M = 0.01
+#: automatic tie points count as reliable with at least this many consistent matches, and
+#: this fraction of all matches [-]
+AUTO_MIN_POINTS = 6
+AUTO_MIN_FRACTION = 0.2
 
 
 def rows_csv(rows) -> str:
@@ -171,8 +175,12 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls):
         out["auto_status"] = f"failed: {exc}"
         return out, None
     u = r.used
+    # a bias 'found' by a handful of survivors of many mismatches is not trustworthy
+    reliable = r.n_used >= max(AUTO_MIN_POINTS, AUTO_MIN_FRACTION * len(tp))
     out.update({
-        "auto_status": "ok", "auto_tie_points_used": r.n_used,
+        "auto_status": "ok" if reliable else
+        f"unreliable: {r.n_used} of {len(tp)} matches consistent",
+        "auto_tie_points_used": r.n_used,
         "auto_bias_row_px": r.shift_row_px, "auto_bias_col_px": r.shift_col_px,
         "auto_bias_row_std_px": r.param("n0")[1], "auto_bias_col_std_px": r.param("m0")[1],
         "auto_residual_rms_px": float(np.sqrt(np.mean(r.residual_row_px[u] ** 2 +
