@@ -52,7 +52,8 @@ def downsample(image: np.ndarray, valid: np.ndarray):
 class RectifiedLevel(LevelProblem):
     """One pyramid level of a rectified pair (images already at the level's resolution)."""
 
-    def __init__(self, left, right, lvalid, rvalid, min_disp, max_disp, factor, quant, nbins):
+    def __init__(self, left, right, lvalid, rvalid, min_disp, max_disp, factor, quant, nbins,
+                 quant_right=None):
         self.left, self.right = left, right
         self.ref_valid, self.rvalid = lvalid, rvalid
         self.shape = left.shape
@@ -63,7 +64,8 @@ class RectifiedLevel(LevelProblem):
         self.guide = guide_image(left, lvalid)
         self.nbins = nbins
         self.bl = mi.quantise(left, *quant, nbins=nbins)
-        self.br = mi.quantise(right, *quant, nbins=nbins)
+        self.quant_right = quant if quant_right is None else quant_right
+        self.br = mi.quantise(right, *self.quant_right, nbins=nbins)
         self._census = {}
 
     def census(self, window):
@@ -163,7 +165,9 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
     if not lvalid.any() or not rvalid.any():
         raise InputError("left or right image has no valid pixel (all nodata)",
                          field="left" if not lvalid.any() else "right")
+    # each image its own intensity scale: MI relates any two radiometries
     quant = mi.quantisation(left, lvalid, sp.mi_bins)
+    quant_r = mi.quantisation(right, rvalid, sp.mi_bins)
     lf = np.where(lvalid, left, 0).astype(np.float32)
     rf = np.where(rvalid, right, 0).astype(np.float32)
     if left.dtype == np.uint8:
@@ -179,10 +183,10 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
             lf_q, rf_q = lf, rf
         dmin = math.floor(min_disp / f)
         dmax = math.ceil(max_disp / f)
-        level = RectifiedLevel(lf, rf, lvalid, rvalid, dmin, dmax, f, quant, sp.mi_bins)
+        level = RectifiedLevel(lf, rf, lvalid, rvalid, dmin, dmax, f, quant, sp.mi_bins, quant_r)
         if lev == 0 and left.dtype == np.uint8:
             level.bl = mi.quantise(lf_q, *quant, nbins=sp.mi_bins)
-            level.br = mi.quantise(rf_q, *quant, nbins=sp.mi_bins)
+            level.br = mi.quantise(rf_q, *quant_r, nbins=sp.mi_bins)
         pyramid.append(level)
     index = match_pyramid(pyramid, sp)
     return (pyramid[0].min_disp + index).astype(np.float32)
