@@ -85,9 +85,9 @@ class GridSpec:
     @property
     def transform(self):
         """Affine geotransform (rasterio) of the grid."""
-        from rasterio.transform import from_origin
+        from affine import Affine
 
-        return from_origin(self.east0, self.north0, self.posting_m, self.posting_m)
+        return Affine(self.posting_m, 0.0, self.east0, 0.0, -self.posting_m, self.north0)
 
     def to_dict(self):
         return {"east0": self.east0, "north0": self.north0, "posting_m": self.posting_m,

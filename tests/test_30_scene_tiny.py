@@ -1,0 +1,135 @@
+"""The tiny synthetic area through generate_scene, preprocess and scene_truth (scripts called
+as functions): files, geometric truth of the delivered products, bias convention."""
+
+from __future__ import annotations
+
+import json
+import sys
+import types
+
+import numpy as np
+import pytest
+
+from saropt.config import load_area
+
+from conftest import REPO_ROOT
+
+#: the delivered optical RPC (bias removed) vs the pushbroom model [px] (issue 4: 0.01 px)
+RPC_TOL_PX = 0.01
+#: truth_* point columns vs the preprocessed products' models [px]
+POINT_TOL_PX = 0.01
+#: SRTM-like DEM (ellipsoidal) vs the DSM's mean over the same box [m]: bias 1.5 m + noise
+SRTM_MEAN_TOL_M = 4.0
+
+sys.path.insert(0, str(REPO_ROOT / "workflow" / "scripts"))
+SCHEMA = REPO_ROOT / "workflow" / "schemas" / "area.schema.yaml"
+PRE_CFG = {"pixel_spacing_m": 1.0, "speckle_filter": "nlmeans", "nlmeans_h": 0.6,
+           "nlmeans_patch_px": 5, "nlmeans_search_px": 15}
+SCENE_FILES = {"sar": "sar.tif", "sar_annotation": "sar.xml", "optical": "optical.tif",
+               "lidar": "lidar.laz", "srtm": "srtm.tif", "tie_points": "tie_points.csv",
+               "check_points": "check_points.csv", "truth_dsm": "truth_dsm.tif",
+               "truth": "truth.json"}
+PRE_FILES = {"sar": "sar.tif", "sar_annotation": "sar.xml", "optical": "optical.tif",
+             "tie_points": "tie_points.csv", "check_points": "check_points.csv",
+             "summary": "summary_part.json"}
+
+
+class _Out(dict):
+    __getattr__ = dict.__getitem__
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    import generate_scene
+    import preprocess
+    import scene_truth
+
+    d = tmp_path_factory.mktemp("tiny")
+    area = load_area(REPO_ROOT / "config" / "areas" / "tiny.yaml", SCHEMA)
+    scene = {k: str(d / "scene" / v) for k, v in SCENE_FILES.items()}
+    scene["figure"] = str(d / "figures" / "fig07_scene_images.png")
+    sm = types.SimpleNamespace(log=[str(d / "gen.log")], threads=2, output=_Out(scene),
+                               params=types.SimpleNamespace(area=area, cfg={"render_threads": 0},
+                                                            preprocess=PRE_CFG))
+    generate_scene.main(sm)
+    pre = {k: str(d / "preprocess" / v) for k, v in PRE_FILES.items()}
+    preprocess.run({k: scene[k] for k in PRE_FILES if k != "summary"}, pre, PRE_CFG, area)
+    truth_out = {"coregistered": str(d / "scene" / "truth_optical_in_sar.tif"),
+                 "summary": str(d / "scene" / "summary_part.json"),
+                 "figure": str(d / "figures" / "fig08_pair_in_sar_geometry.png")}
+    scene_truth.run({"sar": pre["sar"], "sar_annotation": pre["sar_annotation"],
+                     "optical": pre["optical"], "truth_dsm": scene["truth_dsm"],
+                     "truth": scene["truth"]}, truth_out, area)
+    return d, area, scene, pre, truth_out
+
+
+def test_all_files_written(tiny):
+    d, _, scene, pre, truth_out = tiny
+    for p in list(scene.values()) + list(pre.values()) + list(truth_out.values()):
+        assert (d / p).is_file(), p
+    summary = json.loads(open(truth_out["summary"]).read())["scene"]
+    assert np.isfinite(summary["correlation"]) and summary["mutual_information_bits"] > 0
+    assert 0.2 < summary["both_visible_fraction"] <= 1.0
+
+
+def test_delivered_rpc_minus_bias_is_the_pushbroom_model(tiny):
+    from saropt.io.raster import read_raster
+    from saropt.sensors.pushbroom import PushbroomModel
+
+    _, area, scene, _, _ = tiny
+    truth = json.loads(open(scene["truth"]).read())
+    pb = PushbroomModel.from_dict(truth["optical"]["pushbroom"])
+    _, meta = read_raster(scene["optical"])
+    b = truth["optical_rpc_bias_raw_px"]
+    rng = np.random.default_rng(0)
+    rows, cols = pb.shape
+    r, c = rng.uniform(0, rows - 1, 500), rng.uniform(0, cols - 1, 500)
+    h = rng.uniform(*truth["height_range_m"], 500)
+    lon, lat = pb.localize(r, c, h)
+    rr, cc = meta["rpc"].project(lon, lat, h)
+    assert np.max(np.hypot(rr + b["row"] - r, cc + b["col"] - c)) < RPC_TOL_PX
+    assert truth["optical_rpc_bias_px"] == area["optical"]["rpc_bias_px"]
+
+
+def test_points_match_the_preprocessed_models_with_the_bias_convention(tiny):
+    from saropt.io.points import read_points
+    from saropt.io.raster import read_raster
+    from saropt.io.terrasarx import read_tsx_annotation
+
+    _, _, scene, pre, _ = tiny
+    truth = json.loads(open(scene["truth"]).read())
+    sar, _ = read_tsx_annotation(pre["sar_annotation"])
+    _, meta = read_raster(pre["optical"])
+    b = truth["optical_rpc_bias_px"]
+    for name in ("tie_points", "check_points"):
+        t = read_points(pre[name])
+        lon, lat, h = t.extra["lon"], t.extra["lat"], t.extra["height_m"]
+        sr, sc = sar.project(lon, lat, h)
+        assert np.max(np.abs(sr - t.extra["truth_sar_row"])) < POINT_TOL_PX
+        assert np.max(np.abs(sc - t.extra["truth_sar_col"])) < POINT_TOL_PX
+        orr, oc = meta["rpc"].project(lon, lat, h)
+        # row_true = row_rpc + bias.row (the n0 / m0 the adjustment must find)
+        assert np.max(np.abs(orr + b["row"] - t.extra["truth_opt_row"])) < POINT_TOL_PX
+        assert np.max(np.abs(oc + b["col"] - t.extra["truth_opt_col"])) < POINT_TOL_PX
+        assert 0 < np.std(t.sar_row - t.extra["truth_sar_row"]) < 1.0  # sub-pixel noise
+    assert len(read_points(pre["tie_points"])) == 6
+
+
+def test_reference_data(tiny):
+    from saropt.io.dem import read_dem, sample_dem
+    from saropt.io.las import read_points
+    from saropt.io.raster import read_raster
+
+    _, area, scene, _, _ = tiny
+    truth = json.loads(open(scene["truth"]).read())
+    xyz, crs, _ = read_points(scene["lidar"])
+    assert crs.to_epsg() == truth["utm_epsg"]
+    st, ref = area["study"], area["reference"]
+    box = (st["cols"] + 2 * ref["lidar_margin_m"]) * (st["rows"] + 2 * ref["lidar_margin_m"])
+    assert len(xyz) / box == pytest.approx(ref["lidar_density_per_m2"], rel=1e-3)
+    dem = read_dem(scene["srtm"])  # EGM96 in the file, ellipsoidal once read
+    dsm, _ = read_raster(scene["truth_dsm"])
+    h = sample_dem(dem, truth["centre"]["lon"], truth["centre"]["lat"])
+    assert abs(float(h) - float(np.mean(dsm))) < SRTM_MEAN_TOL_M + 3 * float(np.std(dsm)) ** 0.5
+    raw, _ = read_raster(scene["srtm"])
+    assert np.all(raw == np.round(raw))  # whole metres, as SRTM
