@@ -150,3 +150,16 @@ evaluation:
 validation:
   # Folder of the real Pleiades pair (s2p test data); the rule reports its absence plainly.
   s2p_pair_dir: ../shared/data/stereo/s2p
+  # Dense matching of that pair: only the keys of `matching` that differ (optical-optical at
+  # 0.5 m with 1.9 m per height step wants stiffer penalties than SAR-optical; measured on the
+  # pair, see README "Real-data validation"), plus method: epipolar (curves in the reference
+  # geometry, as the paper) or rectified (local affine rectification, a cross-check).
+  # 16 paths with p2 3.0 overflow the 16-bit aggregation: keep paths 8 or lower p2.
+  s2p_pair_matching:
+    method: epipolar
+    cost: census
+    paths: 8
+    levels: 1
+    p1: 0.5
+    p2: 3.0
+    lr_threshold: 1.5

@@ -152,3 +152,23 @@ properties:
     description: real-data validation target
     properties:
       s2p_pair_dir: {type: string, default: ../shared/data/stereo/s2p, description: "folder of the s2p Pleiades test data"}
+      s2p_pair_matching:
+        type: object
+        additionalProperties: false
+        default: {method: epipolar, cost: census, paths: 8, levels: 1, p1: 0.5, p2: 3.0, lr_threshold: 1.5}
+        description: "dense matching of the s2p pair: keys of `matching` that differ for this optical pair, plus the method"
+        properties:
+          method: {type: string, enum: [epipolar, rectified], default: epipolar, description: "epipolar curves in the reference geometry (the paper) or a local rectification (cross-check)"}
+          cost: {type: string, enum: [mi, census, mi_census], default: census, description: "cost function"}
+          census_window:
+            type: array
+            items: [{type: integer, minimum: 1, maximum: 9}, {type: integer, minimum: 1, maximum: 7}]
+            minItems: 2
+            maxItems: 2
+            description: census window (width, height) [px]
+          paths: {type: integer, enum: [8, 16], description: "SGM aggregation paths"}
+          levels: {type: integer, minimum: 1, maximum: 4, description: "hierarchy levels"}
+          p1: {type: number, minimum: 0, description: "SGM small-jump penalty (normalised cost)"}
+          p2: {type: number, minimum: 0, description: "SGM large-jump penalty (normalised cost)"}
+          lr_threshold: {type: number, minimum: 0, maximum: 10, description: "left-right threshold [steps]"}
+          alpha: {type: number, minimum: 0, maximum: 1, description: "weight of MI in mi_census"}
