@@ -172,3 +172,20 @@ def test_point_heights_precedence_and_layover_choice():
     assert list(src) == ["surface", "given"] and given[1] == H0 + 1.0
     none, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0 + 5.0)
     assert list(src) == ["mean", "mean"] and np.all(none == H0 + 5.0)
+
+
+def test_point_heights_untrusted_root_is_unresolved():
+    from saropt.tiepoints import point_heights
+
+    sar, opt = _models()
+    # the surface says 20 m lower than where the two rays meet: not trusted within 2 m
+    lon, lat, h = np.array([LON0]), np.array([LAT0]), np.array([H0 + 20.0])
+    sr, sc = sar.project(lon, lat, h)
+    orow, ocol = opt.project(lon, lat, h)
+    low = lambda lo, la: np.full(np.shape(lo), H0)  # noqa: E731
+    got, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0, surface=low,
+                             h_range=(H0 - 10, H0 + 40), max_hint_diff_m=2.0)
+    assert list(src) == ["unresolved"] and np.isnan(got[0])
+    got, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0, surface=low,
+                             h_range=(H0 - 10, H0 + 40))
+    assert list(src) == ["surface"] and abs(got[0] - H0) < 1e-6

@@ -160,17 +160,21 @@ def ray_surface_heights(sar_model, rows, cols, surface, h_range, *, step_m=RAY_S
 
 
 def point_heights(sar_model, opt_model, sar_row, sar_col, opt_row, opt_col, *,
-                  mean_height_m: float, surface=None, h_range=None, given=None):
+                  mean_height_m: float, surface=None, h_range=None, given=None,
+                  max_hint_diff_m: float | None = None):
     """Height of each SAR-optical point pair [m above the ellipsoid].
 
     Order of precedence: ``given`` (e.g. a ``height_m`` column; NaN = not given); else,
     with a ``surface``, the ray-surface root (:func:`ray_surface_heights`) nearest to the
     height triangulated from the two image points (so the right one of several layover
-    roots is taken); else, and where the ray meets no surface, ``mean_height_m``.
+    roots is taken); else, and where the ray meets no surface, ``mean_height_m``. With
+    ``max_hint_diff_m``, a surface root farther than that from the triangulated height is
+    not trusted: the point gets NaN and source 'unresolved' (near walls the ray can meet
+    only the wrong side of an edge).
 
     Returns
     -------
-    heights : (n,) [m]; source : (n,) str array, 'given', 'surface' or 'mean'.
+    heights : (n,) [m]; source : (n,) str array, 'given', 'surface', 'mean' or 'unresolved'.
     """
     from saropt.triangulate import triangulate
 
@@ -184,12 +188,15 @@ def point_heights(sar_model, opt_model, sar_row, sar_col, opt_row, opt_col, *,
                                     hint=np.asarray(h_tri))
         ok = np.isfinite(hs)
         h[ok], src[ok] = hs[ok], "surface"
+        if max_hint_diff_m is not None:
+            far = ok & ~(np.abs(hs - np.asarray(h_tri)) <= max_hint_diff_m)
+            h[far], src[far] = np.nan, "unresolved"
     if given is not None:
         g = np.asarray(given, dtype=float)
         ok = np.isfinite(g)
         h[ok], src[ok] = g[ok], "given"
     log.info("point heights: %s", {k: int(np.sum(src == k)) for k in ("given", "surface",
-                                                                      "mean")})
+                                                                      "mean", "unresolved")})
     return h, src.astype(str)
 
 

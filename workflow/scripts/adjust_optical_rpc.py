@@ -37,6 +37,10 @@ SURFACE_MARGIN_M = 5.0
 #: rounds of (tie-point heights from the surface, adjustment) at most, and their stop [m]
 HEIGHT_ITERATIONS = 4
 HEIGHT_TOL_M = 0.01
+#: a check point's LiDAR height must lie this close to the height where the SAR and the
+#: adjusted optical rays intersect [m] (2 m: a gross-error bound, 5 px of SAR parallax;
+#: the triangulation itself is good to a few decimetres)
+CHECK_HEIGHT_TOL_M = 2.0
 #: automatic tie points count as reliable with at least this many consistent matches, and
 #: this fraction of all matches [-]
 AUTO_MIN_POINTS = 6
@@ -116,10 +120,18 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
         h_prev = h_tie
     # check points: LiDAR heights (paper 3.4), roots picked with the adjusted optical model;
     # a height_m column only without a LiDAR
+    # a LiDAR root far from the (adjusted) SAR-optical intersection leaves the point out
     lsurf, lrange = surfaces.get("lidar", (None, None))
-    h_chk, _ = point_heights(sar, adjusted, *chk.sar, *chk.opt, mean_height_m=h0,
-                             surface=lsurf, h_range=lrange,
-                             given=None if lsurf is not None else chk.extra.get("height_m"))
+    h_chk, h_src = point_heights(sar, adjusted, *chk.sar, *chk.opt, mean_height_m=h0,
+                                 surface=lsurf, h_range=lrange, max_hint_diff_m=CHECK_HEIGHT_TOL_M,
+                                 given=None if lsurf is not None else chk.extra.get("height_m"))
+    n_unresolved = int(np.sum(h_src == "unresolved"))
+    if n_unresolved:
+        log.warning("%d check point(s) without a trustworthy LiDAR height left out: %s",
+                    n_unresolved, list(chk.ids[h_src == "unresolved"]))
+        chk, h_chk = chk.subset(h_src != "unresolved"), h_chk[h_src != "unresolved"]
+    if len(chk) == 0:
+        raise InputError("no check point with a LiDAR height", path=inputs["check_points"])
     before = check_point_residuals(sar, opt, *chk.sar, *chk.opt, h_chk)
     after = check_point_residuals(sar, adjusted, *chk.sar, *chk.opt, h_chk)
     summary = {
@@ -127,7 +139,8 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
         "bias_row_std_px": res.param("n0")[1], "bias_col_std_px": res.param("m0")[1],
         "sigma0_px": res.sigma0_px, "tie_points_used": res.n_used,
         "tie_points_total": len(tie), "height_source": src, "mean_height_m": h0,
-        "check_points": len(chk), "check_rmse_before_m": before.stats()["rmse_m"],
+        "check_points": len(chk), "check_points_without_height": n_unresolved,
+        "check_rmse_before_m": before.stats()["rmse_m"],
         "check_rmse_after_m": after.stats()["rmse_m"],
         "parameters": {n: {"value": float(v), "std": float(s)}
                        for n, v, s in zip(res.names, res.params, res.std)},
