@@ -61,7 +61,8 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
             rows.append({"analysis": "curve", "sar_row": rr[k], "sar_col": cc[k],
                          "quantity": name, "value": val})
     c = rr.size // 2  # the centre pixel: the distinct point of Figs 9-14
-    cj = conjugacy(sar, opt, rr[c], cc[c], heights, extrapolate=True)
+    cj = conjugacy(sar, opt, rr[c], cc[c], heights, pick_points(before, c, opt_img.shape),
+                   extrapolate=True)
     eq32, eq32_model = eq32_fit(inputs.get("sar_annotation"), sar, opt, cj, heights)
     for name, val in (("conjugacy_max_px", cj.max_abs_diff_px),
                       ("slope_diff_max", cj.max_abs_slope_diff),
@@ -77,6 +78,7 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
         "linear_max_px": max(float(f.residual_px.max()) for f in lin_all),
         "quadratic_max_abs_px": max(f.max_abs_px for f in quad_all),
         "conjugacy_max_px": cj.max_abs_diff_px, "conjugacy_axis": cj.cross_axis,
+        "conjugacy_pick_heights_m": [float(x) for x in cj.pick_heights],
         "slope_diff_max": cj.max_abs_slope_diff,
         "eq32_residual_max_px": eq32.max_abs_px,
         "eq32_normal_residual_max_px": eq32.max_abs_normal_px, "eq32_model": eq32_model,
@@ -88,6 +90,16 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
     write_json(outputs["summary"], {"epipolar": summary})
     log.info("epipolar summary: %s", summary)
     return summary
+
+
+def pick_points(curves, k, shape):
+    """Heights of the two optical points traced back (Fig 12): the quartiles of the
+    heights whose curve point lies in the optical image (of the whole range if none)."""
+    h = curves.heights
+    inside = ((curves.row[k] >= 0) & (curves.row[k] <= shape[0] - 1) &
+              (curves.col[k] >= 0) & (curves.col[k] <= shape[1] - 1))
+    hin = h[inside] if inside.sum() >= 4 else h
+    return tuple(float(hin[int(round(q * (hin.size - 1)))]) for q in (0.25, 0.75))
 
 
 def eq32_fit(annotation, sar_rpc, opt, cj, heights):

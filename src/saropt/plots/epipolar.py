@@ -11,16 +11,24 @@ CROP_MARGIN_PX = 40
 
 
 def _show(ax, image, rows, cols, title):
-    """Show an image crop around the given points (robust grey stretch)."""
-    r0 = int(max(np.floor(np.min(rows)) - CROP_MARGIN_PX, 0))
-    c0 = int(max(np.floor(np.min(cols)) - CROP_MARGIN_PX, 0))
-    r1 = int(min(np.ceil(np.max(rows)) + CROP_MARGIN_PX, image.shape[0]))
-    c1 = int(min(np.ceil(np.max(cols)) + CROP_MARGIN_PX, image.shape[1]))
+    """Show the image crop around the given points that lie inside it (robust grey
+    stretch) and limit the axes to it: curve parts outside the image are clipped."""
+    rows, cols = np.ravel(rows), np.ravel(cols)
+    inside = (rows >= -0.5) & (rows <= image.shape[0] - 0.5) & (cols >= -0.5) & \
+        (cols <= image.shape[1] - 0.5)
+    if np.any(inside):
+        rows, cols = rows[inside], cols[inside]
+    r0 = int(np.clip(np.floor(np.min(rows)) - CROP_MARGIN_PX, 0, image.shape[0] - 1))
+    c0 = int(np.clip(np.floor(np.min(cols)) - CROP_MARGIN_PX, 0, image.shape[1] - 1))
+    r1 = int(np.clip(np.ceil(np.max(rows)) + CROP_MARGIN_PX, r0 + 1, image.shape[0]))
+    c1 = int(np.clip(np.ceil(np.max(cols)) + CROP_MARGIN_PX, c0 + 1, image.shape[1]))
     crop = np.asarray(image[r0:r1, c0:c1], float)
-    if crop.size:
-        lo, hi = np.nanpercentile(crop, [2, 98])
-        ax.imshow(crop, cmap="gray", vmin=lo, vmax=hi if hi > lo else lo + 1,
-                  extent=(c0 - 0.5, c1 - 0.5, r1 - 0.5, r0 - 0.5))
+    lo, hi = np.nanpercentile(crop, [2, 98])
+    ax.imshow(crop, cmap="gray", vmin=lo, vmax=hi if hi > lo else lo + 1,
+              extent=(c0 - 0.5, c1 - 0.5, r1 - 0.5, r0 - 0.5))
+    ax.set_xlim(c0 - 0.5, c1 - 0.5)
+    ax.set_ylim(r1 - 0.5, r0 - 0.5)
+    ax.set_autoscale_on(False)
     ax.set_title(title)
     ax.set_xlabel("col [px]")
     ax.set_ylabel("row [px]")
