@@ -41,6 +41,8 @@ log = logging.getLogger(__name__)
 
 #: extra height above the tallest building and below the terrain in the nominal range [m]
 HEIGHT_PAD_M = 25.0
+#: tie / check points lie within this share of the sub-scene's half-size from its centre
+POINT_CROP_SHARE = 0.45
 
 
 @dataclass
@@ -178,9 +180,17 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
                                         seed=seed)
     inner = ((float(e_c) - 0.8 * half_e, float(e_c) + 0.8 * half_e),
              (float(n_c) - 0.8 * half_n, float(n_c) + 0.8 * half_n))
+    st = area["study"]
+    inc = np.arccos(sar_look[2, 2, 2])
+    sar_half = (POINT_CROP_SHARE * st["rows"] * pixel_spacing_m / sar_cfg["azimuth_spacing_m"],
+                POINT_CROP_SHARE * st["cols"] * pixel_spacing_m * np.sin(inc)
+                / sar_cfg["range_spacing_m"])
+    opt_half = (POINT_CROP_SHARE * st["rows"] * pixel_spacing_m / opt_cfg["gsd_m"],
+                POINT_CROP_SHARE * st["cols"] * pixel_spacing_m / opt_cfg["gsd_m"])
     tie, chk = reference.select_points(city, sar, pb, sar_look[2, 2], opt_look, inner,
                                        n_tie=ref["tie_points"], n_check=ref["check_points"],
-                                       noise_px=ref["point_noise_px"], seed=seed)
+                                       noise_px=ref["point_noise_px"], seed=seed,
+                                       sar_half_px=sar_half, opt_half_px=opt_half)
     timings["reference_s"] = time.perf_counter() - t
     timings["total_s"] = time.perf_counter() - t0
 

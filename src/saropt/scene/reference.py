@@ -129,8 +129,12 @@ def _spread(xy, n, rng):
 
 
 def select_points(city, sar_model, opt_model, sar_enu, opt_enu, box_en, *, n_tie: int,
-                  n_check: int, noise_px: float, seed: int):
-    """Tie and check point tables (raw image geometries) of corners both sensors see."""
+                  n_check: int, noise_px: float, seed: int, sar_half_px=None, opt_half_px=None):
+    """Tie and check point tables (raw image geometries) of corners both sensors see.
+
+    sar_half_px, opt_half_px : (rows, cols) half-sizes around each raw image's centre that
+    the points must lie within (so that they fall inside the cropped sub-scenes).
+    """
     from saropt.geodesy import utm_to_lonlat
 
     rng = np.random.default_rng([seed, 33])
@@ -149,6 +153,13 @@ def select_points(city, sar_model, opt_model, sar_enu, opt_enu, box_en, *, n_tie
     for enu in (sar_enu, opt_enu):
         di, dj, rise = march_direction(enu, g.posting_m)
         vis &= _visible(city.dsm, zmax, i, j, z + 0.02, di, dj, rise)
+    lon, lat = utm_to_lonlat(en[:, 0], en[:, 1], g.epsg)
+    for model, half in ((sar_model, sar_half_px), (opt_model, opt_half_px)):
+        if half is not None and vis.any():
+            r, c = model.project(lon[vis], lat[vis], z[vis])
+            rc, cc = (model.shape[0] - 1) / 2, (model.shape[1] - 1) / 2
+            inside = (np.abs(r - rc) < half[0]) & (np.abs(c - cc) < half[1])
+            vis[np.flatnonzero(vis)[~inside]] = False
     en, z, kinds = en[vis], z[vis], kinds[vis]
     if len(en) < n_tie + n_check:
         log.warning("only %d visible corner candidates for %d tie + %d check points", len(en),
@@ -156,7 +167,7 @@ def select_points(city, sar_model, opt_model, sar_enu, opt_enu, box_en, *, n_tie
     pick = _spread(en, min(n_tie + n_check, len(en)), rng)
     tie_idx = pick[:n_tie]
     chk_idx = pick[n_tie:]
-    lon, lat = utm_to_lonlat(en[:, 0], en[:, 1], g.epsg)
+    lon, lat = lon[vis], lat[vis]
 
     def table(idx, prefix):
         sr, sc = sar_model.project(lon[idx], lat[idx], z[idx])
