@@ -15,7 +15,6 @@ from saropt.epipolar import (
 )
 from saropt.errors import InputError
 from saropt.sensors.rpc import RPCModel
-
 from tests.conftest import shared_file
 
 #: round-off level of RPC localization (its acceptance is 1e-6 px) and of the fits [px]
@@ -24,9 +23,9 @@ ROUND_OFF_PX = 1e-5
 EXACT_PX = 1e-6
 
 # normalised ground box and image size shared by the analytic models
-BOX = dict(LAT_OFF=48.14, LONG_OFF=11.57, LAT_SCALE=0.006, LONG_SCALE=0.01,
-           HEIGHT_OFF=570.0, HEIGHT_SCALE=700.0, LINE_OFF=500.0, SAMP_OFF=750.0,
-           LINE_SCALE=500.0, SAMP_SCALE=750.0)
+BOX = {"LAT_OFF": 48.14, "LONG_OFF": 11.57, "LAT_SCALE": 0.006, "LONG_SCALE": 0.01,
+       "HEIGHT_OFF": 570.0, "HEIGHT_SCALE": 700.0, "LINE_OFF": 500.0, "SAMP_OFF": 750.0,
+       "LINE_SCALE": 500.0, "SAMP_SCALE": 750.0}
 #: SAR-like: col moves against height (layover) by K per normalised height, row bends Q H^2
 K, Q = 0.6, 0.004
 #: optical-like: col moves with height by D per normalised height

@@ -14,7 +14,6 @@ from saropt.adjustment import (
 )
 from saropt.errors import ConvergenceError, InputError
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
-
 from tests.test_35_epipolar import analytic_optical, analytic_sar
 
 #: the issue's target: the estimated shift matches the injected bias within this [px]

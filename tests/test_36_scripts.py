@@ -17,7 +17,6 @@ from saropt.io.raster import write_raster
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import RPCModel
-
 from tests.conftest import REPO_ROOT
 from tests.test_36_tiepoints import H0, LAT0, LON0, TRUE_SHIFT, pair  # noqa: F401
 
@@ -103,6 +102,7 @@ def test_adjust_script_finds_the_bias(scene):
     r0, c0 = opt.project(LON0, LAT0, H0)
     r1, c1 = adj.project(LON0, LAT0, H0)
     assert abs((r1 - r0) - written["bias_row_px"]) < 1e-9
+    assert abs((c1 - c0) - written["bias_col_px"]) < 1e-9
     assert RPCModel.from_file(out["rpb"]).project(LON0, LAT0, H0)[1] == pytest.approx(c1)
     t3 = out["table3"].read_text().splitlines()
     assert t3[0] == "sensor,item,row_px,col_px" and any("STD shift" in x for x in t3)
@@ -126,7 +126,7 @@ def test_adjust_script_finds_the_bias(scene):
 
 
 def test_adjust_script_writes_nothing_on_failure(scene, tmp_path):
-    d, inputs = scene
+    _, inputs = scene
     out = _outputs(tmp_path)
     one = tmp_path / "one.csv"
     one.write_text("id,sar_row,sar_col,opt_row,opt_col\nt0,100,100,98,97\n")

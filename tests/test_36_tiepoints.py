@@ -104,12 +104,12 @@ def test_mutual_information_bounds():
 
 def test_ray_surface_heights_flat_and_step():
     sar, _ = _models()
-    flat = lambda lon, lat: np.full(np.shape(lon), H0 + 3.0)  # noqa: E731
+    flat = lambda lon, lat: np.full(np.shape(lon), H0 + 3.0)
     h, roots = ray_surface_heights(sar, [100.0, 50.0], [100.0, 80.0], flat, (H0 - 20, H0 + 40))
     np.testing.assert_allclose(h, H0 + 3.0, atol=1e-6)
     # a 'building': 20 m higher east of a line; the ray of a pixel meets ground and roof
     lon_edge = sar.localize(120.0, 120.0, H0)[0]
-    step = lambda lon, lat: np.where(np.asarray(lon) > lon_edge, H0 + 20.0, H0)  # noqa: E731
+    step = lambda lon, lat: np.where(np.asarray(lon) > lon_edge, H0 + 20.0, H0)
     h, roots = ray_surface_heights(sar, [120.0], [120.0], step, (H0 - 10, H0 + 30),
                                    hint=[H0 + 1.0])
     assert abs(h[0] - H0) < 0.3 and roots[0].size >= 1
@@ -131,15 +131,15 @@ def test_point_surface_median_of_neighbours():
 def test_corners_found(pair):
     _, _, sar_img, _ = pair
     r, c = sar_corners(sar_img, 50, border_px=20)
-    assert 20 <= r.size <= 50
-    assert r.min() >= 20 and r.max() < N_PX - 20
+    assert 20 <= r.size <= 50 and c.size == r.size
+    assert r.min() >= 20 and r.max() < N_PX - 20 and c.min() >= 20 and c.max() < N_PX - 20
 
 
 @pytest.mark.parametrize("similarity, tol", [("mi", AUTO_TARGET_PX),
                                              ("orientation", ORIENTATION_TARGET_PX)])
 def test_auto_tie_points_recover_bias(pair, similarity, tol):
     sar, opt, sar_img, opt_img = pair
-    flat = lambda lon, lat: np.full(np.shape(lon), H0)  # noqa: E731
+    flat = lambda lon, lat: np.full(np.shape(lon), H0)
     tp = find_tie_points(sar_img, opt_img, sar, opt, n_candidates=60, h_range=(H0 - 10, H0 + 30),
                          surface=flat, template_px=15, search_px=8, similarity=similarity)
     assert len(tp) >= 10, f"only {len(tp)} of {tp.n_candidates} matched"
@@ -156,7 +156,7 @@ def test_point_heights_precedence_and_layover_choice():
     sar, opt = _models()
     # a 'building' 20 m high east of a line, seen by both sensors
     lon_edge = sar.localize(120.0, 120.0, H0)[0]
-    step = lambda lon, lat: np.where(np.asarray(lon) > lon_edge, H0 + 20.0, H0)  # noqa: E731
+    step = lambda lon, lat: np.where(np.asarray(lon) > lon_edge, H0 + 20.0, H0)
     # one point on the roof, one on the ground, both measured exactly
     lon = np.array([lon_edge + 0.0003, lon_edge - 0.0003])
     lat = np.full(2, LAT0)
@@ -182,7 +182,7 @@ def test_point_heights_untrusted_root_is_unresolved():
     lon, lat, h = np.array([LON0]), np.array([LAT0]), np.array([H0 + 20.0])
     sr, sc = sar.project(lon, lat, h)
     orow, ocol = opt.project(lon, lat, h)
-    low = lambda lo, la: np.full(np.shape(lo), H0)  # noqa: E731
+    low = lambda lo, la: np.full(np.shape(lo), H0)
     got, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0, surface=low,
                              h_range=(H0 - 10, H0 + 40), max_hint_diff_m=2.0)
     assert list(src) == ["unresolved"] and np.isnan(got[0])

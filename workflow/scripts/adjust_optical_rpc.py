@@ -17,8 +17,14 @@ import logging
 
 import numpy as np
 
-from saropt.adjustment import (adjust_optical_rpc, check_point_residuals, estimate_bias,
-                               predict_in_optical, table3_rows, table4_rows)
+from saropt.adjustment import (
+    adjust_optical_rpc,
+    check_point_residuals,
+    estimate_bias,
+    predict_in_optical,
+    table3_rows,
+    table4_rows,
+)
 from saropt.errors import ConvergenceError, InputError
 from saropt.io.atomic import write_json, write_text
 from saropt.io.dem import read_dem, sample_dem
@@ -91,7 +97,7 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
     if opt is None:
         raise InputError("the optical image carries no RPC metadata", path=inputs["optical"],
                          field="RPC")
-    shapes = dict(sar_shape=sar_meta["shape"], opt_shape=opt_meta["shape"])
+    shapes = {"sar_shape": sar_meta["shape"], "opt_shape": opt_meta["shape"]}
     tie = read_points(inputs["tie_points"], **shapes)
     chk = read_points(inputs["check_points"], **shapes)
     surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"))
@@ -106,15 +112,16 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
             raise InputError("height_source 'column' needs a height_m column",
                              path=inputs["tie_points"], field="height_m")
         given = tie.extra["height_m"]
-    ls = dict(model=cfg.get("model", "shift"), threshold_px=float(cfg["outlier_threshold_px"]),
-              max_iter=int(cfg["max_iterations"]), tol_px=float(cfg["tolerance_px"]))
+    ls = {"model": cfg.get("model", "shift"),
+          "threshold_px": float(cfg["outlier_threshold_px"]),
+          "max_iter": int(cfg["max_iterations"]), "tol_px": float(cfg["tolerance_px"])}
     # surface heights pick the ray-surface root nearest to the SAR-optical triangulation,
     # which the optical bias shifts: adjust, re-triangulate with the adjusted model, re-pick
-    adjusted = opt
-    for it in range(HEIGHT_ITERATIONS):
+    adjusted, h_prev = opt, None
+    for _ in range(HEIGHT_ITERATIONS):
         h_tie, _ = point_heights(sar, adjusted, *tie.sar, *tie.opt, mean_height_m=h0,
                                  surface=surf, h_range=h_range, given=given)
-        if it and np.max(np.abs(h_tie - h_prev)) < HEIGHT_TOL_M:
+        if h_prev is not None and np.max(np.abs(h_tie - h_prev)) < HEIGHT_TOL_M:
             break
         adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
         h_prev = h_tie
@@ -150,7 +157,8 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
         auto, auto_plot = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src), h0, ls)
         summary.update(auto)
     if inputs.get("truth"):
-        truth = json.loads(open(inputs["truth"]).read()).get("optical_rpc_bias_px")
+        with open(inputs["truth"]) as f:
+            truth = json.load(f).get("optical_rpc_bias_px")
         if truth:
             summary["truth_bias_row_px"] = float(truth["row"])
             summary["truth_bias_col_px"] = float(truth["col"])

@@ -99,7 +99,7 @@ def pick_points(curves, k, shape):
     inside = ((curves.row[k] >= 0) & (curves.row[k] <= shape[0] - 1) &
               (curves.col[k] >= 0) & (curves.col[k] <= shape[1] - 1))
     hin = h[inside] if inside.sum() >= 4 else h
-    return tuple(float(hin[int(round(q * (hin.size - 1)))]) for q in (0.25, 0.75))
+    return tuple(float(hin[round(q * (hin.size - 1))]) for q in (0.25, 0.75))
 
 
 def eq32_fit(annotation, sar_rpc, opt, cj, heights):

@@ -87,7 +87,7 @@ class PointTable:
         """(opt_row, opt_col) [px]."""
         return self.opt_row, self.opt_col
 
-    def subset(self, mask) -> "PointTable":
+    def subset(self, mask) -> PointTable:
         """The points where ``mask`` (bool (n,) or index array) selects."""
         idx = np.arange(len(self))[mask]
         return PointTable(
