@@ -151,8 +151,8 @@ def test_layout_script_sizes_the_overlap(matched):
     # |(0.1 + 0.9, 0.05)| = 1.0012 px/m: steps of 0.9988 m, +-4 m -> 2 * 5 + 1 hypotheses
     assert record["parallax_px_per_m"] == pytest.approx(np.hypot(1.0, 0.05), abs=1e-3)
     assert record["n_hypotheses"] == 11
-    # 11 hypotheses + census half 2 + context 0 = 13 -> aligned to 2: 14
-    assert record["overlap_px"] == 14
+    # 11 hypotheses + census half 2 + context 0 = 13 -> aligned to lcm(2, 16): 16
+    assert record["overlap_px"] == 16 and record["align_px"] == 16
     assert len(record["tiles"]) == 3 * 3
 
 

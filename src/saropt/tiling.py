@@ -158,12 +158,13 @@ def overlap_px(
     window: Sequence[int] = (9, 7),
     levels: int = 1,
     sgm_context_px: int = DEFAULT_SGM_CONTEXT_PX,
+    align: int | None = None,
 ) -> int:
     """Overlap of each tile on every side [px], from the search range and the SGM context.
 
     ``overlap = ceil_align(n_hypotheses + max(window) // 2 + sgm_context_px)`` where
-    ``ceil_align`` rounds up to :func:`hierarchy_alignment` ``(levels)`` (see the module
-    docstring for the reasons).
+    ``ceil_align`` rounds up to ``align`` (default :func:`hierarchy_alignment` ``(levels)``;
+    see the module docstring for the reasons).
 
     Parameters
     ----------
@@ -177,7 +178,7 @@ def overlap_px(
         raise InputError(f"n_hypotheses must be >= 1, got {n_hypotheses}", field="n_hypotheses")
     if sgm_context_px < 0:
         raise InputError(f"sgm_context_px must be >= 0, got {sgm_context_px}", field="sgm_context_px")
-    align = hierarchy_alignment(levels)
+    align = hierarchy_alignment(levels) if align is None else int(align)
     raw = int(n_hypotheses) + max(int(w) for w in window) // 2 + int(sgm_context_px)
     return int(math.ceil(raw / align) * align)
 
@@ -406,6 +407,13 @@ def crop_rpc(rpc, window: Sequence[int]):
     return RPCModel(moved.to_gdal(), shape=(r1 - r0, c1 - c0), height_range=rpc.height_range)
 
 
+def _no_check(fn) -> dict:
+    """``check_validity=False`` for models whose method takes it (RPCModel), else nothing."""
+    import inspect
+
+    return {"check_validity": False} if "check_validity" in inspect.signature(fn).parameters else {}
+
+
 #: spacing of the border samples of a window traced into the other image [px]
 FOOTPRINT_STEP_PX = 16
 
@@ -435,9 +443,9 @@ def footprint_window(
     row = np.r_[rs, rs, np.full(cs.size, r0, float), np.full(cs.size, r1 - 1, float)]
     col = np.r_[np.full(rs.size, c0, float), np.full(rs.size, c1 - 1, float), cs, cs]
     orow, ocol = [], []
-    for h in heights:
-        lon, lat = ref_model.localize(row, col, np.full(row.shape, float(h)))
-        pr, pc = other_model.project(lon, lat, np.full(row.shape, float(h)))
+    for h in heights:  # RPCs extrapolate here: the box only needs to bound the curves
+        lon, lat = ref_model.localize(row, col, np.full(row.shape, float(h)), **_no_check(ref_model.localize))
+        pr, pc = other_model.project(lon, lat, np.full(row.shape, float(h)), **_no_check(other_model.project))
         orow.append(np.asarray(pr, float))
         ocol.append(np.asarray(pc, float))
     orow, ocol = np.concatenate(orow), np.concatenate(ocol)

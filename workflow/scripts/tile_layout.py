@@ -29,14 +29,23 @@ def n_hypotheses(halfrange_m: float, px_per_m: float, step_px: float = STEP_PX) 
     return 2 * int(math.ceil(halfrange_m / step_m - 1e-9)) + 1
 
 
+#: node spacing of the matcher's search-centre grid (saropt.matching.projection_grid.
+#: base_height_map) [px]: tile windows start on its nodes, so a tile interpolates the same
+#: SRTM search centres as the whole image (else the hypotheses shift by centimetres)
+SEARCH_GRID_PX = 16
+
+
 def layout(shape, cfg, matching, n_hyp: int):
-    """(tiles, record) for an image ``shape`` from the tiling and matching config sections."""
-    levels = int(matching["levels"])
+    """(tiles, record) for an image ``shape`` from the tiling and matching config sections.
+
+    Core edges and the overlap are multiples of lcm(2**(levels-1), SEARCH_GRID_PX).
+    """
+    align = math.lcm(tiling.hierarchy_alignment(int(matching["levels"])), SEARCH_GRID_PX)
     overlap = int(cfg["overlap_px"]) or tiling.overlap_px(
-        n_hyp, window=matching["census_window"], levels=levels, sgm_context_px=int(cfg["sgm_context_px"]))
-    tiles = tiling.tile_layout(shape, int(cfg["tile_size_px"]), overlap, align=tiling.hierarchy_alignment(levels))
+        n_hyp, window=matching["census_window"], sgm_context_px=int(cfg["sgm_context_px"]), align=align)
+    tiles = tiling.tile_layout(shape, int(cfg["tile_size_px"]), overlap, align=align)
     record = tiling.layout_to_dict(shape, tiles, overlap_px=overlap, tile_size_px=int(cfg["tile_size_px"]),
-                                   n_hypotheses=n_hyp, align_px=tiling.hierarchy_alignment(levels))
+                                   n_hypotheses=n_hyp, align_px=align)
     return tiles, record
 
 
