@@ -28,6 +28,8 @@ log = logging.getLogger(__name__)
 DSM_ITERATIONS = 12
 #: an intersection converged when successive heights differ by less than this [m]
 DSM_CONVERGED_M = 0.01
+#: iterations on the valid heights only after convergence on the gap-free surface
+POLISH_ITERATIONS = 4
 
 
 def _gdal(transform) -> tuple[float, ...]:
@@ -39,6 +41,8 @@ def _bilinear_valid(height: np.ndarray, row: np.ndarray, col: np.ndarray) -> np.
     """Bilinear interpolation that uses only the valid (finite) neighbours, renormalised;
     NaN where the valid neighbours weigh less than half or outside the image."""
     rows, cols = height.shape
+    known = np.isfinite(row) & np.isfinite(col)
+    row, col = np.where(known, row, -2.0), np.where(known, col, -2.0)  # NaN: outside
     r0 = np.floor(row).astype(np.int64)
     c0 = np.floor(col).astype(np.int64)
     fr, fc = row - r0, col - c0
@@ -83,6 +87,36 @@ def _gap_free(a: np.ndarray) -> np.ndarray:
     return a[tuple(nearest)]
 
 
+def _intersect(sample, n: int, h_start: float, iterations: int, converged_m: float):
+    """Fixed point h = sample(idx, h) of n lines with a surface, in two phases.
+
+    ``sample(idx, h, gap_free)`` returns the surface height where line ``idx`` is at height
+    h: with ``gap_free`` on the gap-free, border-clamped surface (phase 1, which cannot get
+    stuck on a gap), else on the valid heights only, NaN outside (phase 2, which decides).
+    Returns (n,) heights, NaN where phase 2 does not converge.
+    """
+    h = np.full(n, float(h_start))
+    done = np.zeros(n, dtype=bool)
+    for _ in range(int(iterations)):
+        todo = np.flatnonzero(~done)
+        if todo.size == 0:
+            break
+        new = sample(todo, h[todo], True)
+        done[todo] = np.abs(new - h[todo]) < converged_m
+        h[todo] = new
+    idx = np.flatnonzero(done)
+    ok = np.zeros(idx.size, dtype=bool)
+    for _ in range(POLISH_ITERATIONS):
+        new = sample(idx, h[idx], False)
+        ok = np.abs(new - h[idx]) < converged_m
+        h[idx] = new
+        if ok.all() or idx.size == 0:
+            break
+    out = np.full(n, np.nan)
+    out[idx[ok]] = h[idx[ok]]
+    return out
+
+
 def height_map_to_dsm(ref: SensorModel, height: np.ndarray, transform, shape, epsg: int, *,
                       offset=(0, 0), iterations: int = DSM_ITERATIONS,
                       converged_m: float = DSM_CONVERGED_M) -> np.ndarray:
@@ -90,13 +124,16 @@ def height_map_to_dsm(ref: SensorModel, height: np.ndarray, transform, shape, ep
 
     For every cell centre (x, y) the vertical line is intersected with the surface that the
     height map describes: h <- H(ref.project(x, y, h)), a fixed-point iteration from the
-    map's median, H the bilinear interpolation of the heights. The iteration runs on a copy
-    whose gaps hold their nearest valid height (a guess that falls on a gap does not end
-    the search); a converged cell keeps its height only where the valid heights around the
-    final position weigh at least half (:func:`_bilinear_valid`). The iteration contracts
-    where the surface slope times the view's off-nadir tangent is below 1 (all but
-    near-vertical walls for a near-nadir view); cells that do not converge within
-    ``iterations``, or whose vertical misses the image, are NaN.
+    map's median, H the bilinear interpolation of the heights (:func:`_intersect`). It runs
+    first on a copy whose gaps hold their nearest valid height and whose border extends
+    outwards (a guess on a gap or beyond the border does not end the search), then on the
+    valid heights only (:func:`_bilinear_valid`: the valid corners, renormalised, where
+    they weigh at least half), between the outermost pixel centres. Away from gaps this is
+    exact for a surface linear between pixel centres; within a pixel of a gap the height is
+    the weighted mean of the valid corners. The iteration contracts where the surface slope
+    times the view's off-nadir tangent is below 1 (all but near-vertical walls for a
+    near-nadir view); cells that do not converge within ``iterations``, or whose vertical
+    misses the valid heights, are NaN.
 
     Unlike binning points into cells (:func:`saropt.reconstruct.grid_dsm`), every cell the
     matched surface covers gets a value, however the pixel lattice falls on the grid.
@@ -119,21 +156,18 @@ def height_map_to_dsm(ref: SensorModel, height: np.ndarray, transform, shape, ep
                          field="height")
     lon, lat = _pixel_centres(transform, shape, epsg)
     filled = _gap_free(h_map)
-    h = np.full(lon.shape, float(np.nanmedian(h_map)))
-    done = np.zeros(lon.shape, dtype=bool)
-    for _ in range(int(iterations)):
-        todo = np.flatnonzero(~done & np.isfinite(h))
-        if todo.size == 0:
-            break
-        r, c = _project_unchecked(ref, lon[todo], lat[todo], h[todo])
-        new = _bilinear_valid(filled, r - offset[0], c - offset[1])
-        done[todo] = np.abs(new - h[todo]) < converged_m
-        h[todo] = new
-    idx = np.flatnonzero(done)
-    r, c = _project_unchecked(ref, lon[idx], lat[idx], h[idx])
-    keep = np.isfinite(_bilinear_valid(h_map, r - offset[0], c - offset[1]))
-    done[idx[~keep]] = False
-    h[~done] = np.nan
+    top = (h_map.shape[0] - 1, h_map.shape[1] - 1)
+
+    def sample(idx, hh, gap_free):
+        r, c = _project_unchecked(ref, lon[idx], lat[idx], hh)
+        r, c = r - offset[0], c - offset[1]
+        if gap_free:  # a guess beyond the border continues from the border's heights
+            return _bilinear_valid(filled, np.clip(r, 0, top[0]), np.clip(c, 0, top[1]))
+        inside = (r >= 0) & (r <= top[0]) & (c >= 0) & (c <= top[1])
+        return np.where(inside, _bilinear_valid(h_map, r, c), np.nan)
+
+    h = _intersect(sample, lon.size, float(np.nanmedian(h_map)), iterations, converged_m)
+    done = np.isfinite(h)
     log.info("height map onto a %d x %d grid: %d cells (%.1f %%) filled", shape[0], shape[1],
              int(done.sum()), 100.0 * done.mean())
     return h.reshape(int(shape[0]), int(shape[1]))
@@ -166,24 +200,17 @@ def dsm_to_height_map(ref: SensorModel, dsm: np.ndarray, transform, epsg: int, r
     shape = r.shape
     r, c = r.ravel(), c.ravel()
     filled = _gap_free(d)
-    h = np.full(r.shape, float(np.nanmedian(d)))
-    done = np.zeros(r.shape, dtype=bool)
+    top = (d.shape[0] - 1, d.shape[1] - 1)
 
-    def sample(table, idx, hh):
+    def sample(idx, hh, gap_free):
         lon, lat = ref.localize(r[idx], c[idx], hh)
         e, n = lonlat_to_utm(lon, lat, int(epsg))
-        return _bilinear_valid(table, (y_top - np.asarray(n)) / -res_y - 0.5,
-                               (np.asarray(e) - x_left) / res_x - 0.5)
+        gi = (np.asarray(n) - y_top) / res_y - 0.5
+        gj = (np.asarray(e) - x_left) / res_x - 0.5
+        if gap_free:  # a guess beyond the border continues from the border's heights
+            return _bilinear_valid(filled, np.clip(gi, 0, top[0]), np.clip(gj, 0, top[1]))
+        inside = (gi >= 0) & (gi <= top[0]) & (gj >= 0) & (gj <= top[1])
+        return np.where(inside, _bilinear_valid(d, gi, gj), np.nan)
 
-    for _ in range(int(iterations)):
-        todo = np.flatnonzero(~done & np.isfinite(h))
-        if todo.size == 0:
-            break
-        new = sample(filled, todo, h[todo])
-        done[todo] = np.abs(new - h[todo]) < converged_m
-        h[todo] = new
-    idx = np.flatnonzero(done)
-    keep = np.isfinite(sample(d, idx, h[idx]))
-    done[idx[~keep]] = False
-    h[~done] = np.nan
+    h = _intersect(sample, r.size, float(np.nanmedian(d)), iterations, converged_m)
     return h.reshape(shape)
