@@ -142,3 +142,30 @@ def test_adjust_script_writes_nothing_on_failure(scene, tmp_path):
     with pytest.raises(InputError, match="outside the optical image"):
         _script("adjust_optical_rpc").run(dict(inputs, tie_points=bad), out, CFG,
                                           {"mean_height_m": H0})
+
+
+#: an affine correction exports as a refitted RPC (saropt.sensors.bias); measured there to
+#: stay within 1e-3 px of the corrected model
+AFFINE_EXPORT_TOL_PX = 1e-3
+
+
+def test_adjust_script_affine_export(scene, tmp_path):
+    _, inputs = scene
+    out = _outputs(tmp_path)
+    s = _script("adjust_optical_rpc").run(inputs, out, dict(CFG, model="affine",
+                                                             auto_tie_points=False),
+                                          {"mean_height_m": H0})
+    assert s["model"] == "affine" and set(s["parameters"]) == {"m0", "m1", "m2", "n0", "n1", "n2"}
+    assert abs(s["bias_col_px"] - TRUE_SHIFT[1]) < 0.5  # 8 points for 6 unknowns: loose
+    from saropt.sensors.bias import BiasCorrectedModel, ImageBias
+
+    p = s["parameters"]
+    bias = ImageBias.affine(*(p[k]["value"] for k in ("m0", "m1", "m2", "n0", "n1", "n2")))
+    opt = RPCModel.from_file(inputs["optical"])
+    want = BiasCorrectedModel(opt, bias)
+    got = RPCModel.from_file(out["rpc_json"])
+    lon = LON0 + np.linspace(-0.001, 0.001, 7)
+    r0, c0 = want.project(lon, LAT0, H0)
+    r1, c1 = got.project(lon, LAT0, H0)
+    assert np.max(np.hypot(r1 - r0, c1 - c0)) < AFFINE_EXPORT_TOL_PX
+    assert "coefficient of col" in out["table3"].read_text()
