@@ -46,14 +46,15 @@ SKIP_RADIUS_FAR_CELLS = 40
 
 
 def local_max_map(dsm: np.ndarray) -> np.ndarray:
-    """(2, rows, cols) float32: max of the DSM within SKIP_RADIUS_CELLS + 1 and
-    SKIP_RADIUS_FAR_CELLS + 1 cells of each cell."""
+    """(2, rows, cols) float32: max of the DSM within SKIP_RADIUS_CELLS + 2 and
+    SKIP_RADIUS_FAR_CELLS + 2 cells of each cell (one cell for rounding to the nearest
+    cell, one for the bilinear neighbours of a point a skip radius away)."""
     import cv2
 
     d = np.ascontiguousarray(dsm, np.float32)
     out = np.empty((2, *d.shape), np.float32)
     for n, r in enumerate((SKIP_RADIUS_CELLS, SKIP_RADIUS_FAR_CELLS)):
-        k = 2 * (r + 1) + 1
+        k = 2 * (r + 2) + 1
         out[n] = cv2.dilate(d, np.ones((k, k), np.uint8))
     return out
 
@@ -182,3 +183,58 @@ def march_direction(enu_to_source, posting_m: float):
     dj = e / hor * MARCH_STEP_CELLS
     rise = u / hor * MARCH_STEP_CELLS * posting_m
     return di, dj, rise
+
+
+# ----------------------------------------------------------------------------- references
+def bilinear_numpy(a, i, j):
+    """Plain numpy version of :func:`bilinear` (vectorised), for tests."""
+    rows, cols = a.shape
+    i = np.clip(np.asarray(i, float), 0.0, rows - 1.0)
+    j = np.clip(np.asarray(j, float), 0.0, cols - 1.0)
+    i0 = np.minimum(i.astype(int), rows - 2)
+    j0 = np.minimum(j.astype(int), cols - 2)
+    fi, fj = i - i0, j - j0
+    return ((1 - fi) * ((1 - fj) * a[i0, j0] + fj * a[i0, j0 + 1])
+            + fi * ((1 - fj) * a[i0 + 1, j0] + fj * a[i0 + 1, j0 + 1]))
+
+
+def first_hit_numpy(dsm, top, bottom):
+    """Reference for :func:`first_hit`: the same half-cell samples without any skipping,
+    then bisection of the bracketing interval. Features thinner than a sample step that
+    the ray only grazes are missed by both alike."""
+    rows, cols = dsm.shape
+    top, bottom = np.asarray(top, float), np.asarray(bottom, float)
+    n = int(max(abs(bottom[0] - top[0]), abs(bottom[1] - top[1])) / MARCH_STEP_CELLS) + 2
+    f = np.arange(n + 1) / n
+
+    def point(x):
+        return top + np.asarray(x, float)[..., None] * (bottom - top)
+
+    p = point(f)
+    out = (p[:, 0] < 0) | (p[:, 1] < 0) | (p[:, 0] > rows - 1) | (p[:, 1] > cols - 1)
+    d = p[:, 2] - bilinear_numpy(dsm, p[:, 0], p[:, 1])
+    below = np.flatnonzero((d <= 0) | out)
+    if below.size == 0 or out[below[0]]:
+        return tuple(p[below[0]] if below.size else p[-1]), False
+    fa, fb = f[below[0] - 1], f[below[0]]
+    for _ in range(60):
+        fm = 0.5 * (fa + fb)
+        pm = point(fm)
+        if pm[2] - bilinear_numpy(dsm, pm[0], pm[1]) > 0:
+            fa = fm
+        else:
+            fb = fm
+    return tuple(point(fb)), True
+
+
+def occluded_numpy(dsm, i, j, z, di, dj, rise, z_max, eps):
+    """Reference for :func:`occluded`: every half-cell step, no skipping."""
+    rows, cols = dsm.shape
+    n = int(max((z_max - z) / rise, 0)) + 2 if rise > 0 else 4 * max(rows, cols)
+    k = np.arange(1, n + 1)
+    ii, jj, zz = i + k * di, j + k * dj, z + k * rise
+    ok = (ii >= 0) & (jj >= 0) & (ii <= rows - 1) & (jj <= cols - 1) & (zz <= z_max)
+    first_out = np.flatnonzero(~ok)
+    if first_out.size:
+        ii, jj, zz = ii[:first_out[0]], jj[:first_out[0]], zz[:first_out[0]]
+    return bool(np.any(bilinear_numpy(dsm, ii, jj) > zz + eps))
