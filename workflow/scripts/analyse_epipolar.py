@@ -61,8 +61,11 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
             rows.append({"analysis": "curve", "sar_row": rr[k], "sar_col": cc[k],
                          "quantity": name, "value": val})
     c = rr.size // 2  # the centre pixel: the distinct point of Figs 9-14
-    cj = conjugacy(sar, opt, rr[c], cc[c], heights, pick_points(before, c, opt_img.shape),
-                   extrapolate=True)
+    # the numbers: two optical points at 1/4 and 3/4 of the full height range; the figure:
+    # two points inside the optical image
+    cj = conjugacy(sar, opt, rr[c], cc[c], heights, extrapolate=True)
+    cj_fig = conjugacy(sar, opt, rr[c], cc[c], heights, pick_points(before, c, opt_img.shape),
+                       extrapolate=True)
     eq32, eq32_model = eq32_fit(inputs.get("sar_annotation"), sar, opt, cj, heights)
     for name, val in (("conjugacy_max_px", cj.max_abs_diff_px),
                       ("slope_diff_max", cj.max_abs_slope_diff),
@@ -86,7 +89,7 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
     }
     write_text(outputs["table"], rows_csv(rows))
     figures(Path(outputs["figures"]), sar_img, opt_img, before, after, lin_all[c], quad_all[c],
-            cj, (rr[c], cc[c]), c, (area or {}).get("name", ""))
+            cj, cj_fig, (rr[c], cc[c]), c, (area or {}).get("name", ""))
     write_json(outputs["summary"], {"epipolar": summary})
     log.info("epipolar summary: %s", summary)
     return summary
@@ -115,7 +118,7 @@ def eq32_fit(annotation, sar_rpc, opt, cj, heights):
     return fit_eq32(cj.back.row[0], cj.back.col[0]), "rpc"
 
 
-def figures(folder, sar_img, opt_img, before, after, lin, quad, cj, sar_rc, c, name):
+def figures(folder, sar_img, opt_img, before, after, lin, quad, cj, cj_fig, sar_rc, c, name):
     folder.mkdir(parents=True, exist_ok=True)
     from saropt.epipolar import EpipolarCurve
 
@@ -125,7 +128,7 @@ def figures(folder, sar_img, opt_img, before, after, lin, quad, cj, sar_rc, c, n
                                one, f"{name}: epipolar curve of a SAR point")
     plots.plot_curve_vs_height(folder / "fig10_curve_vs_height.png", one, name)
     plots.plot_fit_residuals(folder / "fig11_fit_residuals.png", one.heights, lin, quad, name)
-    plots.plot_conjugate_curves(folder / "fig12_conjugate_curves.png", sar_img, opt_img, cj,
+    plots.plot_conjugate_curves(folder / "fig12_conjugate_curves.png", sar_img, opt_img, cj_fig,
                                 sar_rc, f"{name}: conjugate curves")
     plots.plot_conjugacy_difference(folder / "fig13_cross_difference.png", cj, slope=False,
                                     title=f"{name}: difference of the two SAR curves")
