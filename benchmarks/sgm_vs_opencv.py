@@ -3,13 +3,14 @@
     python benchmarks/sgm_vs_opencv.py [--rows 1000 --cols 1500 --ndisp 64 --repeat 5]
 
 Both match the same synthetic rectified pair (seeded texture, a slanted plane plus boxes).
-Prints the median wall time of each over ``--repeat`` runs (after one warm-up run that
-also compiles the numba kernels), their ratio, and the peak resident memory of a fresh
+Prints the median and the minimum wall time of each over ``--repeat`` interleaved runs
+(after one warm-up run that also compiles the numba kernels), their ratios, and the peak resident memory of a fresh
 process matching rows x cols with ``--mem-ndisp`` disparities (128 by default).
 Ours: census 5 x 5, 8 paths (then 16), left-right check, subpixel. OpenCV: blockSize 5,
 P1 = 8 * 25, P2 = 32 * 25, disp12MaxDiff 1 (its LR check), uniquenessRatio 0, no speckle
-filter. Threads: numba uses NUMBA_NUM_THREADS (all cores by default); OpenCV's MODE_HH
-runs one thread whatever cv2.setNumThreads says.
+filter. Threads: numba uses NUMBA_NUM_THREADS (all cores by default; the SGM scans use
+two); OpenCV's MODE_HH runs one thread whatever cv2.setNumThreads says. The 1-minute load
+average is printed before and after: on a shared machine other jobs slow both matchers.
 """
 
 from __future__ import annotations
@@ -42,16 +43,6 @@ def make_pair(rows: int, cols: int, ndisp: int, seed: int = 0):
     return left, right, disp
 
 
-def time_median(fn, repeat: int) -> float:
-    fn()   # warm-up (numba compilation, page faults)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
 def peak_memory_child(rows: int, cols: int, ndisp: int, paths: int) -> float:
     code = (
         "import resource, numpy as np, sys; sys.path.insert(0, 'benchmarks');"
@@ -81,13 +72,29 @@ def main(argv=None) -> dict:
     sgbm = cv2.StereoSGBM_create(minDisparity=0, numDisparities=nd, blockSize=5, P1=8 * 25,
                                  P2=32 * 25, disp12MaxDiff=1, uniquenessRatio=0,
                                  speckleWindowSize=0, mode=cv2.STEREO_SGBM_MODE_HH)
-    res = {"rows": args.rows, "cols": args.cols, "ndisp": nd}
-    res["opencv_hh_s"] = time_median(lambda: sgbm.compute(left, right), args.repeat)
+    import os
+
+    res = {"rows": args.rows, "cols": args.cols, "ndisp": nd,
+           "load_avg_1min_before": os.getloadavg()[0]}
+    runs = {"opencv_hh": lambda: sgbm.compute(left, right)}
     for paths in (8, 16):
-        res[f"ours_census_{paths}_s"] = time_median(
-            lambda: match_rectified(left, right, 0, nd - 1, paths=paths), args.repeat)
-    res["ratio_8_paths"] = res["ours_census_8_s"] / res["opencv_hh_s"]
-    res["ratio_16_paths"] = res["ours_census_16_s"] / res["opencv_hh_s"]
+        runs[f"ours_census_{paths}"] = (
+            lambda paths=paths: match_rectified(left, right, 0, nd - 1, paths=paths))
+    times = {k: [] for k in runs}
+    for k, fn in runs.items():
+        fn()                                 # warm-up (numba compilation)
+    for _ in range(args.repeat):             # interleaved, so load changes hit all alike
+        for k, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t0)
+    for k, t in times.items():
+        res[f"{k}_median_s"] = statistics.median(t)
+        res[f"{k}_min_s"] = min(t)
+    for stat in ("median", "min"):
+        cv = res[f"opencv_hh_{stat}_s"]
+        res[f"ratio_8_paths_{stat}"] = res[f"ours_census_8_{stat}_s"] / cv
+        res[f"ratio_16_paths_{stat}"] = res[f"ours_census_16_{stat}_s"] / cv
     d_ours = match_rectified(left, right, 0, nd - 1, paths=8)
     d_cv = sgbm.compute(left, right).astype(np.float32) / 16.0
     d_cv[d_cv < 0] = np.nan
@@ -95,6 +102,7 @@ def main(argv=None) -> dict:
         ok = np.isfinite(d)
         res[f"{name}_valid"] = float(ok.mean())
         res[f"{name}_bad1"] = float((np.where(ok, np.abs(d - truth), np.inf) > 1).mean())
+    res["load_avg_1min_after"] = os.getloadavg()[0]
     if not args.no_memory:
         res[f"peak_rss_mib_{args.mem_ndisp}_disp_16_paths"] = peak_memory_child(
             args.rows, args.cols, args.mem_ndisp, 16)

@@ -53,18 +53,24 @@ def _census_kernel(img, rows, cols):
     hr = rows // 2
     hc = cols // 2
     for r in prange(h):
+        inner_r = r - hr >= 0 and r + hr < h
         for c in range(w):
             centre = img[r, c]
             code = np.uint64(0)
-            for i in range(-hr, hr + 1):
-                rr = min(max(r + i, 0), h - 1)
-                for j in range(-hc, hc + 1):
-                    if i == 0 and j == 0:
-                        continue
-                    cc = min(max(c + j, 0), w - 1)
-                    code = code << np.uint64(1)
-                    if img[rr, cc] < centre:
-                        code = code | np.uint64(1)
+            if inner_r and c - hc >= 0 and c + hc < w:     # no border: no clamping
+                for i in range(-hr, hr + 1):
+                    for j in range(-hc, hc + 1):
+                        if i == 0 and j == 0:
+                            continue
+                        code = (code << np.uint64(1)) | np.uint64(img[r + i, c + j] < centre)
+            else:
+                for i in range(-hr, hr + 1):
+                    rr = min(max(r + i, 0), h - 1)
+                    for j in range(-hc, hc + 1):
+                        if i == 0 and j == 0:
+                            continue
+                        cc = min(max(c + j, 0), w - 1)
+                        code = (code << np.uint64(1)) | np.uint64(img[rr, cc] < centre)
             out[r, c] = code
     return out
 

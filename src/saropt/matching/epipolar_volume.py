@@ -28,6 +28,7 @@ import dataclasses
 import logging
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -221,11 +222,17 @@ class EpipolarLevel(LevelProblem):
         self.shape = ref.shape
         self.n_hyp = int(n_hyp)
         self.value0, self.value_step = 0.0, self.step     # per pixel: see value_of
-        self.guide = guide_image(ref, ref_valid)
         self.nbins = nbins
-        self.quant_other = quant_other
-        self.bref = mi.quantise(ref, *quant_ref, nbins=nbins)
+        self.quant_ref, self.quant_other = quant_ref, quant_other
         self._census_ref = {}
+
+    @cached_property
+    def guide(self):
+        return guide_image(self.ref, self.ref_valid)
+
+    @cached_property
+    def bref(self):
+        return mi.quantise(self.ref, *self.quant_ref, nbins=self.nbins)
 
     def value_of(self, index):
         return self.h0 + index * self.step
@@ -249,8 +256,9 @@ class EpipolarLevel(LevelProblem):
             self._census_ref[(rows, cols)] = census_transform(self.ref, (rows, cols))
         cref = self._census_ref.get((rows, cols), np.zeros((h, w), np.uint64))
         table = np.zeros((1, 1), np.uint16) if table is None else table
+        bref = self.bref if w_mi > 0 else np.zeros((h, w), np.uint16)
         epipolar_cost_volume(self.coef, self.h0, self.step, self.h_mid, self.h_half,
-                             self.other, self.other_valid, cref, self.bref, self.ref_valid,
+                             self.other, self.other_valid, cref, bref, self.ref_valid,
                              rows, cols, lut, table, float(w_mi), float(w_census),
                              float(self.quant_other[0]), float(self.quant_other[1]),
                              int(self.nbins), cost)

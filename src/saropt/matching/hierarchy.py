@@ -116,6 +116,11 @@ class LevelProblem(ABC):
         """(H, W) bool of pixels passing a left-right check, or None when not available."""
         return None
 
+    def finish(self, total: np.ndarray, cost: np.ndarray, params: "SGMParams"):
+        """Optional fused WTA + subpixel + checks for this geometry: (H, W) float32 index
+        with NaN invalid, or None to use the generic steps."""
+        return None
+
     def index_of(self, value: np.ndarray) -> np.ndarray:
         return (value - self.value0) / self.value_step
 
@@ -167,16 +172,19 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index):
     p2 = int(round(params.p2 * COST_SCALE))
     total = aggregate_paths(cost, p1, p2, paths=params.paths,
                             guide=level.guide if params.adaptive_p2 else None)
-    idx, best = wta(total)
-    # a winner whose own match is outside the other image or on nodata is no match
-    valid = level.ref_valid & (np.take_along_axis(cost, idx[..., None], 2)[..., 0] < COST_SCALE)
-    del cost
-    index = subpixel_quadratic(total, idx) if params.subpixel else idx.astype(np.float32)
-    if params.lr_check:
-        ok = level.consistency(total, index, params.lr_threshold_px)
-        if ok is not None:
-            valid &= ok
-    index[~valid] = np.nan
+    index = level.finish(total, cost, params)
+    if index is None:
+        idx, best = wta(total)
+        # a winner whose own match is outside the other image or on nodata is no match
+        valid = level.ref_valid & (np.take_along_axis(cost, idx[..., None], 2)[..., 0]
+                                   < COST_SCALE)
+        del cost
+        index = subpixel_quadratic(total, idx) if params.subpixel else idx.astype(np.float32)
+        if params.lr_check:
+            ok = level.consistency(total, index, params.lr_threshold_px)
+            if ok is not None:
+                valid &= ok
+        index[~valid] = np.nan
     if params.min_region > 0:
         index = min_region_filter(index, params.min_region, max_diff=1.0)
     return index

@@ -125,3 +125,61 @@ def min_region_filter(disp: np.ndarray, min_size: int, max_diff: float = 1.0) ->
     out = d.copy()
     out[(img == 0) | bad] = np.nan
     return out
+
+
+@njit(parallel=True, cache=True)
+def rectified_finish(total, cost, valid_l, min_disp, subpixel, lr_check, threshold, invalid):
+    """WTA, quadratic subpixel, right-view WTA and left-right check of a rectified pair in
+    one pass over S, row by row (what `wta`, `subpixel_quadratic`, `right_wta` and
+    `lr_consistent` do one after the other).
+
+    Returns (H, W) float32 hypothesis index (disparity - min_disp), NaN where the left
+    pixel is nodata, its winner's own cost is ``invalid`` (no match inside the other
+    image) or the check fails.
+    """
+    h, w, nd = total.shape
+    out = np.empty((h, w), np.float32)
+    for r in prange(h):
+        idx = np.empty(w, np.int64)
+        sub = np.empty(w, np.float32)
+        rbest = np.full(w, 65535, np.int32)
+        ridx = np.full(w, -1, np.int64)
+        for c in range(w):
+            s = total[r, c]
+            m = s[0]
+            for k in range(1, nd):            # vectorised minimum ...
+                m = min(m, s[k])
+            bi = 0
+            for k in range(nd):               # ... then its first index
+                if s[k] == m:
+                    bi = k
+                    break
+            idx[c] = bi
+            off = 0.0
+            if subpixel and bi > 0 and bi < nd - 1:
+                a = float(s[bi - 1])
+                e = float(s[bi + 1])
+                den = a - 2.0 * float(m) + e
+                if den > 0.0:
+                    off = min(max((a - e) / (2.0 * den), -0.5), 0.5)
+            sub[c] = bi + off
+            if lr_check:
+                # right pixel x = c - d sees this left pixel at hypothesis k; visiting c in
+                # increasing order keeps the smallest k on ties, as right_wta does
+                base = c - min_disp
+                k0 = max(0, base - (w - 1))
+                k1 = min(nd, base + 1)
+                for k in range(k0, k1):
+                    x = base - k
+                    v = np.int32(s[k])
+                    if v < rbest[x]:
+                        rbest[x] = v
+                        ridx[x] = k
+        for c in range(w):
+            ok = valid_l[r, c] and cost[r, c, idx[c]] < invalid
+            if ok and lr_check:
+                d = min_disp + sub[c]
+                x = int(np.floor(c - d + 0.5))
+                ok = x >= 0 and x < w and ridx[x] >= 0 and abs(sub[c] - ridx[x]) <= threshold
+            out[r, c] = sub[c] if ok else np.nan
+    return out

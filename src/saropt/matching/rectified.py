@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -18,7 +19,7 @@ from saropt.matching import mi
 from saropt.matching.census import census_transform, check_census_window, hamming_lut
 from saropt.matching.costs import COST_SCALE, rectified_cost_volume
 from saropt.matching.hierarchy import LevelProblem, SGMParams, match_pyramid
-from saropt.matching.postprocess import lr_consistent, right_wta
+from saropt.matching.postprocess import lr_consistent, rectified_finish, right_wta
 from saropt.matching.sgm import guide_image
 
 MatchParams = SGMParams
@@ -53,7 +54,7 @@ class RectifiedLevel(LevelProblem):
     """One pyramid level of a rectified pair (images already at the level's resolution)."""
 
     def __init__(self, left, right, lvalid, rvalid, min_disp, max_disp, factor, quant, nbins,
-                 quant_right=None):
+                 quant_right=None, left_q=None, right_q=None):
         self.left, self.right = left, right
         self.ref_valid, self.rvalid = lvalid, rvalid
         self.shape = left.shape
@@ -61,12 +62,25 @@ class RectifiedLevel(LevelProblem):
         self.n_hyp = int(max_disp) - int(min_disp) + 1
         self.value0 = float(min_disp * factor)
         self.value_step = float(factor)
-        self.guide = guide_image(left, lvalid)
         self.nbins = nbins
-        self.bl = mi.quantise(left, *quant, nbins=nbins)
+        self.quant = quant
         self.quant_right = quant if quant_right is None else quant_right
-        self.br = mi.quantise(right, *self.quant_right, nbins=nbins)
+        # images whose grey levels give the MI bins (the original 8-bit ones at level 0)
+        self._left_q = left if left_q is None else left_q
+        self._right_q = right if right_q is None else right_q
         self._census = {}
+
+    @cached_property
+    def guide(self):
+        return guide_image(self.left, self.ref_valid)
+
+    @cached_property
+    def bl(self):
+        return mi.quantise(self._left_q, *self.quant, nbins=self.nbins)
+
+    @cached_property
+    def br(self):
+        return mi.quantise(self._right_q, *self.quant_right, nbins=self.nbins)
 
     def census(self, window):
         if window not in self._census:
@@ -85,7 +99,8 @@ class RectifiedLevel(LevelProblem):
             cl = cr = np.zeros((h, w), np.uint64)
         if table is None:
             table = np.zeros((1, 1), np.uint16)
-        rectified_cost_volume(cl, cr, self.bl, self.br, self.ref_valid, self.rvalid,
+        bl, br = (self.bl, self.br) if w_mi > 0 else (np.zeros((h, w), np.uint16),) * 2
+        rectified_cost_volume(cl, cr, bl, br, self.ref_valid, self.rvalid,
                               self.min_disp, self.n_hyp, lut, table, float(w_mi),
                               float(w_census), out)
         return out
@@ -98,6 +113,11 @@ class RectifiedLevel(LevelProblem):
         rr, cc, x = rr[ok], cc[ok], x[ok]
         ok = self.rvalid[rr, x]
         return self.bl[rr[ok], cc[ok]], self.br[rr[ok], x[ok]]
+
+    def finish(self, total, cost, params):
+        return rectified_finish(total, cost, self.ref_valid, self.min_disp,
+                                bool(params.subpixel), bool(params.lr_check),
+                                float(params.lr_threshold_px), COST_SCALE)
 
     def consistency(self, total, index, threshold_px):
         disp_right = right_wta(total, self.min_disp)
@@ -166,8 +186,9 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
         raise InputError("left or right image has no valid pixel (all nodata)",
                          field="left" if not lvalid.any() else "right")
     # each image its own intensity scale: MI relates any two radiometries
-    quant = mi.quantisation(left, lvalid, sp.mi_bins)
-    quant_r = mi.quantisation(right, rvalid, sp.mi_bins)
+    use_mi = sp.weights[0] > 0
+    quant = mi.quantisation(left, lvalid, sp.mi_bins) if use_mi else (0.0, 1.0)
+    quant_r = mi.quantisation(right, rvalid, sp.mi_bins) if use_mi else (0.0, 1.0)
     lf = np.where(lvalid, left, 0).astype(np.float32)
     rf = np.where(rvalid, right, 0).astype(np.float32)
     if left.dtype == np.uint8:
@@ -183,10 +204,8 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
             lf_q, rf_q = lf, rf
         dmin = math.floor(min_disp / f)
         dmax = math.ceil(max_disp / f)
-        level = RectifiedLevel(lf, rf, lvalid, rvalid, dmin, dmax, f, quant, sp.mi_bins, quant_r)
-        if lev == 0 and left.dtype == np.uint8:
-            level.bl = mi.quantise(lf_q, *quant, nbins=sp.mi_bins)
-            level.br = mi.quantise(rf_q, *quant_r, nbins=sp.mi_bins)
+        level = RectifiedLevel(lf, rf, lvalid, rvalid, dmin, dmax, f, quant, sp.mi_bins, quant_r,
+                               left_q=lf_q, right_q=rf_q)
         pyramid.append(level)
     index = match_pyramid(pyramid, sp)
     return (pyramid[0].min_disp + index).astype(np.float32)

@@ -22,9 +22,10 @@ As in Hirschmueller's and OpenCV's implementations, the paths are computed in tw
 scans: a forward scan (top to bottom, left to right) carries all paths whose predecessor
 it has already visited (4 of 8, 8 of 16), a backward scan the opposite ones. Each scan
 keeps a ring of the last |dy| + 1 rows of L per path (no volume per path) and writes the
-sum of its paths once per pixel. The two scans run on two threads at once into two
-volumes that are then added (a row-parallel sweep would need a barrier per row, which
-collapses when the cores are shared by other jobs).
+sum of its paths once per pixel. The two scans run on two threads at once, first into the two
+halves of one output volume, then each continues into the other half adding to it
+(`_two_passes`): one barrier in all, where a row-parallel sweep would need one per row,
+which collapses when the cores are shared by other jobs.
 """
 
 from __future__ import annotations
@@ -61,29 +62,26 @@ def _p2_eff(p1, p2, adaptive, guide, r, c, rp, cp):
 
 
 @njit(cache=True)
-def _raster_pass(cost, out, dirs, forward, p1, p2, adaptive, guide):
-    """All paths of ``dirs`` in one raster scan (single thread), writing their sum to out.
+def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, step0, step1,
+                 add):
+    """Scan steps step0..step1-1 of a raster pass over all paths of ``dirs`` (one thread).
 
     forward : scan rows top to bottom and columns left to right (dirs with dy > 0, or
         dy = 0 and dx > 0), else bottom to top, right to left (the opposite dirs); every
-        predecessor is then visited before its successor.
-    A ring of the last |dy| + 1 rows of L per direction replaces a volume per path; its
-    hypothesis axis is padded with a sentinel at both ends (65535 - P1, never the
-    minimum) so that the d - 1 and d + 1 neighbours need no special case and the loop
-    over hypotheses vectorises in 16-bit lanes.
+        predecessor is then visited before its successor. Step s is row s (forward) or
+        row h - 1 - s.
+    ring, mins : the pass's state, the last |dy| + 1 rows of L and of min_d L per
+        direction, kept between calls. The hypothesis axis of ``ring`` is padded with a
+        sentinel at both ends (65535 - P1, never a minimum) so that the d - 1 and d + 1
+        neighbours need no special case and the loop vectorises in 16-bit lanes.
+    add : add the sum of the paths to ``out`` (else overwrite).
     """
     h, w, nd = cost.shape
     ndir = dirs.shape[0]
-    maxdy = 1
-    for j in range(ndir):
-        maxdy = max(maxdy, abs(dirs[j, 0]))
-    nslot = maxdy + 1
+    nslot = ring.shape[1]
     q1 = np.uint16(p1)
-    sentinel = np.uint16(65535 - p1)
-    ring = np.full((ndir, nslot, w, nd + 2), sentinel, np.uint16)
-    mins = np.zeros((ndir, nslot, w), np.uint16)
     acc = np.empty(nd, np.uint16)
-    for step in range(h):
+    for step in range(step0, step1):
         r = step if forward else h - 1 - step
         slot = step % nslot
         for cstep in range(w):
@@ -117,29 +115,47 @@ def _raster_pass(cost, out, dirs, forward, p1, p2, adaptive, guide):
                         acc[d] = np.uint16(acc[d] + v)
                         m = min(m, v)
                 mins[j, slot, c] = m
-            for d in range(nd):
-                out[r, c, d] = acc[d]
+            if add:
+                for d in range(nd):
+                    out[r, c, d] += acc[d]
+            else:
+                for d in range(nd):
+                    out[r, c, d] = acc[d]
+
+
+def _ring(dirs, w, nd, p1):
+    maxdy = max([1] + [abs(int(d[0])) for d in dirs])
+    ring = np.full((max(len(dirs), 1), maxdy + 1, w, nd + 2), 65535 - p1, np.uint16)
+    mins = np.zeros((max(len(dirs), 1), maxdy + 1, w), np.uint16)
+    return ring, mins
 
 
 @njit(parallel=True, cache=True)
-def _two_passes(cost, out_f, out_b, dirs_f, dirs_b, p1, p2, adaptive, guide):
-    """The forward and the backward raster pass, one per thread."""
+def _two_passes(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f, ring_b,
+                mins_b):
+    """Forward and backward raster passes on two threads into ONE output volume.
+
+    Phase 1: the forward pass writes the top half, the backward pass the bottom half;
+    phase 2 (after the implicit barrier at the end of the first parallel loop): each
+    continues into the other half and adds to what the other pass wrote there. No pixel
+    is touched by both threads at once, and no second volume is needed.
+    """
+    h = cost.shape[0]
+    half = h // 2
     for t in prange(2):
         if t == 0:
-            if dirs_f.shape[0] > 0:
-                _raster_pass(cost, out_f, dirs_f, True, p1, p2, adaptive, guide)
+            _raster_rows(cost, out, dirs_f, True, p1, p2, adaptive, guide, ring_f, mins_f,
+                         0, half, False)
         else:
-            if dirs_b.shape[0] > 0:
-                _raster_pass(cost, out_b, dirs_b, False, p1, p2, adaptive, guide)
-
-
-@njit(parallel=True, cache=True)
-def _add_into(a, b):
-    h, w, nd = a.shape
-    for r in prange(h):
-        for c in range(w):
-            for d in range(nd):
-                a[r, c, d] += b[r, c, d]
+            _raster_rows(cost, out, dirs_b, False, p1, p2, adaptive, guide, ring_b, mins_b,
+                         0, h - half, False)
+    for t in prange(2):
+        if t == 0:
+            _raster_rows(cost, out, dirs_f, True, p1, p2, adaptive, guide, ring_f, mins_f,
+                         half, h, True)
+        else:
+            _raster_rows(cost, out, dirs_b, False, p1, p2, adaptive, guide, ring_b, mins_b,
+                         h - half, h, True)
 
 
 def split_directions(dirs):
@@ -178,8 +194,8 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
     -------
     (H, W, D) uint16 summed cost S.
 
-    Memory: the cost volume plus two uint16 volumes of its size (the two scans), and
-    rings of (|dy| + 1) x W x D per path.
+    Memory: the cost volume plus one uint16 volume of its size, and rings of
+    (|dy| + 1) x (W x (D + 2)) per path.
     """
     cost = np.ascontiguousarray(cost)
     if cost.ndim != 3 or cost.dtype != np.uint16:
@@ -204,13 +220,12 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
 
 def _run_directions(cost, dirs, p1, p2, adaptive, g) -> np.ndarray:
     fwd, bwd = split_directions(list(dirs))
+    h, w, nd = cost.shape
     total = np.empty(cost.shape, np.uint16)
-    other = np.empty(cost.shape, np.uint16) if len(fwd) and len(bwd) else total
-    if not len(fwd) or not len(bwd):
-        total[...] = 0
-    _two_passes(cost, total, other, fwd, bwd, np.int32(p1), np.int32(p2), adaptive, g)
-    if other is not total:
-        _add_into(total, other)
+    ring_f, mins_f = _ring(fwd, w, nd, p1)
+    ring_b, mins_b = _ring(bwd, w, nd, p1)
+    _two_passes(cost, total, fwd, bwd, np.int32(p1), np.int32(p2), adaptive, g, ring_f,
+                mins_f, ring_b, mins_b)
     return total
 
 
