@@ -152,14 +152,23 @@ validation:
   s2p_pair_dir: ../shared/data/stereo/s2p
   # Dense matching of that pair: only the keys of `matching` that differ (optical-optical at
   # 0.5 m with 1.9 m per height step wants stiffer penalties than SAR-optical; measured on the
-  # pair, see README "Real-data validation"), plus method: epipolar (curves in the reference
-  # geometry, as the paper) or rectified (local affine rectification, a cross-check).
-  # 16 paths with p2 3.0 overflow the 16-bit aggregation: keep paths 8 or lower p2.
+  # pair, see README "Real-data validation: the s2p Pleiades pair").
   s2p_pair_matching:
+    # epipolar (curves in the reference geometry, as the paper) or rectified (local affine
+    # rectification with match_rectified, a cross-check).
     method: epipolar
+    # Shift the second image across its epipolar curves by the median offset of SIFT matches
+    # (its relative pointing error, 0.74 px here) before matching.
+    correct_pointing: true
+    # Cost function (census was best here; mi and mi_census also meet the target).
     cost: census
+    # SGM paths: 16 with p2 3.0 overflow the 16-bit aggregation, so 8 (or lower p2).
     paths: 8
+    # Hierarchy levels (census does not use the coarser levels unless band_margin is set).
     levels: 1
+    # SGM small-jump penalty (normalised cost) [-].
     p1: 0.5
+    # SGM large-jump penalty (normalised cost) [-].
     p2: 3.0
+    # Left-right check threshold [height steps of 1.9 m].
     lr_threshold: 1.5

@@ -35,7 +35,8 @@ rule validate_s2p_pair:
         "benchmarks/validation/validate_s2p_pair.tsv"
     threads: 2
     resources:
-        mem_mb=3000,
+        # measured peak 0.5 GB (700 x 700 ROI, 71 height steps); 3x for headroom
+        mem_mb=1500,
     script:
         "../scripts/validate_s2p_pair.py"
 

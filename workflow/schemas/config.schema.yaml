@@ -155,10 +155,11 @@ properties:
       s2p_pair_matching:
         type: object
         additionalProperties: false
-        default: {method: epipolar, cost: census, paths: 8, levels: 1, p1: 0.5, p2: 3.0, lr_threshold: 1.5}
+        default: {method: epipolar, correct_pointing: true, cost: census, paths: 8, levels: 1, p1: 0.5, p2: 3.0, lr_threshold: 1.5}
         description: "dense matching of the s2p pair: keys of `matching` that differ for this optical pair, plus the method"
         properties:
           method: {type: string, enum: [epipolar, rectified], default: epipolar, description: "epipolar curves in the reference geometry (the paper) or a local rectification (cross-check)"}
+          correct_pointing: {type: boolean, default: true, description: "remove the relative pointing error across the epipolar curves (median of SIFT matches) before matching"}
           cost: {type: string, enum: [mi, census, mi_census], default: census, description: "cost function"}
           census_window:
             type: array

@@ -58,9 +58,11 @@ def run(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict:
                          path=paths["dsm"], field="crs")
     pair_cfg = dict(validation_cfg.get("s2p_pair_matching", {}))
     method = pair_cfg.pop("method", "epipolar")
+    correct = bool(pair_cfg.pop("correct_pointing", True))
     dsm, _, report = dsm_of_pair(ref_img, sec_img, ref_meta["rpc"], sec_meta["rpc"],
                                  transform=dsm_meta["transform"], shape=dsm_ref.shape, epsg=epsg,
-                                 params=matching_params(matching_cfg, pair_cfg), method=method)
+                                 params=matching_params(matching_cfg, pair_cfg), method=method,
+                                 correct_pointing=correct)
     metrics = compare_with_target(dsm, dsm_ref)
     log.info("ours vs s2p: median |dz| %.3f m, NMAD %.3f m, %d cells valid (s2p %d), target %s",
              metrics["median_abs_diff_m"], metrics["nmad_m"], metrics["cells_valid"],
