@@ -5,7 +5,8 @@ Inputs: sar, optical (preprocessed GeoTIFFs), sar_rpc, optical_rpc (adjusted) JS
 (search centre when matching.height_source is srtm), truth_dsm (synthetic areas: the
 summary then reports the height error). Outputs, in SAR geometry: height.tif (float32,
 m above the ellipsoid, NaN none), disparity.tif (float32, optical px along the curve from
-the search centre), valid.tif (uint8) and summary_part.json {"matching": {cost: {...}}}.
+the search centre), valid.tif (uint8) and summary_part.json {"matching": {cost: {...}}};
+optionally a figure (output ``figure``: SAR, height, error against the truth).
 """
 
 import logging
@@ -71,6 +72,13 @@ def main(snakemake):
                    height_source="srtm" if np.ndim(base) else "mean",
                    seconds=round(time.perf_counter() - t0, 2))
     write_json(out["summary"], {"matching": {cost: summary}})
+    if out.get("figure"):               # optional: the rule may ask for a figure
+        from saropt.plots.matching import plot_height_map
+
+        truth_sar = None if truth_at is None else base_height_map(
+            sar_rpc, sar.shape, truth_at, float(mean_h), spacing=2)
+        plot_height_map(out["figure"], sar, m.height, m.valid, truth=truth_sar,
+                        title=f"{area.get('name', '')} matching, {cost}")
     log.info("%s: %s", cost, summary)
 
 
