@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REPO_ROOT, shared_file
 
 from saropt.errors import InputError
 from saropt.geodesy import lonlat_to_utm, utm_to_lonlat
@@ -21,7 +22,6 @@ from saropt.sensors.base import SensorModel
 from saropt.stereo import sparse
 from saropt.stereo.grid import dsm_to_height_map, height_map_to_dsm
 from saropt.stereo.validation import compare_with_target, roi_window
-from conftest import REPO_ROOT, shared_file
 
 EPSG = 32740  # UTM 40S, the s2p pair's zone
 E0, N0 = 359_700.0, 7_652_000.0  # top-left of the synthetic cameras' image [m]
@@ -316,3 +316,35 @@ def test_s2p_pair_meets_the_issue_target(shared_data, tmp_path):
     assert cmp_["median_abs_diff_m"] < 0.5
     assert cmp_["cells_valid"] >= cmp_["cells_valid_reference"]
     assert got["grid"]["shape"] == [739, 721] and got["grid"]["epsg"] == 32740
+
+
+#: epipolar-curve matching vs the rectified cross-check on the same crop, median |dh|:
+#: two resamplings (bilinear along the curve, cubic rotation) and their own subpixel
+#: refinements; measured 0.26 m, about 0.13 of a 1.9 m height step [m]
+METHODS_AGREE_M = 0.4
+
+
+def test_epipolar_matching_and_rectified_cross_check_agree(s2p_pair):
+    from saropt.io.raster import read_raster
+    from saropt.matching.hierarchy import SGMParams
+    from saropt.stereo.validation import dsm_of_pair
+
+    ref_img, ref_meta, dsm, dsm_meta = s2p_pair
+    sec_img, sec_meta = read_raster(_s2p("input_pair", "img_02.tif"))
+    crop = (slice(200, 450), slice(200, 450))  # 250 x 250 in the middle of the ROI
+    ref_rpc = ref_meta["rpc"].shifted(-200, -200)
+    params = SGMParams(cost="census", paths=8, census_window=(7, 9), p1=0.5, p2=3.0,
+                       lr_threshold_px=1.5)
+    heights, reports = {}, {}
+    for method in ("epipolar", "rectified"):
+        _, heights[method], reports[method] = dsm_of_pair(
+            ref_img[crop], sec_img, ref_rpc, sec_meta["rpc"], transform=dsm_meta["transform"],
+            shape=dsm.shape, epsg=dsm_meta["crs"].to_epsg(), params=params, method=method)
+        assert reports[method]["height_map_valid_share"] > 0.9
+    d = heights["epipolar"] - heights["rectified"]
+    assert np.isfinite(d).mean() > 0.9
+    assert np.nanmedian(np.abs(d)) < METHODS_AGREE_M
+    # the rectification's one approximation, a constant epipolar direction, is negligible
+    assert reports["rectified"]["matching"]["direction_spread_px"] < 0.01
+    # the crop sees img_02's relative pointing error too (0.74 px on the whole ROI)
+    assert abs(reports["epipolar"]["pointing"]["median_cross_offset_px"]) > 0.3

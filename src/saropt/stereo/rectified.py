@@ -100,8 +100,8 @@ def match_locally_rectified(ref_image, sec_image, ref: SensorModel, sec: SensorM
     v_all = _epipolar_direction(ref, sec, shape, h_ref)
     v = np.median(v_all, axis=0)
     px_per_m = float(np.hypot(*v))
-    d_lo = int(math.floor((h_min - h_ref) * px_per_m))
-    d_hi = int(math.ceil((h_max - h_ref) * px_per_m))
+    d_lo = math.floor((h_min - h_ref) * px_per_m)
+    d_hi = math.ceil((h_max - h_ref) * px_per_m)
     # the secondary is resampled on the crop grown by the largest parallax and a census
     # half-window, so that edge pixels keep their whole search range
     pad = max(abs(d_lo), abs(d_hi)) + PAD_EXTRA_PX

@@ -139,7 +139,7 @@ def height_range_from_matches(ref: SensorModel, sec: SensorModel, ref_rc, sec_rc
         raise InputError(f"only {int(ok.sum())} of {len(h)} sparse matches triangulate within "
                          f"{max_residual_px} px; cannot bound the heights", field="matches")
     lo, hi = np.percentile(h[ok], percentiles)
-    info = {"matches": int(len(h)), "inliers": int(ok.sum()), "median_m": float(np.median(h[ok])),
+    info = {"matches": len(h), "inliers": int(ok.sum()), "median_m": float(np.median(h[ok])),
             "median_residual_px": float(np.median(worst[ok]))}
     log.info("heights of %d inlier matches: %.1f .. %.1f m (percentiles %s), median %.1f m",
              info["inliers"], lo, hi, percentiles, info["median_m"])
