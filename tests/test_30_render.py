@@ -140,8 +140,8 @@ def test_sar_point_target_lands_where_the_range_doppler_model_projects_it(sensor
     wsum = 0.0
     for seed in range(8):
         # same seed: same speckle and clutter points; the difference is the target's power
-        amp, _ = render_sar(city, fwd, lg, sar.shape, seed=seed)
-        ref, _ = render_sar(empty, fwd, lg, sar.shape, seed=seed)
+        amp, _, _ = render_sar(city, fwd, lg, sar.shape, seed=seed)
+        ref, _, _ = render_sar(empty, fwd, lg, sar.shape, seed=seed)
         w = amp[rr, cc].astype(float) ** 2 - ref[rr, cc].astype(float) ** 2
         acc += [(w * rr).sum(), (w * cc).sum()]
         wsum += w.sum()
@@ -157,7 +157,7 @@ def test_sar_layover_towards_and_shadow_away_from_the_sensor(sensors):
     g = city.grid
     fwd = forward_poly(sar, g, (H0 - 1, H0 + BOX_HEIGHT_M + 1))
     lg = look_grid(sar, g, H0)
-    amp, visible = render_sar(city, fwd, lg, sar.shape, seed=3)
+    amp, visible, _ = render_sar(city, fwd, lg, sar.shape, seed=3)
     # layover: the roof centre images at nearer range than its foot
     lon, lat = g.ij_to_lonlat(200.0, 200.0)
     _, c_roof = sar.project(lon, lat, H0 + BOX_HEIGHT_M)
@@ -215,3 +215,15 @@ def test_single_look_speckle_coefficient_of_variation():
     amp = form_image(intensity, np.zeros((400, 400), np.complex64), rng)
     a = amp[20:-20, 20:-20].astype(float)
     assert a.std() / a.mean() == pytest.approx(CV_RAYLEIGH, abs=CV_TOL)
+
+
+def test_rendered_lawn_has_single_look_speckle_statistics(sensors):
+    from saropt.scene.sar_render import render_sar
+
+    sar, _ = sensors
+    city = _flat_city(with_box=False)
+    fwd = forward_poly(sar, city.grid, (H0 - 1, H0 + 1))
+    _, _, stats = render_sar(city, fwd, look_grid(sar, city.grid, H0), sar.shape, seed=9)
+    assert stats["homogeneous_windows"] > 30
+    # median CV of 9 x 9 windows: Rayleigh 0.523, slightly low for a small correlated sample
+    assert stats["homogeneous_cv"] == pytest.approx(CV_RAYLEIGH, abs=0.05)

@@ -44,6 +44,7 @@ def run(inp: dict, out: dict, area: dict) -> dict:
         "both_visible_fraction": float(mask.mean()),
         "imaged_fraction": float(hit.mean()),
         "sar_cv_preprocessed": speckle_cv(sar),
+        "sar_single_look_cv_homogeneous": truth.get("sar_speckle", {}).get("homogeneous_cv"),
         "real_urban_pairs": {"correlation": [0.09, 0.25], "mutual_information_bits": [0.05, 0.16]},
         "generation_seconds": truth.get("timings_s", {}).get("total_s"),
         "generation_peak_memory_mb": truth.get("peak_memory_mb"),

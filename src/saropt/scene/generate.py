@@ -138,8 +138,8 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     t = time.perf_counter()
     fwd = forward_poly(sar, grid, h_range, "SAR (i, j, h) -> (row, col)")
     sar_look = look_grid(sar, grid, h0)
-    amp, sar_visible = sar_render.render_sar(city, fwd, sar_look, sar_shape, seed=seed,
-                                             calibration=sar_cfg["calibration"])
+    amp, sar_visible, speckle = sar_render.render_sar(city, fwd, sar_look, sar_shape, seed=seed,
+                                                      calibration=sar_cfg["calibration"])
     timings["sar_render_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -218,7 +218,7 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
                     "sun_azimuth_deg": sun_az, "sun_elevation_deg": sun_el},
         "city": {"buildings": len(city.buildings), "trees": int(len(city.trees)),
                  "dsm_shape": list(grid.shape)},
-        "lidar_points": int(len(lidar)), "timings_s": timings,
+        "lidar_points": int(len(lidar)), "timings_s": timings, "sar_speckle": speckle,
     }
     log.info("scene generated in %.1f s: %s", timings["total_s"], timings)
     return Scene(city, sar, amp, pb, dn, rpc, lidar, srtm, srtm_tr, tie, chk, truth)

@@ -57,8 +57,13 @@ CLUTTER_POINT_RCS = 3.0
 TREE_LAYERS = 4
 #: occlusion tolerance of the radar line of sight [m]
 SHADOW_EPS_M = 0.3
-#: std of the SAR-only log texture [-]
-SAR_TEXTURE_STD = 0.6
+#: std of the SAR-only fine log texture per material code (roofs rough and cluttered,
+#: lawns and water homogeneous) [-]
+SAR_TEXTURE_STD = np.array([0.25, 0.3, 0.6, 0.6, 0.6, 0.1, 0.4, 0.05], np.float32)
+#: window [px] and largest relative intensity variation of a "homogeneous" window, over
+#: which the single-look amplitude CV is measured [-]
+HOMOGENEOUS_WINDOW_PX = 9
+HOMOGENEOUS_MAX_VARIATION = 0.1
 #: std of the log sigma0 factor of each building (roof materials, structures) and of the
 #: coarse ground field [-]: what makes the same material look different from roof to roof
 BUILDING_LOG_STD = 1.0
@@ -221,13 +226,15 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
 
     Returns
     -------
-    amplitude : (rows, cols) float32; visible : DSM-shaped bool, cells not in radar shadow.
+    amplitude : (rows, cols) float32; visible : DSM-shaped bool, cells not in radar shadow;
+    stats : dict with ``homogeneous_cv`` (median amplitude CV over windows whose mean
+    intensity varies by less than HOMOGENEOUS_MAX_VARIATION and hold no point scatterer)
+    and ``homogeneous_windows``.
     """
     rng = np.random.default_rng([seed, 21])
     p = city.grid.posting_m
-    texture = np.exp(SAR_TEXTURE_STD * multiscale_noise(rng, city.dsm.shape,
-                                                        [2.0 / p, 8.0 / p, 30.0 / p],
-                                                        [0.5, 0.7, 0.5])).astype(np.float32)
+    texture = np.exp(SAR_TEXTURE_STD[city.material] * multiscale_noise(
+        rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5])).astype(np.float32)
     per_building = np.exp(BUILDING_LOG_STD * rng.standard_normal(len(city.buildings) + 1))
     per_building[0] = 1.0
     texture *= per_building[city.building].astype(np.float32)
@@ -247,7 +254,29 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
     del dist, pre, pim
-    return form_image(intensity, points, rng, calibration=calibration), visible
+    amp = form_image(intensity, points, rng, calibration=calibration)
+    return amp, visible, homogeneous_cv(amp, intensity, points)
+
+
+def homogeneous_cv(amp, intensity, points, window: int = HOMOGENEOUS_WINDOW_PX) -> dict:
+    """Median single-look amplitude CV over homogeneous, point-free windows."""
+    import cv2
+
+    k = (window, window)
+    m = cv2.blur(intensity.astype(np.float64), k)
+    v = cv2.blur(intensity.astype(np.float64) ** 2, k) - m * m
+    pts = cv2.dilate((np.abs(points) > 0).astype(np.uint8), np.ones(k, np.uint8))
+    floor = 10 * NESZ * 0.3
+    ok = (np.sqrt(np.maximum(v, 0)) < HOMOGENEOUS_MAX_VARIATION * m) & (m > floor) & (pts == 0)
+    a = amp.astype(np.float64)
+    am = cv2.blur(a, k)
+    av = cv2.blur(a * a, k) - am * am
+    cv = np.sqrt(np.maximum(av, 0)) / np.maximum(am, 1e-12)
+    h = window // 2
+    sel = ok[h:-h:window, h:-h:window]
+    vals = cv[h:-h:window, h:-h:window][sel]
+    return {"homogeneous_cv": float(np.median(vals)) if vals.size else None,
+            "homogeneous_windows": int(vals.size)}
 
 
 def form_image(intensity, points, rng, *, calibration: float = 100.0, nesz_area: float = 0.3):
