@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import warnings
 
-import numpy as np
 import pytest
 
 from saropt.matching.epipolar_volume import height_map_summary, match_epipolar

@@ -10,6 +10,9 @@ the cost given to hypotheses whose sample falls outside the other image or on no
 """
 
 from saropt.matching.costs import COST_SCALE
-from saropt.matching.rectified import match_rectified, MatchParams
+from saropt.matching.epipolar_volume import EpipolarMatch, match_epipolar
+from saropt.matching.hierarchy import SGMParams
+from saropt.matching.rectified import MatchParams, match_rectified
 
-__all__ = ["COST_SCALE", "match_rectified", "MatchParams"]
+__all__ = ["COST_SCALE", "EpipolarMatch", "MatchParams", "SGMParams", "match_epipolar",
+           "match_rectified"]

@@ -87,28 +87,6 @@ def rectified_cost_volume(cl, cr, bl, br, valid_l, valid_r, min_disp, ndisp,
 
 
 @njit(parallel=True, cache=True)
-def combined_cost_slice(cref, cwarp, bref, bwarp, valid_ref, valid_warp, k, lut, table,
-                        w_mi, w_census, out):
-    """Fill hypothesis slice ``out[:, :, k]`` from the reference and the other image warped
-    into reference geometry at hypothesis k (census codes and MI bins of both)."""
-    h, w = cref.shape
-    invalid = np.uint16(COST_SCALE)
-    for r in prange(h):
-        for c in range(w):
-            if not valid_ref[r, c]:
-                out[r, c, k] = 0
-            elif not valid_warp[r, c]:
-                out[r, c, k] = invalid
-            else:
-                v = 0.0
-                if w_mi > 0.0:
-                    v += w_mi * table[bref[r, c], bwarp[r, c]]
-                if w_census > 0.0:
-                    v += w_census * lut[popcount64(cref[r, c] ^ cwarp[r, c])]
-                out[r, c, k] = np.uint16(v + 0.5)
-
-
-@njit(parallel=True, cache=True)
 def apply_band(cost, lo, hi):
     """Restrict each pixel to hypotheses lo[r, c] <= k <= hi[r, c] (hierarchical search
     range): costs outside the band become COST_SCALE, in place."""

@@ -22,7 +22,6 @@ useful range.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
 from scipy.ndimage import gaussian_filter, gaussian_filter1d
 
 from saropt.errors import InputError
@@ -109,17 +108,3 @@ def normalise_mi_table(cost: np.ndarray, hist: np.ndarray, scale: int) -> np.nda
         unit = 1.0
     out = np.clip(0.5 * (cost - c_min) / unit, 0.0, 1.0) * scale
     return np.rint(out).astype(np.uint16)
-
-
-@njit(parallel=True, cache=True)
-def mi_cost_slice(bref, bwarp, valid_ref, valid_warp, k, table, invalid, out):
-    """Fill hypothesis slice ``out[:, :, k]`` with ``table[bref, bwarp]`` (generic geometry)."""
-    h, w = bref.shape
-    for r in prange(h):
-        for c in range(w):
-            if not valid_ref[r, c]:
-                out[r, c, k] = 0
-            elif valid_warp[r, c]:
-                out[r, c, k] = table[bref[r, c], bwarp[r, c]]
-            else:
-                out[r, c, k] = invalid

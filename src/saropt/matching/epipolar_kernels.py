@@ -1,0 +1,166 @@
+"""Numba kernels of the epipolar-curve matcher (`saropt.matching.epipolar_volume`).
+
+Positions in the other image are polynomials in the normalised height t per reference
+pixel (coefficients from `saropt.matching.projection_grid`), evaluated by Horner's rule.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from saropt.matching.census import popcount64
+from saropt.matching.costs import COST_SCALE
+
+
+@njit(inline="always")
+def _position(coef, r, c, t):
+    m = coef.shape[2]
+    pr = coef[r, c, m - 1, 0]
+    pc = coef[r, c, m - 1, 1]
+    for a in range(m - 2, -1, -1):
+        pr = pr * t + coef[r, c, a, 0]
+        pc = pc * t + coef[r, c, a, 1]
+    return pr, pc
+
+
+@njit(parallel=True, cache=True)
+def warp_slice(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid):
+    """The other image sampled (bilinear) at every reference pixel's position for
+    hypothesis k (height h0 + k * step); out_valid False outside the image or where any of
+    the four samples is nodata or the position is unknown (NaN)."""
+    h, w = h0.shape
+    ho, wo = other.shape
+    for r in prange(h):
+        for c in range(w):
+            t = (h0[r, c] + k * step - h_mid) / h_half
+            y, x = _position(coef, r, c, t)
+            out[r, c] = 0.0
+            out_valid[r, c] = False
+            if not (y >= 0.0 and x >= 0.0 and y <= ho - 1.0 and x <= wo - 1.0):
+                continue
+            y0 = min(int(y), ho - 2) if ho > 1 else 0
+            x0 = min(int(x), wo - 2) if wo > 1 else 0
+            y1 = min(y0 + 1, ho - 1)
+            x1 = min(x0 + 1, wo - 1)
+            if not (other_valid[y0, x0] and other_valid[y0, x1] and other_valid[y1, x0]
+                    and other_valid[y1, x1]):
+                continue
+            fy = y - y0
+            fx = x - x0
+            out[r, c] = ((1 - fy) * ((1 - fx) * other[y0, x0] + fx * other[y0, x1])
+                         + fy * ((1 - fx) * other[y1, x0] + fx * other[y1, x1]))
+            out_valid[r, c] = True
+
+
+@njit(cache=True)
+def _warp_serial(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid):
+    h, w = h0.shape
+    ho, wo = other.shape
+    for r in range(h):
+        for c in range(w):
+            t = (h0[r, c] + k * step - h_mid) / h_half
+            y, x = _position(coef, r, c, t)
+            out[r, c] = 0.0
+            out_valid[r, c] = False
+            if not (y >= 0.0 and x >= 0.0 and y <= ho - 1.0 and x <= wo - 1.0):
+                continue
+            y0 = min(int(y), ho - 2)
+            x0 = min(int(x), wo - 2)
+            if not (other_valid[y0, x0] and other_valid[y0, x0 + 1]
+                    and other_valid[y0 + 1, x0] and other_valid[y0 + 1, x0 + 1]):
+                continue
+            fy = y - y0
+            fx = x - x0
+            out[r, c] = ((1 - fy) * ((1 - fx) * other[y0, x0] + fx * other[y0, x0 + 1])
+                         + fy * ((1 - fx) * other[y0 + 1, x0] + fx * other[y0 + 1, x0 + 1]))
+            out_valid[r, c] = True
+
+
+@njit(parallel=True, cache=True)
+def epipolar_cost_volume(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref,
+                         ref_valid, win_rows, win_cols, lut, table, w_mi, w_census,
+                         q_offset, q_scale, nbins, out):
+    """The whole (H, W, D) cost volume, parallel over hypotheses: for each k the other
+    image is warped into reference geometry at height h0 + k * step, its census (window
+    win_rows x win_cols, replicate border) compared with the reference census ``cref``
+    and its MI bin looked up with the reference bin ``bref`` in ``table`` (Eq. 43 mix
+    with weights w_mi, w_census)."""
+    h, w = h0.shape
+    nd = out.shape[2]
+    hr = win_rows // 2
+    hc = win_cols // 2
+    for k in prange(nd):
+        img = np.empty((h, w), np.float32)
+        ok = np.empty((h, w), np.bool_)
+        _warp_serial(coef, h0, float(k), step, h_mid, h_half, other, other_valid, img, ok)
+        for r in range(h):
+            for c in range(w):
+                if not ref_valid[r, c]:
+                    out[r, c, k] = 0
+                    continue
+                if not ok[r, c]:
+                    out[r, c, k] = COST_SCALE
+                    continue
+                v = 0.0
+                centre = img[r, c]
+                if w_census > 0.0:
+                    code = np.uint64(0)
+                    for i in range(-hr, hr + 1):
+                        rr = min(max(r + i, 0), h - 1)
+                        for j in range(-hc, hc + 1):
+                            if i == 0 and j == 0:
+                                continue
+                            cc = min(max(c + j, 0), w - 1)
+                            code = code << np.uint64(1)
+                            if img[rr, cc] < centre:
+                                code = code | np.uint64(1)
+                    v += w_census * lut[popcount64(code ^ cref[r, c])]
+                if w_mi > 0.0:
+                    b = np.rint((centre - q_offset) * q_scale)
+                    b = min(max(b, 0.0), nbins - 1.0)
+                    v += w_mi * table[bref[r, c], int(b)]
+                out[r, c, k] = np.uint16(v + 0.5)
+
+
+@njit(cache=True)
+def _other_view_heights(total, coef, h0, step, h_mid, h_half, ho, wo):
+    """For every other-image pixel, the height of the (p, k) with the lowest S landing on
+    it (nearest pixel); NaN where none lands."""
+    h, w, nd = total.shape
+    best = np.full((ho, wo), 1 << 30, np.int64)
+    height = np.full((ho, wo), np.nan)
+    for r in range(h):
+        for c in range(w):
+            for k in range(nd):
+                hk = h0[r, c] + k * step
+                y, x = _position(coef, r, c, (hk - h_mid) / h_half)
+                if not (y > -0.5 and x > -0.5 and y < ho - 0.5 and x < wo - 0.5):
+                    continue
+                yi = int(y + 0.5)
+                xi = int(x + 0.5)
+                s = np.int64(total[r, c, k])
+                if s < best[yi, xi]:
+                    best[yi, xi] = s
+                    height[yi, xi] = hk
+    return height
+
+
+@njit(parallel=True, cache=True)
+def _consistent(index, coef, h0, step, h_mid, h_half, other_height, threshold):
+    h, w = index.shape
+    ho, wo = other_height.shape
+    ok = np.zeros((h, w), np.bool_)
+    for r in prange(h):
+        for c in range(w):
+            i = index[r, c]
+            if np.isnan(i):
+                continue
+            hk = h0[r, c] + np.floor(i + 0.5) * step
+            y, x = _position(coef, r, c, (hk - h_mid) / h_half)
+            if not (y > -0.5 and x > -0.5 and y < ho - 0.5 and x < wo - 0.5):
+                continue
+            e = other_height[int(y + 0.5), int(x + 0.5)]
+            if not np.isnan(e) and abs(e - (h0[r, c] + i * step)) <= threshold * step:
+                ok[r, c] = True
+    return ok
