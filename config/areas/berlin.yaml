@@ -5,6 +5,7 @@ description: Berlin-like city, TerraSAR-X staring spotlight (36.11 deg) + WorldV
 seed: 20131019
 centre: {lon: 13.4000, lat: 52.5200}
 mean_height_m: 75.0           # ellipsoidal (about 35 m above EGM96 + 40 m undulation)
+utm_epsg: 32633              # WGS 84 / UTM zone 33N
 study: {rows: 1000, cols: 1500, image_margin_m: 60.0}
 city:
   posting_m: 0.5

@@ -6,6 +6,7 @@ description: Munich-like city, TerraSAR-X spotlight (22.99 deg) + WorldView-2 (5
 seed: 20150322
 centre: {lon: 11.5600, lat: 48.1400}
 mean_height_m: 570.0          # ellipsoidal (about 523 m above EGM96 + 47 m undulation)
+utm_epsg: 32632              # WGS 84 / UTM zone 32N
 study: {rows: 1000, cols: 1500, image_margin_m: 60.0}
 city:
   posting_m: 0.5

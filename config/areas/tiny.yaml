@@ -5,6 +5,7 @@ description: small Munich-like tile for tests and CI
 seed: 7
 centre: {lon: 11.5600, lat: 48.1400}
 mean_height_m: 570.0
+utm_epsg: 32632              # WGS 84 / UTM zone 32N
 study: {rows: 200, cols: 300, image_margin_m: 30.0}
 city:
   posting_m: 0.5
