@@ -123,7 +123,7 @@ def matched(scene):
     fake.main(_smk(inputs, full, {"cfg": MATCHING, "area": {}}, str(tmp / "u.log"), wc))
 
     layout = tmp / "tiles" / "layout.json"
-    _load("tile_layout").main(_smk({k: inputs[k] for k in ("sar", "sar_rpc", "optical_rpc")}, {"layout": layout},
+    _load("tile_layout").main(_smk({k: inputs[k] for k in ("sar", "sar_rpc", "optical_rpc", "srtm")}, {"layout": layout},
                                    {"cfg": TILING, "matching": MATCHING, "area": {"mean_height_m": 500.0}},
                                    str(tmp / "l.log"), {"area": "t"}))
     record = json.loads(layout.read_text())
@@ -149,7 +149,7 @@ def test_layout_script_sizes_the_overlap(matched):
     *_, record = matched
     # parallax of the affine pair: SAR 0.9 px/m east, optical 0.1 east and 0.05 north ->
     # |(0.1 + 0.9, 0.05)| = 1.0012 px/m: steps of 0.9988 m, +-4 m -> 2 * 5 + 1 hypotheses
-    assert record["parallax_px_per_m"] == pytest.approx(np.hypot(1.0, 0.05), abs=1e-3)
+    assert record["px_per_m"] == pytest.approx(np.hypot(1.0, 0.05), abs=1e-3)
     assert record["n_hypotheses"] == 11
     # 11 hypotheses + census half 2 + context 0 = 13 -> aligned to lcm(2, 16): 16
     assert record["overlap_px"] == 16 and record["align_px"] == 16

@@ -31,19 +31,18 @@ RUN_TIMEOUT_S = 1200
 #: tile size forcing several tiles on the 200 x 300 px tiny area [px]
 TILE_PX = 128
 COST = "census"
-#: two heights count as equal below this [m]. Each tile's matcher picks its height step
-#: from the parallax of its own window (median px/m of its projection grid), which differs
-#: from the whole image's by ~3e-4 relative (measured on the tiny area: 0.49080-0.49095 m vs
-#: 0.49086 m), so hypotheses sit up to a few cm apart: |dh| p99 0.04 m where both are valid
+#: two heights count as equal below this [m]: every tile uses the whole image's height step
+#: (match_tile.area_height_step), but its projection grid has nodes elsewhere (64 px from
+#: the tile's origin), whose 0.002 px interpolation error moves subpixel heights by
+#: ~1 cm (munich, 1024 px tiles: |dh| p99 0.013 m where both are valid)
 HEIGHT_TOL_M = 0.1
-#: share of pixels valid in both whose heights differ by more than HEIGHT_TOL_M: winners
-#: that flip in weakly textured places (measured 0.35 % on the tiny area, 128 px tiles) [-]
-HEIGHT_DIFF_SHARE = 0.02
-#: share of pixels valid in one run only (left-right check flips; measured 1.0 %) [-]
-VALIDITY_DIFF_SHARE = 0.03
-#: farther than the overlap from every inner tile border, a tile sees what the whole image
-#: sees up to the SGM context (tests/test_70_tiling.py): differences there come from the
-#: height step alone; the same bounds apply (the tiny area has no such pixel at 128 px)
+#: share of pixels valid in both whose heights differ by more than HEIGHT_TOL_M (winners
+#: flipping on those small cost changes; munich, 1024 px tiles: 0.10 % away from tile
+#: borders, 0.11 % inside the overlaps) [-]
+HEIGHT_DIFF_SHARE = 0.01
+#: share of pixels valid in one run only (left-right check flips; munich: 0.43 % away from
+#: borders, 0.46 % inside the overlaps) [-]
+VALIDITY_DIFF_SHARE = 0.02
 #: tile that fails once in the failure test
 FAIL_TILE = "r000_c001"
 UPSTREAM = ("scene", "preprocess", "sar_rpc", "adjustment", "epipolar")

@@ -61,6 +61,7 @@ checkpoint tile_layout:
         sar="results/{area}/preprocess/sar.tif",
         sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
         optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
+        srtm=raw_product("srtm"),
     output:
         layout="results/{area}/tiles/layout.json",
     params:

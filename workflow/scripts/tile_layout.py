@@ -1,7 +1,8 @@
 """Rule tile_layout (checkpoint): cut the preprocessed SAR image into tiles (saropt.tiling).
 
-Writes results/{area}/tiles/layout.json: image shape, overlap and, per tile, its core and
-outer windows; the per-tile match / reconstruct jobs are listed from it.
+Writes results/{area}/tiles/layout.json: image shape, overlap, the pair's parallax px_per_m
+(as the matcher finds it for the whole image) and, per tile, its core and outer windows;
+the per-tile match / reconstruct jobs are listed from it.
 """
 
 import logging
@@ -12,7 +13,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _tile_io import raster_shape, setup_logging  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 from saropt import tiling  # noqa: E402
+from saropt.io.dem import read_dem, sample_dem  # noqa: E402
+from saropt.matching import epipolar_volume  # noqa: E402
+from saropt.matching.projection_grid import GRID_TOLERANCE_PX, base_height_map, fit_projection_grid  # noqa: E402
 from saropt.io.atomic import write_json  # noqa: E402
 from saropt.io.rpc_readers import read_rpc  # noqa: E402
 
@@ -49,17 +55,34 @@ def layout(shape, cfg, matching, n_hyp: int):
     return tiles, record
 
 
+def area_parallax(sar, optical, shape, dem, matching: dict, area: dict) -> float:
+    """The pair's parallax [px/m] exactly as match.py's matcher finds it for the whole image
+    (median over its projection grid at the median search centre), so that every tile can
+    use the same height step as an untiled run (see match_tile.py)."""
+    mean_h = area.get("mean_height_m")
+    if mean_h is None and dem is not None:
+        mean_h = float(np.nanmean(dem.heights))
+    if matching.get("height_source", "srtm") == "srtm" and dem is not None:
+        base = base_height_map(sar, shape, lambda lo, la: sample_dem(dem, lo, la), float(mean_h))
+    else:
+        base = np.full(shape, float(mean_h))
+    half = float(matching["height_halfrange_m"])
+    grid = fit_projection_grid(sar, optical, shape, float(base.min()) - half - 1.0,
+                               float(base.max()) + half + 1.0, tolerance_px=GRID_TOLERANCE_PX)
+    return float(epipolar_volume._sensitivity(grid, base))
+
+
 def main(snakemake):
     setup_logging(snakemake.log[0])
     shape = raster_shape(snakemake.input.sar)
     sar, optical = read_rpc(snakemake.input.sar_rpc), read_rpc(snakemake.input.optical_rpc)
-    h = float(snakemake.params.area.get("mean_height_m", sar.height_off))
-    px_per_m = tiling.parallax_px_per_m(sar, optical, 0.5 * (shape[0] - 1), 0.5 * (shape[1] - 1), h)
+    dem = read_dem(snakemake.input.srtm) if snakemake.input.get("srtm") else None
+    px_per_m = area_parallax(sar, optical, shape, dem, snakemake.params.matching, snakemake.params.area)
     n_hyp = n_hypotheses(float(snakemake.params.matching["height_halfrange_m"]), px_per_m)
     tiles, record = layout(shape, snakemake.params.cfg, snakemake.params.matching, n_hyp)
-    record["parallax_px_per_m"] = round(px_per_m, 4)
+    record["px_per_m"] = px_per_m
     write_json(snakemake.output.layout, record)
-    log.info("%s: %d tiles of at most %d px, overlap %d px (%d hypotheses, %.3f px/m)", shape, len(tiles),
+    log.info("%s: %d tiles of at most %d px, overlap %d px (%d hypotheses, %.4f px/m)", shape, len(tiles),
              record["tile_size_px"], record["overlap_px"], n_hyp, px_per_m)
 
 
