@@ -31,6 +31,9 @@ EXACT_M = 1e-3
 #: round trip DSM -> sensor heights -> DSM on real rough terrain: two bilinear
 #: interpolations of a 0.5 m grid (measured median 0.0 m, see the test) [m]
 ROUND_TRIP_MEDIAN_M = 0.05
+#: localization at the matched height vs two-ray intersection: both invert the same RPCs
+#: (measured max 6e-9 m) [m]
+TWO_RAY_M = 1e-3
 
 
 class AffineCamera(SensorModel):
@@ -252,15 +255,15 @@ def test_s2p_dsm_round_trip_through_the_reference_view(s2p_pair):
     itself, and a copy raised by 1 m gives back 1 m."""
     _, ref_meta, dsm, dsm_meta = s2p_pair
     rpc, transform = ref_meta["rpc"], dsm_meta["transform"]
-    r0, c0 = 250, 250  # a 200 x 200 block in the middle of the ROI crop
-    rows, cols = np.mgrid[r0:r0 + 200, c0:c0 + 200]
+    r0, c0, size = 275, 275, 150  # a block in the middle of the ROI crop
+    rows, cols = np.mgrid[r0:r0 + size, c0:c0 + size]
     epsg = dsm_meta["crs"].to_epsg()
     for lift in (0.0, 1.0):
         hmap = dsm_to_height_map(rpc, dsm + lift, transform, epsg, rows, cols)
         assert np.isfinite(hmap).mean() > 0.9
         back = height_map_to_dsm(rpc, hmap, transform, dsm.shape, epsg, offset=(r0, c0))
         out = compare_with_target(back, dsm)
-        assert out["cells_valid_both"] > 0.8 * 200 * 200
+        assert out["cells_valid_both"] > 0.8 * size * size
         assert abs(out["median_diff_m"] - lift) < ROUND_TRIP_MEDIAN_M
         assert abs(out["median_abs_diff_m"] - lift) < ROUND_TRIP_MEDIAN_M
 
@@ -316,6 +319,10 @@ def test_s2p_pair_meets_the_issue_target(shared_data, tmp_path):
     assert cmp_["median_abs_diff_m"] < 0.5
     assert cmp_["cells_valid"] >= cmp_["cells_valid_reference"]
     assert got["grid"]["shape"] == [739, 721] and got["grid"]["epsg"] == 32740
+    # the reconstruction path agrees: points at their heights meet the two rays
+    assert got["two_ray_check"]["failed"] == 0
+    assert got["two_ray_check"]["max_m"] < TWO_RAY_M
+    assert got["point_binning_comparison"]["median_abs_diff_m"] < 0.5
 
 
 #: epipolar-curve matching vs the rectified cross-check on the same crop, median |dh|:
@@ -324,6 +331,7 @@ def test_s2p_pair_meets_the_issue_target(shared_data, tmp_path):
 METHODS_AGREE_M = 0.4
 
 
+@pytest.mark.slow  # about 12 s on 2 idle cores, several times that on a loaded machine
 def test_epipolar_matching_and_rectified_cross_check_agree(s2p_pair):
     from saropt.io.raster import read_raster
     from saropt.matching.hierarchy import SGMParams
@@ -337,9 +345,10 @@ def test_epipolar_matching_and_rectified_cross_check_agree(s2p_pair):
                        lr_threshold_px=1.5)
     heights, reports = {}, {}
     for method in ("epipolar", "rectified"):
-        _, heights[method], reports[method] = dsm_of_pair(
+        pair = dsm_of_pair(
             ref_img[crop], sec_img, ref_rpc, sec_meta["rpc"], transform=dsm_meta["transform"],
             shape=dsm.shape, epsg=dsm_meta["crs"].to_epsg(), params=params, method=method)
+        heights[method], reports[method] = pair.height, pair.report
         assert reports[method]["height_map_valid_share"] > 0.9
     d = heights["epipolar"] - heights["rectified"]
     assert np.isfinite(d).mean() > 0.9

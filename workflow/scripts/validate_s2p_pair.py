@@ -5,7 +5,9 @@ Reads, in place (the files are never copied into the project: AGPL repository),
 ``{data_dir}/expected_output/pair/dsm.tif``; crops s2p's ROI of img_01 (RPC shifted
 exactly), matches it against img_02 along epipolar curves, grids the height map onto s2p's
 DSM grid (same transform, CRS, shape) and writes the comparison
-(`saropt.stereo.validation`) to ``comparison.json``. When the data is absent the JSON says
+(`saropt.stereo.validation`) to ``comparison.json``; beside it, for information, the same
+heights through the reconstruction path (points localized at their heights, binned by cell
+mean as s2p does) and the two-ray check. When the data is absent the JSON says
 so (``"status": "data_absent"``) and nothing is compared.
 """
 
@@ -18,7 +20,12 @@ from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.raster import read_raster
 from saropt.matching.epipolar_volume import params_from_config
-from saropt.stereo.validation import compare_with_target, dsm_of_pair, roi_window
+from saropt.stereo.validation import (
+    compare_with_target,
+    dsm_of_pair,
+    point_cloud_check,
+    roi_window,
+)
 
 log = logging.getLogger("validate_s2p_pair")
 
@@ -59,11 +66,12 @@ def run(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict:
     pair_cfg = dict(validation_cfg.get("s2p_pair_matching", {}))
     method = pair_cfg.pop("method", "epipolar")
     correct = bool(pair_cfg.pop("correct_pointing", True))
-    dsm, _, report = dsm_of_pair(ref_img, sec_img, ref_meta["rpc"], sec_meta["rpc"],
-                                 transform=dsm_meta["transform"], shape=dsm_ref.shape, epsg=epsg,
-                                 params=matching_params(matching_cfg, pair_cfg), method=method,
-                                 correct_pointing=correct)
-    metrics = compare_with_target(dsm, dsm_ref)
+    grid = {"transform": dsm_meta["transform"], "shape": dsm_ref.shape, "epsg": epsg}
+    pair = dsm_of_pair(ref_img, sec_img, ref_meta["rpc"], sec_meta["rpc"], **grid,
+                       params=matching_params(matching_cfg, pair_cfg), method=method,
+                       correct_pointing=correct)
+    metrics = compare_with_target(pair.dsm, dsm_ref)
+    binned, two_ray = point_cloud_check(ref_meta["rpc"], pair.secondary, pair.height, **grid)
     log.info("ours vs s2p: median |dz| %.3f m, NMAD %.3f m, %d cells valid (s2p %d), target %s",
              metrics["median_abs_diff_m"], metrics["nmad_m"], metrics["cells_valid"],
              metrics["cells_valid_reference"], "met" if metrics["target"]["met"] else "NOT met")
@@ -74,7 +82,9 @@ def run(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict:
         "grid": {"epsg": epsg, "shape": list(dsm_ref.shape),
                  "transform_gdal": list(dsm_meta["transform"].to_gdal())},
         "comparison": metrics,
-        "pipeline": report,
+        "point_binning_comparison": compare_with_target(binned, dsm_ref),
+        "two_ray_check": two_ray,
+        "pipeline": pair.report,
         "matching_overrides": pair_cfg,
         "runtime_s": time.perf_counter() - t0,
     }

@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -66,6 +67,23 @@ def roi_window(roi: Mapping, shape) -> tuple[int, int, int, int]:
     return r0, r1, c0, c1
 
 
+@dataclass(frozen=True)
+class PairDSM:
+    """Result of :func:`dsm_of_pair`.
+
+    dsm : (rows, cols) float64 on the requested grid [m above the ellipsoid], NaN empty.
+    height : the height map in the reference geometry [m], NaN where unmatched.
+    secondary : the secondary model as matched (pointing-corrected when asked).
+    report : JSON-ready dict of every step (matches, pointing shift, search range,
+        matching figures, timings [s]).
+    """
+
+    dsm: np.ndarray
+    height: np.ndarray
+    secondary: SensorModel
+    report: dict
+
+
 def _start_height(model: SensorModel) -> float:
     """A first height guess: the middle of the model's height range, else 0 m."""
     hr = getattr(model, "height_range", None)
@@ -93,10 +111,7 @@ def dsm_of_pair(ref_image, sec_image, ref: SensorModel, sec: SensorModel, *, tra
 
     Returns
     -------
-    dsm : (rows, cols) float64 [m above the ellipsoid], NaN where empty.
-    height : the height map in the reference geometry [m], NaN where unmatched.
-    report : JSON-ready dict of every step (matches, pointing shift, search range,
-        matching figures, timings [s]).
+    :class:`PairDSM`
     """
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; expected one of {METHODS}", field="method")
@@ -141,7 +156,26 @@ def dsm_of_pair(ref_image, sec_image, ref: SensorModel, sec: SensorModel, *, tra
     report["timings_s"] = {"sparse": t1 - t0, "dense": t2 - t1, "grid": t3 - t2}
     log.info("pair DSM (%s): %.1f s sparse, %.1f s dense, %.1f s gridding", method, t1 - t0,
              t2 - t1, t3 - t2)
-    return dsm, height, report
+    return PairDSM(dsm, height, sec, report)
+
+
+def point_cloud_check(ref: SensorModel, sec: SensorModel, height: np.ndarray, *, transform,
+                      shape, epsg: int) -> tuple[np.ndarray, dict]:
+    """The reconstruction path of the SAR-optical pipeline on the same height map.
+
+    Every valid pixel localized at its height (:func:`saropt.reconstruct.points_from_height_map`),
+    the points binned into the grid's cells by their mean (:func:`saropt.reconstruct.grid_dsm`,
+    the way s2p's plyflatten grids with radius 0), and the two-ray check against ``sec``
+    (:func:`saropt.reconstruct.two_ray_check`). Returns (binned DSM, two-ray figures).
+    """
+    from saropt.reconstruct import grid_dsm, points_from_height_map, two_ray_check
+    from saropt.stereo.grid import _gdal
+
+    cloud = points_from_height_map(ref, height, epsg=int(epsg))
+    x_left, res, _, y_top, _, _ = _gdal(transform)
+    binned, _ = grid_dsm(cloud.xyz, res, origin=(x_left, y_top), shape=tuple(shape),
+                         statistic="mean")
+    return binned, two_ray_check(ref, sec, cloud)
 
 
 def compare_with_target(dsm: np.ndarray, reference: np.ndarray,
