@@ -96,7 +96,7 @@ def _start_height(model: SensorModel) -> float:
 def dsm_of_pair(ref_image, sec_image, ref: SensorModel, sec: SensorModel, *, transform, shape,
                 epsg: int, params, method: str = "epipolar", correct_pointing: bool = True,
                 height_margin_m: float = sparse.HEIGHT_MARGIN_M):
-    """DSM of an optical pair on a given UTM grid (steps 2 of the module docstring).
+    """DSM of an optical pair on a given UTM grid (step 2 of the module docstring).
 
     Parameters
     ----------
@@ -121,7 +121,6 @@ def dsm_of_pair(ref_image, sec_image, ref: SensorModel, sec: SensorModel, *, tra
     _, _, first = sparse.height_range_from_matches(ref, sec, ref_rc, sec_rc, h0=_start_height(ref),
                                                    max_residual_px=FIRST_PASS_RESIDUAL_PX)
     h0 = first["median_m"]
-    drow = dcol = 0.0
     if correct_pointing:
         drow, dcol, offsets = sparse.relative_pointing_shift(ref, sec, ref_rc, sec_rc, h0)
         report["pointing"] = {"shift_row_px": drow, "shift_col_px": dcol,
