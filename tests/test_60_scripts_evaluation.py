@@ -36,6 +36,9 @@ SRTM_BIAS_M = 1.5
 #: the SRTM DEM is 1" posts of a gently curved surface, sampled bilinearly: the interpolation
 #: error adds a few cm to its bias [m]
 SRTM_TOL_M = 0.15
+#: paper vs CloudCompare definition of the distance, median, for points within ~0.3 m of a
+#: smooth surface [m]
+DEFINITIONS_TOL_M = 2e-3
 #: the two-ray intersection reproduces the SAR point to its stopping tolerance [m]
 TWO_RAY_TOL_M = 1e-3
 
@@ -155,8 +158,10 @@ def test_accuracy_figures(evaluated):
     tmp, _, outliers = evaluated
     acc = json.loads((tmp / "census" / "accuracy.json").read_text())
     part = json.loads((tmp / "census" / "summary_part.json").read_text())["accuracy"]["census"]
-    for key in ("original", "filtered", "srtm"):
+    for key in ("original", "filtered", "srtm", "original_cloudcompare"):
         assert set(part[key]) == {"q25", "q50", "q75", "mean"}
+    # near the surface the paper's and CloudCompare's definitions agree (measured 0.2 mm)
+    assert abs(part["original_cloudcompare"]["q50"] - part["original"]["q50"]) < DEFINITIONS_TOL_M
     assert len(part["rmse_xyz_m"]) == 3 and part["points"] == acc["points"] > 0
     # the median is the noise's (0.674 sigma times the plane normal's z, ~1 here)
     assert abs(acc["original"]["q50"] - 0.674 * NOISE_M) < 0.03

@@ -385,6 +385,7 @@ def accuracy_report(
     -------
     report : dict with ``points`` (evaluated original points), ``outside_coverage``,
         ``original`` / ``filtered`` / ``srtm`` (q25, q50, q75, mean [m], points, axes),
+        ``original_cloudcompare`` (the same figures by CloudCompare's C2C definition),
         ``rmse_xyz_m`` [x, y, z] and ``table5`` (per axis mean / std / rmse) of the original
         cloud, ``near_fraction`` (share within ``near_threshold_m``) and the parameters.
     arrays : ``distance``, ``components``, ``inside`` (original, over all N points, NaN
@@ -401,6 +402,9 @@ def accuracy_report(
         raise InputError(f"none of the {len(pts)} points lies within {coverage_gap_m} m of the "
                          "reference LiDAR: wrong CRS or no overlap?", field="points")
     orig, pd = evaluate_cloud(pts[inside], tree, k=k, workers=workers)
+    # the same points by CloudCompare's C2C local-model definition, for comparison with it
+    cc = distance_quantiles(knn_plane_distances(pts[inside], tree=tree, k=k, cloudcompare=True,
+                                                workers=workers).distance)
     filt_pts = _check_xyz(filtered, "filtered")
     filt_in = filt_pts[inside_coverage(filt_pts, reference, coverage_gap_m, workers)]
     filt, pdf = evaluate_cloud(filt_in, tree, k=k, workers=workers)
@@ -418,6 +422,7 @@ def accuracy_report(
         "points": int(inside.sum()),
         "outside_coverage": int((~inside).sum()),
         "original": orig,
+        "original_cloudcompare": cc,
         "filtered": filt,
         "srtm": srtm,
         "rmse_xyz_m": [axes[a]["rmse"] for a in "xyz"],

@@ -35,7 +35,7 @@ def main(snakemake):
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, xyz=xyz, sar_row=extra.get("sar_row", np.zeros(0)),
                                 sar_col=extra.get("sar_col", np.zeros(0)), **arrays)
-    keys = ("original", "filtered", "srtm")
+    keys = ("original", "filtered", "srtm", "original_cloudcompare")
     part = {k: {q: report[k][q] for q in ("q25", "q50", "q75", "mean")} for k in keys}
     write_json(snakemake.output.summary, {"accuracy": {cost: {
         "points": report["points"], **part,
