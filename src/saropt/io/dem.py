@@ -105,8 +105,8 @@ def read_dem(path: str | os.PathLike, *, vertical_datum: str | None = None) -> D
     if datum == EGM96:
         lon, lat = _post_lonlat(transform, heights.shape, horizontal)
         heights = heights + egm96_undulation(lon, lat)
-    log.info("%s: %s heights (%s), %d voids, converted to ellipsoidal", path, datum,
-             crs.name, int(np.isnan(heights).sum()))
+    log.info("%s: %s heights (%s), %d voids%s", path, datum, crs.name,
+             int(np.isnan(heights).sum()), ", converted to ellipsoidal" if datum == EGM96 else "")
     return DEM(heights, transform, horizontal)
 
 
