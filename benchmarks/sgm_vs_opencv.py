@@ -10,7 +10,9 @@ Ours: census 5 x 5, 8 paths (then 16), left-right check, subpixel. OpenCV: block
 P1 = 8 * 25, P2 = 32 * 25, disp12MaxDiff 1 (its LR check), uniquenessRatio 0, no speckle
 filter. Threads: numba uses NUMBA_NUM_THREADS (all cores by default; the SGM scans use
 two); OpenCV's MODE_HH runs one thread whatever cv2.setNumThreads says. The 1-minute load
-average is printed before and after: on a shared machine other jobs slow both matchers.
+average is printed before and after: on a shared machine other jobs slow both matchers,
+and the two-thread scans more than OpenCV's single thread; the CPU seconds (all threads
+summed, time.process_time) are printed too, as the load-independent cost of each run.
 """
 
 from __future__ import annotations
@@ -80,20 +82,26 @@ def main(argv=None) -> dict:
         runs[f"ours_census_{paths}"] = (
             lambda paths=paths: match_rectified(left, right, 0, nd - 1, paths=paths))
     times = {k: [] for k in runs}
+    cpu = {k: [] for k in runs}
     for k, fn in runs.items():
         fn()                                 # warm-up (numba compilation)
     for _ in range(args.repeat):             # interleaved, so load changes hit all alike
         for k, fn in runs.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
             times[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
     for k, t in times.items():
         res[f"{k}_median_s"] = statistics.median(t)
         res[f"{k}_min_s"] = min(t)
+        # CPU seconds of all threads: what the run costs whatever else loads the machine
+        res[f"{k}_cpu_median_s"] = statistics.median(cpu[k])
     for stat in ("median", "min"):
         cv = res[f"opencv_hh_{stat}_s"]
         res[f"ratio_8_paths_{stat}"] = res[f"ours_census_8_{stat}_s"] / cv
         res[f"ratio_16_paths_{stat}"] = res[f"ours_census_16_{stat}_s"] / cv
+    res["cpu_ratio_8_paths"] = res["ours_census_8_cpu_median_s"] / res["opencv_hh_cpu_median_s"]
+    res["cpu_ratio_16_paths"] = res["ours_census_16_cpu_median_s"] / res["opencv_hh_cpu_median_s"]
     d_ours = match_rectified(left, right, 0, nd - 1, paths=8)
     d_cv = sgbm.compute(left, right).astype(np.float32) / 16.0
     d_cv[d_cv < 0] = np.nan
