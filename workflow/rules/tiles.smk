@@ -9,30 +9,41 @@
 
 TILED = bool(config["tiling"]["enabled"])
 
-# Peak resident memory of one match_tile job, measured with /usr/bin/time -v and the
-# benchmark files (README, "Scale"): a fixed part (Python, numba, GDAL, the optical window)
-# plus a part proportional to the tile's outer pixels times the height hypotheses.
-MATCH_TILE_BASE_MB = 600
-MATCH_TILE_MB_PER_MPX_HYP = 12.0
-RECONSTRUCT_TILE_BASE_MB = 500
+# Peak resident memory of one match_tile job [MB], measured with /usr/bin/time -v (max
+# RSS) on the munich area (README, "Scale"): 500 MB for a 656 x 656 px outer window, 690-734
+# for 1000 x 896, 960 for the untiled 1000 x 1500 image, each at 83 height hypotheses, the
+# same for census and mi_census: about 300 MB + 5.2 MB per Mpx and hypothesis. Declared
+# with a 25 % margin; a retry asks for 50 % more.
+MATCH_TILE_BASE_MB = 400
+MATCH_TILE_MB_PER_MPX_HYP = 6.5
+# reconstruct_tile: localization and quality of every valid pixel of the outer window.
+RECONSTRUCT_TILE_BASE_MB = 400
 RECONSTRUCT_TILE_MB_PER_MPX = 400.0
 
 
-def _outer_mpx():
-    t = config["tiling"]
-    side = t["tile_size_px"] + 2 * (t["overlap_px"] or 128)
-    return side * side / 1e6
+def _tile_record(wildcards):
+    """(layout record, tile record) of {area}, {tile}; the checkpoint has run by then."""
+    with open(f"results/{wildcards.area}/tiles/layout.json") as f:
+        record = json.load(f)
+    tile = next(t for t in record["tiles"] if t["name"] == wildcards.tile)
+    return record, tile
+
+
+def _outer_mpx(tile):
+    r0, r1, c0, c1 = tile["outer"]
+    return (r1 - r0) * (c1 - c0) / 1e6
 
 
 def match_tile_mem_mb(wildcards, attempt):
-    """Declared memory of a match_tile job [MB]; a retry asks for 50 % more."""
-    n_hyp = 2 * config["matching"]["height_halfrange_m"] + 1
-    mb = MATCH_TILE_BASE_MB + MATCH_TILE_MB_PER_MPX_HYP * _outer_mpx() * n_hyp
+    """Declared memory of a match_tile job [MB] from its window and hypotheses."""
+    record, tile = _tile_record(wildcards)
+    mb = MATCH_TILE_BASE_MB + MATCH_TILE_MB_PER_MPX_HYP * _outer_mpx(tile) * record["n_hypotheses"]
     return int(mb * (1 + 0.5 * (attempt - 1)))
 
 
 def reconstruct_tile_mem_mb(wildcards, attempt):
-    mb = RECONSTRUCT_TILE_BASE_MB + RECONSTRUCT_TILE_MB_PER_MPX * _outer_mpx()
+    _, tile = _tile_record(wildcards)
+    mb = RECONSTRUCT_TILE_BASE_MB + RECONSTRUCT_TILE_MB_PER_MPX * _outer_mpx(tile)
     return int(mb * (1 + 0.5 * (attempt - 1)))
 
 
