@@ -6,7 +6,8 @@ Both match the same synthetic rectified pair (seeded texture, a slanted plane pl
 Prints the median and the minimum wall time of each over ``--repeat`` interleaved runs
 (after one warm-up run that also compiles the numba kernels), their ratios, and the peak resident memory of a fresh
 process matching rows x cols with ``--mem-ndisp`` disparities (128 by default).
-Ours: census 5 x 5, 8 paths (then 16), left-right check, subpixel. OpenCV: blockSize 5,
+Ours: census 5 x 5, 8 paths (then 16), left-right check, subpixel, volumes kept in a
+`Workspace` between calls (and once more with fresh volumes per call). OpenCV: blockSize 5,
 P1 = 8 * 25, P2 = 32 * 25, disp12MaxDiff 1 (its LR check), uniquenessRatio 0, no speckle
 filter. Threads: numba uses NUMBA_NUM_THREADS (all cores by default; the SGM scans use
 two); OpenCV's MODE_HH runs one thread whatever cv2.setNumThreads says. The 1-minute load
@@ -77,10 +78,17 @@ def main(argv=None) -> dict:
 
     res = {"rows": args.rows, "cols": args.cols, "ndisp": nd,
            "load_avg_1min_before": os.getloadavg()[0]}
+    from saropt.matching.sgm import Workspace
+
+    # both keep their buffers between calls: OpenCV in its StereoSGBM object, ours in a
+    # Workspace (without it every call pays the page faults of two fresh volumes)
     runs = {"opencv_hh": lambda: sgbm.compute(left, right)}
+    spaces = {8: Workspace(), 16: Workspace()}
     for paths in (8, 16):
         runs[f"ours_census_{paths}"] = (
-            lambda paths=paths: match_rectified(left, right, 0, nd - 1, paths=paths))
+            lambda paths=paths: match_rectified(left, right, 0, nd - 1, paths=paths,
+                                                workspace=spaces[paths]))
+    runs["ours_census_8_fresh_volumes"] = lambda: match_rectified(left, right, 0, nd - 1)
     times = {k: [] for k in runs}
     cpu = {k: [] for k in runs}
     for k, fn in runs.items():

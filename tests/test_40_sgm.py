@@ -134,3 +134,23 @@ def test_bad_arguments():
     big = np.full((2, 2, 2), 4000, np.uint16)
     with pytest.raises(InputError, match="overflows"):
         aggregate_paths(big, 10, 100, paths=16)
+
+
+def test_workspace_reuse_gives_identical_results():
+    from saropt.matching import match_rectified
+    from saropt.matching.sgm import Workspace
+
+    rng = np.random.default_rng(11)
+    cost = rng.integers(0, 60, (6, 7, 5)).astype(np.uint16)
+    out = np.full(cost.shape, 123, np.uint16)          # stale content must not leak
+    np.testing.assert_array_equal(aggregate_paths(cost, 5, 20, out=out),
+                                  aggregate_paths(cost, 5, 20))
+    with pytest.raises(InputError, match="out must be"):
+        aggregate_paths(cost, 5, 20, out=np.empty((6, 7, 4), np.uint16))
+    left = rng.random((20, 30))
+    right = np.roll(left, -2, axis=1)
+    ws = Workspace()
+    first = match_rectified(left, right, 0, 5, workspace=ws)
+    again = match_rectified(left, right, 0, 5, workspace=ws)
+    np.testing.assert_array_equal(first, match_rectified(left, right, 0, 5))
+    np.testing.assert_array_equal(again, first)

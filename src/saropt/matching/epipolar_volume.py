@@ -94,10 +94,10 @@ class EpipolarLevel(LevelProblem):
                    self.other, self.other_valid, out, ok)
         return out, ok
 
-    def cost_volume(self, w_mi, w_census, table, census_window):
+    def cost_volume(self, w_mi, w_census, table, census_window, out=None):
         rows, cols = check_census_window(census_window)
         h, w = self.shape
-        cost = np.empty((h, w, self.n_hyp), np.uint16)
+        cost = np.empty((h, w, self.n_hyp), np.uint16) if out is None else out
         lut = hamming_lut(rows * cols - 1, COST_SCALE)
         if w_census > 0 and (rows, cols) not in self._census_ref:
             self._census_ref[(rows, cols)] = census_transform(self.ref, (rows, cols))

@@ -104,8 +104,9 @@ class LevelProblem(ABC):
 
     @abstractmethod
     def cost_volume(self, w_mi: float, w_census: float, table: np.ndarray | None,
-                    census_window) -> np.ndarray:
-        """(H, W, D) uint16 cost volume; table the uint16 MI table when w_mi > 0."""
+                    census_window, out: np.ndarray | None = None) -> np.ndarray:
+        """(H, W, D) uint16 cost volume (written into ``out`` when given); table the
+        uint16 MI table when w_mi > 0."""
 
     @abstractmethod
     def mi_pairs(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -158,20 +159,26 @@ def _band(prior_index: np.ndarray, n_hyp: int, margin: int):
             np.clip(hi, 0, n_hyp - 1).astype(np.int32))
 
 
-def match_level(level: LevelProblem, params: SGMParams, table, prior_index):
+def match_level(level: LevelProblem, params: SGMParams, table, prior_index, workspace=None):
     """Cost volume, SGM, WTA, subpixel and checks at one level.
 
+    workspace : optional `saropt.matching.sgm.Workspace` whose volumes are reused.
     Returns (H, W) float32 hypothesis index, NaN where invalid.
     """
     w_mi, w_cen = params.weights
-    cost = level.cost_volume(w_mi, w_cen, table, params.census_window)
+    vshape = level.shape + (level.n_hyp,)
+    cost = level.cost_volume(w_mi, w_cen, table, params.census_window,
+                             out=None if workspace is None else
+                             workspace.array("cost", vshape, np.uint16))
     if prior_index is not None and params.band_margin is not None:
         lo, hi = _band(prior_index, level.n_hyp, int(params.band_margin))
         apply_band(cost, lo, hi)
     p1 = int(round(params.p1 * COST_SCALE))
     p2 = int(round(params.p2 * COST_SCALE))
     total = aggregate_paths(cost, p1, p2, paths=params.paths,
-                            guide=level.guide if params.adaptive_p2 else None)
+                            guide=level.guide if params.adaptive_p2 else None,
+                            out=None if workspace is None else
+                            workspace.array("total", vshape, np.uint16))
     index = level.finish(total, cost, params)
     if index is None:
         idx, best = wta(total)
@@ -190,8 +197,10 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index):
     return index
 
 
-def match_pyramid(levels: list[LevelProblem], params: SGMParams) -> np.ndarray:
+def match_pyramid(levels: list[LevelProblem], params: SGMParams, workspace=None) -> np.ndarray:
     """Coarse-to-fine matching over a pyramid (finest first, as many levels as given).
+
+    workspace : optional `saropt.matching.sgm.Workspace` (volumes reused across calls).
 
     Returns the finest level's (H, W) float32 hypothesis index (NaN invalid).
     """
@@ -216,7 +225,7 @@ def match_pyramid(levels: list[LevelProblem], params: SGMParams) -> np.ndarray:
             if w_mi > 0:
                 table = _mi_table(level, prior, params.mi_bins)
             band_prior = None if (li == len(levels) - 1) else prior
-            index = match_level(level, params, table, band_prior)
+            index = match_level(level, params, table, band_prior, workspace)
             log.debug("level %d iteration %d: %.1f%% valid", li, it,
                       100.0 * np.isfinite(index).mean())
             prior = index

@@ -142,8 +142,8 @@ def rectified_finish(total, cost, valid_l, min_disp, subpixel, lr_check, thresho
     for r in prange(h):
         idx = np.empty(w, np.int64)
         sub = np.empty(w, np.float32)
-        rbest = np.full(w, 65535, np.int32)
-        ridx = np.full(w, -1, np.int64)
+        rbest = np.full(w, 65535, np.uint16)
+        ridx = np.full(w, 65535, np.uint16)    # 65535: no hypothesis inside the image
         for c in range(w):
             s = total[r, c]
             m = s[0]
@@ -169,17 +169,19 @@ def rectified_finish(total, cost, valid_l, min_disp, subpixel, lr_check, thresho
                 base = c - min_disp
                 k0 = max(0, base - (w - 1))
                 k1 = min(nd, base + 1)
-                for k in range(k0, k1):
+                for k in range(k0, k1):          # branch-free: vectorises in 16 bits
                     x = base - k
-                    v = np.int32(s[k])
-                    if v < rbest[x]:
-                        rbest[x] = v
-                        ridx[x] = k
+                    v = s[k]
+                    b = rbest[x]
+                    lt = v < b
+                    rbest[x] = v if lt else b
+                    ridx[x] = np.uint16(k) if lt else ridx[x]
         for c in range(w):
             ok = valid_l[r, c] and cost[r, c, idx[c]] < invalid
             if ok and lr_check:
                 d = min_disp + sub[c]
                 x = int(np.floor(c - d + 0.5))
-                ok = x >= 0 and x < w and ridx[x] >= 0 and abs(sub[c] - ridx[x]) <= threshold
+                ok = x >= 0 and x < w and ridx[x] != 65535 and \
+                    abs(sub[c] - np.float32(ridx[x])) <= threshold
             out[r, c] = sub[c] if ok else np.nan
     return out

@@ -88,10 +88,11 @@ class RectifiedLevel(LevelProblem):
                                     census_transform(self.right, window))
         return self._census[window]
 
-    def cost_volume(self, w_mi, w_census, table, census_window):
+    def cost_volume(self, w_mi, w_census, table, census_window, out=None):
         rows, cols = check_census_window(census_window)
         h, w = self.shape
-        out = np.empty((h, w, self.n_hyp), np.uint16)
+        if out is None:
+            out = np.empty((h, w, self.n_hyp), np.uint16)
         lut = hamming_lut(rows * cols - 1, COST_SCALE)
         if w_census > 0:
             cl, cr = self.census((rows, cols))
@@ -150,7 +151,8 @@ def _check_inputs(left, right, min_disp, max_disp):
 def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "census",
                     paths: int = 8, levels: int = 1, alpha: float = 0.5,
                     lr_check: bool = True, subpixel: bool = True,
-                    left_valid=None, right_valid=None, nodata=None, **params) -> np.ndarray:
+                    left_valid=None, right_valid=None, nodata=None, workspace=None,
+                    **params) -> np.ndarray:
     """Semi-global matching of a rectified pair.
 
     Parameters
@@ -164,6 +166,8 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
     lr_check, subpixel : left-right check and quadratic refinement.
     left_valid, right_valid : optional (H, W) bool masks, True where the pixel has data.
     nodata : optional pixel value meaning no data.
+    workspace : optional `saropt.matching.sgm.Workspace` keeping the volumes between
+        calls on same-sized pairs (saves their page faults).
     **params : any other `SGMParams` field (p1, p2, census_window, adaptive_p2,
         lr_threshold_px, min_region, mi_bins, coarse_iterations, band_margin, seed).
 
@@ -207,5 +211,5 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
         level = RectifiedLevel(lf, rf, lvalid, rvalid, dmin, dmax, f, quant, sp.mi_bins, quant_r,
                                left_q=lf_q, right_q=rf_q)
         pyramid.append(level)
-    index = match_pyramid(pyramid, sp)
+    index = match_pyramid(pyramid, sp, workspace)
     return (pyramid[0].min_disp + index).astype(np.float32)

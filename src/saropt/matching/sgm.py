@@ -166,6 +166,27 @@ def split_directions(dirs):
     return as_arr(fwd), as_arr(bwd)
 
 
+class Workspace:
+    """Reusable arrays for repeated matching of same-sized inputs.
+
+    A fresh 200 MB volume costs its page faults on first touch (0.1 to over 1 s of system
+    time on a loaded virtual machine); keeping the cost and summed-cost volumes between
+    calls, as OpenCV's StereoSGBM object keeps its buffer, avoids that. Not thread-safe:
+    one workspace per concurrent matcher.
+    """
+
+    def __init__(self):
+        self._arrays: dict = {}
+
+    def array(self, name: str, shape, dtype) -> np.ndarray:
+        """An uninitialised array of ``shape`` and ``dtype``, reused across calls."""
+        key = (name, tuple(int(v) for v in shape), np.dtype(dtype).str)
+        arr = self._arrays.get(key)
+        if arr is None:
+            arr = self._arrays[key] = np.empty(key[1], dtype)
+        return arr
+
+
 def guide_image(image: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
     """Image scaled to 8-bit grey levels (its 1st-99th percentile to 0-255), float32,
     for the adaptive P2 of any input depth."""
@@ -179,7 +200,8 @@ def guide_image(image: np.ndarray, valid: np.ndarray | None = None) -> np.ndarra
 
 
 def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
-                    guide: np.ndarray | None = None) -> np.ndarray:
+                    guide: np.ndarray | None = None,
+                    out: np.ndarray | None = None) -> np.ndarray:
     """Sum of SGM path costs over 8 or 16 directions (Hirschmueller 2008, Eq. 13-14).
 
     Parameters
@@ -189,6 +211,7 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
     paths : 8 or 16.
     guide : optional (H, W) float32 guide image in 8-bit grey levels; when given, P2 is
         adapted to the intensity step along the path (P2 / |dI|, at least P1).
+    out : optional (H, W, D) uint16 array to write S into (e.g. from a `Workspace`).
 
     Returns
     -------
@@ -215,13 +238,17 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
     if adaptive and g.shape != cost.shape[:2]:
         raise InputError(f"guide image shape {g.shape} != cost volume {cost.shape[:2]}",
                          field="guide")
-    return _run_directions(cost, dirs, p1, p2, adaptive, g)
+    if out is not None and (out.shape != cost.shape or out.dtype != np.uint16
+                            or not out.flags.c_contiguous):
+        raise InputError(f"out must be a C-contiguous uint16 array of shape {cost.shape}",
+                         field="out")
+    return _run_directions(cost, dirs, p1, p2, adaptive, g, out)
 
 
-def _run_directions(cost, dirs, p1, p2, adaptive, g) -> np.ndarray:
+def _run_directions(cost, dirs, p1, p2, adaptive, g, out=None) -> np.ndarray:
     fwd, bwd = split_directions(list(dirs))
     h, w, nd = cost.shape
-    total = np.empty(cost.shape, np.uint16)
+    total = np.empty(cost.shape, np.uint16) if out is None else out
     ring_f, mins_f = _ring(fwd, w, nd, p1)
     ring_b, mins_b = _ring(bwd, w, nd, p1)
     _two_passes(cost, total, fwd, bwd, np.int32(p1), np.int32(p2), adaptive, g, ring_f,
