@@ -101,7 +101,9 @@ def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, 
                         acc[d] = np.uint16(acc[d] + v)
                         m = min(m, v)
                 else:
-                    pslot = (step - abs(dy)) % nslot
+                    pslot = slot - abs(dy)        # (step - |dy|) mod nslot, no division
+                    if pslot < 0:
+                        pslot += nslot
                     pmin = mins[j, pslot, cp]
                     pe = _p2_eff(p1, p2, adaptive, guide, r, c, rp, cp)
                     jump = np.uint16(pmin + pe)
