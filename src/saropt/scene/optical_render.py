@@ -42,6 +42,8 @@ WINDOW_PITCH_M = 2.8
 SKY_FRACTION = 0.22
 #: cars per square metre of asphalt [1/m^2]
 CAR_DENSITY = 1.0 / 250.0
+#: std of the log reflectance of ground patches [-]
+GROUND_PATCH_LOG_STD = 0.3
 #: roof clutter objects per square metre of roof [1/m^2]
 ROOF_CLUTTER_DENSITY = 1.0 / 60.0
 #: a normal with vertical component below this is a facade [-]
@@ -66,6 +68,10 @@ def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
         base = mean + spread * np.where(city.building[sel] > 0, per_building[city.building[sel]],
                                         0.0)
         refl[sel] = base * (1.0 + TEXTURE[code] * fine[sel])
+    # patches on the ground (lawn wear, asphalt repairs, wet areas): 25-60 m, optical only
+    ground = city.building == 0
+    patches = multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])
+    refl[ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[ground])
     # cars: small blobs of random brightness on the asphalt
     asphalt = np.flatnonzero(mat.ravel() == C.ASPHALT)
     ncar = int(asphalt.size * p * p * CAR_DENSITY)
