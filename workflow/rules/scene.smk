@@ -84,7 +84,9 @@ rule scene_truth:
         cfg=config["scene"],
     log:
         "logs/{area}/scene/scene_truth.log",
-    threads: 1
+    benchmark:
+        "benchmarks/{area}/scene/scene_truth.tsv"
+    threads: 2
     resources:
         mem_mb=2000,
     script:

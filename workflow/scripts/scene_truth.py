@@ -65,6 +65,9 @@ def run(inp: dict, out: dict, area: dict) -> dict:
 def main(snakemake) -> None:
     logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True,
                         format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    from numba import set_num_threads
+
+    set_num_threads(max(int(snakemake.threads), 1))
     run(dict(snakemake.input), dict(snakemake.output), dict(snakemake.params.area))
 
 
