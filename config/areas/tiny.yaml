@@ -27,4 +27,4 @@ optical:
 reference:
   lidar_density_per_m2: 2.0
   tie_points: 6
-  check_points: 12
+  check_points: 5             # all the distinct visible corners this small tile has
