@@ -49,7 +49,12 @@ def test_dry_run_default_workflow(tmp_path):
 
 
 def test_unknown_config_key_stops_the_run(tmp_path):
-    res = snakemake(tmp_path, "-n", "--config", "matching={'pathz': 8}")
+    override = tmp_path / "override.yaml"
+    override.write_text("matching:\n  pathz: 8\n")
+    res = snakemake(
+        tmp_path, "-n", "--configfile", str(REPO_ROOT / "config" / "config.yaml"), str(override),
+        "--config", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
+    )
     assert res.returncode != 0
     assert "matching.pathz" in res.stdout + res.stderr
 
@@ -80,10 +85,12 @@ def test_tiny_end_to_end_summary(tiny_run):
     assert (tiny_run / "results" / "tables.md").is_file()
 
 
-def test_matching_parameter_reruns_only_matching_and_after(tiny_run):
+def test_matching_parameter_reruns_only_matching_and_after(tiny_run, tmp_path):
+    override = tmp_path / "override.yaml"
+    override.write_text("matching:\n  p2: 0.55\n")
     res = snakemake(
-        tiny_run, "-n", "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
-        "matching={'p2': 0.55}",
+        tiny_run, "-n", "--configfile", str(REPO_ROOT / "config" / "config.yaml"), str(override),
+        "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
     )
     assert res.returncode == 0, res.stdout + res.stderr
     jobs = jobs_of(res.stdout)

@@ -3,6 +3,7 @@ import json
 from pathlib import Path
 
 from saropt.config import load_area, validate_config, write_resolved_config
+from saropt.scene.recipe import check_area
 
 # Validate the merged config (config.yaml + --config overrides) and fill defaults.
 SCHEMA_DIR = Path(workflow.basedir) / "workflow" / "schemas"
@@ -16,6 +17,9 @@ AREA_CFG = {
     )
     for name in AREAS
 }
+# Impossible geometry (sensors not seeing the same scene, inverted ranges) stops at start-up.
+for _name, _area in AREA_CFG.items():
+    check_area(_area, source=Path(config["area_dir"]) / f"{_name}.yaml")
 COSTS = list(config["matching"]["costs"])
 
 
