@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 from conftest import REPO_ROOT
 
@@ -133,10 +134,13 @@ def compare_summaries(local: dict, slurm_: dict) -> list[str]:
 
 def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
     """The unchanged workflow, submitted to Slurm, gives the local run's summary.json."""
-    # one cost and 128 px tiles: several tiles per job kind on the 200 x 300 px area, in minutes
-    common = ("--configfile", str(REPO_ROOT / "config" / "config.yaml"),
-              "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
-              "matching={'costs': ['census']}", f"tiling={{'tile_size_px': {TINY_TILE_PX}}}")  # fmt: skip
+    # one cost and 128 px tiles: several tiles per job kind on the 200 x 300 px area, in
+    # minutes (nested overrides in a file: --config parses values inside a mapping as strings)
+    overlay = tmp_path / "overlay.yaml"
+    overlay.write_text(yaml.safe_dump({
+        "areas": ["tiny"], "area_dir": str(REPO_ROOT / "config" / "areas"),
+        "matching": {"costs": ["census"]}, "tiling": {"tile_size_px": TINY_TILE_PX}}))
+    common = ("--configfile", str(REPO_ROOT / "config" / "config.yaml"), str(overlay))
     snakefile = REPO_ROOT / "Snakefile"
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
     res = run_snakemake(local_dir, "--cores", "2", *common, snakefile=snakefile, timeout_s=TINY_TIMEOUT_S)
@@ -148,8 +152,11 @@ def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
     res = run_snakemake(slurm_dir, "--profile", str(SLURM_PROFILE), *common,
                         snakefile=snakefile, timeout_s=TINY_TIMEOUT_S)
     assert res.returncode == 0, (res.stdout + res.stderr)[-6000:]
-    assert "slurm" in (res.stdout + res.stderr).lower()
+    # every job went through sbatch (the plugin logs each submission), tiles among them
+    submitted = (res.stdout + res.stderr).count("has been submitted with SLURM jobid")
+    assert submitted >= 10, f"only {submitted} Slurm submissions"
     local = json.loads((local_dir / "results" / "tiny" / "summary.json").read_text())
     on_slurm = json.loads((slurm_dir / "results" / "tiny" / "summary.json").read_text())
+    assert on_slurm["matching"]["census"]["tiles"]["count"] > 1
     problems = compare_summaries(local, on_slurm)
     assert not problems, "\n".join(problems[:40])
