@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from saropt.scene.geometry import GridSpec
+from saropt.scene.latent import SharedLatents, draw_latents
 from saropt.scene.terrain import make_terrain
 
 log = logging.getLogger(__name__)
@@ -53,6 +54,8 @@ class City:
     buildings : one dict per building (id, kind, footprint corners (4, 2) E/N [m], base_m,
         height_m (eave above base), roof).
     trees : (n, 4) float64 (easting, northing, crown radius, height above ground) [m].
+    latents : :class:`~saropt.scene.latent.SharedLatents` both renderers use (clutter
+        objects, shared fields), or None (renderers then draw everything independently).
     """
 
     grid: GridSpec
@@ -62,6 +65,7 @@ class City:
     building: np.ndarray
     buildings: list = field(default_factory=list)
     trees: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    latents: SharedLatents | None = None
 
 
 class _Painter:
@@ -298,8 +302,15 @@ def generate_city(recipe: dict, grid: GridSpec, mean_height_m: float, seed: int)
     water = pt.material == WATER
     if water.any():
         pt.dsm[water] = np.float32(np.percentile(ground[water], 5) - 0.5)
+    # shared latents from their own stream, so the city's layout does not depend on them
+    latents = draw_latents(np.random.default_rng([seed, 31]), pt.dsm, pt.material, pt.building,
+                           len(pt.buildings), p, {"asphalt": ASPHALT, "pavement": PAVEMENT})
     pt.trees(tr)
+    under_tree = pt.material == TREE
+    latents.clutter[under_tree] = 0
+    latents.clutter_value[under_tree] = 0.0
+    latents.clutter_centre[under_tree] = False
     log.info("city: %d blocks, %d buildings, %d trees, rotation %.1f deg", len(blocks),
              len(pt.buildings), len(tr), np.degrees(theta))
     return City(grid, pt.dsm, pt.ground if not water.any() else np.where(water, pt.dsm, ground),
-                pt.material, pt.building, pt.buildings, tr)
+                pt.material, pt.building, pt.buildings, tr, latents)

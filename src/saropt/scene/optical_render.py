@@ -17,9 +17,11 @@ import logging
 import cv2
 import numpy as np
 from numba import njit, prange
+from scipy.special import erf
 
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
+from saropt.scene.latent import CAR, FURNITURE, ROOF_OBJECT, empty_latents, mix, object_noise
 from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 
@@ -40,12 +42,21 @@ FLOOR_HEIGHT_M = 3.2
 WINDOW_PITCH_M = 2.8
 #: diffuse sky irradiance relative to the direct sun [-]
 SKY_FRACTION = 0.22
-#: cars per square metre of asphalt [1/m^2]
-CAR_DENSITY = 1.0 / 250.0
 #: std of the log reflectance of ground patches [-]
 GROUND_PATCH_LOG_STD = 0.3
-#: roof clutter objects per square metre of roof [1/m^2]
-ROOF_CLUTTER_DENSITY = 1.0 / 60.0
+#: reflectance range of the shared clutter objects (roof objects, cars, furniture) [-]
+OBJECT_REFLECTANCE = {ROOF_OBJECT: (0.03, 0.6), CAR: (0.03, 0.6), FURNITURE: (0.05, 0.4)}
+#: correlation of the optical factors with the shared latents [-] (fine texture, per
+#: building, ground cover, object brightness) and the sign of the per-building and cover
+#: relation (negative: SAR-bright roofs and patches tend to be dark in the optical, so the
+#: global relation is not a monotonic brightness mapping)
+RHO_FINE = 0.6
+RHO_BUILDING = 0.5
+RHO_COVER = 0.5
+RHO_OBJECT = 0.5
+COARSE_SIGN = -1.0
+#: std of the log reflectance factor of the shared fine field [-]
+SHARED_FINE_LOG_STD = 0.35
 #: a normal with vertical component below this is a facade [-]
 WALL_NZ = 0.35
 #: tolerance of the sun-shadow test above the surface [m]
@@ -57,10 +68,17 @@ def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng([seed, 11])
     mat = city.material
     nb = len(city.buildings) + 1
-    per_building = rng.uniform(-1, 1, nb).astype(np.float32)
+    lat = city.latents
+    share = 1.0 if lat is not None else 0.0
+    if lat is None:
+        lat = empty_latents(mat.shape, len(city.buildings))
+    # per-building factor in [-1, 1]: the shared latent (Gaussian) through its CDF
+    zb = mix(share * RHO_BUILDING, COARSE_SIGN * lat.per_building, rng.standard_normal(nb))
+    per_building = erf(zb / np.sqrt(2.0)).astype(np.float32)
     refl = np.zeros(mat.shape, np.float32)
     p = city.grid.posting_m
-    fine = multiscale_noise(rng, mat.shape, [1.5, 4.0 / p, 20.0 / p], [0.6, 0.8, 0.5])
+    fine = mix(share * RHO_FINE, lat.fine, multiscale_noise(
+        rng, mat.shape, [1.5, 4.0 / p, 20.0 / p], [0.6, 0.8, 0.5]))
     for code, (mean, spread) in REFLECTANCE.items():
         sel = mat == code
         if not sel.any():
@@ -68,35 +86,23 @@ def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
         base = mean + spread * np.where(city.building[sel] > 0, per_building[city.building[sel]],
                                         0.0)
         refl[sel] = base * (1.0 + TEXTURE[code] * fine[sel])
+    # shared fine structure (log reflectance), on top of the material texture
+    refl *= np.exp(SHARED_FINE_LOG_STD * share * lat.fine).astype(np.float32)
     # patches on the ground (lawn wear, asphalt repairs, wet areas): 25-60 m, optical only
     ground = city.building == 0
-    patches = multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])
+    patches = mix(share * RHO_COVER, COARSE_SIGN * lat.cover,
+                  multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
     refl[ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[ground])
-    # cars: small blobs of random brightness on the asphalt
-    asphalt = np.flatnonzero(mat.ravel() == C.ASPHALT)
-    ncar = int(asphalt.size * p * p * CAR_DENSITY)
-    if ncar:
-        cells = rng.choice(asphalt, ncar, replace=False)
-        ci, cj = np.unravel_index(cells, mat.shape)
-        r = max(int(round(1.0 / p)), 1)
-        val = rng.choice([0.03, 0.06, 0.25, 0.45, 0.6], ncar).astype(np.float32)
-        for di in range(-r, r + 1):
-            for dj in range(-2 * r, 2 * r + 1):
-                ii = np.clip(ci + di, 0, mat.shape[0] - 1)
-                jj = np.clip(cj + dj, 0, mat.shape[1] - 1)
-                refl[ii, jj] = val
-    # roof clutter (vents, skylights, plant): blobs of random brightness on roofs
-    roofs = np.flatnonzero(city.building.ravel() > 0)
-    nclut = int(roofs.size * p * p * ROOF_CLUTTER_DENSITY)
-    if nclut:
-        cells = rng.choice(roofs, nclut, replace=False)
-        ci, cj = np.unravel_index(cells, mat.shape)
-        val = rng.uniform(0.03, 0.6, nclut).astype(np.float32)
-        for di in range(0, max(int(round(1.5 / p)), 1)):
-            for dj in range(0, max(int(round(1.5 / p)), 1)):
-                ii = np.clip(ci + di, 0, mat.shape[0] - 1)
-                jj = np.clip(cj + dj, 0, mat.shape[1] - 1)
-                refl[ii, jj] = val
+    # the shared clutter objects (their relief is in the DSM: shading, cast shadows)
+    obj = lat.clutter > 0
+    if obj.any():
+        z = mix(share * RHO_OBJECT, np.sqrt(3.0) * lat.clutter_value[obj],
+                object_noise(lat.clutter_value[obj], 1))
+        u = 0.5 * (1.0 + erf(z / np.sqrt(2.0)))
+        lo = np.array([OBJECT_REFLECTANCE.get(k, (0, 0))[0] for k in range(4)], np.float32)
+        hi = np.array([OBJECT_REFLECTANCE.get(k, (0, 0))[1] for k in range(4)], np.float32)
+        kind = lat.clutter[obj]
+        refl[obj] = lo[kind] + (hi[kind] - lo[kind]) * u
     facade = rng.uniform(*FACADE_RANGE, nb).astype(np.float32)
     return np.clip(refl, 0.005, 0.95), facade
 

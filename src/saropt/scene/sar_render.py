@@ -24,6 +24,7 @@ from numba import get_num_threads, njit, prange
 
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
+from saropt.scene.latent import empty_latents, mix, object_noise
 from saropt.scene.raycast import MARCH_STEP_CELLS, bilinear, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 
@@ -48,11 +49,25 @@ DOUBLE_BOUNCE_WIDTH = 0.02
 #: probability per metal-roof cell of a roof-structure point scatterer, its RCS [m^2]
 METAL_POINT_PROB = 0.01
 METAL_POINT_RCS = 4.0
-#: probability per roof / ground cell of a clutter point scatterer (vents, chimneys, street
-#: furniture, cars), and its mean RCS [m^2]
-ROOF_POINT_PROB = 0.008
-GROUND_POINT_PROB = 0.002
+#: probability per roof / ground cell of an SAR-only point scatterer (what the optical image
+#: does not show: cables, antennas, gutters), and its mean RCS [m^2]
+ROOF_POINT_PROB = 0.002
+GROUND_POINT_PROB = 0.0005
 CLUTTER_POINT_RCS = 3.0
+#: shared clutter objects (city latents): mean RCS of the object's point scatterer [m^2] and
+#: std of its log RCS [-]
+OBJECT_POINT_RCS = 3.0
+OBJECT_LOG_STD = 0.8
+#: correlation of the SAR's log sigma0 factors with the shared latents [-]: fine texture,
+#: per building, ground cover, clutter object brightness
+RHO_FINE = 0.6
+RHO_BUILDING = 0.5
+RHO_COVER = 0.5
+RHO_OBJECT = 0.5
+#: std of the log sigma0 factor of the shared fine field (city latents) per material code:
+#: roof structure, paving and lawn patterns the optical image shows too; water stays
+#: homogeneous [-]
+SHARED_FINE_LOG_STD = np.array([0.8, 0.8, 1.0, 1.0, 0.6, 0.5, 0.4, 0.0], np.float32)
 #: samples across the crown depth of trees [-]
 TREE_LAYERS = 4
 #: occlusion tolerance of the radar line of sight [m]
@@ -95,8 +110,8 @@ def _splat(acc, r, c, v):
 
 
 @njit(cache=True, parallel=True)
-def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, fc, foff, fsc,
-            look, sig_k, sig_p, posting, n_chunks, dist, pre, pim, visible):
+def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_rcs, fc, foff,
+            fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim, visible):
     rows, cols = dsm.shape
     z_max = dsm.max() + 1.0
     chunk = (rows + n_chunks - 1) // n_chunks
@@ -146,9 +161,13 @@ def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, fc, fo
                             _splat(acc, r, c, s)
                             prob = METAL_POINT_PROB if mat == C.ROOF_METAL else (
                                 ROOF_POINT_PROB if building[i, j] > 0 else GROUND_POINT_PROB)
+                            a = 0.0
                             if hash_uniform(i, j, 7) < prob:
                                 a = np.sqrt(CLUTTER_POINT_RCS * (0.1 - np.log(
                                     1e-6 + hash_uniform(i, j, 9))))
+                            if obj_rcs[i, j] > 0.0:
+                                a = np.sqrt(a * a + obj_rcs[i, j])
+                            if a > 0.0:
                                 ph = 2 * np.pi * hash_uniform(i, j, 8)
                                 _splat(are, r, c, a * np.cos(ph))
                                 _splat(aim, r, c, a * np.sin(ph))
@@ -233,14 +252,27 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     """
     rng = np.random.default_rng([seed, 21])
     p = city.grid.posting_m
-    texture = np.exp(SAR_TEXTURE_STD[city.material] * multiscale_noise(
-        rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5])).astype(np.float32)
-    per_building = np.exp(BUILDING_LOG_STD * rng.standard_normal(len(city.buildings) + 1))
+    nb = len(city.buildings) + 1
+    lat = city.latents
+    share = 1.0 if lat is not None else 0.0
+    if lat is None:
+        lat = empty_latents(city.dsm.shape, len(city.buildings))
+    fine = mix(share * RHO_FINE, lat.fine, multiscale_noise(
+        rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5]))
+    texture = np.exp(SAR_TEXTURE_STD[city.material] * fine
+                     + share * SHARED_FINE_LOG_STD[city.material] * lat.fine).astype(np.float32)
+    per_building = np.exp(BUILDING_LOG_STD * mix(share * RHO_BUILDING, lat.per_building,
+                                                 rng.standard_normal(nb)))
     per_building[0] = 1.0
     texture *= per_building[city.building].astype(np.float32)
     ground = city.building == 0
-    texture[ground] *= np.exp(GROUND_LOG_STD * multiscale_noise(
-        rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])[ground]).astype(np.float32)
+    cover = mix(share * RHO_COVER, lat.cover, multiscale_noise(
+        rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
+    texture[ground] *= np.exp(GROUND_LOG_STD * cover[ground]).astype(np.float32)
+    obj = mix(share * RHO_OBJECT, np.sqrt(3.0) * lat.clutter_value,
+              object_noise(lat.clutter_value, 2))
+    obj_rcs = np.where(lat.clutter_centre, OBJECT_POINT_RCS * np.exp(
+        OBJECT_LOG_STD * obj - 0.5 * OBJECT_LOG_STD ** 2), 0.0).astype(np.float32)
     wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
     n_chunks = max(get_num_threads(), 1)
     dist = np.zeros((n_chunks, *shape), np.float32)
@@ -248,7 +280,7 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     pim = np.zeros((n_chunks, *shape), np.float32)
     visible = np.zeros(city.dsm.shape, np.bool_)
     _render(city.dsm, local_max_map(city.dsm), city.ground, city.material, city.building,
-            texture, wall_tex, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
+            texture, wall_tex, obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
             np.ascontiguousarray(look_grid, np.float64), SIGMA0_K, SIGMA0_P, p, n_chunks,
             dist, pre, pim, visible)
     intensity = dist.sum(0)
