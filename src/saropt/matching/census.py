@@ -46,32 +46,56 @@ def check_census_window(window) -> tuple[int, int]:
     return rows, cols
 
 
+@njit(inline="always")
+def _census_clamped(img, r, c, hr, hc):
+    h, w = img.shape
+    centre = img[r, c]
+    code = np.uint64(0)
+    for i in range(-hr, hr + 1):
+        rr = min(max(r + i, 0), h - 1)
+        for j in range(-hc, hc + 1):
+            if i == 0 and j == 0:
+                continue
+            cc = min(max(c + j, 0), w - 1)
+            code = (code << np.uint64(1)) | np.uint64(img[rr, cc] < centre)
+    return code
+
+
+@njit(cache=True)
+def _shift_in(code, other, centre):
+    """code = 2 code + (other < centre), elementwise over 1-D slices (vectorises)."""
+    for c in range(code.size):
+        code[c] = (code[c] << np.uint64(1)) + (np.uint64(1) if other[c] < centre[c]
+                                               else np.uint64(0))
+
+
 @njit(parallel=True, cache=True)
 def _census_kernel(img, rows, cols):
+    """Census codes; interior rows are built one window cell at a time over the whole
+    row (the column loop innermost, so it vectorises), borders with clamped indices."""
     h, w = img.shape
     out = np.zeros((h, w), np.uint64)
     hr = rows // 2
     hc = cols // 2
     for r in prange(h):
-        inner_r = r - hr >= 0 and r + hr < h
-        for c in range(w):
-            centre = img[r, c]
-            code = np.uint64(0)
-            if inner_r and c - hc >= 0 and c + hc < w:     # no border: no clamping
-                for i in range(-hr, hr + 1):
-                    for j in range(-hc, hc + 1):
-                        if i == 0 and j == 0:
-                            continue
-                        code = (code << np.uint64(1)) | np.uint64(img[r + i, c + j] < centre)
-            else:
-                for i in range(-hr, hr + 1):
-                    rr = min(max(r + i, 0), h - 1)
-                    for j in range(-hc, hc + 1):
-                        if i == 0 and j == 0:
-                            continue
-                        cc = min(max(c + j, 0), w - 1)
-                        code = (code << np.uint64(1)) | np.uint64(img[rr, cc] < centre)
-            out[r, c] = code
+        o = out[r]
+        if r - hr >= 0 and r + hr < h and w > 2 * hc:
+            c0 = hc
+            c1 = w - hc
+            centre = img[r]
+            for i in range(-hr, hr + 1):
+                src = img[r + i]
+                for j in range(-hc, hc + 1):
+                    if i == 0 and j == 0:
+                        continue
+                    _shift_in(o[c0:c1], src[c0 + j:c1 + j], centre[c0:c1])
+            for c in range(0, c0):
+                o[c] = _census_clamped(img, r, c, hr, hc)
+            for c in range(c1, w):
+                o[c] = _census_clamped(img, r, c, hr, hc)
+        else:
+            for c in range(w):
+                o[c] = _census_clamped(img, r, c, hr, hc)
     return out
 
 
