@@ -48,18 +48,33 @@ FAIL_TILE = "r000_c001"
 UPSTREAM = ("scene", "preprocess", "sar_rpc", "adjustment", "epipolar")
 
 
-def snakemake(workdir: Path, *args: str, tiled: bool, env=None) -> subprocess.CompletedProcess:
+@pytest.fixture(scope="module")
+def code(tmp_path_factory):
+    """A copy of the workflow and library: every run of this module uses the same code even
+    while the checkout changes (PYTHONPATH first on the copy's src)."""
+    dst = tmp_path_factory.mktemp("code")
+    for name in ("Snakefile", "workflow", "config", "src", "resources"):
+        src = REPO_ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dst / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        elif src.is_file():
+            shutil.copy2(src, dst / name)
+    return dst
+
+
+def snakemake(code: Path, workdir: Path, *args: str, tiled: bool, env=None) -> subprocess.CompletedProcess:
     # nested overrides go in a config file: --config parses values inside a mapping as strings
     overlay = workdir / f"overlay_{'tiled' if tiled else 'untiled'}.yaml"
     overlay.write_text(yaml.safe_dump({
-        "areas": ["tiny"], "area_dir": str(REPO_ROOT / "config" / "areas"),
+        "areas": ["tiny"], "area_dir": str(code / "config" / "areas"),
         "matching": {"costs": [COST]}, "tiling": {"enabled": tiled, "tile_size_px": TILE_PX}}))
     cmd = ["timeout", "-k", "30", str(RUN_TIMEOUT_S), sys.executable, "-m", "snakemake",
-           "--snakefile", str(REPO_ROOT / "Snakefile"), "--directory", str(workdir),
-           "--configfile", str(REPO_ROOT / "config" / "config.yaml"), str(overlay),
+           "--snakefile", str(code / "Snakefile"), "--directory", str(workdir),
+           "--configfile", str(code / "config" / "config.yaml"), str(overlay),
            "--cores", "2", *args]  # fmt: skip
+    pythonpath = os.pathsep.join(p for p in (str(code / "src"), os.environ.get("PYTHONPATH", "")) if p)
     return subprocess.run(cmd, capture_output=True, text=True, timeout=RUN_TIMEOUT_S + 60,
-                          env={**os.environ, **(env or {})})
+                          env={**os.environ, "PYTHONPATH": pythonpath, **(env or {})})
 
 
 def target(area="tiny"):
@@ -84,9 +99,9 @@ def _fail(res, workdir, what):
 
 
 @pytest.fixture(scope="module")
-def untiled(tmp_path_factory):
+def untiled(code, tmp_path_factory):
     workdir = tmp_path_factory.mktemp("untiled")
-    res = snakemake(workdir, "--", *target(), tiled=False)
+    res = snakemake(code, workdir, "--", *target(), tiled=False)
     if res.returncode != 0:
         _fail(res, workdir, "untiled run")
     return workdir
@@ -99,14 +114,14 @@ def _copy_upstream(src: Path, dst: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def tiled(untiled, tmp_path_factory):
+def tiled(code, untiled, tmp_path_factory):
     """A tiled run in which one tile is killed once while writing (no retries): the run
     fails, the other tiles finish; the rerun redoes that tile only."""
     workdir = tmp_path_factory.mktemp("tiled")
     _copy_upstream(untiled, workdir)
-    first = snakemake(workdir, "--retries", "0", "--keep-going", "--", *target(), tiled=True,
+    first = snakemake(code, workdir, "--retries", "0", "--keep-going", "--", *target(), tiled=True,
                       env={"SAROPT_FAIL_TILE_ONCE": FAIL_TILE})
-    second = snakemake(workdir, "--", *target(), tiled=True)
+    second = snakemake(code, workdir, "--", *target(), tiled=True)
     if second.returncode != 0:
         _fail(second, workdir, "tiled rerun")
     return workdir, first, second

@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -65,11 +66,30 @@ def slurm():
         subprocess.run(["bash", str(CLUSTER_DIR / "stop_slurm.sh")], capture_output=True, timeout=60)
 
 
-def run_snakemake(workdir: Path, *args: str, snakefile: Path, timeout_s: int) -> subprocess.CompletedProcess:
+def run_snakemake(workdir: Path, *args: str, snakefile: Path, timeout_s: int, env=None) -> subprocess.CompletedProcess:
     """snakemake under `timeout -k 30` (it traps SIGTERM and would otherwise hang on)."""
     cmd = ["timeout", "-k", "30", str(timeout_s), sys.executable, "-m", "snakemake",
            "--snakefile", str(snakefile), "--directory", str(workdir), *args]  # fmt: skip
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s + 60)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s + 60,
+                          env={**os.environ, **(env or {})})
+
+#: what a workflow run reads from the checkout (copied once per test, see snapshot_code)
+CODE_PATHS = ("Snakefile", "workflow", "config", "src", "resources")
+
+
+def snapshot_code(dst: Path) -> tuple[Path, dict]:
+    """Copy the workflow and library to ``dst`` so that every run of a test uses the same
+    code even while the checkout changes; returns the Snakefile and the environment
+    (PYTHONPATH first on the copy's src, which Slurm jobs inherit through --export=ALL)."""
+    for name in CODE_PATHS:
+        src = REPO_ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dst / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        elif src.is_file():
+            shutil.copy2(src, dst / name)
+    env = {"PYTHONPATH": os.pathsep.join([str(dst / "src"), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    return dst / "Snakefile", env
+
 
 
 TOY_SNAKEFILE = """
@@ -138,19 +158,19 @@ def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
     # minutes (nested overrides in a file: --config parses values inside a mapping as strings)
     overlay = tmp_path / "overlay.yaml"
     overlay.write_text(yaml.safe_dump({
-        "areas": ["tiny"], "area_dir": str(REPO_ROOT / "config" / "areas"),
+        "areas": ["tiny"], "area_dir": str(tmp_path / "code" / "config" / "areas"),
         "matching": {"costs": ["census"]}, "tiling": {"tile_size_px": TINY_TILE_PX}}))
-    common = ("--configfile", str(REPO_ROOT / "config" / "config.yaml"), str(overlay))
-    snakefile = REPO_ROOT / "Snakefile"
+    snakefile, env = snapshot_code(tmp_path / "code")  # both runs: the same code
+    common = ("--configfile", str(snakefile.parent / "config" / "config.yaml"), str(overlay))
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
-    res = run_snakemake(local_dir, "--cores", "2", *common, snakefile=snakefile, timeout_s=TINY_TIMEOUT_S)
+    res = run_snakemake(local_dir, "--cores", "2", *common, snakefile=snakefile, timeout_s=TINY_TIMEOUT_S, env=env)
     if res.returncode != 0:
         logs = "\n".join(p.read_text() for p in (local_dir / "logs").rglob("*.log"))
         if "NotImplementedError" in res.stdout + res.stderr + logs:
             pytest.skip("the tiny area does not run end to end yet (a rule script is a placeholder)")
         pytest.fail(f"local run of the tiny area failed:\n{(res.stdout + res.stderr)[-4000:]}")
     res = run_snakemake(slurm_dir, "--profile", str(SLURM_PROFILE), *common,
-                        snakefile=snakefile, timeout_s=TINY_TIMEOUT_S)
+                        snakefile=snakefile, timeout_s=TINY_TIMEOUT_S, env=env)
     assert res.returncode == 0, (res.stdout + res.stderr)[-6000:]
     # every job went through sbatch (the plugin logs each submission), tiles among them
     submitted = (res.stdout + res.stderr).count("has been submitted with SLURM jobid")
