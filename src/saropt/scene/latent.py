@@ -31,7 +31,7 @@ log = logging.getLogger(__name__)
 #: clutter object kinds in :attr:`SharedLatents.clutter`
 NO_OBJECT, ROOF_OBJECT, CAR, FURNITURE = range(4)
 #: roof objects (chimneys, vents, dormers, skylights) per square metre of roof [1/m^2]
-ROOF_OBJECT_DENSITY = 1.0 / 60.0
+ROOF_OBJECT_DENSITY = 1.0 / 35.0
 #: half size [m] and height above the roof [m] of raised roof objects (min, max)
 ROOF_OBJECT_HALF_M = (0.4, 1.0)
 ROOF_OBJECT_HEIGHT_M = (0.6, 2.0)

@@ -51,12 +51,12 @@ OBJECT_REFLECTANCE = {ROOF_OBJECT: (0.03, 0.6), CAR: (0.03, 0.6), FURNITURE: (0.
 #: relation (negative: SAR-bright roofs and patches tend to be dark in the optical, so the
 #: global relation is not a monotonic brightness mapping)
 RHO_FINE = 0.6
-RHO_BUILDING = 0.5
-RHO_COVER = 0.5
+RHO_BUILDING = 0.85
+RHO_COVER = 0.85
 RHO_OBJECT = 0.5
 COARSE_SIGN = -1.0
 #: std of the log reflectance factor of the shared fine field [-]
-SHARED_FINE_LOG_STD = 0.35
+SHARED_FINE_LOG_STD = 0.5
 #: a normal with vertical component below this is a facade [-]
 WALL_NZ = 0.35
 #: tolerance of the sun-shadow test above the surface [m]

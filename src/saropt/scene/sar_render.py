@@ -56,18 +56,18 @@ GROUND_POINT_PROB = 0.0005
 CLUTTER_POINT_RCS = 3.0
 #: shared clutter objects (city latents): mean RCS of the object's point scatterer [m^2] and
 #: std of its log RCS [-]
-OBJECT_POINT_RCS = 3.0
+OBJECT_POINT_RCS = 5.0
 OBJECT_LOG_STD = 0.8
 #: correlation of the SAR's log sigma0 factors with the shared latents [-]: fine texture,
 #: per building, ground cover, clutter object brightness
 RHO_FINE = 0.6
-RHO_BUILDING = 0.5
-RHO_COVER = 0.5
+RHO_BUILDING = 0.85
+RHO_COVER = 0.85
 RHO_OBJECT = 0.5
 #: std of the log sigma0 factor of the shared fine field (city latents) per material code:
 #: roof structure, paving and lawn patterns the optical image shows too; water stays
 #: homogeneous [-]
-SHARED_FINE_LOG_STD = np.array([0.8, 0.8, 1.0, 1.0, 0.6, 0.5, 0.4, 0.0], np.float32)
+SHARED_FINE_LOG_STD = np.array([1.2, 1.2, 1.4, 1.4, 0.8, 0.8, 0.5, 0.0], np.float32)
 #: samples across the crown depth of trees [-]
 TREE_LAYERS = 4
 #: occlusion tolerance of the radar line of sight [m]
