@@ -127,11 +127,75 @@ def min_region_filter(disp: np.ndarray, min_size: int, max_diff: float = 1.0) ->
     return out
 
 
+#: packed right-view state where no hypothesis has been seen (value 65535, index 65535)
+_NO_PACK = 0xFFFFFFFF
+
+
+@njit(inline="always")
+def _argmin_first(s, nd):
+    """(min, first index of the min) of s[0:nd], both loops vectorisable."""
+    m = s[0]
+    for k in range(1, nd):
+        m = min(m, s[k])
+    bi = nd
+    for k in range(nd):
+        bi = min(bi, k if s[k] == m else nd)
+    return m, bi
+
+
+@njit(inline="always")
+def _right_update(s, rb, j0, k0, k1):
+    """rb[j0 + k] = min(rb[j0 + k], S_k << 16 | k) for k0 <= k < k1.
+
+    The packed minimum keeps the lowest cost and, on ties, the lowest k. Slices indexed
+    from 0 let the compiler drop the negative-index wrap-around and vectorise.
+    """
+    dst = rb[j0 + k0:j0 + k1]
+    src = s[k0:k1]
+    kb = np.uint32(k0)
+    for i in range(k1 - k0):
+        dst[i] = min(dst[i], (np.uint32(src[i]) << np.uint32(16)) | (kb + np.uint32(i)))
+
+
+@njit(inline="always")
+def _subpixel_offset(s, m, bi, nd):
+    off = 0.0
+    if bi > 0 and bi < nd - 1:
+        a = float(s[bi - 1])
+        e = float(s[bi + 1])
+        den = a - 2.0 * float(m) + e
+        if den > 0.0:
+            off = min(max((a - e) / (2.0 * den), -0.5), 0.5)
+    return off
+
+
+@njit(inline="always")
+def _lr_row(out_row, sub, idx, cost_row, valid_row, rb, min_disp, lr_check, threshold,
+            invalid):
+    """Finish one row: validity, own-match cost and the left-right check against the
+    packed right view ``rb`` (index w - 1 - x for right pixel x)."""
+    w = out_row.size
+    for c in range(w):
+        ok = valid_row[c] and cost_row[c, idx[c]] < invalid
+        if ok and lr_check:
+            x = int(np.floor(c - (min_disp + sub[c]) + 0.5))
+            if x >= 0 and x < w:
+                p = rb[w - 1 - x]
+                ok = p != np.uint32(_NO_PACK) and \
+                    abs(sub[c] - np.float32(p & np.uint32(0xFFFF))) <= threshold
+            else:
+                ok = False
+        out_row[c] = sub[c] if ok else np.nan
+
+
 @njit(parallel=True, cache=True)
 def rectified_finish(total, cost, valid_l, min_disp, subpixel, lr_check, threshold, invalid):
     """WTA, quadratic subpixel, right-view WTA and left-right check of a rectified pair in
     one pass over S, row by row (what `wta`, `subpixel_quadratic`, `right_wta` and
     `lr_consistent` do one after the other).
+
+    The right view keeps, per right pixel, min over k of (S << 16 | k) in a uint32: the
+    lowest cost, the lowest hypothesis on ties, as `right_wta`.
 
     Returns (H, W) float32 hypothesis index (disparity - min_disp), NaN where the left
     pixel is nodata, its winner's own cost is ``invalid`` (no match inside the other
@@ -142,46 +206,19 @@ def rectified_finish(total, cost, valid_l, min_disp, subpixel, lr_check, thresho
     for r in prange(h):
         idx = np.empty(w, np.int64)
         sub = np.empty(w, np.float32)
-        rbest = np.full(w, 65535, np.uint16)
-        ridx = np.full(w, 65535, np.uint16)    # 65535: no hypothesis inside the image
+        rb = np.full(w, np.uint32(_NO_PACK), np.uint32)
         for c in range(w):
             s = total[r, c]
-            m = s[0]
-            for k in range(1, nd):            # vectorised minimum ...
-                m = min(m, s[k])
-            bi = 0
-            for k in range(nd):               # ... then its first index
-                if s[k] == m:
-                    bi = k
-                    break
+            m, bi = _argmin_first(s, nd)
             idx[c] = bi
-            off = 0.0
-            if subpixel and bi > 0 and bi < nd - 1:
-                a = float(s[bi - 1])
-                e = float(s[bi + 1])
-                den = a - 2.0 * float(m) + e
-                if den > 0.0:
-                    off = min(max((a - e) / (2.0 * den), -0.5), 0.5)
-            sub[c] = bi + off
+            sub[c] = bi + (_subpixel_offset(s, m, bi, nd) if subpixel else 0.0)
             if lr_check:
-                # right pixel x = c - d sees this left pixel at hypothesis k; visiting c in
-                # increasing order keeps the smallest k on ties, as right_wta does
+                # right pixel x = c - min_disp - k sees this left pixel at hypothesis k
                 base = c - min_disp
                 k0 = max(0, base - (w - 1))
                 k1 = min(nd, base + 1)
-                for k in range(k0, k1):          # branch-free: vectorises in 16 bits
-                    x = base - k
-                    v = s[k]
-                    b = rbest[x]
-                    lt = v < b
-                    rbest[x] = v if lt else b
-                    ridx[x] = np.uint16(k) if lt else ridx[x]
-        for c in range(w):
-            ok = valid_l[r, c] and cost[r, c, idx[c]] < invalid
-            if ok and lr_check:
-                d = min_disp + sub[c]
-                x = int(np.floor(c - d + 0.5))
-                ok = x >= 0 and x < w and ridx[x] != 65535 and \
-                    abs(sub[c] - np.float32(ridx[x])) <= threshold
-            out[r, c] = sub[c] if ok else np.nan
+                if k1 > k0:
+                    _right_update(s, rb, w - 1 - base, k0, k1)
+        _lr_row(out[r], sub, idx, cost[r], valid_l[r], rb, min_disp, lr_check, threshold,
+                invalid)
     return out
