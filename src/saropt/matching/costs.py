@@ -37,6 +37,33 @@ def check_cost(cost: str, alpha: float) -> tuple[float, float]:
     return alpha, 1.0 - alpha
 
 
+#: fixed-point shift of the Hamming-to-cost multiplier (lut[h] = (h * mul + 2^15) >> 16)
+LUT_SHIFT = 16
+LUT_ROUND = 1 << (LUT_SHIFT - 1)
+
+
+@njit(cache=True)
+def _lut_multiplier(lut):
+    """Multiplier m with lut[h] == (h * m + 2^15) >> 16 for every h, or 0 if none is
+    found (the table is then looked up)."""
+    nbits = lut.size - 1
+    if nbits < 1:
+        return np.int64(0)
+    m = np.int64(np.round(np.float64(lut[nbits]) * (1 << LUT_SHIFT) / nbits))
+    for hh in range(nbits + 1):
+        if ((np.int64(hh) * m + LUT_ROUND) >> LUT_SHIFT) != lut[hh]:
+            return np.int64(0)
+    return m
+
+
+@njit(inline="always")
+def _census_costs(o, a, crr, mul):
+    """o[i] = normalised Hamming cost of a against crr[i] (vectorises: no look-up, no
+    negative index)."""
+    for i in range(o.size):
+        o[i] = np.uint16((np.int64(popcount64(a ^ crr[i])) * mul + LUT_ROUND) >> LUT_SHIFT)
+
+
 @njit(parallel=True, cache=True)
 def rectified_cost_volume(cl, cr, bl, br, valid_l, valid_r, min_disp, ndisp,
                           lut, table, w_mi, w_census, out):
@@ -50,7 +77,9 @@ def rectified_cost_volume(cl, cr, bl, br, valid_l, valid_r, min_disp, ndisp,
     invalid = np.uint16(COST_SCALE)
     use_mi = w_mi > 0.0
     use_cen = w_census > 0.0
+    mul = _lut_multiplier(lut)
     for r in prange(h):
+        crr = cr[r, ::-1].copy()                 # cr[r, base - k] = crr[w - 1 - base + k]
         for c in range(w):
             k0 = max(0, c - min_disp - (w - 1))
             k1 = min(ndisp, c - min_disp + 1)
@@ -60,7 +89,10 @@ def rectified_cost_volume(cl, cr, bl, br, valid_l, valid_r, min_disp, ndisp,
             for k in range(max(k1, 0), ndisp):
                 o[k] = invalid
             base = c - min_disp
-            if use_cen and not use_mi:
+            if use_cen and not use_mi and mul > 0:
+                if k1 > k0:                      # no table look-up, 0-based slices:
+                    _census_costs(o[k0:k1], cl[r, c], crr[w - 1 - base + k0:], mul)
+            elif use_cen and not use_mi:
                 a = cl[r, c]
                 for k in range(k0, k1):
                     o[k] = lut[popcount64(a ^ cr[r, base - k])]
