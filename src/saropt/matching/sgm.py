@@ -61,6 +61,27 @@ def _p2_eff(p1, p2, adaptive, guide, r, c, rp, cp):
     return max(v, p1)
 
 
+@njit(inline="always")
+def _path_step(prev, cur, cst, acc, q1, jump, pmin):
+    """One step of Eq. 13 for all hypotheses: cur[d + 1] = L_r(p, d) from prev (the
+    predecessor's padded row), added to acc; returns min_d L_r(p, d). 1-D arrays indexed
+    from a loop counter, so no negative-index wrap-around blocks vectorisation."""
+    nd = cst.size
+    a = prev[0:nd]
+    b = prev[1:nd + 1]
+    e = prev[2:nd + 2]
+    o = cur[1:nd + 1]
+    m = np.uint16(65535)
+    for d in range(nd):
+        t = np.uint16(min(a[d], e[d]) + q1)
+        v = min(min(b[d], t), jump)
+        v = np.uint16(cst[d] + v - pmin)
+        o[d] = v
+        acc[d] = np.uint16(acc[d] + v)
+        m = min(m, v)
+    return m
+
+
 @njit(cache=True)
 def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, step0, step1,
                  add):
@@ -106,16 +127,8 @@ def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, 
                         pslot += nslot
                     pmin = mins[j, pslot, cp]
                     pe = _p2_eff(p1, p2, adaptive, guide, r, c, rp, cp)
-                    jump = np.uint16(pmin + pe)
-                    m = np.uint16(65535)
-                    for d in range(nd):
-                        t = np.uint16(min(ring[j, pslot, cp, d], ring[j, pslot, cp, d + 2]) + q1)
-                        v = min(ring[j, pslot, cp, d + 1], t)
-                        v = min(v, jump)
-                        v = np.uint16(cost[r, c, d] + v - pmin)
-                        ring[j, slot, c, d + 1] = v
-                        acc[d] = np.uint16(acc[d] + v)
-                        m = min(m, v)
+                    m = _path_step(ring[j, pslot, cp], ring[j, slot, c], cost[r, c], acc,
+                                   q1, np.uint16(pmin + pe), np.uint16(pmin))
                 mins[j, slot, c] = m
             if add:
                 for d in range(nd):
