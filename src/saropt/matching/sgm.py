@@ -84,7 +84,7 @@ def _path_step(prev, cur, cst, acc, q1, jump, pmin):
 
 @njit(cache=True)
 def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, step0, step1,
-                 add):
+                 add, cmax):
     """Scan steps step0..step1-1 of a raster pass over all paths of ``dirs`` (one thread).
 
     forward : scan rows top to bottom and columns left to right (dirs with dy > 0, or
@@ -96,6 +96,9 @@ def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, 
         sentinel at both ends (65535 - P1, never a minimum) so that the d - 1 and d + 1
         neighbours need no special case and the loop vectorises in 16-bit lanes.
     add : add the sum of the paths to ``out`` (else overwrite).
+    cmax : (1,) uint16, raised to the largest cost seen when ``forward`` (the forward
+        scan visits every pixel once over its steps: the overflow check needs no extra
+        sweep over the volume).
     """
     h, w, nd = cost.shape
     ndir = dirs.shape[0]
@@ -109,6 +112,11 @@ def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, 
             c = cstep if forward else w - 1 - cstep
             for d in range(nd):
                 acc[d] = 0
+            if forward:
+                cm = cmax[0]
+                for d in range(nd):
+                    cm = max(cm, cost[r, c, d])
+                cmax[0] = cm
             for j in range(ndir):
                 dy = dirs[j, 0]
                 dx = dirs[j, 1]
@@ -147,7 +155,7 @@ def _ring(dirs, w, nd, p1):
 
 @njit(parallel=True, cache=True)
 def _two_passes(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f, ring_b,
-                mins_b):
+                mins_b, cmax):
     """Forward and backward raster passes on two threads into ONE output volume.
 
     Phase 1: the forward pass writes the top half, the backward pass the bottom half;
@@ -160,17 +168,17 @@ def _two_passes(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins
     for t in prange(2):
         if t == 0:
             _raster_rows(cost, out, dirs_f, True, p1, p2, adaptive, guide, ring_f, mins_f,
-                         0, half, False)
+                         0, half, False, cmax)
         else:
             _raster_rows(cost, out, dirs_b, False, p1, p2, adaptive, guide, ring_b, mins_b,
-                         0, h - half, False)
+                         0, h - half, False, cmax)
     for t in prange(2):
         if t == 0:
             _raster_rows(cost, out, dirs_f, True, p1, p2, adaptive, guide, ring_f, mins_f,
-                         half, h, True)
+                         half, h, True, cmax)
         else:
             _raster_rows(cost, out, dirs_b, False, p1, p2, adaptive, guide, ring_b, mins_b,
-                         h - half, h, True)
+                         h - half, h, True, cmax)
 
 
 def split_directions(dirs):
@@ -244,10 +252,6 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
     if p1 < 0 or p2 < p1:
         raise InputError(f"penalties must satisfy 0 <= P1 <= P2, got P1={p1}, P2={p2}",
                          field="P2")
-    cmax = int(cost.max()) if cost.size else 0
-    if paths * (cmax + p2) > UINT16_MAX:
-        raise InputError(f"{paths} paths x (max cost {cmax} + P2 {p2}) overflows uint16; "
-                         f"lower P2 or the cost scale", field="P2")
     adaptive = guide is not None
     g = np.zeros((1, 1), np.float32) if guide is None else np.ascontiguousarray(guide, np.float32)
     if adaptive and g.shape != cost.shape[:2]:
@@ -257,17 +261,26 @@ def aggregate_paths(cost: np.ndarray, p1: int, p2: int, *, paths: int = 8,
                             or not out.flags.c_contiguous):
         raise InputError(f"out must be a C-contiguous uint16 array of shape {cost.shape}",
                          field="out")
-    return _run_directions(cost, dirs, p1, p2, adaptive, g, out)
+    cmax = np.zeros(1, np.uint16)
+    total = _run_directions(cost, dirs, p1, p2, adaptive, g, out, cmax)
+    # checked after the scans, which find the largest cost on the way (the sums of an
+    # overflowing volume are wrong and are not returned)
+    if paths * (int(cmax[0]) + p2) > UINT16_MAX:
+        raise InputError(f"{paths} paths x (max cost {int(cmax[0])} + P2 {p2}) overflows "
+                         f"uint16; lower P2 or the cost scale", field="P2")
+    return total
 
 
-def _run_directions(cost, dirs, p1, p2, adaptive, g, out=None) -> np.ndarray:
+def _run_directions(cost, dirs, p1, p2, adaptive, g, out=None, cmax=None) -> np.ndarray:
     fwd, bwd = split_directions(list(dirs))
     h, w, nd = cost.shape
     total = np.empty(cost.shape, np.uint16) if out is None else out
     ring_f, mins_f = _ring(fwd, w, nd, p1)
     ring_b, mins_b = _ring(bwd, w, nd, p1)
+    if cmax is None:
+        cmax = np.zeros(1, np.uint16)
     _two_passes(cost, total, fwd, bwd, np.int32(p1), np.int32(p2), adaptive, g, ring_f,
-                mins_f, ring_b, mins_b)
+                mins_f, ring_b, mins_b, cmax)
     return total
 
 
