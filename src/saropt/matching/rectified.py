@@ -39,6 +39,14 @@ def valid_mask(image: np.ndarray, mask: np.ndarray | None, nodata, name: str) ->
     return valid
 
 
+def _zero_invalid(image: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """float32 copy of an image with 0 where it is not valid."""
+    out = image.astype(np.float32)
+    if not valid.all():
+        out[~valid] = 0.0
+    return out
+
+
 def downsample(image: np.ndarray, valid: np.ndarray):
     """2 x 2 mean over valid pixels; a coarse pixel is valid where half its area is."""
     h, w = (image.shape[0] + 1) // 2, (image.shape[1] + 1) // 2
@@ -193,8 +201,8 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
     use_mi = sp.weights[0] > 0
     quant = mi.quantisation(left, lvalid, sp.mi_bins) if use_mi else (0.0, 1.0)
     quant_r = mi.quantisation(right, rvalid, sp.mi_bins) if use_mi else (0.0, 1.0)
-    lf = np.where(lvalid, left, 0).astype(np.float32)
-    rf = np.where(rvalid, right, 0).astype(np.float32)
+    lf = _zero_invalid(left, lvalid)
+    rf = _zero_invalid(right, rvalid)
     if left.dtype == np.uint8:
         lf_q, rf_q = left, right
     else:
@@ -211,5 +219,6 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
         level = RectifiedLevel(lf, rf, lvalid, rvalid, dmin, dmax, f, quant, sp.mi_bins, quant_r,
                                left_q=lf_q, right_q=rf_q)
         pyramid.append(level)
-    index = match_pyramid(pyramid, sp, workspace)
-    return (pyramid[0].min_disp + index).astype(np.float32)
+    index = match_pyramid(pyramid, sp, workspace).astype(np.float32, copy=False)
+    index += np.float32(pyramid[0].min_disp)     # in place: index is a fresh array
+    return index
