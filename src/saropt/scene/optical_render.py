@@ -56,7 +56,7 @@ RHO_COVER = 0.85
 RHO_OBJECT = 0.5
 COARSE_SIGN = -1.0
 #: std of the log reflectance factor of the shared fine field [-]
-SHARED_FINE_LOG_STD = 0.5
+SHARED_FINE_LOG_STD = 0.6
 #: a normal with vertical component below this is a facade [-]
 WALL_NZ = 0.35
 #: tolerance of the sun-shadow test above the surface [m]

@@ -31,7 +31,7 @@ from saropt.scene.terrain import multiscale_noise
 log = logging.getLogger(__name__)
 
 #: sigma0 law per material: sigma0 = K * cos(local incidence) ** P  (linear, not dB)
-SIGMA0_K = np.array([0.012, 0.05, 0.25, 0.04, 0.02, 0.08, 0.18, 0.002], np.float64)
+SIGMA0_K = np.array([0.012, 0.05, 0.25, 0.06, 0.02, 0.08, 0.18, 0.002], np.float64)
 SIGMA0_P = np.array([3.0, 2.0, 1.5, 2.0, 6.0, 1.2, 0.5, 4.0], np.float64)
 #: facade sigma0 law (K, P)
 WALL_K, WALL_P = 0.25, 1.0
