@@ -81,6 +81,7 @@ def snapshot_code(dst: Path) -> tuple[Path, dict]:
     """Copy the workflow and library to ``dst`` so that every run of a test uses the same
     code even while the checkout changes; returns the Snakefile and the environment
     (PYTHONPATH first on the copy's src, which Slurm jobs inherit through --export=ALL)."""
+    dst.mkdir(parents=True, exist_ok=True)
     for name in CODE_PATHS:
         src = REPO_ROOT / name
         if src.is_dir():
