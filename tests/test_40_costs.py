@@ -63,6 +63,28 @@ def test_rectified_census_cost_matches_reference():
         np.testing.assert_array_equal(out, ref)
 
 
+@pytest.mark.parametrize("table", ["normalised", "non_linear"])
+def test_rectified_census_cost_fast_path_and_lut_fallback(table):
+    """The census-only kernel replaces the LUT by a multiply-shift when that reproduces it
+    (the normalised table) and looks the table up otherwise: both equal lut[Hamming]."""
+    rng = np.random.default_rng(5)
+    left = rng.integers(0, 255, (5, 40)).astype(np.uint8)
+    right = rng.integers(0, 255, (5, 40)).astype(np.uint8)
+    cl, cr = census_transform(left, (5, 5)), census_transform(right, (5, 5))
+    lut = hamming_lut(24, COST_SCALE)
+    if table == "non_linear":
+        lut = (np.arange(25, dtype=np.uint16) ** 2)        # no multiplier reproduces it
+    valid = np.ones(left.shape, bool)
+    for min_disp, nd in [(0, 16), (-3, 9), (30, 12)]:
+        out = np.empty((5, 40, nd), np.uint16)
+        rectified_cost_volume(cl, cr, left.astype(np.uint16), right.astype(np.uint16), valid,
+                              valid, min_disp, nd, lut, np.zeros((1, 1), np.uint16), 0.0, 1.0,
+                              out)
+        raw = census_cost_ref(cl, cr, min_disp, nd, invalid=65535)
+        ref = np.where(raw == 65535, COST_SCALE, lut[np.minimum(raw, 24)])
+        np.testing.assert_array_equal(out, ref)
+
+
 def test_rectified_cost_nodata():
     left = np.arange(12, dtype=np.uint8).reshape(2, 6)
     cl = census_transform(left, (1, 3))

@@ -25,7 +25,11 @@ keeps a ring of the last |dy| + 1 rows of L per path (no volume per path) and wr
 sum of its paths once per pixel. The two scans run on two threads at once, first into the two
 halves of one output volume, then each continues into the other half adding to it
 (`_two_passes`): one barrier in all, where a row-parallel sweep would need one per row,
-which collapses when the cores are shared by other jobs.
+which collapses when the cores are shared by other jobs. The second thread only pays where a
+core is idle: on the 2-core development machine at a load of ~3 even a trivially parallel
+numba loop ran no faster on two threads than on one, so the single-thread cost per volume
+element is what the speed depends on (0-based 1-D slices in the inner loops, see
+`_path_step`, keep numba's negative-index wrap-around out of them so they vectorise).
 """
 
 from __future__ import annotations
