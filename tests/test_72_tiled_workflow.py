@@ -32,7 +32,7 @@ RUN_TIMEOUT_S = 1200
 TILE_PX = 128
 COST = "census"
 #: two heights count as equal below this [m]: every tile uses the whole image's height step
-#: (match_tile.area_height_step), but its projection grid has nodes elsewhere (64 px from
+#: (match_epipolar(px_per_m=...)), but its projection grid has nodes elsewhere (64 px from
 #: the tile's origin), whose 0.002 px interpolation error moves subpixel heights by
 #: ~1 cm (munich, 1024 px tiles: |dh| p99 0.013 m where both are valid)
 HEIGHT_TOL_M = 0.1

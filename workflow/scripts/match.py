@@ -58,7 +58,8 @@ def main(snakemake):
     log.info("matching %s: SAR %s, optical %s, %s", cost, sar.shape, optical.shape, params)
     m = match_epipolar(sar, optical, sar_rpc, opt_rpc, base_height=base,
                        halfrange_m=float(cfg["height_halfrange_m"]), params=params,
-                       ref_valid=sar_valid, other_valid=opt_valid)
+                       ref_valid=sar_valid, other_valid=opt_valid,
+                       px_per_m=getattr(snakemake.params, "px_per_m", None))
     tags = {"COST": cost, "VERTICAL_DATUM": "WGS84_ELLIPSOID"}
     write_raster(out["height"], m.height, nodata=np.nan, rpc=sar_rpc, tags=dict(tags, UNITS="m"))
     write_raster(out["disparity"], m.disparity, nodata=np.nan, rpc=sar_rpc,

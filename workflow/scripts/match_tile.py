@@ -10,7 +10,6 @@ valid rasters (outer window), written atomically by match.py.
 import logging
 import sys
 import tempfile
-from contextlib import contextmanager
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -23,7 +22,6 @@ from saropt import tiling  # noqa: E402
 from saropt.io.dem import read_dem  # noqa: E402
 from saropt.io.rpc_readers import read_rpc  # noqa: E402
 from saropt.io.rpc_writers import write_rpc_json  # noqa: E402
-from saropt.matching import epipolar_volume  # noqa: E402
 
 log = logging.getLogger("match_tile")
 
@@ -59,28 +57,6 @@ def cut_inputs(inp, tile, cfg, matching, tmp: Path) -> dict:
     return files
 
 
-@contextmanager
-def area_height_step(px_per_m: float):
-    """Make the matcher use the whole image's parallax, hence its height step, in this tile.
-
-    match_epipolar picks its height step from the median parallax of the image it is given;
-    a tile's differs from the whole image's by ~1e-4, which shifts every hypothesis by
-    centimetres and flips winners (munich, 1024 px tiles: 8 % of pixels differ from untiled,
-    0.2 % with the shared step). No public parameter sets it yet, so the matcher's own
-    estimator (epipolar_volume._sensitivity) is replaced for the duration of this call; if
-    it is renamed this fails loudly instead of silently changing the results.
-    """
-    if not callable(getattr(epipolar_volume, "_sensitivity", None)):
-        raise RuntimeError("saropt.matching.epipolar_volume._sensitivity is gone: give match_epipolar "
-                           "a height-step parameter and pass the layout's px_per_m through it")
-    original = epipolar_volume._sensitivity
-    epipolar_volume._sensitivity = lambda grid, base: float(px_per_m)
-    try:
-        yield
-    finally:
-        epipolar_volume._sensitivity = original
-
-
 def main(snakemake):
     setup_logging(snakemake.log[0])
     out = snakemake.output
@@ -95,14 +71,15 @@ def main(snakemake):
     with tempfile.TemporaryDirectory(prefix=f".{tile_name}.", dir=Path(out.height).parent) as tmp:
         files = cut_inputs(inp, tile, snakemake.params.tiling, snakemake.params.cfg, Path(tmp))
         log.info("tile %s: core %s, outer %s", tile_name, tile.core, tile.outer)
-        with area_height_step(record["px_per_m"]):
-            match.main(snakemake_like(
-                input=files,
-                output={k: v for k, v in out.items()},
-                params={"area": snakemake.params.area, "cfg": snakemake.params.cfg},
-                log=[snakemake.log[0]], wildcards={"area": snakemake.wildcards.area, "cost": snakemake.wildcards.cost},
-                threads=snakemake.threads, resources=snakemake.resources, rule="match",
-            ))
+        # every tile uses the whole scene's height step, so their hypotheses coincide
+        match.main(snakemake_like(
+            input=files,
+            output={k: v for k, v in out.items()},
+            params={"area": snakemake.params.area, "cfg": snakemake.params.cfg,
+                    "px_per_m": float(record["px_per_m"])},
+            log=[snakemake.log[0]], wildcards={"area": snakemake.wildcards.area, "cost": snakemake.wildcards.cost},
+            threads=snakemake.threads, resources=snakemake.resources, rule="match",
+        ))
 
 
 if "snakemake" in globals():

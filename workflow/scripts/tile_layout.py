@@ -69,7 +69,7 @@ def area_parallax(sar, optical, shape, dem, matching: dict, area: dict) -> float
     half = float(matching["height_halfrange_m"])
     grid = fit_projection_grid(sar, optical, shape, float(base.min()) - half - 1.0,
                                float(base.max()) + half + 1.0, tolerance_px=GRID_TOLERANCE_PX)
-    return float(epipolar_volume._sensitivity(grid, base))
+    return float(epipolar_volume.height_sensitivity(grid, base))
 
 
 def main(snakemake):

@@ -168,7 +168,7 @@ def _level_coef(grid: ProjectionGrid, shape_l, factor: int) -> np.ndarray:
     return coef
 
 
-def _sensitivity(grid: ProjectionGrid, base: np.ndarray) -> float:
+def height_sensitivity(grid: ProjectionGrid, base: np.ndarray) -> float:
     """Median |d position / d h| at the nodes [px of the other image per metre]."""
     t = (np.nanmedian(base) - grid.h_mid) / grid.h_half
     m = grid.coef.shape[2]
@@ -185,7 +185,8 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
                    *, base_height, halfrange_m: float = DEFAULT_HALFRANGE_M,
                    params: SGMParams = SGMParams(), ref_valid=None, other_valid=None,
                    nodata=None, step_px: float = DEFAULT_STEP_PX,
-                   grid_tolerance_px: float = GRID_TOLERANCE_PX) -> EpipolarMatch:
+                   grid_tolerance_px: float = GRID_TOLERANCE_PX,
+                   px_per_m: float | None = None) -> EpipolarMatch:
     """Dense matching of a reference image against another along epipolar curves.
 
     Parameters
@@ -199,6 +200,9 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
     ref_valid, other_valid : optional bool masks; nodata : optional nodata value of both.
     step_px : movement along the curve per height step [px of the other image].
     grid_tolerance_px : largest interpolation error of the projection grid [px].
+    px_per_m : movement along the curve per metre of height [px/m] that sets the height
+        step; None estimates it from this image (median over the projection grid). Tiles of
+        one scene pass the whole scene's value so their hypotheses coincide.
 
     Returns
     -------
@@ -225,7 +229,11 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
     lo, hi = float(base.min()) - halfrange_m, float(base.max()) + halfrange_m
     grid = fit_projection_grid(ref_model, other_model, ref.shape, lo - 1.0, hi + 1.0,
                                tolerance_px=grid_tolerance_px)
-    px_per_m = _sensitivity(grid, base)
+    if px_per_m is None:
+        px_per_m = height_sensitivity(grid, base)
+    elif not (np.isfinite(px_per_m) and px_per_m > 0):
+        raise InputError(f"px_per_m must be a positive number, got {px_per_m}", field="px_per_m")
+    px_per_m = float(px_per_m)
     step = step_px / px_per_m
     half_n = int(math.ceil(halfrange_m / step - 1e-9))
     n_hyp = 2 * half_n + 1
