@@ -7,9 +7,13 @@ import pytest
 
 from saropt.config import load_area
 from saropt.scene import city as C
+from saropt.scene import latent as L
 from saropt.scene.geometry import GridSpec
 
 from conftest import REPO_ROOT
+
+#: terrain relief under one flat-topped car or kiosk (4.4 m of ground at up to ~4 %) [m]
+OBJECT_GROUND_TOL_M = 0.25
 
 SCHEMA = REPO_ROOT / "workflow" / "schemas" / "area.schema.yaml"
 
@@ -37,12 +41,20 @@ def test_heights_materials_and_buildings(recipe):
     hmin, hmax = recipe["building_height_m"]
     on_roof = city.building > 0
     assert on_roof.mean() > 0.1
-    # eaves within the recipe's range; gables add at most tan(35 deg) * half depth (8 m)
-    assert ndsm[on_roof].max() <= hmax + 8.0 + 1e-3
+    # eaves within the recipe's range; gables add at most tan(35 deg) * half depth (8 m),
+    # roof objects (chimneys, vents) at most their largest height
+    assert ndsm[on_roof].max() <= hmax + 8.0 + L.ROOF_OBJECT_HEIGHT_M[1] + 1e-3
     assert np.percentile(ndsm[on_roof], 5) >= hmin - 1.0
-    # ground where there is no building and no tree
+    # ground where there is no building, tree or clutter object (cars, street furniture)
+    lat = city.latents
     bare = (~on_roof) & (city.material != C.TREE) & (city.material != C.WATER)
-    assert np.abs(ndsm[bare]).max() < 1e-4
+    assert np.abs(ndsm[bare & (lat.clutter == L.NO_OBJECT)]).max() < 1e-4
+    # cars and street furniture stand on the ground, within their height ranges
+    for kind, (lo, hi) in ((L.CAR, L.CAR_HEIGHT_M), (L.FURNITURE, L.FURNITURE_HEIGHT_M)):
+        sel = bare & (lat.clutter == kind)
+        assert sel.any()
+        assert ndsm[sel].min() >= lo - OBJECT_GROUND_TOL_M
+        assert ndsm[sel].max() <= hi + OBJECT_GROUND_TOL_M
     # terrain around the mean height, gently
     assert abs(float(np.mean(city.ground)) - 570.0) < 5.0
     codes = set(np.unique(city.material))

@@ -153,11 +153,14 @@ def draw_latents(rng, dsm, material, building, n_buildings: int, posting_m: floa
                 own = building[i0:i1, j0:j1] == building[ci, cj]
                 if rng.random() < FLUSH_FRACTION:
                     hh = FLUSH_HEIGHT_M
-                top = float(win[own].max()) + hh
             else:
                 own = building[i0:i1, j0:j1] == 0
-                top = float(win[own].max()) + hh
-            upd = own & (win < top)
+            # the surface under the object: objects do not stack on earlier ones
+            free = own & (clutter[i0:i1, j0:j1] == NO_OBJECT)
+            if not free.any():
+                continue
+            top = float(win[free].max()) + hh
+            upd = free & (win < top)
             win[upd] = np.float32(top)
             clutter[i0:i1, j0:j1][upd] = kind
             value[i0:i1, j0:j1][upd] = np.float32(val)
