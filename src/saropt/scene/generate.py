@@ -110,6 +110,7 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     """Generate the synthetic study area described by ``area`` (see the module docstring)."""
     from saropt.rpcfit import fit_rpc
     from saropt.scene import optical_render, reference, sar_render
+    from saropt.scene.radiometry import Radiometry
 
     if area.get("kind") != "synthetic":
         raise ConfigError(f"area kind {area.get('kind')!r}: only synthetic areas are generated",
@@ -122,6 +123,7 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     epsg = int(area.get("utm_epsg") or utm_epsg(lon, lat))
     sar_cfg, opt_cfg, city_cfg, ref = area["sar"], area["optical"], area["city"], area["reference"]
     sar_shape, opt_shape = image_shapes(area, pixel_spacing_m)
+    radiometry = Radiometry.from_area(area)
     h_nom = nominal_height_range(area)
     sar = build_sar_model(lon, lat, h0, sar_cfg, sar_shape, h_nom)
     pb = build_pushbroom_model(lon, lat, h0, opt_cfg, opt_shape, h_nom)
@@ -139,7 +141,8 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     fwd = forward_poly(sar, grid, h_range, "SAR (i, j, h) -> (row, col)")
     sar_look = look_grid(sar, grid, h0)
     amp, sar_visible, speckle = sar_render.render_sar(city, fwd, sar_look, sar_shape, seed=seed,
-                                                      calibration=sar_cfg["calibration"])
+                                                      calibration=sar_cfg["calibration"],
+                                                      radiometry=radiometry)
     timings["sar_render_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -152,7 +155,7 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
                           "optical image would be dark", field="optical.acquisition")
     a, e = np.radians(sun_az), np.radians(sun_el)
     sun = np.array([np.sin(a) * np.cos(e), np.cos(a) * np.cos(e), np.sin(e)])
-    refl, facade = optical_render.reflectance_map(city, seed)
+    refl, facade = optical_render.reflectance_map(city, seed, radiometry)
     dn, _ = optical_render.render_optical(
         city, refl, facade, inv, opt_shape, sun, march_direction(sun, grid.posting_m),
         blur_sigma_px=opt_cfg["blur_sigma_px"], gain_dn=opt_cfg["gain_dn"],

@@ -22,6 +22,7 @@ from scipy.special import erf
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
 from saropt.scene.latent import CAR, FURNITURE, ROOF_OBJECT, empty_latents, mix, object_noise
+from saropt.scene.radiometry import Radiometry
 from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 
@@ -63,8 +64,10 @@ WALL_NZ = 0.35
 SHADOW_EPS_M = 0.25
 
 
-def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-cell pan reflectance (float32, DSM shape) and per-building facade reflectance."""
+def reflectance_map(city, seed: int, radiometry: Radiometry = Radiometry()
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-cell pan reflectance (float32, DSM shape) and per-building facade reflectance;
+    ``radiometry`` scales what it shares with the SAR (:mod:`saropt.scene.radiometry`)."""
     rng = np.random.default_rng([seed, 11])
     mat = city.material
     nb = len(city.buildings) + 1
@@ -73,7 +76,8 @@ def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
     if lat is None:
         lat = empty_latents(mat.shape, len(city.buildings))
     # per-building factor in [-1, 1]: the shared latent (Gaussian) through its CDF
-    zb = mix(share * RHO_BUILDING, COARSE_SIGN * lat.per_building, rng.standard_normal(nb))
+    coarse = share * radiometry.shared_coarse
+    zb = mix(coarse * RHO_BUILDING, COARSE_SIGN * lat.per_building, rng.standard_normal(nb))
     per_building = erf(zb / np.sqrt(2.0)).astype(np.float32)
     refl = np.zeros(mat.shape, np.float32)
     p = city.grid.posting_m
@@ -87,10 +91,11 @@ def reflectance_map(city, seed: int) -> tuple[np.ndarray, np.ndarray]:
                                         0.0)
         refl[sel] = base * (1.0 + TEXTURE[code] * fine[sel])
     # shared fine structure (log reflectance), on top of the material texture
-    refl *= np.exp(SHARED_FINE_LOG_STD * share * lat.fine).astype(np.float32)
+    refl *= np.exp(SHARED_FINE_LOG_STD * radiometry.shared_texture * share
+                   * lat.fine).astype(np.float32)
     # patches on the ground (lawn wear, asphalt repairs, wet areas): 25-60 m, optical only
     ground = city.building == 0
-    patches = mix(share * RHO_COVER, COARSE_SIGN * lat.cover,
+    patches = mix(coarse * RHO_COVER, COARSE_SIGN * lat.cover,
                   multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
     refl[ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[ground])
     # the shared clutter objects (their relief is in the DSM: shading, cast shadows)

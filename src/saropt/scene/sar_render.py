@@ -25,6 +25,7 @@ from numba import get_num_threads, njit, prange
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
 from saropt.scene.latent import empty_latents, mix, object_noise
+from saropt.scene.radiometry import Radiometry
 from saropt.scene.raycast import MARCH_STEP_CELLS, bilinear, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 
@@ -230,7 +231,8 @@ def _psf_kernel() -> np.ndarray:
     return k / np.sqrt(np.sum(k * k))
 
 
-def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: float = 100.0):
+def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: float = 100.0,
+               radiometry: Radiometry = Radiometry()):
     """Single-look amplitude image (float32, ``shape``) and the radar visibility map.
 
     Parameters
@@ -260,13 +262,15 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     fine = mix(share * RHO_FINE, lat.fine, multiscale_noise(
         rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5]))
     texture = np.exp(SAR_TEXTURE_STD[city.material] * fine
-                     + share * SHARED_FINE_LOG_STD[city.material] * lat.fine).astype(np.float32)
-    per_building = np.exp(BUILDING_LOG_STD * mix(share * RHO_BUILDING, lat.per_building,
+                     + share * radiometry.shared_texture * SHARED_FINE_LOG_STD[city.material]
+                     * lat.fine).astype(np.float32)
+    coarse = share * radiometry.shared_coarse
+    per_building = np.exp(BUILDING_LOG_STD * mix(coarse * RHO_BUILDING, lat.per_building,
                                                  rng.standard_normal(nb)))
     per_building[0] = 1.0
     texture *= per_building[city.building].astype(np.float32)
     ground = city.building == 0
-    cover = mix(share * RHO_COVER, lat.cover, multiscale_noise(
+    cover = mix(coarse * RHO_COVER, lat.cover, multiscale_noise(
         rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
     texture[ground] *= np.exp(GROUND_LOG_STD * cover[ground]).astype(np.float32)
     obj = mix(share * RHO_OBJECT, np.sqrt(3.0) * lat.clutter_value,
@@ -274,6 +278,8 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     obj_rcs = np.where(lat.clutter_centre, OBJECT_POINT_RCS * np.exp(
         OBJECT_LOG_STD * obj - 0.5 * OBJECT_LOG_STD ** 2), 0.0).astype(np.float32)
     wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
+    sigma0_k = SIGMA0_K.copy()
+    sigma0_k[C.ROOF_FLAT] = radiometry.flat_roof_sigma0
     n_chunks = max(get_num_threads(), 1)
     dist = np.zeros((n_chunks, *shape), np.float32)
     pre = np.zeros((n_chunks, *shape), np.float32)
@@ -281,7 +287,7 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     visible = np.zeros(city.dsm.shape, np.bool_)
     _render(city.dsm, local_max_map(city.dsm), city.ground, city.material, city.building,
             texture, wall_tex, obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
-            np.ascontiguousarray(look_grid, np.float64), SIGMA0_K, SIGMA0_P, p, n_chunks,
+            np.ascontiguousarray(look_grid, np.float64), sigma0_k, SIGMA0_P, p, n_chunks,
             dist, pre, pim, visible)
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
