@@ -22,8 +22,10 @@ preprocess:
   pixel_spacing_m: 1.0
   # SAR speckle filter: nlmeans (non-local means on log amplitude) or none.
   speckle_filter: nlmeans
-  # Non-local means filtering strength on log-amplitude (larger = smoother) [-].
-  nlmeans_h: 0.6
+  # Non-local means filtering strength on log-amplitude (larger = smoother) [-]. Measured
+  # (README "Speckle filter and SGM penalties"): h 0.6 smooths away the structure census
+  # matches on; 0.3 keeps it (Berlin crops: median height error 1.06-1.21 m at 0.6, 0.81-0.94 m at 0.3).
+  nlmeans_h: 0.3
   # Non-local means patch size [px, odd].
   nlmeans_patch_px: 5
   # Non-local means search window size [px, odd].
@@ -70,6 +72,9 @@ adjustment:
   auto_search_px: 12
   # Rejection threshold of automatic tie points in the robust adjustment [px].
   auto_threshold_px: 1.0
+  # When the automatic tie points are reliable, estimate the bias from manual and automatic
+  # ones together, each group weighted by its own a-posteriori sigma0 (false: manual only).
+  auto_combine: true
 
 # --- epipolar: paper 2.2, 3.3, Figs 9-14 ---------------------------------------------------------
 epipolar:
@@ -96,10 +101,11 @@ matching:
   paths: 16
   # Hierarchy levels of hierarchical matching (paper: 4).
   levels: 4
-  # SGM penalty for a one-step jump, on the normalised cost scale [-].
-  p1: 0.05
-  # SGM penalty for larger jumps, on the normalised cost scale [-].
-  p2: 0.4
+  # SGM penalty for a one-step jump, on the normalised cost scale [-] (measured on both
+  # areas, README "Speckle filter and SGM penalties": 0.05 -> 0.3 halves the height error).
+  p1: 0.3
+  # SGM penalty for larger jumps, on the normalised cost scale [-] (16 paths allow < 3).
+  p2: 2.0
   # Adapt P2 to the reference intensity gradient.
   p2_adaptive: false
   # Left-right consistency check.
