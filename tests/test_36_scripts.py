@@ -87,7 +87,17 @@ def test_adjust_script_finds_the_bias(scene):
     s = _script("adjust_optical_rpc").run(inputs, out, CFG, {"mean_height_m": H0})
     assert all(p.exists() for p in out.values())
     written = json.loads(out["summary"].read_text())["adjustment"]
-    assert written["tie_points_used"] == 8
+    # manual alone, and manual + reliable automatic tie points in one weighted adjustment
+    assert written["manual"]["tie_points_used"] == 8
+    assert abs(written["manual"]["bias_row_px"] - TRUE_SHIFT[0]) < SHIFT_TARGET_PX
+    assert abs(written["manual"]["bias_col_px"] - TRUE_SHIFT[1]) < SHIFT_TARGET_PX
+    assert written["estimate"] == "manual + automatic tie points"
+    comb = written["combined"]
+    assert written["tie_points_used"] == comb["manual_used"] + comb["auto_used"]
+    assert comb["manual_used"] == 8 and comb["auto_used"] == s["auto_tie_points_used"]
+    # the noisier group weighs less per point: the joint STD is below both groups' STDs
+    assert written["bias_col_std_px"] < min(written["manual"]["bias_col_std_px"],
+                                            s["auto_bias_col_std_px"])
     assert abs(written["bias_row_px"] - TRUE_SHIFT[0]) < SHIFT_TARGET_PX
     assert abs(written["bias_col_px"] - TRUE_SHIFT[1]) < SHIFT_TARGET_PX
     assert written["bias_row_std_px"] > 0 and written["bias_col_std_px"] > 0
@@ -137,6 +147,13 @@ def test_adjust_script_writes_nothing_on_failure(scene, tmp_path):
         _script("adjust_optical_rpc").run(inputs, out, dict(CFG, max_iterations=1),
                                           {"mean_height_m": H0})
     assert not any(p.exists() for p in out.values())
+    # without combination the written estimate is the manual one
+    m_out = _outputs(tmp_path / "manual")
+    (tmp_path / "manual").mkdir()
+    m = _script("adjust_optical_rpc").run(inputs, m_out, dict(CFG, auto_combine=False),
+                                          {"mean_height_m": H0})
+    assert m["estimate"] == "manual tie points" and m["combined"] is None
+    assert m["bias_row_px"] == m["manual"]["bias_row_px"] and m["tie_points_used"] == 8
     bad = tmp_path / "bad.csv"
     bad.write_text("id,sar_row,sar_col,opt_row,opt_col\nt0,100,100,98,9999\n")
     with pytest.raises(InputError, match="outside the optical image"):

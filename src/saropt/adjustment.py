@@ -235,6 +235,46 @@ def estimate_bias(pred_row, pred_col, meas_row, meas_col, *, model: str = "shift
                             used, iters, tuple(rejected))
 
 
+def combine_groups(groups, *, model: str = "shift", threshold_px: float = DEFAULT_THRESHOLD_PX,
+                   max_iter: int = DEFAULT_MAX_ITER, tol_px: float = DEFAULT_TOL_PX
+                   ) -> tuple[AdjustmentResult, list[np.ndarray]]:
+    """One adjustment from several groups of tie points (e.g. manual and automatic).
+
+    Each group enters with the points its own adjustment kept and the weight 1 / sigma0^2
+    of that adjustment (Eq. 40): one step of Helmert's variance component estimation, so a
+    group measured with half the noise counts four times as much per point.
+
+    Parameters
+    ----------
+    groups : sequence of (pred_row, pred_col, meas_row, meas_col, AdjustmentResult): the
+        (n_g,) predicted and measured optical points of each group [px] and the result of
+        :func:`estimate_bias` on that group alone (its ``used`` and ``sigma0_px``).
+    model, threshold_px, max_iter, tol_px : as :func:`estimate_bias`; the threshold applies
+        to the joint residuals [px].
+
+    Returns
+    -------
+    (joint AdjustmentResult over the concatenated kept points, its sigma0 in units of the
+    a-priori weights (near 1 when the groups' noise estimates hold), list with each group's
+    indices into its own arrays of the points that entered).
+    """
+    cols, sig, kept = [[], [], [], []], [], []
+    for pr, pc, mr, mc, res in groups:
+        s0 = float(res.sigma0_px)
+        if not (np.isfinite(s0) and s0 > 0):
+            raise InputError("a tie-point group without a positive a-posteriori sigma0 "
+                             f"({s0}) cannot be weighted", field="tie_points")
+        idx = np.flatnonzero(res.used)
+        kept.append(idx)
+        for k, a in enumerate((pr, pc, mr, mc)):
+            cols[k].append(np.asarray(a, dtype=np.float64)[idx])
+        sig.append(np.full(idx.size, s0))
+    pr, pc, mr, mc = (np.concatenate(c) for c in cols)
+    res = estimate_bias(pr, pc, mr, mc, model=model, threshold_px=threshold_px,
+                        max_iter=max_iter, tol_px=tol_px, sigma_px=np.concatenate(sig))
+    return res, kept
+
+
 def predict_in_optical(sar_model, opt_model, sar_row, sar_col, heights, *, extrapolate=True):
     """SAR points localized at ``heights`` [m] (SAR model) and projected into the optical.
 

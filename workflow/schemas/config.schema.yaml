@@ -69,6 +69,7 @@ properties:
       auto_template_px: {type: integer, minimum: 3, maximum: 200, default: 20, description: "half size of the SAR template [px]"}
       auto_search_px: {type: integer, minimum: 1, maximum: 500, default: 12, description: "half size of the search around the RPC prediction [px]"}
       auto_threshold_px: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1.0, description: "rejection threshold of automatic tie points [px]"}
+      auto_combine: {type: boolean, default: true, description: "estimate from manual and reliable automatic tie points together"}
 
   epipolar:
     type: object

@@ -6,7 +6,8 @@ root nearest to the SAR-optical triangulation, the mean where it meets none; ``c
 the CSV's ``height_m``), and the optical bias (shift or affine) is estimated by iterative least
 squares with outlier removal. Check points with LiDAR heights give Table 4 (Eq. 44) before
 and after. Optionally, automatic tie points are found and adjusted the same way (robustly)
-and reported beside the manual result; the written RPC is the manual adjustment's.
+and reported beside the manual result; when they are reliable (and ``auto_combine``) the
+written RPC comes from one adjustment of both groups, each weighted by its own sigma0.
 Nothing is written when the adjustment fails (too few tie points, no convergence).
 """
 
@@ -20,6 +21,7 @@ import numpy as np
 from saropt.adjustment import (
     adjust_optical_rpc,
     check_point_residuals,
+    combine_groups,
     estimate_bias,
     predict_in_optical,
     table3_rows,
@@ -139,39 +141,59 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
         chk, h_chk = chk.subset(h_src != "unresolved"), h_chk[h_src != "unresolved"]
     if len(chk) == 0:
         raise InputError("no check point with a LiDAR height", path=inputs["check_points"])
+    summary = {
+        "model": res.model, "height_source": src, "mean_height_m": h0,
+        "tie_points_total": len(tie), "check_points": len(chk),
+        "check_points_without_height": n_unresolved,
+        "manual": _result_entry(res),
+    }
+    final, auto_plot, combined = res, None, None
+    if cfg.get("auto_tie_points", False):
+        auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
+                                              h0, ls)
+        summary.update(auto)
+        if cfg.get("auto_combine", True) and auto_res is not None and auto["auto_status"] == "ok":
+            # manual and reliable automatic tie points in one adjustment, each group weighted
+            # by its own a-posteriori sigma0
+            mr, mc = tie.opt
+            groups = [(mr - res.before_row_px, mc - res.before_col_px, mr, mc, res), auto_res]
+            final, _ = combine_groups(groups, **ls)
+            adjusted = final.adjusted(opt)
+            combined = {"manual_sigma0_px": res.sigma0_px,
+                        "auto_sigma0_px": auto_res[-1].sigma0_px,
+                        "manual_used": res.n_used, "auto_used": auto_res[-1].n_used}
     before = check_point_residuals(sar, opt, *chk.sar, *chk.opt, h_chk)
     after = check_point_residuals(sar, adjusted, *chk.sar, *chk.opt, h_chk)
-    summary = {
-        "model": res.model, "bias_row_px": res.shift_row_px, "bias_col_px": res.shift_col_px,
-        "bias_row_std_px": res.param("n0")[1], "bias_col_std_px": res.param("m0")[1],
-        "sigma0_px": res.sigma0_px, "tie_points_used": res.n_used,
-        "tie_points_total": len(tie), "height_source": src, "mean_height_m": h0,
-        "check_points": len(chk), "check_points_without_height": n_unresolved,
+    summary.update({
+        "estimate": "manual + automatic tie points" if combined else "manual tie points",
+        "combined": combined,
+        "bias_row_px": final.shift_row_px, "bias_col_px": final.shift_col_px,
+        "bias_row_std_px": final.param("n0")[1], "bias_col_std_px": final.param("m0")[1],
+        "sigma0_px": final.sigma0_px if combined is None else res.sigma0_px,
+        "tie_points_used": final.n_used,
         "check_rmse_before_m": before.stats()["rmse_m"],
         "check_rmse_after_m": after.stats()["rmse_m"],
         "parameters": {n: {"value": float(v), "std": float(s)}
-                       for n, v, s in zip(res.names, res.params, res.std)},
-    }
-    auto_plot = None
-    if cfg.get("auto_tie_points", False):
-        auto, auto_plot = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src), h0, ls)
-        summary.update(auto)
+                       for n, v, s in zip(final.names, final.params, final.std)},
+    })
     if inputs.get("truth"):
         with open(inputs["truth"]) as f:
             truth = json.load(f).get("optical_rpc_bias_px")
         if truth:
             summary["truth_bias_row_px"] = float(truth["row"])
             summary["truth_bias_col_px"] = float(truth["col"])
-            summary["bias_error_row_px"] = res.shift_row_px - float(truth["row"])
-            summary["bias_error_col_px"] = res.shift_col_px - float(truth["col"])
+            summary["bias_error_row_px"] = final.shift_row_px - float(truth["row"])
+            summary["bias_error_col_px"] = final.shift_col_px - float(truth["col"])
+            summary["manual"]["bias_error_row_px"] = res.shift_row_px - float(truth["row"])
+            summary["manual"]["bias_error_col_px"] = res.shift_col_px - float(truth["col"])
     # everything computed: now write
     write_rpc_json(outputs["rpc_json"], adjusted)
     write_rpb(outputs["rpb"], adjusted)
-    write_text(outputs["table3"], rows_csv(table3_rows(res)))
+    write_text(outputs["table3"], rows_csv(table3_rows(final)))
     write_text(outputs["table4"], rows_csv(table4_rows(before, after)))
     plot_tie_point_residuals(outputs["figure"], opt_meta["shape"], tie.opt_row, tie.opt_col,
-                             res.before_row_px, res.before_col_px, res.residual_row_px,
-                             res.residual_col_px, res.used, auto=auto_plot,
+                             res.before_row_px, res.before_col_px,
+                             *_manual_residuals(res, final, *tie.opt), res.used, auto=auto_plot,
                              title=f"{(area or {}).get('name', '')} {res.model} adjustment")
     write_json(outputs["summary"], {"adjustment": summary})
     log.info("adjustment summary: %s", summary)
@@ -194,7 +216,7 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls):
     except (InputError, ConvergenceError) as exc:
         log.warning("automatic tie points: no adjustment (%s)", exc)
         out["auto_status"] = f"failed: {exc}"
-        return out, None
+        return out, None, None
     u = r.used
     # a bias 'found' by a handful of survivors of many mismatches is not trustworthy
     reliable = r.n_used >= max(AUTO_MIN_POINTS, AUTO_MIN_FRACTION * len(tp))
@@ -209,7 +231,22 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls):
     })
     plot = {"before_row": r.before_row_px, "before_col": r.before_col_px,
             "after_row": r.residual_row_px, "after_col": r.residual_col_px, "used": u}
-    return out, plot
+    return out, plot, (pr, pc, tp.opt_row, tp.opt_col, r)
+
+
+def _result_entry(res) -> dict:
+    """Summary entries of one adjustment result."""
+    return {"bias_row_px": res.shift_row_px, "bias_col_px": res.shift_col_px,
+            "bias_row_std_px": res.param("n0")[1], "bias_col_std_px": res.param("m0")[1],
+            "sigma0_px": res.sigma0_px, "tie_points_used": res.n_used}
+
+
+def _manual_residuals(manual, final, meas_row, meas_col):
+    """Residuals of the manual tie points after the final (maybe combined) estimate [px]."""
+    if final is manual:
+        return manual.residual_row_px, manual.residual_col_px
+    cr, cc = final.bias.apply(meas_row - manual.before_row_px, meas_col - manual.before_col_px)
+    return meas_row - cr, meas_col - cc
 
 
 def main(snakemake):
