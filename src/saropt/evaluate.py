@@ -17,6 +17,12 @@ a ``scipy.spatial.cKDTree`` in 3-D; everything else is vectorised numpy, in chun
 few million points need a few seconds and bounded memory. :func:`knn_plane_distances_loop`
 is the plain per-point reference implementation kept for tests.
 
+The k neighbours are a function of the query and of the reference *points* alone, not of the
+tree or of the order of the points: ties in distance are broken by the coordinates (x, then
+y, then z) and each set is fitted in that order. So a tree over any subset that holds the k
+nearest points gives bit for bit the same distances as one over the whole reference, which
+is what the blockwise evaluation (:mod:`saropt.evaluate_blocks`) relies on.
+
 CloudCompare's C2C distance with a local model (``-C2C_DIST -MODEL LS KNN 6``) differs in
 two details, reproduced with ``cloudcompare=True``: the k neighbours are those of the
 query's *nearest reference point* (itself included), and the distance reported is the
@@ -61,6 +67,14 @@ class PlaneDistances:
     components: np.ndarray
     normal: np.ndarray
     nn_distance: np.ndarray
+    support_m: np.ndarray | None = None
+
+
+#: PlaneDistances.support_m: (N,) radius [m] around each point within which lie all the
+#: reference points its result depends on (the k-th neighbour distance; with
+#: ``cloudcompare=True`` the nearest-point distance plus that point's k-th neighbour
+#: distance). A tree over a subset holding every reference point within this radius gives
+#: the same result.
 
 
 def _check_xyz(xyz, name: str) -> np.ndarray:
@@ -74,17 +88,29 @@ def _check_xyz(xyz, name: str) -> np.ndarray:
     return a
 
 
-def build_reference_tree(reference: np.ndarray, k: int = DEFAULT_KNN):
+def reference_origin(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(3,) shift [m] for a reference whose bounding box is ``lo`` .. ``hi`` (3,): the box
+    centre, floored to whole metres.
+
+    A function of the box alone (exact in one streaming pass, unlike a mean), so every
+    block of a blockwise evaluation subtracts the same origin as the whole-cloud tree.
+    """
+    return np.floor((np.asarray(lo, dtype=np.float64) + np.asarray(hi, dtype=np.float64)) / 2.0)
+
+
+def build_reference_tree(reference: np.ndarray, k: int = DEFAULT_KNN, *,
+                         origin: np.ndarray | None = None):
     """(cKDTree, origin) of a reference cloud, coordinates shifted by ``origin`` [m].
 
-    Shifting by the reference's mean keeps UTM-sized numbers (5e6 m) out of the covariance
-    sums, where they would cost digits.
+    Shifting by the reference's box centre (:func:`reference_origin`, the default) keeps
+    UTM-sized numbers (5e6 m) out of the covariance sums, where they would cost digits.
     """
     ref = _check_xyz(reference, "reference")
     if len(ref) < max(k, 3):
         raise InputError(f"reference has {len(ref)} points, need at least {max(k, 3)}",
                          field="reference")
-    origin = ref.mean(axis=0)
+    if origin is None:
+        origin = reference_origin(ref.min(axis=0), ref.max(axis=0))
     # sliding-midpoint splits without median balancing build 3-4x faster on millions of
     # airborne-LiDAR points and query as fast (scipy docs: balanced_tree, compact_nodes)
     return cKDTree(ref - origin, balanced_tree=False, compact_nodes=False), origin
@@ -231,23 +257,68 @@ def knn_plane_distances(
     dist = np.empty(n)
     normals = np.empty((n, 3))
     nn = np.empty(n)
-    ref = kd.data
+    support = np.empty(n)
     for s in range(0, n, CHUNK_POINTS):
         p = pts[s:s + CHUNK_POINTS] - origin
+        sl = slice(s, s + len(p))
         if cloudcompare:
-            d0, i0 = kd.query(p, k=1, workers=workers)
-            _, idx = kd.query(ref[i0], k=k, workers=workers)
-            nn[s:s + len(p)] = d0
+            d0, q0 = _nearest_canonical(kd, p, 1, workers)
+            dk, nbr = _nearest_canonical(kd, q0[:, 0], k, workers)
+            nn[sl] = d0[:, 0]
+            support[sl] = d0[:, 0] + dk[:, -1]
         else:
-            dk, idx = kd.query(p, k=k, workers=workers)
-            nn[s:s + len(p)] = dk[:, 0]
-        centroid, normal = (_planes_fast if use_numba else _planes)(ref[idx])
+            dk, nbr = _nearest_canonical(kd, p, k, workers)
+            nn[sl] = dk[:, 0]
+            support[sl] = dk[:, -1]
+        centroid, normal = (_planes_fast if use_numba else _planes)(nbr)
         d = np.einsum("ni,ni->n", p - centroid, normal)
         if cloudcompare:
-            d = np.minimum(np.abs(d), nn[s:s + len(p)])
-        dist[s:s + len(p)] = d
-        normals[s:s + len(p)] = normal
-    return PlaneDistances(dist, dist[:, None] * normals, normals, nn)
+            d = np.minimum(np.abs(d), nn[sl])
+        dist[sl] = d
+        normals[sl] = normal
+    return PlaneDistances(dist, dist[:, None] * normals, normals, nn, support)
+
+
+def _nearest_canonical(kd, p: np.ndarray, k: int, workers: int = 1):
+    """The k nearest tree points of each query, ties in distance broken by coordinates.
+
+    Parameters
+    ----------
+    kd : cKDTree with at least k points.
+    p : (n, 3) queries in the tree's (shifted) coordinates [m].
+
+    Returns
+    -------
+    dist : (n, k) ascending distances [m].
+    nbr : (n, k, 3) the neighbours' coordinates in that order, equal distances ordered by
+        x, then y, then z: a function of ``p`` and of the tree's point set alone.
+    """
+    n = len(p)
+    kk = min(k + 1, kd.n)  # one more, to see a tie at the k-th place
+    dk, idx = kd.query(p, k=kk, workers=workers)
+    dk, idx = dk.reshape(n, kk), idx.reshape(n, kk)
+    dist, nbr = dk[:, :k].copy(), kd.data[idx[:, :k]]
+    # rare (duplicate LiDAR points, coordinates on a common lattice): equal distances among
+    # the first k + 1, whose order or whose k-th member the tree's layout would decide
+    for i in np.flatnonzero(np.any(dk[:, 1:] == dk[:, :-1], axis=1)):
+        dist[i], nbr[i] = _tied_neighbours(kd, p[i], k)
+    return dist, nbr
+
+
+def _tied_neighbours(kd, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) distances and (k, 3) coordinates of the k nearest tree points of one query (3,),
+    ordered by (distance, x, y, z), with every point tied at the k-th distance considered."""
+    m = min(2 * k + 2, kd.n)
+    while True:
+        d, j = kd.query(q, k=m)
+        d, j = np.atleast_1d(d), np.atleast_1d(j)
+        if m == kd.n or d[-1] > d[k - 1]:
+            break
+        m = min(2 * m, kd.n)
+    keep = d <= d[k - 1]
+    cand, dc = kd.data[j[keep]], d[keep]
+    order = np.lexsort((cand[:, 2], cand[:, 1], cand[:, 0], dc))[:k]
+    return dc[order], cand[order]
 
 
 def knn_plane_distances_loop(points: np.ndarray, reference: np.ndarray, k: int = DEFAULT_KNN):
@@ -339,9 +410,15 @@ def evaluate_cloud(points: np.ndarray, tree, *, k: int = DEFAULT_KNN,
                    workers: int = 1) -> tuple[dict, PlaneDistances]:
     """Tables 5 and 6 of one cloud against a reference tree: (figures dict, distances)."""
     pd = knn_plane_distances(points, tree=tree, k=k, workers=workers)
-    figures = distance_quantiles(pd.distance)
-    figures["axes"] = axis_statistics(pd.components)
-    return figures, pd
+    return cloud_figures(pd.distance, pd.components), pd
+
+
+def cloud_figures(distance: np.ndarray, components: np.ndarray) -> dict:
+    """Table 6 (quantiles, mean, count) and, under ``axes``, Table 5 of one cloud's distances
+    (N,) and their components (N, 3) [m]."""
+    figures = distance_quantiles(distance)
+    figures["axes"] = axis_statistics(components)
+    return figures
 
 
 #: a point farther than this (horizontally) from every reference point lies outside the
@@ -421,42 +498,71 @@ def accuracy_report(
                          field="srtm_z")
     tree = build_reference_tree(reference, k)
     inside = inside_coverage(pts, reference, coverage_gap_m, workers)
-    if not inside.any():
-        raise InputError(f"none of the {len(pts)} points lies within {coverage_gap_m} m of the "
-                         "reference LiDAR: wrong CRS or no overlap?", field="points")
-    orig, pd = evaluate_cloud(pts[inside], tree, k=k, workers=workers)
+    check_coverage(inside, coverage_gap_m)
+    pd = knn_plane_distances(pts[inside], tree=tree, k=k, workers=workers)
     # the same points by CloudCompare's C2C local-model definition, for comparison with it
-    cc = distance_quantiles(knn_plane_distances(pts[inside], tree=tree, k=k, cloudcompare=True,
-                                                workers=workers).distance)
+    cc = knn_plane_distances(pts[inside], tree=tree, k=k, cloudcompare=True, workers=workers)
     filt_pts = _check_xyz(filtered, "filtered")
     filt_in = filt_pts[inside_coverage(filt_pts, reference, coverage_gap_m, workers)]
-    filt, pdf = evaluate_cloud(filt_in, tree, k=k, workers=workers)
+    pdf = knn_plane_distances(filt_in, tree=tree, k=k, workers=workers)
     has_srtm = inside & np.isfinite(srtm_z)
+    srtm_pts = srtm_points(pts, srtm_z, has_srtm)
+    pds = knn_plane_distances(srtm_pts, tree=tree, k=k, workers=workers)
+    return assemble_report(inside, (pd.distance, pd.components), cc.distance,
+                           (pdf.distance, pdf.components), (pds.distance, pds.components), k=k,
+                           near_threshold_m=near_threshold_m, coverage_gap_m=coverage_gap_m)
+
+
+def check_coverage(inside: np.ndarray, coverage_gap_m: float) -> None:
+    """Refuse a cloud of which no point lies within the reference's coverage."""
+    if not inside.any():
+        raise InputError(f"none of the {len(inside)} points lies within {coverage_gap_m} m of "
+                         "the reference LiDAR: wrong CRS or no overlap?", field="points")
+
+
+def srtm_points(points: np.ndarray, srtm_z: np.ndarray, has_srtm: np.ndarray) -> np.ndarray:
+    """(S, 3) SRTM "cloud": the (x, y) of ``points[has_srtm]`` at their SRTM heights."""
     if not has_srtm.any():
         raise InputError("SRTM is void at every evaluated point", field="srtm")
-    srtm_pts = np.column_stack([pts[has_srtm, :2], srtm_z[has_srtm]])
-    srtm, pds = evaluate_cloud(srtm_pts, tree, k=k, workers=workers)
-    distance = np.full(len(pts), np.nan)
-    distance[inside] = pd.distance
-    components = np.full((len(pts), 3), np.nan)
-    components[inside] = pd.components
+    return np.column_stack([points[has_srtm, :2], srtm_z[has_srtm]])
+
+
+def assemble_report(inside: np.ndarray, original: tuple[np.ndarray, np.ndarray],
+                    cc_distance: np.ndarray, filtered: tuple[np.ndarray, np.ndarray],
+                    srtm: tuple[np.ndarray, np.ndarray], *, k: int, near_threshold_m: float,
+                    coverage_gap_m: float) -> tuple[dict, dict[str, np.ndarray]]:
+    """The (report, arrays) of :func:`accuracy_report` from its distances.
+
+    ``inside`` (N,) marks the evaluated points; ``original`` is (distance (n,), components
+    (n, 3)) [m] of ``points[inside]`` in that order, ``cc_distance`` (n,) the same points by
+    CloudCompare's definition, ``filtered`` the pair of the filtered points inside coverage,
+    ``srtm`` that of :func:`srtm_points`.
+    """
+    d_orig, c_orig = original
+    orig, filt, srtm_figures = (cloud_figures(*x) for x in (original, filtered, srtm))
+    cc_figures = distance_quantiles(cc_distance)
+    n = len(inside)
+    distance = np.full(n, np.nan)
+    distance[inside] = d_orig
+    components = np.full((n, 3), np.nan)
+    components[inside] = c_orig
     axes = orig["axes"]
     report = {
         "points": int(inside.sum()),
         "outside_coverage": int((~inside).sum()),
         "original": orig,
-        "original_cloudcompare": cc,
+        "original_cloudcompare": cc_figures,
         "filtered": filt,
-        "srtm": srtm,
+        "srtm": srtm_figures,
         "rmse_xyz_m": [axes[a]["rmse"] for a in "xyz"],
         "table5": axes,
         "near_threshold_m": float(near_threshold_m),
-        "near_fraction": float(np.mean(np.abs(pd.distance) <= near_threshold_m)),
+        "near_fraction": float(np.mean(np.abs(d_orig) <= near_threshold_m)),
         "knn": int(k),
         "coverage_gap_m": float(coverage_gap_m),
     }
     arrays = {"distance": distance, "components": components, "inside": inside,
-              "filtered_distance": pdf.distance, "srtm_distance": pds.distance}
+              "filtered_distance": filtered[0], "srtm_distance": srtm[0]}
     log.info("accuracy: %d points, median |d| %.3f m (filtered %.3f m, SRTM %.3f m)",
-             report["points"], orig["q50"], filt["q50"], srtm["q50"])
+             report["points"], orig["q50"], filt["q50"], srtm_figures["q50"])
     return report, arrays

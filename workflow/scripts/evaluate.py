@@ -1,35 +1,60 @@
 """Rule evaluate (paper 3.5, Tables 5-6): distances to the LiDAR's local planes for the
-original cloud, the SRTM-filtered cloud and SRTM itself."""
+original cloud, the SRTM-filtered cloud and SRTM itself.
+
+The LiDAR is never held whole: one pass over the file in chunks bins it into per-block files
+in a temporary folder (under ``resources.tmpdir``, removed afterwards), and the evaluation
+runs block by block (saropt.evaluate_blocks), so the memory is bounded by the block size."""
 
 import logging
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
-from saropt.evaluate import accuracy_report, reproject_points
+from saropt.evaluate import reproject_points
+from saropt.evaluate_blocks import DEFAULT_BLOCK_SIZE_M, blockwise_accuracy_report
 from saropt.geodesy import transform_xy
 from saropt.io.atomic import atomic_path, write_json
 from saropt.io.dem import read_dem, sample_dem
-from saropt.io.las import read_points
+from saropt.io.las import read_point_chunks, read_points
+from saropt.io.point_bins import PointBlockStore
 
 log = logging.getLogger("evaluate")
+
+
+def bin_lidar(path, crs, lidar_crs, folder, block_size_m):
+    """The LiDAR at ``path`` reprojected to ``crs``, binned into a PointBlockStore."""
+    # a LiDAR file without a CRS needs the area's lidar_crs; feet are converted on reading
+    lcrs, count, chunks = read_point_chunks(path, crs=lidar_crs)
+    store = PointBlockStore(folder, block_size_m)
+    for chunk in chunks:
+        store.add(reproject_points(chunk, lcrs, crs))
+    log.info("binned %d LiDAR points into %d blocks of %.0f m (%.0f MB in %s)", store.count,
+             len(store.counts), block_size_m, store.nbytes() / 1e6, folder)
+    return store
 
 
 def main(snakemake):
     logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
     cfg, area = snakemake.params.cfg, snakemake.params.area
     cost = snakemake.wildcards.cost
+    block_size_m = float(cfg.get("block_size_m", DEFAULT_BLOCK_SIZE_M))
     xyz, crs, extra = read_points(snakemake.input.points)
     filtered, fcrs, _ = read_points(snakemake.input.filtered)
-    # a LiDAR file without a CRS needs the area's lidar_crs; feet are converted on reading
-    lidar, lcrs, _ = read_points(snakemake.input.lidar, crs=area.get("lidar_crs"))
-    lidar = reproject_points(lidar, lcrs, crs)
     filtered = reproject_points(filtered, fcrs, crs)
     dem = read_dem(snakemake.input.srtm)
     lon, lat = transform_xy(xyz[:, 0], xyz[:, 1], crs, 4326)
-    report, arrays = accuracy_report(
-        xyz, filtered, lidar, sample_dem(dem, lon, lat), k=cfg["knn"],
-        near_threshold_m=cfg["near_threshold_m"], workers=snakemake.threads)
-    report = {"cost": cost, "crs_epsg": crs.to_epsg(), "lidar_points": int(len(lidar)), **report}
+    srtm_z = sample_dem(dem, lon, lat)
+    tmp_root = getattr(getattr(snakemake, "resources", None), "tmpdir", None)
+    if not tmp_root:
+        tmp_root = Path(snakemake.output.accuracy).parent
+        tmp_root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="evaluate_lidar_", dir=tmp_root) as tmp:
+        lidar = bin_lidar(snakemake.input.lidar, crs, area.get("lidar_crs"), tmp, block_size_m)
+        report, arrays = blockwise_accuracy_report(
+            xyz, filtered, lidar, srtm_z, k=cfg["knn"], near_threshold_m=cfg["near_threshold_m"],
+            workers=snakemake.threads, block_size_m=block_size_m)
+    report = {"cost": cost, "crs_epsg": crs.to_epsg(), "lidar_points": int(lidar.count), **report}
     write_json(snakemake.output.accuracy, report)
     with atomic_path(snakemake.output.distances) as tmp:
         with open(tmp, "wb") as fh:

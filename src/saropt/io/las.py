@@ -31,7 +31,7 @@ from __future__ import annotations
 import logging
 import os
 from pathlib import Path
-from typing import Mapping
+from typing import Iterator, Mapping
 
 import laspy
 import numpy as np
@@ -54,6 +54,10 @@ _RESERVED = {d.lower() for d in laspy.PointFormat(POINT_FORMAT).dimension_names}
 
 #: standard LAS dimensions that read_points returns beside the extra dimensions
 STANDARD_FIELDS = ("classification", "intensity", "return_number")
+
+#: points per chunk of :func:`read_point_chunks`: laspy's record (~30 B) plus x, y, z as
+#: float64 (24 B) and a reprojected copy: about 100 MB per chunk
+DEFAULT_CHUNK_POINTS = 1_000_000
 
 #: numpy types an ExtraBytes dimension can carry (LAS 1.4 R15 table 24)
 _EXTRA_TYPES = {
@@ -196,6 +200,89 @@ def read_points(
     if to_metres:
         xyz, the_crs = _to_metres(xyz, the_crs, path)
     return xyz, the_crs, extra
+
+
+def read_point_chunks(
+    path: str | os.PathLike,
+    *,
+    crs: pyproj.CRS | str | int | None = None,
+    to_metres: bool = True,
+    chunk_points: int = DEFAULT_CHUNK_POINTS,
+) -> tuple[pyproj.CRS, int, Iterator[np.ndarray]]:
+    """Read a LAS / LAZ cloud's coordinates in chunks, for clouds too large to hold at once.
+
+    The file and its CRS are checked at once (same rules and errors as :func:`read_points`);
+    the points are read only as the iterator is consumed. Each chunk holds the same values,
+    bit for bit, as the corresponding rows of ``read_points(path)[0]``.
+
+    Parameters
+    ----------
+    path, crs, to_metres : as :func:`read_points`.
+    chunk_points : points per chunk (the last one may be shorter).
+
+    Returns
+    -------
+    crs : pyproj.CRS of the returned coordinates.
+    count : number of points the header declares.
+    chunks : iterator of (n, 3) float64 x, y, z arrays (metres unless ``to_metres=False``).
+
+    Raises
+    ------
+    InputError : missing or unreadable file, no CRS and no override, unit not linear.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("point cloud file not found", path=path)
+    if chunk_points < 1:
+        raise InputError(f"chunk_points must be >= 1, got {chunk_points}", path=path,
+                         field="chunk_points")
+    try:
+        with laspy.open(path) as reader:
+            header = reader.header
+    except Exception as exc:  # laspy raises several unrelated types
+        raise InputError(f"not a readable LAS/LAZ file ({exc})", path=path) from exc
+    file_crs = _header_crs(header, crs, path)
+    h = v = 1.0
+    out_crs = file_crs
+    if to_metres:
+        try:
+            h, v = linear_units_m(file_crs)
+        except InputError as exc:
+            raise InputError(str(exc), path=path, field="LASF_Projection") from None
+        if (h, v) != (1.0, 1.0):
+            log.info("%s: converting coordinates to metres (x, y x %.6g, z x %.6g)", path, h, v)
+            out_crs = metre_crs(file_crs)
+
+    def chunks() -> Iterator[np.ndarray]:
+        with laspy.open(path) as reader:
+            for rec in reader.chunk_iterator(chunk_points):
+                xyz = np.column_stack([np.asarray(rec.x), np.asarray(rec.y), np.asarray(rec.z)])
+                if (h, v) != (1.0, 1.0):  # as _to_metres does it
+                    xyz[:, :2] *= h
+                    xyz[:, 2] *= v
+                yield xyz
+
+    return out_crs, int(header.point_count), chunks()
+
+
+def _header_crs(header, crs, path: Path) -> pyproj.CRS:
+    """The CRS of a LAS header, or the override ``crs`` (the rules of :func:`read_points`)."""
+    if crs is not None:
+        return _resolve_crs(crs if isinstance(crs, int) else None,
+                            None if isinstance(crs, int) else crs, path)
+    try:
+        the_crs = header.parse_crs()
+    except Exception as exc:  # pyproj CRSError on an empty or broken WKT
+        raise InputError(
+            f"the CRS record cannot be parsed ({exc}); pass crs= to name the CRS",
+            path=path, field="LASF_Projection",
+        ) from exc
+    if the_crs is None:
+        raise InputError(
+            "the file declares no CRS; pass crs= (e.g. crs=2180) to name it",
+            path=path, field="LASF_Projection",
+        )
+    return the_crs
 
 
 def extra_dimensions(extra: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -1,0 +1,281 @@
+"""saropt.evaluate_blocks and the evaluate script's streaming path (issue 8): the blockwise
+evaluation equals the whole-cloud kd-tree bit for bit (synthetic and real LiDAR, block-border
+points, empty blocks, halos with fewer than k points), kNN ties broken by coordinates, the
+chunked LAS reader and the on-disk block store."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from affine import Affine
+
+from saropt.errors import InputError
+from saropt.evaluate import accuracy_report, knn_plane_distances
+from saropt.evaluate_blocks import ArrayReference, blockwise_accuracy_report
+from saropt.geodesy import lonlat_to_utm, transform_xy
+from saropt.io.las import read_point_chunks, read_points, write_points
+from saropt.io.point_bins import PointBlockStore
+from tests.conftest import shared_file
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
+E0, N0 = 690_000.0, 5_334_000.0
+#: the report's keys the blockwise path adds to the whole-cloud one
+BLOCK_KEYS = ("blocks",)
+
+
+def _lidar(seed=0, size=(240.0, 160.0), spacing=1.0, hole=True):
+    """LiDAR-like ground with a slope, two flat-roofed boxes and (``hole``) a gap of 30 m."""
+    rng = np.random.default_rng(seed)
+    x, y = np.meshgrid(np.arange(0, size[0], spacing), np.arange(0, size[1], spacing))
+    x = x.ravel() + rng.uniform(-0.3, 0.3, x.size) * spacing
+    y = y.ravel() + rng.uniform(-0.3, 0.3, y.size) * spacing
+    z = 500.0 + 0.02 * x + 0.01 * y
+    for x0, y0, w, d, h in ((30, 30, 40, 30, 18.0), (150, 80, 35, 45, 30.0)):
+        z[(x > x0) & (x < x0 + w) & (y > y0) & (y < y0 + d)] += h
+    z += rng.normal(0, 0.03, z.size)
+    keep = ~((x > 90) & (x < 120) & (y > 20) & (y < 50)) if hole else np.ones(x.size, bool)
+    return np.column_stack([x[keep] + E0, y[keep] + N0, z[keep]])
+
+
+def _clouds(ref, seed=1, n=4000, block=40.0):
+    """Reconstructed-like points near the LiDAR (noise, 5 % gross outliers up to 40 m high,
+    some far outside), exactly on block borders, a filtered subset and SRTM-like heights."""
+    rng = np.random.default_rng(seed)
+    pts = ref[rng.integers(0, len(ref), n)] + rng.normal(0, [0.4, 0.4, 0.6], (n, 3))
+    out = rng.random(n) < 0.05
+    pts[out, 2] += rng.uniform(5.0, 40.0, out.sum())
+    # on block borders and corners of a ``block`` lattice (E0, N0 are multiples of it)
+    pts[:40, 0] = E0 + block * rng.integers(1, 5, 40)
+    pts[20:60, 1] = N0 + block * rng.integers(1, 3, 40)
+    pts[60:80, :2] += [400.0, 0.0]  # beyond the LiDAR: outside coverage
+    # anywhere over the area and 10 m around it: the coverage test is decided in the hole,
+    # at the outer edges and on both sides of block borders
+    lo, hi = ref[:, :2].min(axis=0) - 10.0, ref[:, :2].max(axis=0) + 10.0
+    pts[80:680, :2] = rng.uniform(lo, hi, (600, 2))
+    filtered = pts[rng.random(n) < 0.6]
+    srtm_z = pts[:, 2] - 0.5 + rng.normal(0, 2.0, n)
+    srtm_z[rng.random(n) < 0.02] = np.nan  # SRTM voids
+    return pts, filtered, srtm_z
+
+
+def _assert_same(a, b):
+    (ra, aa), (rb, ab) = a, b
+    rb = {k: v for k, v in rb.items() if k not in BLOCK_KEYS}
+    assert ra == rb  # every figure, bit for bit
+    assert aa.keys() == ab.keys()
+    for key in aa:
+        np.testing.assert_array_equal(aa[key], ab[key], err_msg=key)
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    ref = _lidar()
+    return ref, *_clouds(ref)
+
+
+@pytest.mark.parametrize("block,margin", [(40.0, None), (40.0, 0.0), (25.0, 9.0), (1000.0, None)])
+def test_blockwise_equals_global_tree_synthetic(synthetic, block, margin):
+    ref, pts, filt, srtm_z = synthetic
+    whole = accuracy_report(pts, filt, ref, srtm_z)
+    blocks = blockwise_accuracy_report(pts, filt, ArrayReference(ref), srtm_z,
+                                       block_size_m=block, margin_m=margin)
+    _assert_same(whole, blocks)
+    info = blocks[0]["blocks"]
+    if margin is not None and block < 100:
+        # the outliers' k-th neighbours lie beyond a margin of a few metres
+        assert info["reevaluated_points"] > 0
+    assert whole[0]["outside_coverage"] >= 20  # the far points, and those over the hole
+    assert np.all(np.isnan(whole[1]["distance"][60:80]))
+    spread = whole[1]["inside"][80:680]
+    assert 0.05 < 1.0 - spread.mean() < 0.5  # some of the spread points are outside
+
+
+def test_block_border_points_are_evaluated_once(synthetic):
+    ref, pts, filt, srtm_z = synthetic
+    report, arrays = blockwise_accuracy_report(pts, filt, ArrayReference(ref), srtm_z,
+                                               block_size_m=40.0)
+    on_border = np.zeros(len(pts), bool)
+    on_border[:60] = True
+    assert np.isfinite(arrays["distance"][on_border & arrays["inside"]]).all()
+    assert report["points"] == int(arrays["inside"].sum())  # no point lost or counted twice
+
+
+def test_empty_blocks_are_not_loaded():
+    """Blocks without reconstructed points are never read; points over blocks without LiDAR
+    are outside coverage, not an error."""
+    ref = _lidar(hole=False)
+    rng = np.random.default_rng(4)
+    # queries only in the western third, plus a few over empty ground to the east
+    west = ref[ref[:, 0] < E0 + 70.0]
+    pts = west[rng.integers(0, len(west), 500)] + rng.normal(0, 0.3, (500, 3))
+    pts[:10, 0] = E0 + 500.0
+    srtm_z = pts[:, 2].copy()
+    reference = ArrayReference(ref)
+    got = blockwise_accuracy_report(pts, pts[10:], reference, srtm_z, block_size_m=40.0)
+    _assert_same(accuracy_report(pts, pts[10:], ref, srtm_z), got)
+    blocks_with_points = len(np.unique(np.floor(pts[:, :2] / 40.0), axis=0))
+    assert got[0]["blocks"]["blocks"] == blocks_with_points
+    # one load per block, plus the fallback rounds
+    assert reference.loads >= blocks_with_points and reference.loads < 3 * blocks_with_points
+    assert got[0]["outside_coverage"] == 10
+
+
+def test_halo_with_fewer_than_k_points_falls_back():
+    """A sparse patch: 3 LiDAR points within the margin of a block whose points lie within
+    the coverage gap of them; their neighbours come from a wider halo, exactly."""
+    dense = _lidar(size=(80.0, 80.0), spacing=1.0, hole=False)
+    sparse = np.array([[E0 + 300.0, N0 + 40.0, 505.0], [E0 + 301.5, N0 + 41.0, 505.2],
+                       [E0 + 300.5, N0 + 42.5, 505.1]])
+    ref = np.concatenate([dense, sparse])
+    rng = np.random.default_rng(6)
+    near_sparse = sparse[rng.integers(0, 3, 30)] + rng.normal(0, [1.0, 1.0, 0.2], (30, 3))
+    near_dense = dense[rng.integers(0, len(dense), 300)] + rng.normal(0, 0.3, (300, 3))
+    pts = np.concatenate([near_dense, near_sparse])
+    srtm_z = pts[:, 2] + 1.0
+    whole = accuracy_report(pts, pts, ref, srtm_z)
+    blocks = blockwise_accuracy_report(pts, pts, ArrayReference(ref), srtm_z, block_size_m=40.0,
+                                       margin_m=10.0)
+    _assert_same(whole, blocks)
+    assert whole[1]["inside"][-30:].all()  # the sparse patch's points are evaluated
+    assert blocks[0]["blocks"]["widened_halos"] >= 1
+
+
+def test_ties_broken_by_coordinates():
+    """Reference points on an exact lattice and queries at cell centres: four neighbours at
+    equal distance; the result must not depend on the order of the reference points."""
+    x, y = np.meshgrid(np.arange(0.0, 30.0), np.arange(0.0, 30.0))
+    ref = np.column_stack([x.ravel(), y.ravel(), 0.01 * x.ravel() ** 2])
+    ref = np.concatenate([ref, ref[:50]])  # and exact duplicates
+    q = np.column_stack([np.arange(3, 25) + 0.5, np.arange(3, 25) + 0.5, np.full(22, 1.0)])
+    a = knn_plane_distances(q, ref)
+    for seed in range(3):
+        perm = np.random.default_rng(seed).permutation(len(ref))
+        b = knn_plane_distances(q, ref[perm])
+        np.testing.assert_array_equal(a.distance, b.distance)
+        np.testing.assert_array_equal(a.normal, b.normal)
+        c = knn_plane_distances(q, ref[perm], cloudcompare=True)
+        np.testing.assert_array_equal(c.distance, knn_plane_distances(q, ref, cloudcompare=True).distance)
+
+
+def test_block_store_round_trip(tmp_path):
+    ref = _lidar()
+    store = PointBlockStore(tmp_path, 50.0)
+    for part in np.array_split(ref, 7):
+        store.add(part)
+    assert store.count == len(ref) and sum(store.counts.values()) == len(ref)
+    np.testing.assert_array_equal(store.mins, ref.min(axis=0))
+    np.testing.assert_array_equal(store.maxs, ref.max(axis=0))
+    box = (E0 + 33.0, N0 + 12.0, E0 + 170.5, N0 + 99.0)
+    got = store.load_box(*box)
+    want = ArrayReference(ref).load_box(*box)
+    key = lambda a: np.lexsort(a.T[::-1])  # noqa: E731
+    np.testing.assert_array_equal(got[key(got)], want[key(want)])
+    assert store.load_box(E0 + 5000, N0, E0 + 5100, N0 + 10).shape == (0, 3)
+    with pytest.raises(InputError, match="block size"):
+        PointBlockStore(tmp_path, 0.0)
+    with pytest.raises(InputError, match="does not exist"):
+        PointBlockStore(tmp_path / "missing", 50.0)
+
+
+def test_real_autzen_blockwise_equals_global(tmp_path):
+    """PDAL's autzen (Oregon Lambert in international feet): read in chunks, converted to
+    metres exactly as read_points does, binned on disk; blockwise = whole-cloud tree."""
+    path = shared_file("lidar", "autzen_trim.laz")
+    xyz, crs, extra = read_points(path)
+    ccrs, count, chunks = read_point_chunks(path, chunk_points=17_000)
+    assert ccrs == crs and count == len(xyz)
+    store = PointBlockStore(tmp_path, 60.0)
+    parts = []
+    for c in chunks:
+        parts.append(c)
+        store.add(c)
+    np.testing.assert_array_equal(np.concatenate(parts), xyz)  # feet -> metres, same bits
+    assert 300 < np.ptp(xyz[:, 0]) < 400  # 1178 ft across: metres, not feet
+    rng = np.random.default_rng(7)
+    n = 6000
+    pts = xyz[rng.integers(0, len(xyz), n)] + rng.normal(0, [0.5, 0.5, 0.8], (n, 3))
+    pts[:300, 2] += rng.uniform(5.0, 30.0, 300)  # gross errors above the surface
+    filt = pts[300:]
+    ground = extra["classification"] == 2
+    srtm_z = pts[:, 2] + rng.normal(0, 3.0, n)
+    whole = accuracy_report(pts, filt, xyz, srtm_z)
+    blocks = blockwise_accuracy_report(pts, filt, store, srtm_z, block_size_m=60.0)
+    _assert_same(whole, blocks)
+    assert blocks[0]["blocks"]["blocks"] > 10 and ground.any()
+
+
+def _load_script(name):
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _write_dem(path, pts, epsg):
+    """An ellipsoidal DEM at 1" posts over the points: the ground plane of ``_lidar`` + 1 m."""
+    from saropt.io.dem import ELLIPSOID, write_dem
+
+    lon, lat = transform_xy(pts[:, 0], pts[:, 1], epsg, 4326)
+    step = 1.0 / 3600.0
+    lon0, lat1 = lon.min() - 5 * step, lat.max() + 5 * step
+    cols = int((lon.max() - lon0) / step) + 10
+    rows = int((lat1 - lat.min()) / step) + 10
+    tr = Affine(step, 0, lon0, 0, -step, lat1)
+    cc, rr = np.meshgrid(np.arange(cols) + 0.5, np.arange(rows) + 0.5)
+    e, n = lonlat_to_utm(tr.c + cc * step, tr.f - rr * step, epsg)
+    z = 500.0 + 0.02 * (e - E0) + 0.01 * (n - N0) + 1.0
+    write_dem(path, z, tr, vertical_datum=ELLIPSOID)
+
+
+def test_evaluate_script_streams_and_cleans_up(tmp_path, synthetic):
+    """The script's outputs equal the whole-cloud report on the same files, with the LiDAR
+    in another CRS (reprojected chunk by chunk); its temporary block folder is removed."""
+    from saropt.evaluate import reproject_points
+    from saropt.io.dem import read_dem, sample_dem
+
+    ref, pts, filt, _ = synthetic
+    write_points(tmp_path / "lidar.laz", reproject_points(ref, 32632, 25832), epsg=25832)
+    write_points(tmp_path / "points.laz", pts, epsg=32632)
+    write_points(tmp_path / "filtered.laz", filt, epsg=32632)
+    _write_dem(tmp_path / "srtm.tif", pts, 32632)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    out = tmp_path / "out"
+    smk = SimpleNamespace(
+        input=SimpleNamespace(**{k: str(tmp_path / f"{k}.{e}") for k, e in (
+            ("points", "laz"), ("filtered", "laz"), ("lidar", "laz"), ("srtm", "tif"))}),
+        output=SimpleNamespace(accuracy=str(out / "accuracy.json"),
+                               distances=str(out / "distances.npz"),
+                               summary=str(out / "summary_part.json")),
+        params=SimpleNamespace(cfg={"knn": 6, "near_threshold_m": 1.0, "block_size_m": 40.0},
+                               area={}),
+        wildcards=SimpleNamespace(cost="census", area="test"),
+        resources=SimpleNamespace(tmpdir=str(scratch)), log=[str(tmp_path / "evaluate.log")],
+        threads=1)
+    out.mkdir()
+    _load_script("evaluate").main(smk)
+    assert list(scratch.iterdir()) == []  # the binned LiDAR is gone
+    assert "binned" in (tmp_path / "evaluate.log").read_text()
+    # the whole-cloud path on the same files
+    xyz, crs, _ = read_points(tmp_path / "points.laz")
+    lidar, lcrs, _ = read_points(tmp_path / "lidar.laz")
+    lidar = reproject_points(lidar, lcrs, crs)
+    f, _, _ = read_points(tmp_path / "filtered.laz")
+    lon, lat = transform_xy(xyz[:, 0], xyz[:, 1], crs, 4326)
+    srtm_z = sample_dem(read_dem(tmp_path / "srtm.tif"), lon, lat)
+    want, arrays = accuracy_report(xyz, f, lidar, srtm_z)
+    got = json.loads((out / "accuracy.json").read_text())
+    assert got["lidar_points"] == len(ref) and got["cost"] == "census"
+    for key in ("original", "original_cloudcompare", "filtered", "srtm", "table5", "points",
+                "near_fraction"):
+        assert got[key] == json.loads(json.dumps(want[key])), key
+    with np.load(out / "distances.npz") as npz:
+        for key, a in arrays.items():
+            np.testing.assert_array_equal(npz[key], a, err_msg=key)
+    part = json.loads((out / "summary_part.json").read_text())["accuracy"]["census"]
+    assert part["original"]["q50"] == want["original"]["q50"]
