@@ -133,3 +133,37 @@ def test_reference_data(tiny):
     assert abs(float(h) - float(np.mean(dsm))) < SRTM_MEAN_TOL_M + 3 * float(np.std(dsm)) ** 0.5
     raw, _ = read_raster(scene["srtm"])
     assert np.all(raw == np.round(raw))  # whole metres, as SRTM
+
+
+#: a truth height lies on the truth DSM at its SAR localization within this [m] (the
+#: crossing refinement is exact; the DSM is bilinear on 0.5 m posts, so roof edges blur)
+TRUTH_ON_DSM_TOL_M = 0.3
+
+
+def test_truth_heights_lie_on_the_dsm_and_layover_is_counted(tiny):
+    """Band 3 is the highest crossing of each SAR pixel's locus that the SAR sees, band 4
+    the number of crossings: the point localized at its height lies on the DSM, layover
+    (> 1 crossing) occurs in a city and radar-shadowed top crossings give way to lower ones."""
+    from saropt.io.dem import read_dem, sample_dem
+    from saropt.io.terrasarx import read_tsx_annotation
+
+    _, _, scene, pre, truth_out = tiny
+    import rasterio
+
+    with rasterio.open(truth_out["coregistered"]) as ds:
+        assert ds.count == 4
+        height, crossings = ds.read(3), ds.read(4)
+    seen = np.isfinite(height)
+    assert np.all(crossings[seen] >= 1)
+    assert 0.0 < np.mean(crossings > 1) < 0.9          # layover, but not everywhere
+    sar, _ = read_tsx_annotation(pre["sar_annotation"])
+    dsm = read_dem(scene["truth_dsm"])
+    rr, cc = np.nonzero(seen)
+    pick = np.random.default_rng(1).choice(rr.size, 400, replace=False)
+    r, c = rr[pick].astype(float), cc[pick].astype(float)
+    h = height[rr[pick], cc[pick]].astype(float)
+    lon, lat = sar.localize(r, c, h)
+    d = np.abs(sample_dem(dsm, lon, lat) - h)
+    assert np.median(d) < 0.05 and np.mean(d < TRUTH_ON_DSM_TOL_M) > 0.95
+    summary = json.loads(open(truth_out["summary"]).read())["scene"]
+    assert summary["layover_fraction"] == pytest.approx(np.mean(crossings > 1))

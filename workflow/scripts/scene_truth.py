@@ -30,19 +30,23 @@ def run(inp: dict, out: dict, area: dict) -> dict:
     dem = read_dem(inp["truth_dsm"])
     grid = GridSpec(**{k: (tuple(v) if k == "shape" else v) for k, v in truth["grid"].items()})
     dsm, _ = read_raster(inp["truth_dsm"])
-    img, mask, height = optical_in_sar(dsm, grid, sar_model, opt_true, opt,
+    img, mask, height, crossings = optical_in_sar(dsm, grid, sar_model, opt_true, opt,
                                        np.array(truth["sar"]["to_sensor_enu"]),
                                        np.array(truth["optical"]["to_sensor_enu"]))
     del dem
-    write_raster(out["coregistered"], np.stack([img, mask.astype(np.float32), height]),
+    write_raster(out["coregistered"], np.stack([img, mask.astype(np.float32), height,
+                                                crossings.astype(np.float32)]),
                  nodata=float("nan"), tags={"BAND_1": "optical grey value in SAR geometry",
                                             "BAND_2": "seen by both sensors (1) or not (0)",
-                                            "BAND_3": "truth height [m ellipsoidal]"})
+                                            "BAND_3": "truth height [m ellipsoidal]",
+                                            "BAND_4": "surface crossings of the pixel's "
+                                                      "range-Doppler locus (> 1: layover)"})
     stats = pair_statistics(sar, img, mask)
     hit = np.isfinite(height)
     stats.update({
         "both_visible_fraction": float(mask.mean()),
         "imaged_fraction": float(hit.mean()),
+        "layover_fraction": float((crossings > 1).mean()),
         "sar_cv_preprocessed": speckle_cv(sar),
         "sar_single_look_cv_homogeneous": truth.get("sar_speckle", {}).get("homogeneous_cv"),
         "real_urban_pairs": {"correlation": [0.09, 0.25], "mutual_information_bits": [0.05, 0.16]},

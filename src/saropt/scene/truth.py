@@ -3,11 +3,12 @@
 :func:`optical_in_sar` resamples the (preprocessed) optical image into the (preprocessed)
 SAR geometry through the truth DSM: for every SAR pixel the range-Doppler locus (the
 pixel's localization as the height runs from the top of the scene to its bottom; a straight
-segment to within a centimetre over the scene's height span) is marched through the DSM to
-its first, i.e. highest, intersection, which is where layover puts the brightest, nearest
-scatterer; that point is projected into the optical image with the true (bias-corrected)
-optical model. A pixel counts as seen by both when the point is neither in radar shadow nor
-hidden from the optical camera (both tested by a march towards each sensor).
+segment to within a centimetre over the scene's height span) is marched down through the
+DSM, counting every crossing into the surface (more than one: layover, several scatterers
+at the same range). The pixel's point is the highest crossing the SAR sees (one in radar
+shadow is skipped for the next one down the locus); it is projected into the optical image
+with the true (bias-corrected) optical model. A pixel counts as seen by both when that point
+is also not hidden from the optical camera (both tested by a march towards each sensor).
 
 :func:`pair_statistics` gives the global correlation and the mutual information (32 bins)
 of the pair over that mask, the numbers the issue compares with real urban SAR-optical
@@ -22,7 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from saropt.scene.geometry import poly_eval
-from saropt.scene.raycast import bilinear, first_hit, occluded
+from saropt.scene.raycast import MARCH_STEP_CELLS, bilinear, first_hit, occluded
 
 log = logging.getLogger(__name__)
 
@@ -34,9 +35,23 @@ MI_CLIP_PERCENT = (0.5, 99.5)
 VIS_EPS_M = 0.3
 
 
+@njit(cache=True)
+def _exit_fraction(dsm, f0, it, jt, zt, ib, jb, zb, df):
+    """First fraction after f0 where the ray top -> bottom is above the DSM again (it left
+    the solid it entered at f0), or 1.0 when it stays inside down to the bottom."""
+    f = f0 + df
+    while f < 1.0:
+        i = it + f * (ib - it)
+        j = jt + f * (jb - jt)
+        if zt + f * (zb - zt) - bilinear(dsm, i, j) > 0.0:
+            return f
+        f += df
+    return 1.0
+
+
 @njit(cache=True, parallel=True)
 def _coregister(dsm, zmax_map, ic, ioff, isc, z_top, z_bot, sar_dir, opt_dir, fc, foff, fsc,
-                optical, out_opt, out_mask, out_h):
+                optical, out_opt, out_mask, out_h, out_n):
     rows, cols = out_opt.shape
     orows, ocols = optical.shape
     z_max = dsm.max() + 1.0
@@ -46,22 +61,39 @@ def _coregister(dsm, zmax_map, ic, ioff, isc, z_top, z_bot, sar_dir, opt_dir, fc
             jt = poly_eval(ic[1], ioff, isc, r, c, z_top)
             ib = poly_eval(ic[0], ioff, isc, r, c, z_bot)
             jb = poly_eval(ic[1], ioff, isc, r, c, z_bot)
-            i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
             out_opt[r, c] = np.nan
             out_h[r, c] = np.nan
             out_mask[r, c] = 0
-            if not ok:
+            out_n[r, c] = 0
+            span = max(abs(ib - it), abs(jb - jt))
+            df = MARCH_STEP_CELLS / max(span, 1.0)
+            # walk down the locus: every crossing into the surface counts (layover: more
+            # than one); the first one the SAR sees is the pixel's point
+            f0, found, zs, is_, js = 0.0, False, 0.0, 0.0, 0.0
+            while f0 < 1.0:
+                i0 = it + f0 * (ib - it)
+                j0 = jt + f0 * (jb - jt)
+                z0 = z_top + f0 * (z_bot - z_top)
+                i, j, z, ok = first_hit(dsm, zmax_map, i0, j0, z0, ib, jb, z_bot)
+                if not ok:
+                    break
+                out_n[r, c] += 1
+                if not found and not occluded(dsm, zmax_map, i, j, z + 0.05, sar_dir[0],
+                                              sar_dir[1], sar_dir[2], z_max, VIS_EPS_M):
+                    found, zs, is_, js = True, z, i, j
+                if z_top == z_bot:
+                    break
+                fh = (z_top - z) / (z_top - z_bot)
+                f0 = _exit_fraction(dsm, fh, it, jt, z_top, ib, jb, z_bot, df)
+            if not found:
                 continue
-            out_h[r, c] = z
-            if occluded(dsm, zmax_map, i, j, z + 0.05, sar_dir[0], sar_dir[1], sar_dir[2],
-                        z_max, VIS_EPS_M):
-                continue
-            orr = poly_eval(fc[0], foff, fsc, i, j, z)
-            occ = poly_eval(fc[1], foff, fsc, i, j, z)
+            out_h[r, c] = zs
+            orr = poly_eval(fc[0], foff, fsc, is_, js, zs)
+            occ = poly_eval(fc[1], foff, fsc, is_, js, zs)
             if orr < 0.0 or occ < 0.0 or orr > orows - 1.0 or occ > ocols - 1.0:
                 continue
             out_opt[r, c] = bilinear(optical, orr, occ)
-            if occluded(dsm, zmax_map, i, j, z + 0.05, opt_dir[0], opt_dir[1], opt_dir[2],
+            if occluded(dsm, zmax_map, is_, js, zs + 0.05, opt_dir[0], opt_dir[1], opt_dir[2],
                         z_max, VIS_EPS_M):
                 continue
             out_mask[r, c] = 1
@@ -81,7 +113,9 @@ def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_e
 
     Returns
     -------
-    optical_in_sar (float32, NaN where not imaged), mask (uint8), height (float32).
+    optical_in_sar (float32, NaN where not imaged), mask (uint8), height (float32, NaN
+    where no crossing is seen by the SAR), crossings (uint8: surface crossings of the
+    pixel's locus; > 1 is layover).
     """
     from saropt.scene.geometry import LocalPolynomial, inverse_poly
     from saropt.scene.raycast import local_max_map, march_direction
@@ -105,13 +139,14 @@ def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_e
     out_opt = np.empty((rows, cols), np.float32)
     out_mask = np.empty((rows, cols), np.uint8)
     out_h = np.empty((rows, cols), np.float32)
+    out_n = np.empty((rows, cols), np.uint8)
     d = np.ascontiguousarray(dsm, np.float32)
     _coregister(d, local_max_map(d), inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
                 np.array(march_direction(sar_to_sensor_enu, grid.posting_m)),
                 np.array(march_direction(opt_to_sensor_enu, grid.posting_m)),
                 fwd.coeffs, fwd.offset, fwd.scale, np.ascontiguousarray(optical, np.float32),
-                out_opt, out_mask, out_h)
-    return out_opt, out_mask, out_h
+                out_opt, out_mask, out_h, out_n)
+    return out_opt, out_mask, out_h, out_n
 
 
 def mutual_information_bits(a, b, bins: int = MI_BINS) -> float:
