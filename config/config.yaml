@@ -70,6 +70,10 @@ adjustment:
   # Half size of the search around the RPC prediction [px] (it must cover the optical
   # RPC's bias; raise it for a worse RPC).
   auto_search_px: 12
+  # Gaussian sigma on the SAR log amplitude before the tie-point similarity [px] (0 none).
+  # Measured on Munich after the light speckle filter: 0 -> 6 of 31 matches consistent
+  # (unreliable), 1.5 -> 10 of 38, 2 -> 12 of 39 (bias within 0.05 px), 3 -> 3 of 25.
+  auto_sar_smoothing_px: 2.0
   # Rejection threshold of automatic tie points in the robust adjustment [px].
   auto_threshold_px: 1.0
   # When the automatic tie points are reliable, estimate the bias from manual and automatic
@@ -151,6 +155,10 @@ evaluation:
   srtm_threshold_m: 5.0
   # Points within this distance of the reference count as "good" in Figs 20-21 [m].
   near_threshold_m: 1.0
+  # Evaluation runs through square ground blocks of this side, one at a time, so its memory
+  # does not grow with the area; results do not depend on it (measured on Munich: 125-250 m
+  # equally fast and smallest, 500 m +25 % peak memory, 1000 m +65 %) [m].
+  block_size_m: 250.0
 
 # --- validation: real-data target `snakemake validation` -----------------------------------------
 validation:

@@ -37,8 +37,10 @@ rule evaluate:
     benchmark:
         "benchmarks/{area}/evaluation/{cost}/evaluate.tsv"
     threads: 1
+    # blockwise over a binned LiDAR: peak RSS measured 0.49 GB on Munich, 0.93 GB on a 4x
+    # area (benchmarks/evaluate_4x.py; the rest grows with the reconstructed points only)
     resources:
-        mem_mb=2500,
+        mem_mb=1200,
     script:
         "../scripts/evaluate.py"
 

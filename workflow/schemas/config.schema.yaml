@@ -69,6 +69,7 @@ properties:
       auto_template_px: {type: integer, minimum: 3, maximum: 200, default: 20, description: "half size of the SAR template [px]"}
       auto_search_px: {type: integer, minimum: 1, maximum: 500, default: 12, description: "half size of the search around the RPC prediction [px]"}
       auto_threshold_px: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1.0, description: "rejection threshold of automatic tie points [px]"}
+      auto_sar_smoothing_px: {type: number, minimum: 0, maximum: 20, default: 2.0, description: "Gaussian sigma on the SAR log amplitude before the tie-point similarity [px]"}
       auto_combine: {type: boolean, default: true, description: "estimate from manual and reliable automatic tie points together"}
 
   epipolar:
@@ -145,6 +146,7 @@ properties:
       knn: {type: integer, minimum: 3, maximum: 100, default: 6, description: "LiDAR neighbours of the local plane"}
       srtm_threshold_m: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 5.0, description: "SRTM filter threshold [m]"}
       near_threshold_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1.0, description: "distance counted as good in Figs 20-21 [m]"}
+      block_size_m: {type: number, minimum: 10, maximum: 100000, default: 250.0, description: "side of the square ground blocks the evaluation runs through, one at a time; memory per block, results independent of it [m]"}
 
   validation:
     type: object

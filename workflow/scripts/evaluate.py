@@ -21,6 +21,12 @@ from saropt.io.point_bins import PointBlockStore
 
 log = logging.getLogger("evaluate")
 
+#: points per SRTM-sampling chunk: bounds the bilinear sampler's temporaries (~20 float64
+#: arrays of the chunk's length) [-]
+SRTM_CHUNK_POINTS = 500_000
+#: the point cloud's per-point values that distances.npz keeps (the rest is dropped on reading)
+KEPT_FIELDS = ("sar_row", "sar_col")
+
 
 def bin_lidar(path, crs, lidar_crs, folder, block_size_m):
     """The LiDAR at ``path`` reprojected to ``crs``, binned into a PointBlockStore."""
@@ -34,17 +40,26 @@ def bin_lidar(path, crs, lidar_crs, folder, block_size_m):
     return store
 
 
+def srtm_heights(dem, xyz, crs):
+    """(N,) SRTM height [m, ellipsoidal] at each point's (x, y), sampled chunk by chunk."""
+    out = np.empty(len(xyz))
+    for s in range(0, len(xyz), SRTM_CHUNK_POINTS):
+        lon, lat = transform_xy(xyz[s:s + SRTM_CHUNK_POINTS, 0], xyz[s:s + SRTM_CHUNK_POINTS, 1],
+                                crs, 4326)
+        out[s:s + SRTM_CHUNK_POINTS] = sample_dem(dem, lon, lat)
+    return out
+
+
 def main(snakemake):
     logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
     cfg, area = snakemake.params.cfg, snakemake.params.area
     cost = snakemake.wildcards.cost
     block_size_m = float(cfg.get("block_size_m", DEFAULT_BLOCK_SIZE_M))
     xyz, crs, extra = read_points(snakemake.input.points)
+    extra = {k: np.array(extra[k]) for k in KEPT_FIELDS if k in extra}  # frees the LAS record
     filtered, fcrs, _ = read_points(snakemake.input.filtered)
     filtered = reproject_points(filtered, fcrs, crs)
-    dem = read_dem(snakemake.input.srtm)
-    lon, lat = transform_xy(xyz[:, 0], xyz[:, 1], crs, 4326)
-    srtm_z = sample_dem(dem, lon, lat)
+    srtm_z = srtm_heights(read_dem(snakemake.input.srtm), xyz, crs)
     tmp_root = getattr(getattr(snakemake, "resources", None), "tmpdir", None)
     if not tmp_root:
         tmp_root = Path(snakemake.output.accuracy).parent
