@@ -189,3 +189,20 @@ def test_point_heights_untrusted_root_is_unresolved():
     got, src = point_heights(sar, opt, sr, sc, orow, ocol, mean_height_m=H0, surface=low,
                              h_range=(H0 - 10, H0 + 40))
     assert list(src) == ["surface"] and abs(got[0] - H0) < 1e-6
+
+
+def test_smooth_log_amplitude_multilooks_speckle_and_keeps_a_constant():
+    from saropt.tiepoints import smooth_log_amplitude
+
+    rng = np.random.default_rng(3)
+    const = np.full((64, 64), 5.0, np.float32)
+    assert np.allclose(smooth_log_amplitude(const, 2.0), 5.0, rtol=1e-5)
+    assert smooth_log_amplitude(const, 0.0) is not None
+    # single-look amplitude (Rayleigh): CV 0.52; a sigma-2 px Gaussian of the log leaves
+    # far less (about 1/(2 sqrt(pi) sigma) of the std of independent pixels)
+    speckle = rng.rayleigh(1.0, (256, 256)).astype(np.float32)
+    speckle[0, 0] = 0.0                      # a zero pixel (nodata) must not give -inf
+    out = smooth_log_amplitude(speckle, 2.0)
+    assert np.all(np.isfinite(out)) and np.all(out > 0)
+    cv = lambda a: float(np.std(a[8:-8, 8:-8]) / np.mean(a[8:-8, 8:-8]))  # noqa: E731
+    assert cv(speckle) > 0.5 and cv(out) < 0.2

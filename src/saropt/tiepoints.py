@@ -478,9 +478,22 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     return AutoTiePoints(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5], len(rows))
 
 
+def smooth_log_amplitude(image, sigma_px: float) -> np.ndarray:
+    """Gaussian smoothing of the SAR log amplitude [sigma in px] (multi-looking for the
+    template similarity: single-look speckle dominates a 41 x 41 px MI histogram)."""
+    a = np.asarray(image, np.float32)
+    if sigma_px <= 0:
+        return a
+    pos = a > 0
+    floor = float(a[pos].min()) if pos.any() else 1.0
+    la = np.log(np.where(pos, a, floor))
+    return np.exp(cv2.GaussianBlur(la, (0, 0), float(sigma_px))).astype(np.float32)
+
+
 def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates: int,
                     h_range, surface=None, height_step_m: float = 2.0,
-                    max_hypotheses: int = 4, **kwargs) -> AutoTiePoints:
+                    max_hypotheses: int = 4, sar_smoothing_px: float = 0.0,
+                    **kwargs) -> AutoTiePoints:
     """Corners of the SAR image matched into the optical image (the whole pipeline).
 
     Parameters
@@ -490,8 +503,11 @@ def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates:
     surface : callable (lon, lat) -> h [m] (LiDAR or SRTM); its ray intersections are the
         height hypotheses (at most ``max_hypotheses``, the highest first). Without it the
         hypotheses are a grid over ``h_range`` in ``height_step_m`` steps.
+    sar_smoothing_px : Gaussian sigma on the SAR log amplitude before the similarity
+        (:func:`smooth_log_amplitude`), for the corners and the similarity alike [px].
     kwargs : passed to :func:`match_tie_points`.
     """
+    sar_image = smooth_log_amplitude(sar_image, sar_smoothing_px)
     w = kwargs.get("template_px", 20) + kwargs.get("search_px", 12)
     rows, cols = sar_corners(sar_image, n_candidates, border_px=2 * w + 1)
     rows, cols = np.round(rows), np.round(cols)

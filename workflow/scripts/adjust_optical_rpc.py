@@ -207,7 +207,8 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls):
                          h_range=h_range, surface=surf,
                          similarity=cfg.get("auto_similarity", "mi"),
                          template_px=int(cfg.get("auto_template_px", 20)),
-                         search_px=int(cfg.get("auto_search_px", 12)))
+                         search_px=int(cfg.get("auto_search_px", 12)),
+                         sar_smoothing_px=float(cfg.get("auto_sar_smoothing_px", 0.0)))
     out = {"auto_candidates": tp.n_candidates, "auto_tie_points_found": len(tp)}
     try:
         pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
