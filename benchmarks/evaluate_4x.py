@@ -69,7 +69,7 @@ def tile_inputs(src: Path, dst: Path) -> dict:
     from saropt.io.las import extra_dimensions, read_points, write_points
 
     dst.mkdir(parents=True, exist_ok=True)
-    xyz, crs, extra = read_points(src / "points.laz")
+    xyz, crs, _ = read_points(src / "points.laz")
     span = np.ceil((xyz[:, :2].max(axis=0) - xyz[:, :2].min(axis=0)) / 10.0) * 10.0 + 10.0
     shifts = [(i * span[0], j * span[1]) for i in range(FACTOR) for j in range(FACTOR)]
     for name in ("points", "filtered"):
@@ -85,8 +85,8 @@ def tile_inputs(src: Path, dst: Path) -> dict:
         with laspy.open(dst / "lidar.laz", mode="w", header=header) as writer:
             for dx, dy in shifts:
                 for rec in reader.chunk_iterator(CHUNK):
-                    rec.X = rec.X + int(round(dx / scale[0]))
-                    rec.Y = rec.Y + int(round(dy / scale[1]))
+                    rec.X = rec.X + round(dx / scale[0])
+                    rec.Y = rec.Y + round(dy / scale[1])
                     writer.write_points(rec)
                 reader.seek(0)
     dem = read_dem(src / "srtm.tif")
@@ -126,7 +126,7 @@ def before_script(rev: str, dst: Path) -> Path:
 def run(script: Path, indir: Path, outdir: Path, block: str) -> dict:
     cmd = ["/usr/bin/time", "-v", sys.executable, "-c", RUNNER, str(script), str(indir),
            str(outdir), block]
-    res = subprocess.run(cmd, capture_output=True, text=True)
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise SystemExit(f"{script} on {indir} failed:\n{res.stderr[-3000:]}")
     rss_kb = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", res.stderr).group(1))

@@ -173,8 +173,7 @@ def test_block_store_round_trip(tmp_path):
     box = (E0 + 33.0, N0 + 12.0, E0 + 170.5, N0 + 99.0)
     got = store.load_box(*box)
     want = ArrayReference(ref).load_box(*box)
-    key = lambda a: np.lexsort(a.T[::-1])  # noqa: E731
-    np.testing.assert_array_equal(got[key(got)], want[key(want)])
+    np.testing.assert_array_equal(got[np.lexsort(got.T[::-1])], want[np.lexsort(want.T[::-1])])
     assert store.load_box(E0 + 5000, N0, E0 + 5100, N0 + 10).shape == (0, 3)
     with pytest.raises(InputError, match="block size"):
         PointBlockStore(tmp_path, 0.0)

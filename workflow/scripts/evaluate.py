@@ -31,7 +31,7 @@ KEPT_FIELDS = ("sar_row", "sar_col")
 def bin_lidar(path, crs, lidar_crs, folder, block_size_m):
     """The LiDAR at ``path`` reprojected to ``crs``, binned into a PointBlockStore."""
     # a LiDAR file without a CRS needs the area's lidar_crs; feet are converted on reading
-    lcrs, count, chunks = read_point_chunks(path, crs=lidar_crs)
+    lcrs, _, chunks = read_point_chunks(path, crs=lidar_crs)
     store = PointBlockStore(folder, block_size_m)
     for chunk in chunks:
         store.add(reproject_points(chunk, lcrs, crs))
@@ -71,10 +71,9 @@ def main(snakemake):
             workers=snakemake.threads, block_size_m=block_size_m)
     report = {"cost": cost, "crs_epsg": crs.to_epsg(), "lidar_points": int(lidar.count), **report}
     write_json(snakemake.output.accuracy, report)
-    with atomic_path(snakemake.output.distances) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, xyz=xyz, sar_row=extra.get("sar_row", np.zeros(0)),
-                                sar_col=extra.get("sar_col", np.zeros(0)), **arrays)
+    with atomic_path(snakemake.output.distances) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, xyz=xyz, sar_row=extra.get("sar_row", np.zeros(0)),
+                            sar_col=extra.get("sar_col", np.zeros(0)), **arrays)
     keys = ("original", "filtered", "srtm", "original_cloudcompare")
     part = {k: {q: report[k][q] for q in ("q25", "q50", "q75", "mean")} for k in keys}
     write_json(snakemake.output.summary, {"accuracy": {cost: {
