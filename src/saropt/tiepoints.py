@@ -55,6 +55,9 @@ EDGE_SLOPE = 0.5
 EDGE_MERGE_M = 2.0
 #: a grid height within this of the surface counts as a touching root [m]
 TOUCH_TOL_M = 0.5
+#: neighbours of a LiDAR surface query [-], and the farthest one used [m]
+SURFACE_K = 4
+SURFACE_RADIUS_M = 1.5
 
 
 # ------------------------------------------------------------------------- heights
@@ -64,34 +67,68 @@ class PointSurface:
     Parameters
     ----------
     xyz : (N, 3) coordinates [m] in ``crs`` (a projected CRS in metres, e.g. UTM), z above
-        the WGS84 ellipsoid.
+        the WGS84 ellipsoid. It may be only the part of a cloud near the places that will be
+        queried (:func:`saropt.io.las_subset.read_points_near`): a query only sees points
+        within ``radius_m``.
     crs : anything pyproj.CRS accepts.
     k : neighbours per query; radius_m: farther neighbours are ignored (NaN if none).
+    z_range : (z_min, z_max) [m] of the whole cloud, when ``xyz`` is a part of it; default
+        the range of ``xyz``.
     """
 
-    def __init__(self, xyz, crs, *, k: int = 4, radius_m: float = 1.5):
+    def __init__(self, xyz, crs, *, k: int = SURFACE_K, radius_m: float = SURFACE_RADIUS_M,
+                 z_range=None):
         from pyproj import Transformer
         from scipy.spatial import cKDTree
 
-        xyz = np.asarray(xyz, dtype=np.float64)
+        xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
         self._tree = cKDTree(xyz[:, :2])
         self._z = xyz[:, 2]
         self._to = Transformer.from_crs(4326, crs, always_xy=True)
         self.k, self.radius_m = int(k), float(radius_m)
-        self.z_range = (float(np.min(self._z)), float(np.max(self._z)))
+        if z_range is None:
+            z_range = (np.min(self._z), np.max(self._z))
+        self.z_range = (float(z_range[0]), float(z_range[1]))
 
     def __call__(self, lon, lat):
         lon, lat = np.broadcast_arrays(np.asarray(lon, float), np.asarray(lat, float))
+        out = np.full(lon.size, np.nan)
+        if self._z.size == 0:
+            return out.reshape(lon.shape)
         x, y = self._to.transform(lon.ravel(), lat.ravel())
         d, i = self._tree.query(np.column_stack([x, y]), k=self.k,
                                 distance_upper_bound=self.radius_m)
         d, i = d.reshape(-1, self.k), i.reshape(-1, self.k)
         z = np.where(np.isfinite(d), self._z[np.minimum(i, self._z.size - 1)], np.nan)
-        out = np.full(z.shape[0], np.nan)
         some = np.any(np.isfinite(z), axis=1)
         if some.any():
             out[some] = np.nanmedian(z[some], axis=1)
         return out.reshape(lon.shape)
+
+
+def ray_footprint(sar_model, rows, cols, h_range, *, step_m=RAY_STEP_M):
+    """Ground points of SAR pixels' rays over a height range: where a surface is queried.
+
+    The same heights as :func:`ray_surface_heights` with the same ``h_range`` and
+    ``step_m`` searches, so a surface built only from the points near these ground points
+    (within its query radius plus half the spacing of consecutive ones) answers every query
+    of that search as the whole cloud does.
+
+    Parameters
+    ----------
+    sar_model : SensorModel of the SAR image.
+    rows, cols : (n,) SAR pixels [px].
+    h_range : (h_min, h_max) [m]; step_m : height step [m].
+
+    Returns
+    -------
+    lon, lat : (n, m) [deg], one row per pixel, ordered by height (m heights).
+    """
+    rows, cols = np.ravel(rows).astype(float), np.ravel(cols).astype(float)
+    grid = np.arange(h_range[0], h_range[1] + 0.5 * step_m, step_m)
+    rr, cc, hh = np.broadcast_arrays(rows[:, None], cols[:, None], grid[None, :])
+    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
+    return np.asarray(lon, float).reshape(rr.shape), np.asarray(lat, float).reshape(rr.shape)
 
 
 def ray_surface_heights(sar_model, rows, cols, surface, h_range, *, step_m=RAY_STEP_M,
@@ -490,10 +527,28 @@ def smooth_log_amplitude(image, sigma_px: float) -> np.ndarray:
     return np.exp(cv2.GaussianBlur(la, (0, 0), float(sigma_px))).astype(np.float32)
 
 
+def tie_point_candidates(sar_image, n_candidates: int, *, sar_smoothing_px: float = 0.0,
+                         template_px: int = 20, search_px: int = 12):
+    """SAR pixels that :func:`find_tie_points` tries: (rows, cols), integer-valued [px].
+
+    Shi-Tomasi corners of the (optionally smoothed) SAR image, far enough from its edge for
+    a template of ``template_px`` plus a search of ``search_px``, rounded to whole pixels.
+    Known before any surface: the LiDAR near their rays can be read alone.
+    """
+    return _candidates(smooth_log_amplitude(sar_image, sar_smoothing_px), n_candidates,
+                       template_px, search_px)
+
+
+def _candidates(smoothed, n_candidates, template_px, search_px):
+    w = template_px + search_px
+    rows, cols = sar_corners(smoothed, n_candidates, border_px=2 * w + 1)
+    return np.round(rows), np.round(cols)
+
+
 def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates: int,
                     h_range, surface=None, height_step_m: float = 2.0,
                     max_hypotheses: int = 4, sar_smoothing_px: float = 0.0,
-                    **kwargs) -> AutoTiePoints:
+                    candidates=None, **kwargs) -> AutoTiePoints:
     """Corners of the SAR image matched into the optical image (the whole pipeline).
 
     Parameters
@@ -505,12 +560,17 @@ def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates:
         hypotheses are a grid over ``h_range`` in ``height_step_m`` steps.
     sar_smoothing_px : Gaussian sigma on the SAR log amplitude before the similarity
         (:func:`smooth_log_amplitude`), for the corners and the similarity alike [px].
+    candidates : (rows, cols) from :func:`tie_point_candidates` with the same image,
+        ``n_candidates``, ``sar_smoothing_px``, ``template_px`` and ``search_px``, when the
+        caller already has them (default: found here, the same way).
     kwargs : passed to :func:`match_tie_points`.
     """
     sar_image = smooth_log_amplitude(sar_image, sar_smoothing_px)
-    w = kwargs.get("template_px", 20) + kwargs.get("search_px", 12)
-    rows, cols = sar_corners(sar_image, n_candidates, border_px=2 * w + 1)
-    rows, cols = np.round(rows), np.round(cols)
+    if candidates is None:
+        rows, cols = _candidates(sar_image, n_candidates, kwargs.get("template_px", 20),
+                                 kwargs.get("search_px", 12))
+    else:
+        rows, cols = (np.asarray(a, float) for a in candidates)
     if surface is not None:
         _, roots = ray_surface_heights(sar_model, rows, cols, surface, h_range)
         hyps = [r[::-1][:max_hypotheses] for r in roots]

@@ -41,7 +41,9 @@ rule adjust_optical_rpc:
         "benchmarks/{area}/adjustment/adjust_optical_rpc.tsv"
     threads: 1
     resources:
-        # the LiDAR point cloud and its k-d tree (about 10 M points per synthetic area)
-        mem_mb=4000,
+        # the LiDAR is streamed and only the points near the searched SAR rays are kept
+        # (tie, check and candidate pixels), so the peak does not grow with the area:
+        # measured 0.49 GB peak RSS on Munich and on a 4x LiDAR (1.2 / 4.0 GB before)
+        mem_mb=1000,
     script:
         "../scripts/adjust_optical_rpc.py"

@@ -31,12 +31,20 @@ from saropt.errors import ConvergenceError, InputError
 from saropt.io.atomic import write_json, write_text
 from saropt.io.dem import read_dem, sample_dem
 from saropt.io.las import read_points as read_las
+from saropt.io.las_subset import read_points_near
 from saropt.io.points import read_points
 from saropt.io.raster import read_raster
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.plots.adjustment import plot_tie_point_residuals
 from saropt.sensors.rpc import RPCModel
-from saropt.tiepoints import PointSurface, find_tie_points, point_heights
+from saropt.tiepoints import (
+    SURFACE_RADIUS_M,
+    PointSurface,
+    find_tie_points,
+    point_heights,
+    ray_footprint,
+    tie_point_candidates,
+)
 
 log = logging.getLogger("adjust_optical_rpc")
 
@@ -53,6 +61,9 @@ CHECK_HEIGHT_TOL_M = 2.0
 #: this fraction of all matches [-]
 AUTO_MIN_POINTS = 6
 AUTO_MIN_FRACTION = 0.2
+#: LiDAR points kept within the surface's query radius plus this of the searched SAR rays [m]
+#: (the rays' ground points are those of the search; this only covers rounding)
+RAY_BUFFER_M = 1.0
 
 
 def rows_csv(rows) -> str:
@@ -64,12 +75,26 @@ def rows_csv(rows) -> str:
     return buf.getvalue()
 
 
-def load_surfaces(lidar_path, srtm_path):
-    """{'lidar': (surface, h_range), 'srtm': (surface, h_range)} for the inputs present."""
+def load_surfaces(lidar_path, srtm_path, sar=None, rows=None, cols=None):
+    """{'lidar': (surface, h_range), 'srtm': (surface, h_range)} for the inputs present.
+
+    With the SAR model and the SAR pixels ``rows``, ``cols`` whose rays will be searched,
+    the LiDAR surface holds only the points near those rays (one streamed pass, memory
+    bounded by the number of pixels, not by the area) and answers their searches as the
+    whole cloud does; without them, the whole cloud.
+    """
     out = {}
-    if lidar_path:
+    if lidar_path and rows is None:
         xyz, crs, _ = read_las(lidar_path)
         s = PointSurface(xyz, crs)
+        out["lidar"] = (s, (s.z_range[0] - SURFACE_MARGIN_M, s.z_range[1] + SURFACE_MARGIN_M))
+    elif lidar_path:
+        def rays(z_min, z_max):
+            return ray_footprint(sar, rows, cols,
+                                 (z_min - SURFACE_MARGIN_M, z_max + SURFACE_MARGIN_M))
+
+        near = read_points_near(lidar_path, rays, SURFACE_RADIUS_M + RAY_BUFFER_M)
+        s = PointSurface(near.xyz, near.crs, z_range=near.z_range)
         out["lidar"] = (s, (s.z_range[0] - SURFACE_MARGIN_M, s.z_range[1] + SURFACE_MARGIN_M))
     if srtm_path:
         dem = read_dem(srtm_path)
@@ -77,6 +102,31 @@ def load_surfaces(lidar_path, srtm_path):
         out["srtm"] = (lambda lon, lat: sample_dem(dem, lon, lat),
                        (float(z.min()) - SURFACE_MARGIN_M, float(z.max()) + SURFACE_MARGIN_M))
     return out
+
+
+def query_pixels(tie, chk, candidates, cfg):
+    """SAR pixels whose rays the LiDAR surface is searched along: (rows, cols) [px].
+
+    Check points always (LiDAR heights); tie points and the automatic candidates
+    ((rows, cols) or None) when the height source is the LiDAR.
+    """
+    rows, cols = [chk.sar[0]], [chk.sar[1]]
+    if cfg.get("height_source", "lidar") == "lidar":
+        rows.append(tie.sar[0])
+        cols.append(tie.sar[1])
+        if candidates is not None:
+            rows.append(candidates[0])
+            cols.append(candidates[1])
+    return (np.concatenate([np.ravel(a).astype(float) for a in rows]),
+            np.concatenate([np.ravel(a).astype(float) for a in cols]))
+
+
+def _candidate_kwargs(cfg):
+    """Arguments of the automatic tie-point candidates, shared by query_pixels and automatic."""
+    return {"n_candidates": int(cfg["auto_candidates"]),
+            "sar_smoothing_px": float(cfg.get("auto_sar_smoothing_px", 0.0)),
+            "template_px": int(cfg.get("auto_template_px", 20)),
+            "search_px": int(cfg.get("auto_search_px", 12))}
 
 
 def mean_height(area: dict, surfaces: dict) -> float:
@@ -91,7 +141,10 @@ def mean_height(area: dict, surfaces: dict) -> float:
                      field="mean_height_m")
 
 
-def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dict:
+def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
+        whole_lidar: bool = False) -> dict:
+    """The adjustment on files; ``whole_lidar`` builds the LiDAR surface from the whole cloud
+    (the reference the bounded-memory default is tested against)."""
     sar = RPCModel.from_file(inputs["sar_rpc"])
     sar_img, sar_meta = read_raster(inputs["sar"])
     opt_img, opt_meta = read_raster(inputs["optical"])
@@ -102,7 +155,10 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
     shapes = {"sar_shape": sar_meta["shape"], "opt_shape": opt_meta["shape"]}
     tie = read_points(inputs["tie_points"], **shapes)
     chk = read_points(inputs["check_points"], **shapes)
-    surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"))
+    cand = (tie_point_candidates(sar_img, **_candidate_kwargs(cfg))
+            if cfg.get("auto_tie_points", False) else None)
+    rows, cols = (None, None) if whole_lidar else query_pixels(tie, chk, cand, cfg)
+    surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"), sar, rows, cols)
     h0 = mean_height(area or {}, surfaces)
     src = cfg.get("height_source", "lidar")
     if src in ("lidar", "srtm") and src not in surfaces:
@@ -150,7 +206,7 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
     final, auto_plot, combined = res, None, None
     if cfg.get("auto_tie_points", False):
         auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
-                                              h0, ls)
+                                              h0, ls, cand)
         summary.update(auto)
         if cfg.get("auto_combine", True) and auto_res is not None and auto["auto_status"] == "ok":
             # manual and reliable automatic tie points in one adjustment, each group weighted
@@ -200,15 +256,12 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None) -> dic
     return summary
 
 
-def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls):
+def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None):
     """Automatic tie points and their robust adjustment: (summary entries, plot data)."""
     surf, h_range = surface if surface else (None, (h0 - 30.0, h0 + 80.0))
-    tp = find_tie_points(sar_img, opt_img, sar, opt, n_candidates=int(cfg["auto_candidates"]),
-                         h_range=h_range, surface=surf,
-                         similarity=cfg.get("auto_similarity", "mi"),
-                         template_px=int(cfg.get("auto_template_px", 20)),
-                         search_px=int(cfg.get("auto_search_px", 12)),
-                         sar_smoothing_px=float(cfg.get("auto_sar_smoothing_px", 0.0)))
+    tp = find_tie_points(sar_img, opt_img, sar, opt, h_range=h_range, surface=surf,
+                         similarity=cfg.get("auto_similarity", "mi"), candidates=candidates,
+                         **_candidate_kwargs(cfg))
     out = {"auto_candidates": tp.n_candidates, "auto_tie_points_found": len(tp)}
     try:
         pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
