@@ -156,8 +156,8 @@ evaluation:
   # Points within this distance of the reference count as "good" in Figs 20-21 [m].
   near_threshold_m: 1.0
   # Evaluation runs through square ground blocks of this side, one at a time, so its memory
-  # does not grow with the area; results do not depend on it (measured on Munich: 125-250 m
-  # equally fast and smallest, 500 m +25 % peak memory, 1000 m +65 %) [m].
+  # does not grow with the LiDAR's area; results do not depend on it (measured on Munich:
+  # peak 0.45 / 0.49 / 0.68 / 0.94 GB at 125 / 250 / 500 / 1000 m, times alike) [m].
   block_size_m: 250.0
 
 # --- validation: real-data target `snakemake validation` -----------------------------------------

@@ -53,12 +53,17 @@ from saropt.evaluate import (
 
 log = logging.getLogger(__name__)
 
-#: side of the square ground blocks [m]: ~450 k LiDAR points per halo at 6.25 pts/m^2
+#: side of the square ground blocks [m]: ~600 k LiDAR points per halo at 6.25 pts/m^2.
+#: Measured on Munich (10 M LiDAR points, one core): peak RSS of the evaluate script
+#: 0.45 GB at 125 m, 0.49 GB at 250 m, 0.68 GB at 500 m, 0.94 GB at 1000 m; times equal
+#: within the noise of a shared machine (24-28 s at 125-250 m)
 DEFAULT_BLOCK_SIZE_M = 250.0
 #: least halo margin [m]. A reconstructed point's k-th LiDAR neighbour (in 3-D) is about as
-#: far as its height error: measured on the Munich census cloud inside coverage, median
-#: 1.4 m, 99 % below 19 m, largest 31 m; with 20 m, 0.03 % of the points need a second look
-MIN_MARGIN_M = 20.0
+#: far as its height error: on the Munich census cloud inside coverage, median 1.4 m, 99 %
+#: below 19 m, largest 31 m. Measured blockwise time (250 m blocks): margin 10 m, 11 133
+#: points evaluated again, 25 s; 20 m, 429 points, 18 s; 30 m, none, 15 s; 40 m, 15.6 s;
+#: 60 m, 16.8 s
+MIN_MARGIN_M = 30.0
 #: the margin is at least this many mean neighbour spacings sqrt(k / (pi rho)) [-]
 MARGIN_SPACINGS = 8.0
 #: a support radius must stay this far inside the halo's edge (rounding of the edge) [m]

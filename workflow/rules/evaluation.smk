@@ -37,8 +37,9 @@ rule evaluate:
     benchmark:
         "benchmarks/{area}/evaluation/{cost}/evaluate.tsv"
     threads: 1
-    # blockwise over a binned LiDAR: peak RSS measured 0.49 GB on Munich, 0.93 GB on a 4x
-    # area (benchmarks/evaluate_4x.py; the rest grows with the reconstructed points only)
+    # blockwise over a binned LiDAR: peak RSS measured 0.46 GB on Munich (10 M LiDAR points,
+    # was 1.7 GB), 0.94 GB on a 4x area (40 M, was 5.9 GB; benchmarks/evaluate_4x.py); what
+    # still grows is the reconstructed cloud's arrays, ~0.24 kB per reconstructed point
     resources:
         mem_mb=1200,
     script:
