@@ -175,6 +175,7 @@ def test_block_store_round_trip(tmp_path):
     want = ArrayReference(ref).load_box(*box)
     np.testing.assert_array_equal(got[np.lexsort(got.T[::-1])], want[np.lexsort(want.T[::-1])])
     assert store.load_box(E0 + 5000, N0, E0 + 5100, N0 + 10).shape == (0, 3)
+    assert len(store.load_box(-1e9, -1e9, 1e9, 1e9)) == len(ref)  # more blocks than stored
     with pytest.raises(InputError, match="block size"):
         PointBlockStore(tmp_path, 0.0)
     with pytest.raises(InputError, match="does not exist"):

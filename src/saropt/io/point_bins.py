@@ -98,12 +98,15 @@ class PointBlockStore:
         the box, so the memory is that of the box plus one block.
         """
         size = self.block_size_m
-        i0, i1 = np.floor(x0 / size), np.floor(x1 / size)
-        j0, j1 = np.floor(y0 / size), np.floor(y1 / size)
+        i0, i1 = int(np.floor(x0 / size)), int(np.floor(x1 / size))
+        j0, j1 = int(np.floor(y0 / size)), int(np.floor(y1 / size))
+        if (i1 - i0 + 1) * (j1 - j0 + 1) <= len(self.counts):
+            keys = [(i, j) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)
+                    if (i, j) in self.counts]
+        else:  # a box larger than the stored area: only the blocks that exist
+            keys = [k for k in sorted(self.counts) if i0 <= k[0] <= i1 and j0 <= k[1] <= j1]
         parts = []
-        for key in sorted(self.counts):
-            if not (i0 <= key[0] <= i1 and j0 <= key[1] <= j1):
-                continue
+        for key in keys:
             a = self.load(key)
             keep = (a[:, 0] >= x0) & (a[:, 0] <= x1) & (a[:, 1] >= y0) & (a[:, 1] <= y1)
             parts.append(a[keep])
