@@ -49,6 +49,10 @@ class PlaneDistances:
     components : (N, 3) the distance vector d * n split into X, Y, Z [m].
     normal : (N, 3) unit plane normals (n_z >= 0).
     nn_distance : (N,) 3-D distance to the nearest reference point [m].
+    support_m : (N,) radius [m] around each point within which lie all the reference points
+        its result depends on (the k-th neighbour distance; with ``cloudcompare=True`` the
+        nearest-point distance plus that point's k-th neighbour distance): a tree over any
+        subset holding them gives the same result. None where not computed.
     """
 
     distance: np.ndarray
@@ -56,13 +60,6 @@ class PlaneDistances:
     normal: np.ndarray
     nn_distance: np.ndarray
     support_m: np.ndarray | None = None
-
-
-#: PlaneDistances.support_m: (N,) radius [m] around each point within which lie all the
-#: reference points its result depends on (the k-th neighbour distance; with
-#: ``cloudcompare=True`` the nearest-point distance plus that point's k-th neighbour
-#: distance). A tree over a subset holding every reference point within this radius gives
-#: the same result.
 
 
 def _check_xyz(xyz, name: str) -> np.ndarray:
