@@ -279,3 +279,19 @@ def test_evaluate_script_streams_and_cleans_up(tmp_path, synthetic):
             np.testing.assert_array_equal(npz[key], a, err_msg=key)
     part = json.loads((out / "summary_part.json").read_text())["accuracy"]["census"]
     assert part["original"]["q50"] == want["original"]["q50"]
+
+
+@pytest.mark.parametrize("name,crs", [("autzen_trim.las", None), ("warsaw_small.las", 2180)])
+def test_chunked_reader_equals_read_points(name, crs):
+    """Same values, bit for bit, as read_points; the same CRS rules (warsaw_small.las has an
+    empty WKT record and needs crs=)."""
+    path = shared_file("lidar", name)
+    xyz, xcrs, _ = read_points(path, crs=crs)
+    ccrs, count, chunks = read_point_chunks(path, crs=crs, chunk_points=25_000)
+    assert ccrs == xcrs and count == len(xyz)
+    np.testing.assert_array_equal(np.concatenate(list(chunks)), xyz)
+    if crs is not None:
+        with pytest.raises(InputError, match="CRS"):
+            read_point_chunks(path)
+    with pytest.raises(InputError, match="not found"):
+        read_point_chunks(path.with_name("missing.laz"))
