@@ -237,22 +237,28 @@ def srtm_points(points: np.ndarray, srtm_z: np.ndarray, has_srtm: np.ndarray) ->
 def assemble_report(inside: np.ndarray, original: tuple[np.ndarray, np.ndarray],
                     cc_distance: np.ndarray, filtered: tuple[np.ndarray, np.ndarray],
                     srtm: tuple[np.ndarray, np.ndarray], *, k: int, near_threshold_m: float,
-                    coverage_gap_m: float) -> tuple[dict, dict[str, np.ndarray]]:
+                    coverage_gap_m: float,
+                    full: tuple[np.ndarray, np.ndarray] | None = None,
+                    ) -> tuple[dict, dict[str, np.ndarray]]:
     """The (report, arrays) of :func:`accuracy_report` from its distances.
 
     ``inside`` (N,) marks the evaluated points; ``original`` is (distance (n,), components
     (n, 3)) [m] of ``points[inside]`` in that order, ``cc_distance`` (n,) the same points by
     CloudCompare's definition, ``filtered`` the pair of the filtered points inside coverage,
-    ``srtm`` that of :func:`srtm_points`.
+    ``srtm`` that of :func:`srtm_points`. ``full``: the same as ``original`` over all N
+    points, NaN outside coverage, where the caller holds it already (saves the copy).
     """
     d_orig, c_orig = original
     orig, filt, srtm_figures = (cloud_figures(*x) for x in (original, filtered, srtm))
     cc_figures = distance_quantiles(cc_distance)
-    n = len(inside)
-    distance = np.full(n, np.nan)
-    distance[inside] = d_orig
-    components = np.full((n, 3), np.nan)
-    components[inside] = c_orig
+    if full is None:
+        n = len(inside)
+        distance = np.full(n, np.nan)
+        distance[inside] = d_orig
+        components = np.full((n, 3), np.nan)
+        components[inside] = c_orig
+    else:
+        distance, components = full
     axes = orig["axes"]
     report = {
         "points": int(inside.sum()),

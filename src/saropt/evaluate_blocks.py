@@ -28,8 +28,8 @@ outputs hold anyway). The margin: :func:`block_margin_m`.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -164,28 +164,27 @@ class _Coverage:
 
 
 class _Results:
-    """Per-point distances of one cloud (and plane normals, if ``normals``), filled block by
-    block at the points' indices."""
+    """Per-point distances (N,) of one cloud and, if ``components``, their X, Y, Z parts
+    (N, 3) [m], NaN until filled block by block at the points' indices."""
 
-    def __init__(self, n: int, normals: bool = True):
+    def __init__(self, n: int, components: bool = True):
         self.done = np.zeros(n, bool)
         self.distance = np.full(n, np.nan)
-        self.normal = np.full((n, 3), np.nan) if normals else None
+        self.components = np.full((n, 3), np.nan) if components else None
 
     def put(self, idx: np.ndarray, pd: PlaneDistances, ok: np.ndarray) -> None:
         i = idx[ok]
         self.done[i] = True
         self.distance[i] = pd.distance[ok]
-        if self.normal is not None:
-            self.normal[i] = pd.normal[ok]
+        if self.components is not None:
+            self.components[i] = pd.components[ok]
 
     def take(self, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """(distance (n,), components (n, 3) or None) [m] of the points under ``mask``, in
-        their order (components d * n as :func:`saropt.evaluate.knn_plane_distances`)."""
+        their order."""
         if not self.done[mask].all():
             raise RuntimeError("blockwise evaluation left points without a result")
-        d = self.distance[mask]
-        return d, (d[:, None] * self.normal[mask] if self.normal is not None else None)
+        return self.distance[mask], (None if self.components is None else self.components[mask])
 
 
 @dataclass
@@ -340,7 +339,7 @@ def blockwise_accuracy_report(
     ctx = _Context(origin=reference_origin(mins, maxs),
                    whole=(mins[0], mins[1], maxs[0], maxs[1]), k=k, workers=workers,
                    results={"original": _Results(len(pts)),
-                            "cloudcompare": _Results(len(pts), normals=False),
+                            "cloudcompare": _Results(len(pts), components=False),
                             "filtered": _Results(len(filt)), "srtm": _Results(len(pts))})
     cov_p = _Coverage(mins[:2], pts, coverage_gap_m)
     cov_f = _Coverage(mins[:2], filt, coverage_gap_m)
@@ -366,16 +365,21 @@ def blockwise_accuracy_report(
         _evaluate(queries, box, margin, load, ctx)
         blocks += 1
     check_coverage(inside, coverage_gap_m)
-    res = ctx.results
-    original, (cc_distance, _) = res["original"].take(inside), res["cloudcompare"].take(inside)
-    _check_xyz(filt[filt_inside], "points")  # the whole-cloud path's error: none inside
-    filtered_pair = res["filtered"].take(filt_inside)
+    if not filt_inside.any():  # the whole-cloud path's error (_check_xyz)
+        raise InputError("the point cloud is empty: nothing to evaluate", field="points")
     has_srtm = inside & np.isfinite(srtm_z)
-    srtm_points(pts, srtm_z, has_srtm)  # its error when SRTM is void everywhere
-    report, arrays = assemble_report(inside, original, cc_distance, filtered_pair,
-                                     res["srtm"].take(has_srtm), k=k,
-                                     near_threshold_m=near_threshold_m,
-                                     coverage_gap_m=coverage_gap_m)
+    if not has_srtm.any():
+        srtm_points(pts, srtm_z, has_srtm)  # raises its error: SRTM void everywhere
+    # each cloud's results are dropped once copied out, to keep the peak low
+    res = ctx.results
+    cc_distance, _ = res.pop("cloudcompare").take(inside)
+    filtered_pair = res.pop("filtered").take(filt_inside)
+    srtm_pair = res.pop("srtm").take(has_srtm)
+    whole = res.pop("original")
+    report, arrays = assemble_report(inside, whole.take(inside), cc_distance, filtered_pair,
+                                     srtm_pair, k=k, near_threshold_m=near_threshold_m,
+                                     coverage_gap_m=coverage_gap_m,
+                                     full=(whole.distance, whole.components))
     report["blocks"] = {"block_size_m": float(block_size_m), "margin_m": margin,
                         "blocks": blocks, "reevaluated_points": ctx.reevaluated,
                         "widened_halos": ctx.widened, "largest_halo_points": ctx.largest_halo}

@@ -38,8 +38,8 @@ rule evaluate:
         "benchmarks/{area}/evaluation/{cost}/evaluate.tsv"
     threads: 1
     # blockwise over a binned LiDAR: peak RSS measured 0.46 GB on Munich (10 M LiDAR points,
-    # was 1.7 GB), 0.94 GB on a 4x area (40 M, was 5.9 GB; benchmarks/evaluate_4x.py); what
-    # still grows is the reconstructed cloud's arrays, ~0.24 kB per reconstructed point
+    # was 1.7 GB), 0.86 GB on a 4x area (40 M, was 5.9 GB; benchmarks/evaluate_4x.py); what
+    # still grows is the reconstructed cloud's arrays, ~0.2 kB per reconstructed point
     resources:
         mem_mb=1200,
     script:
