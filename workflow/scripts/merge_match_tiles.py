@@ -2,7 +2,9 @@
 
 Every pixel comes from the tile whose core contains it (no seams, no averaging). The merged
 rasters keep the tiles' data type, nodata and tags, with the full SAR RPC where the tiles
-carried the tile's. The summary fragment recomputes the height-map figures on the merged
+carried the tile's. One tile is held at a time (its core is copied into the preallocated
+raster), and the summary localizes the valid pixels in chunks (height_map_summary), so
+memory grows only with the merged rasters themselves. The summary fragment recomputes the height-map figures on the merged
 rasters as match.py does and combines the tiles' own figures (see _tile_summary.py).
 """
 
@@ -12,10 +14,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _tile_io import read_layout, setup_logging  # noqa: E402
+from _tile_io import merge_raster_files, read_layout, setup_logging  # noqa: E402
 from _tile_summary import merge_tile_summaries  # noqa: E402
 
-from saropt import tiling  # noqa: E402
 from saropt.io.atomic import write_json  # noqa: E402
 from saropt.io.dem import read_dem, sample_dem  # noqa: E402
 from saropt.io.raster import read_raster, write_raster  # noqa: E402
@@ -32,17 +33,11 @@ def main(snakemake):
     cost = snakemake.wildcards.cost
     shape, tiles, record = read_layout(snakemake.input.layout)
     sar_rpc = read_rpc(snakemake.input.sar_rpc)
-    for key in RASTERS:
-        paths = list(getattr(snakemake.input, key))
-        arrays, meta = [], None
-        for p in paths:
-            a, m = read_raster(p)
-            arrays.append(a)
-            meta = meta or m
-        fill = meta["nodata"] if meta["nodata"] is not None else 0
-        merged = tiling.merge_rasters(shape, tiles, arrays, fill=fill)
+    for key in RASTERS:  # one raster at a time, each tile dropped once its core is copied
+        merged, meta = merge_raster_files(shape, tiles, list(getattr(snakemake.input, key)))
         write_raster(getattr(snakemake.output, key), merged, nodata=meta["nodata"], tags=meta["tags"],
                      rpc=sar_rpc if meta["rpc"] is not None else None, dtype=meta["dtype"])
+        del merged
         log.info("%s: merged %d tiles into %s", key, len(tiles), shape)
     parts = [json.loads(Path(p).read_text()) for p in snakemake.input.summaries]
     height, _ = read_raster(snakemake.output.height)

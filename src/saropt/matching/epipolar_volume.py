@@ -283,21 +283,57 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
     return SGMParams(**kw)
 
 
+#: valid pixels localized and compared with the truth per step of :func:`height_map_summary`
+#: (its RPC Newton temporaries are some tens of float64 arrays of this length: ~50 MB)
+SUMMARY_CHUNK_PX = 200_000
+
+
 def height_map_summary(model: SensorModel, height: np.ndarray, valid: np.ndarray,
-                       truth_height_at=None) -> dict:
+                       truth_height_at=None, *, chunk_px: int = SUMMARY_CHUNK_PX) -> dict:
     """Figures of a height map: share of valid pixels and, with a truth surface, the error
     of every valid pixel against it.
 
     truth_height_at : optional function (lon, lat) -> true surface height [m, same datum],
         NaN outside; each valid pixel is localized at its matched height with ``model``.
+    chunk_px : valid pixels localized at once [px] (blocks of whole image rows, at least
+        one row); only the errors (float64, one per valid pixel) are kept, so memory does
+        not grow with the temporaries of the localization. Each pixel is localized on its
+        own, so the figures do not depend on it.
     Returns a JSON-ready dict: valid_fraction, valid_pixels, and with truth
     median_abs_height_error_m, within_1m / within_2m / within_5m (shares of the valid
     pixels with truth) and truth_pixels.
     """
     valid = np.asarray(valid, bool) & np.isfinite(height)
-    out = {"valid_fraction": float(valid.mean()), "valid_pixels": int(valid.sum())}
-    if truth_height_at is None or not valid.any():
+    n_valid = int(np.count_nonzero(valid))
+    out = {"valid_fraction": float(valid.mean()), "valid_pixels": n_valid}
+    if truth_height_at is None or not n_valid:
         return out
+    if not chunk_px >= 1:
+        raise InputError(f"chunk_px must be >= 1, got {chunk_px}", field="chunk_px")
+    kw = {"check_validity": False} if "check_validity" in \
+        __import__("inspect").signature(model.localize).parameters else {}
+    err = np.empty(n_valid, dtype=np.float64)
+    n_err = 0
+    step = max(1, int(chunk_px) // max(1, valid.shape[1]))  # image rows per chunk
+    for r0 in range(0, valid.shape[0], step):
+        rr, cc = np.nonzero(valid[r0:r0 + step])
+        if not rr.size:
+            continue
+        rr += r0
+        h = height[rr, cc].astype(np.float64)
+        lon, lat = model.localize(rr.astype(float), cc.astype(float), h, **kw)
+        e = np.abs(h - np.asarray(truth_height_at(lon, lat), float))
+        e = e[np.isfinite(e)]
+        err[n_err:n_err + e.size] = e
+        n_err += e.size
+    err = err[:n_err]
+    out["truth_pixels"] = int(err.size)
+    if err.size:
+        within = {tol: float((err <= tol).mean()) for tol in (1, 2, 5)}
+        out["median_abs_height_error_m"] = float(np.median(err, overwrite_input=True))
+        for tol in (1, 2, 5):
+            out[f"within_{tol}m"] = within[tol]
+    return out
     rr, cc = np.nonzero(valid)
     h = height[rr, cc].astype(np.float64)
     kw = {"check_validity": False} if "check_validity" in \
