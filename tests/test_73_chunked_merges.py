@@ -162,3 +162,37 @@ def test_merge_cloud_files_equals_merge_and_sort(tmp_path):
     assert np.all(np.diff(pix) > 0)  # SAR row-major, no pixel twice
     with pytest.raises(InputError, match="window origin"):
         io.merge_cloud_files(tiles[::-1], paths)
+
+
+@pytest.mark.parametrize("crs, res, datum", [(32632, 0.37, "ellipsoid"), (4326, 3e-6, "ellipsoid"),
+                                             (4326, 3e-6, "egm96")])
+def test_windowed_truth_sampler_equals_sample_dem(tmp_path, crs, res, datum):
+    from affine import Affine
+
+    from saropt.io.dem import read_dem, sample_dem, write_dem
+
+    io = _tile_io()
+    rng = np.random.default_rng(7)
+    heights = 500.0 + rng.normal(0.0, 5.0, (90, 110))
+    heights[20:25, 30:33] = np.nan  # voids
+    if crs == 4326:
+        x0, y0 = LON0, LAT0
+    else:
+        x0, y0 = 691_000.3, 5_335_000.1
+    path = write_dem(tmp_path / "truth.tif", heights, Affine(res, 0.0, x0, 0.0, -res, y0),
+                     vertical_datum=datum, crs=crs)
+    # points over the grid, a few beyond it; in lon / lat
+    u = rng.uniform(-3, 113, 4000) * res + x0
+    v = np.sort(y0 - rng.uniform(-3, 93, 4000) * res)  # calls on bands of rows: windows inside the grid
+    if crs == 4326:
+        lon, lat = u, v
+    else:
+        import pyproj
+
+        lon, lat = pyproj.Transformer.from_crs(crs, 4326, always_xy=True).transform(u, v)
+    expected = sample_dem(read_dem(path), lon, lat)
+    with io.WindowedDEMSampler(path) as sampler:
+        assert (sampler._whole is None) == (datum == "ellipsoid")  # EGM96 heights: read whole
+        got = np.concatenate([sampler(lon[i:i + 300], lat[i:i + 300]) for i in range(0, lon.size, 300)])
+    np.testing.assert_array_equal(got, expected)  # bit for bit, NaN where sample_dem has NaN
+    assert np.isnan(expected).any() and np.isfinite(expected).sum() > 3000

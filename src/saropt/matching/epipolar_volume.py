@@ -25,6 +25,7 @@ pairs go through the same code.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import logging
 import math
 from dataclasses import dataclass
@@ -283,8 +284,8 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
     return SGMParams(**kw)
 
 
-#: valid pixels localized and compared with the truth per step of :func:`height_map_summary`
-#: (its RPC Newton temporaries are some tens of float64 arrays of this length: ~50 MB)
+#: pixels localized and compared with the truth per step of :func:`height_map_summary`, as a
+#: square block (its RPC Newton temporaries are some tens of float64 arrays of this length)
 SUMMARY_CHUNK_PX = 200_000
 
 
@@ -295,10 +296,11 @@ def height_map_summary(model: SensorModel, height: np.ndarray, valid: np.ndarray
 
     truth_height_at : optional function (lon, lat) -> true surface height [m, same datum],
         NaN outside; each valid pixel is localized at its matched height with ``model``.
-    chunk_px : valid pixels localized at once [px] (blocks of whole image rows, at least
-        one row); only the errors (float64, one per valid pixel) are kept, so memory does
-        not grow with the temporaries of the localization. Each pixel is localized on its
-        own, so the figures do not depend on it.
+    chunk_px : pixels per chunk [px]: square image blocks of about this many pixels are
+        localized and compared one after the other (a compact footprint on the ground, so
+        ``truth_height_at`` may read its surface by windows); only the errors (float64, one
+        per valid pixel) are kept. Each pixel is localized on its own and the figures do
+        not depend on the order of the errors, so they do not depend on ``chunk_px``.
     Returns a JSON-ready dict: valid_fraction, valid_pixels, and with truth
     median_abs_height_error_m, within_1m / within_2m / within_5m (shares of the valid
     pixels with truth) and truth_pixels.
@@ -314,12 +316,13 @@ def height_map_summary(model: SensorModel, height: np.ndarray, valid: np.ndarray
         __import__("inspect").signature(model.localize).parameters else {}
     err = np.empty(n_valid, dtype=np.float64)
     n_err = 0
-    step = max(1, int(chunk_px) // max(1, valid.shape[1]))  # image rows per chunk
-    for r0 in range(0, valid.shape[0], step):
-        rr, cc = np.nonzero(valid[r0:r0 + step])
+    side = max(1, math.isqrt(int(chunk_px)))  # square blocks: a compact ground footprint
+    for r0, c0 in itertools.product(range(0, valid.shape[0], side), range(0, valid.shape[1], side)):
+        rr, cc = np.nonzero(valid[r0:r0 + side, c0:c0 + side])
         if not rr.size:
             continue
         rr += r0
+        cc += c0
         h = height[rr, cc].astype(np.float64)
         lon, lat = model.localize(rr.astype(float), cc.astype(float), h, **kw)
         e = np.abs(h - np.asarray(truth_height_at(lon, lat), float))
