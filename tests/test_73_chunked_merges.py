@@ -196,3 +196,24 @@ def test_windowed_truth_sampler_equals_sample_dem(tmp_path, crs, res, datum):
         got = np.concatenate([sampler(lon[i:i + 300], lat[i:i + 300]) for i in range(0, lon.size, 300)])
     np.testing.assert_array_equal(got, expected)  # bit for bit, NaN where sample_dem has NaN
     assert np.isnan(expected).any() and np.isfinite(expected).sum() > 3000
+
+
+@pytest.mark.parametrize("strip_points", [1, 37, 500, 10**6])
+def test_dsm_by_strips_equals_grid_dsm(strip_points):
+    from saropt.reconstruct import grid_dsm
+
+    spec = importlib.util.spec_from_file_location("t73_merge_rec", SCRIPTS / "merge_reconstruct_tiles.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rng = np.random.default_rng(13)
+    n = 3000
+    xyz = np.column_stack([691_000.3 + rng.uniform(0, 40, n), 5_335_000.7 + rng.uniform(0, 30, n),
+                           500 + rng.normal(0, 5, n)])
+    xyz[:40, :2] = xyz[40:80, :2]  # cells with several points (median of even and odd runs)
+    dsm, gt = mod.grid_dsm_by_strips(xyz, 0.7, strip_points)
+    ref, ref_gt = grid_dsm(xyz, 0.7)
+    assert gt == ref_gt
+    np.testing.assert_array_equal(dsm, ref)
+    assert np.isnan(ref).any() and np.isfinite(ref).sum() > 1000
+    with pytest.raises(InputError, match="non-empty"):
+        mod.grid_dsm_by_strips(np.empty((0, 3)), 0.7, strip_points)
