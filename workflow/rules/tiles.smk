@@ -143,7 +143,10 @@ if TILED:
             "benchmarks/{area}/matching/{cost}/match.tsv"
         threads: 1
         resources:
-            mem_mb=2000,
+            # max RSS of merge_match_tiles.py (benchmarks/scale_4x.py areas, census): 277-289 MB at
+            # 1.5 Mpx, 342-350 MB at 6 Mpx: 250 MB + 16 MB per Mpx of the study area, +25 %
+            mem_mb=lambda wc, attempt: int((250 + 16e-6 * __import__("math").prod(json.loads(Path(
+                f"results/{wc.area}/tiles/layout.json").read_text())["shape"])) * 1.25 * (1 + 0.5 * (attempt - 1))),
         script:
             "../scripts/merge_match_tiles.py"
 
@@ -191,6 +194,10 @@ if TILED:
             "benchmarks/{area}/reconstruction/{cost}/reconstruct.tsv"
         threads: 1
         resources:
-            mem_mb=3000,
+            # max RSS of merge_reconstruct_tiles.py (as above): 276-284 MB at 1.5 Mpx, 578-585 MB
+            # at 6 Mpx (the LAZ writer's copy of the points grows with them): 190 MB + 66 MB per
+            # Mpx of the study area, +25 %
+            mem_mb=lambda wc, attempt: int((190 + 66e-6 * __import__("math").prod(json.loads(Path(
+                f"results/{wc.area}/tiles/layout.json").read_text())["shape"])) * 1.25 * (1 + 0.5 * (attempt - 1))),
         script:
             "../scripts/merge_reconstruct_tiles.py"
