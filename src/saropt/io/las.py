@@ -175,22 +175,7 @@ def read_points(
         las = laspy.read(path)
     except Exception as exc:  # laspy raises several unrelated types
         raise InputError(f"not a readable LAS/LAZ file ({exc})", path=path) from exc
-    if crs is not None:
-        the_crs = _resolve_crs(crs if isinstance(crs, int) else None,
-                               None if isinstance(crs, int) else crs, path)
-    else:
-        try:
-            the_crs = las.header.parse_crs()
-        except Exception as exc:  # pyproj CRSError on an empty or broken WKT
-            raise InputError(
-                f"the CRS record cannot be parsed ({exc}); pass crs= to name the CRS",
-                path=path, field="LASF_Projection",
-            ) from exc
-        if the_crs is None:
-            raise InputError(
-                "the file declares no CRS; pass crs= (e.g. crs=2180) to name it",
-                path=path, field="LASF_Projection",
-            )
+    the_crs = _header_crs(las.header, crs, path)
     xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)])
     extra: dict[str, np.ndarray] = {}
     for name in las.point_format.extra_dimension_names:
