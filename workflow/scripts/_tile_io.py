@@ -296,24 +296,14 @@ class WindowedDEMSampler:
     def __call__(self, lon, lat) -> np.ndarray:
         from rasterio.windows import Window
 
-        from saropt.io.dem import sample_dem
+        from saropt.io.dem import bilinear_blend, bilinear_posts, sample_dem
 
         if self._whole is not None:
             return sample_dem(self._whole, lon, lat)
         x, y = np.broadcast_arrays(np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64))
         if self._to_grid is not None:
             x, y = (np.asarray(v) for v in self._to_grid.transform(x, y))
-        inv = ~self._src.transform  # the arithmetic of saropt.io.dem.sample_dem, line by line
-        fc = np.asarray(inv.a * x + inv.b * y + inv.c) - 0.5
-        fr = np.asarray(inv.d * x + inv.e * y + inv.f) - 0.5
-        rows, cols = self.shape
-        inside = (fr >= 0) & (fr <= rows - 1) & (fc >= 0) & (fc <= cols - 1)
-        r0 = np.clip(np.floor(fr), 0, max(rows - 2, 0)).astype(np.int64)
-        c0 = np.clip(np.floor(fc), 0, max(cols - 2, 0)).astype(np.int64)
-        r1 = np.minimum(r0 + 1, rows - 1)
-        c1 = np.minimum(c0 + 1, cols - 1)
-        tr = np.where(inside, fr - r0, 0.0)
-        tc = np.where(inside, fc - c0, 0.0)
+        inside, r0, r1, c0, c1, tr, tc = bilinear_posts(self._src.transform, self.shape, x, y)
         if not inside.any():
             return np.full(x.shape, np.nan)
         wr0, wr1 = int(r0[inside].min()), int(r1[inside].max()) + 1
@@ -327,9 +317,7 @@ class WindowedDEMSampler:
         # posts of points outside the grid do not matter (their sample is NaN): any in the window
         r0, r1 = (np.where(inside, v - wr0, 0) for v in (r0, r1))
         c0, c1 = (np.where(inside, v - wc0, 0) for v in (c0, c1))
-        h = ((1 - tr) * ((1 - tc) * g[r0, c0] + tc * g[r0, c1])
-             + tr * ((1 - tc) * g[r1, c0] + tc * g[r1, c1]))
-        return np.where(inside, h, np.nan)
+        return bilinear_blend(g, (inside, r0, r1, c0, c1, tr, tc))
 
 
 def setup_logging(path) -> None:

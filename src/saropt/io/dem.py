@@ -185,10 +185,21 @@ def sample_dem(dem: DEM, lon, lat) -> np.ndarray:
     else:
         t = pyproj.Transformer.from_crs(4326, dem.crs, always_xy=True)
         x, y = (np.asarray(v) for v in t.transform(lon_b, lat_b))
-    col, row = _apply(~dem.transform, x, y)
+    posts = bilinear_posts(dem.transform, dem.heights.shape, x, y)
+    return bilinear_blend(dem.heights, posts)
+
+
+def bilinear_posts(transform: Affine, shape, x, y):
+    """The four posts around each (x, y) in the grid's CRS and their weights.
+
+    Returns (inside, r0, r1, c0, c1, tr, tc): ``inside`` is False beyond the outermost post
+    centres; r*/c* are post indices (clipped into the grid), tr/tc the fractional offsets
+    (0 outside). :func:`bilinear_blend` turns them into heights.
+    """
+    col, row = _apply(~transform, x, y)
     fc = np.asarray(col) - 0.5  # fractional index of post centres
     fr = np.asarray(row) - 0.5
-    rows, cols = dem.heights.shape
+    rows, cols = shape
     inside = (fr >= 0) & (fr <= rows - 1) & (fc >= 0) & (fc <= cols - 1)
     r0 = np.clip(np.floor(fr), 0, max(rows - 2, 0)).astype(np.int64)
     c0 = np.clip(np.floor(fc), 0, max(cols - 2, 0)).astype(np.int64)
@@ -196,7 +207,13 @@ def sample_dem(dem: DEM, lon, lat) -> np.ndarray:
     c1 = np.minimum(c0 + 1, cols - 1)
     tr = np.where(inside, fr - r0, 0.0)
     tc = np.where(inside, fc - c0, 0.0)
-    g = dem.heights
+    return inside, r0, r1, c0, c1, tr, tc
+
+
+def bilinear_blend(g: np.ndarray, posts) -> np.ndarray:
+    """Bilinear heights from post values ``g`` and :func:`bilinear_posts`' output (NaN
+    outside the grid or next to a void post)."""
+    inside, r0, r1, c0, c1, tr, tc = posts
     h = ((1 - tr) * ((1 - tc) * g[r0, c0] + tc * g[r0, c1])
          + tr * ((1 - tc) * g[r1, c0] + tc * g[r1, c1]))
     return np.where(inside, h, np.nan)
