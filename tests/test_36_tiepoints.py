@@ -10,14 +10,9 @@ import pytest
 from saropt.adjustment import estimate_bias, predict_in_optical
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import RPCModel
-from saropt.tiepoints import (
-    PointSurface,
-    find_tie_points,
-    mutual_information,
-    orientation_descriptor,
-    ray_surface_heights,
-    sar_corners,
-)
+from saropt.similarity import mutual_information, orientation_descriptor
+from saropt.surface_heights import PointSurface, ray_surface_heights
+from saropt.tiepoints import find_tie_points, sar_corners
 
 #: the issue's target for automatic tie points: bias recovered within this [px]
 AUTO_TARGET_PX = 0.2
@@ -151,7 +146,7 @@ def test_auto_tie_points_recover_bias(pair, similarity, tol):
 
 
 def test_point_heights_precedence_and_layover_choice():
-    from saropt.tiepoints import point_heights
+    from saropt.surface_heights import point_heights
 
     sar, opt = _models()
     # a 'building' 20 m high east of a line, seen by both sensors
@@ -175,7 +170,7 @@ def test_point_heights_precedence_and_layover_choice():
 
 
 def test_point_heights_untrusted_root_is_unresolved():
-    from saropt.tiepoints import point_heights
+    from saropt.surface_heights import point_heights
 
     sar, opt = _models()
     # the surface says 20 m lower than where the two rays meet: not trusted within 2 m
@@ -204,5 +199,5 @@ def test_smooth_log_amplitude_multilooks_speckle_and_keeps_a_constant():
     speckle[0, 0] = 0.0                      # a zero pixel (nodata) must not give -inf
     out = smooth_log_amplitude(speckle, 2.0)
     assert np.all(np.isfinite(out)) and np.all(out > 0)
-    cv = lambda a: float(np.std(a[8:-8, 8:-8]) / np.mean(a[8:-8, 8:-8]))  # noqa: E731
+    cv = lambda a: float(np.std(a[8:-8, 8:-8]) / np.mean(a[8:-8, 8:-8]))
     assert cv(speckle) > 0.5 and cv(out) < 0.2

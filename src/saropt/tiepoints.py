@@ -21,7 +21,6 @@ The paper measured its tie points by hand. This module finds them:
 The tie points then go through the same robust adjustment as manual ones
 (:func:`saropt.adjustment.estimate_bias` with ``robust_start``).
 """
-
 from __future__ import annotations
 
 import logging
@@ -31,213 +30,21 @@ import cv2
 import numpy as np
 
 from saropt.epipolar import _kwargs
+from saropt.similarity import mi_map, ncc_map, orientation_descriptor
+from saropt.surface_heights import ray_surface_heights
 
 log = logging.getLogger(__name__)
 
-#: orientation channels of the descriptor [-] (20 deg apart over 0-180 deg)
-N_ORIENT = 9
-#: Gaussian smoothing of the descriptor channels [px]
-DESCRIPTOR_SIGMA_PX = 2.0
 #: smoothing of the SAR log amplitude before corner detection [px] (speckle)
 CORNER_SIGMA_PX = 1.5
 #: nodes per side of the coarse grid where the SAR -> optical patch mapping is exact [-]
 PATCH_MAP_NODES = 5
-#: bins of the Mutual Information histogram [-]
-MI_BINS = 16
-#: default height step of the ray-surface search [m]
-RAY_STEP_M = 0.25
 #: sub-pixel refinement: resample-and-remeasure iterations, and their stop [px]
 REFINE_ITER = 4
 REFINE_TOL_PX = 0.01
-#: |dz/dh| of the surface along the ray above which a root is an edge crossing [-]
-EDGE_SLOPE = 0.5
-#: an edge-crossing root this close to a smooth-surface root is dropped [m]
-EDGE_MERGE_M = 2.0
-#: a grid height within this of the surface counts as a touching root [m]
-TOUCH_TOL_M = 0.5
-#: neighbours of a LiDAR surface query [-], and the farthest one used [m]
-SURFACE_K = 4
-SURFACE_RADIUS_M = 1.5
 
 
-# ------------------------------------------------------------------------- heights
-class PointSurface:
-    """Surface height of a point cloud (LiDAR): median z of the k nearest points.
-
-    Parameters
-    ----------
-    xyz : (N, 3) coordinates [m] in ``crs`` (a projected CRS in metres, e.g. UTM), z above
-        the WGS84 ellipsoid. It may be only the part of a cloud near the places that will be
-        queried (:func:`saropt.io.las_subset.read_points_near`): a query only sees points
-        within ``radius_m``.
-    crs : anything pyproj.CRS accepts.
-    k : neighbours per query; radius_m: farther neighbours are ignored (NaN if none).
-    z_range : (z_min, z_max) [m] of the whole cloud, when ``xyz`` is a part of it; default
-        the range of ``xyz``.
-    """
-
-    def __init__(self, xyz, crs, *, k: int = SURFACE_K, radius_m: float = SURFACE_RADIUS_M,
-                 z_range=None):
-        from pyproj import Transformer
-        from scipy.spatial import cKDTree
-
-        xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
-        self._tree = cKDTree(xyz[:, :2])
-        self._z = xyz[:, 2]
-        self._to = Transformer.from_crs(4326, crs, always_xy=True)
-        self.k, self.radius_m = int(k), float(radius_m)
-        if z_range is None:
-            z_range = (np.min(self._z), np.max(self._z))
-        self.z_range = (float(z_range[0]), float(z_range[1]))
-
-    def __call__(self, lon, lat):
-        lon, lat = np.broadcast_arrays(np.asarray(lon, float), np.asarray(lat, float))
-        out = np.full(lon.size, np.nan)
-        if self._z.size == 0:
-            return out.reshape(lon.shape)
-        x, y = self._to.transform(lon.ravel(), lat.ravel())
-        d, i = self._tree.query(np.column_stack([x, y]), k=self.k,
-                                distance_upper_bound=self.radius_m)
-        d, i = d.reshape(-1, self.k), i.reshape(-1, self.k)
-        z = np.where(np.isfinite(d), self._z[np.minimum(i, self._z.size - 1)], np.nan)
-        some = np.any(np.isfinite(z), axis=1)
-        if some.any():
-            out[some] = np.nanmedian(z[some], axis=1)
-        return out.reshape(lon.shape)
-
-
-def ray_footprint(sar_model, rows, cols, h_range, *, step_m=RAY_STEP_M):
-    """Ground points of SAR pixels' rays over a height range: where a surface is queried.
-
-    The same heights as :func:`ray_surface_heights` with the same ``h_range`` and
-    ``step_m`` searches, so a surface built only from the points near these ground points
-    (within its query radius plus half the spacing of consecutive ones) answers every query
-    of that search as the whole cloud does.
-
-    Parameters
-    ----------
-    sar_model : SensorModel of the SAR image.
-    rows, cols : (n,) SAR pixels [px].
-    h_range : (h_min, h_max) [m]; step_m : height step [m].
-
-    Returns
-    -------
-    lon, lat : (n, m) [deg], one row per pixel, ordered by height (m heights).
-    """
-    rows, cols = np.ravel(rows).astype(float), np.ravel(cols).astype(float)
-    grid = np.arange(h_range[0], h_range[1] + 0.5 * step_m, step_m)
-    rr, cc, hh = np.broadcast_arrays(rows[:, None], cols[:, None], grid[None, :])
-    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
-    return np.asarray(lon, float).reshape(rr.shape), np.asarray(lat, float).reshape(rr.shape)
-
-
-def ray_surface_heights(sar_model, rows, cols, surface, h_range, *, step_m=RAY_STEP_M,
-                        hint=None):
-    """Height where each SAR pixel's ray meets a surface: roots of h - z(localize(h)).
-
-    Parameters
-    ----------
-    sar_model : SensorModel of the SAR image.
-    rows, cols : (n,) SAR pixels [px].
-    surface : callable (lon, lat) -> height [m above the ellipsoid] (NaN where unknown),
-        e.g. :class:`PointSurface` or a bilinear DEM sampler.
-    h_range : (h_min, h_max) [m] searched, in ``step_m`` steps.
-    hint : (n,) heights [m] (e.g. from triangulation); the root nearest to it is chosen.
-        Without it, the highest root (the surface first met from above).
-
-    Returns
-    -------
-    heights : (n,) [m], NaN where the ray meets no surface.
-    roots : list of n arrays of the roots found (layover gives several); a root where the
-        ray crosses a step edge of the surface (|dz/dh| > :data:`EDGE_SLOPE`, or only
-        touches it) is dropped when a root on smooth surface lies within
-        :data:`EDGE_MERGE_M`.
-    """
-    rows, cols = np.ravel(rows).astype(float), np.ravel(cols).astype(float)
-    grid = np.arange(h_range[0], h_range[1] + 0.5 * step_m, step_m)
-    rr, cc, hh = np.broadcast_arrays(rows[:, None], cols[:, None], grid[None, :])
-    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
-    f = hh - surface(lon, lat)
-    roots = []
-    for i in range(rows.size):
-        fi = f[i]
-        ok = np.isfinite(fi[:-1]) & np.isfinite(fi[1:])
-        k = np.flatnonzero(ok & (np.sign(fi[:-1]) != np.sign(fi[1:])))
-        t = fi[k] / (fi[k] - fi[k + 1])
-        r: list[float] = []
-        smooth: list[bool] = []
-        # the surface's own change along the ray at the crossing, dz/dh = 1 - df/dh: small
-        # on a roof or the ground, large where the ray crosses a step edge
-        dz_dh = 1.0 - (fi[k + 1] - fi[k]) / step_m
-        for x, sl in zip(grid[k] + t * step_m, dz_dh):  # a node root shows up twice
-            if not any(abs(x - y) < 0.5 * step_m for y in r):
-                r.append(float(x))
-                smooth.append(bool(abs(sl) <= EDGE_SLOPE))
-        # touching roots (a ray grazing a step edge): local minima of |f| near zero
-        a = np.abs(fi)
-        m = np.flatnonzero((a[1:-1] <= a[:-2]) & (a[1:-1] <= a[2:]) & (a[1:-1] < TOUCH_TOL_M))
-        for j in m:
-            if not any(abs(grid[j + 1] - x) < 2 * step_m for x in r):
-                r.append(float(grid[j + 1]))
-                smooth.append(False)
-        r_arr, sm = np.asarray(r, dtype=float), np.asarray(smooth, dtype=bool)
-        # an edge crossing next to a root on the smooth surface beside it is the same
-        # surface seen through the blurred edge: keep only the smooth one
-        near = np.array([np.any(sm & (np.abs(r_arr - x) < EDGE_MERGE_M)) for x in r_arr],
-                        dtype=bool)
-        roots.append(np.sort(r_arr[sm | ~near]))
-    heights = np.full(rows.size, np.nan)
-    for i, r in enumerate(roots):
-        if r.size:
-            if hint is not None and np.isfinite(hint[i]):
-                heights[i] = r[np.argmin(np.abs(r - hint[i]))]
-            else:
-                heights[i] = r[-1]
-    return heights, roots
-
-
-def point_heights(sar_model, opt_model, sar_row, sar_col, opt_row, opt_col, *,
-                  mean_height_m: float, surface=None, h_range=None, given=None,
-                  max_hint_diff_m: float | None = None):
-    """Height of each SAR-optical point pair [m above the ellipsoid].
-
-    Order of precedence: ``given`` (e.g. a ``height_m`` column; NaN = not given); else,
-    with a ``surface``, the ray-surface root (:func:`ray_surface_heights`) nearest to the
-    height triangulated from the two image points (so the right one of several layover
-    roots is taken); else, and where the ray meets no surface, ``mean_height_m``. With
-    ``max_hint_diff_m``, a surface root farther than that from the triangulated height is
-    not trusted: the point gets NaN and source 'unresolved' (near walls the ray can meet
-    only the wrong side of an edge).
-
-    Returns
-    -------
-    heights : (n,) [m]; source : (n,) str array, 'given', 'surface', 'mean' or 'unresolved'.
-    """
-    from saropt.triangulate import triangulate
-
-    n = np.size(sar_row)
-    h = np.full(n, float(mean_height_m))
-    src = np.full(n, "mean", dtype=object)
-    if surface is not None and n:
-        _, _, h_tri, _ = triangulate([sar_model, opt_model], [sar_row, opt_row],
-                                     [sar_col, opt_col], h0=mean_height_m)
-        hs, _ = ray_surface_heights(sar_model, sar_row, sar_col, surface, h_range,
-                                    hint=np.asarray(h_tri))
-        ok = np.isfinite(hs)
-        h[ok], src[ok] = hs[ok], "surface"
-        if max_hint_diff_m is not None:
-            far = ok & ~(np.abs(hs - np.asarray(h_tri)) <= max_hint_diff_m)
-            h[far], src[far] = np.nan, "unresolved"
-    if given is not None:
-        g = np.asarray(given, dtype=float)
-        ok = np.isfinite(g)
-        h[ok], src[ok] = g[ok], "given"
-    log.info("point heights: %s", {k: int(np.sum(src == k)) for k in ("given", "surface",
-                                                                      "mean", "unresolved")})
-    return h, src.astype(str)
-
-
-# ------------------------------------------------------------------------- descriptors
+# ------------------------------------------------------------------------- candidates
 def sar_corners(image, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,
                 quality: float = 0.01):
     """(rows, cols) of up to ``n`` Shi-Tomasi corners of a SAR amplitude image.
@@ -256,42 +63,6 @@ def sar_corners(image, n: int, *, min_distance_px: float = 15.0, border_px: int 
         return np.zeros(0), np.zeros(0)
     pts = pts.reshape(-1, 2)
     return pts[:, 1].astype(float), pts[:, 0].astype(float)
-
-
-def orientation_descriptor(image, *, log_amplitude: bool = False,
-                           sigma_px: float = DESCRIPTOR_SIGMA_PX) -> np.ndarray:
-    """Dense gradient-orientation descriptor, (rows, cols, N_ORIENT) float32.
-
-    Channel j holds |gx cos(t_j) + gy sin(t_j)| (t_j = j * 180 / N_ORIENT deg), so a contrast
-    reversal (bright roof in SAR, dark in optical) gives the same descriptor; channels are
-    Gaussian-smoothed and normalised to unit length per pixel.
-    """
-    img = np.nan_to_num(np.asarray(image, np.float64))
-    if log_amplitude:
-        img = np.log1p(np.maximum(img, 0.0))
-    img = img.astype(np.float32)
-    gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3)
-    th = np.arange(N_ORIENT) * np.pi / N_ORIENT
-    d = np.abs(gx[..., None] * np.cos(th) + gy[..., None] * np.sin(th)).astype(np.float32)
-    for j in range(N_ORIENT):
-        d[..., j] = cv2.GaussianBlur(d[..., j], (0, 0), sigma_px)
-    norm = np.sqrt(np.sum(d**2, axis=-1, keepdims=True))
-    return d / np.maximum(norm, 1e-12)
-
-
-def mutual_information(a, b, bins: int = MI_BINS) -> float:
-    """Mutual information [bits] of two equally shaped arrays, equal-count quantisation."""
-    def quant(x):
-        x = np.ravel(x)
-        edges = np.quantile(x, np.linspace(0, 1, bins + 1)[1:-1])
-        return np.searchsorted(edges, x)
-    qa, qb = quant(a), quant(b)
-    joint = np.bincount(qa * bins + qb, minlength=bins * bins).reshape(bins, bins)
-    p = joint / joint.sum()
-    pa, pb = p.sum(1, keepdims=True), p.sum(0, keepdims=True)
-    nz = p > 0
-    return float(np.sum(p[nz] * np.log2(p[nz] / (pa @ pb)[nz])))
 
 
 # ------------------------------------------------------------------------- matching
@@ -335,58 +106,6 @@ def _peak(score, border_ok: bool = False):
     di = sub(score[i - 1, j], best, score[i + 1, j]) if 0 < i < score.shape[0] - 1 else 0.0
     dj = sub(score[i, j - 1], best, score[i, j + 1]) if 0 < j < score.shape[1] - 1 else 0.0
     return i - s + di, j - s + dj, best, second
-
-
-def ncc_map(image, templ):
-    """Normalised cross-correlation of a multi-channel template at every offset.
-
-    image : (H, W, C); templ : (h, w, C). Returns (H - h + 1, W - w + 1): the correlation
-    of the mean-free stacked vectors (means per channel), in [-1, 1].
-    """
-    image = np.ascontiguousarray(image, np.float32)
-    t = np.asarray(templ, np.float64)
-    t = t - t.mean(axis=(0, 1))
-    num = cv2.matchTemplate(image, t.astype(np.float32), cv2.TM_CCORR).astype(np.float64)
-    th, tw = t.shape[:2]
-
-    def window_sum(a):  # sums over every th x tw window, by an integral image
-        c = np.zeros((a.shape[0] + 1, a.shape[1] + 1) + a.shape[2:])
-        c[1:, 1:] = a.cumsum(0).cumsum(1)
-        return c[th:, tw:] - c[:-th, tw:] - c[th:, :-tw] + c[:-th, :-tw]
-
-    img = image.astype(np.float64)
-    s1 = window_sum(img)
-    s2 = window_sum(img**2)
-    n = th * tw
-    var = np.maximum((s2 - s1**2 / n).sum(axis=-1), 0.0)
-    return num / np.maximum(np.sqrt(var) * np.sqrt(np.sum(t**2)), 1e-12)
-
-
-def _quantize(x, bins: int = MI_BINS):
-    """Equal-count quantisation of an array into ``bins`` levels (NaN-free input)."""
-    edges = np.quantile(x, np.linspace(0, 1, bins + 1)[1:-1])
-    return np.searchsorted(edges, x)
-
-
-def mi_map(image, templ, bins: int = MI_BINS):
-    """Mutual information [bits] of a 2-D template at every offset in a 2-D image.
-
-    Both are quantised once (equal-count levels over the whole template / image); the
-    joint histograms of all offsets come from one ``bincount``.
-    """
-    th, tw = templ.shape
-    qt = _quantize(np.ravel(templ), bins).reshape(th, tw)
-    qi = _quantize(np.ravel(image), bins).reshape(image.shape)
-    win = np.lib.stride_tricks.sliding_window_view(qi, (th, tw))
-    oh, ow = win.shape[:2]
-    idx = (np.arange(oh * ow).reshape(oh, ow, 1, 1) * bins * bins + qt * bins + win)
-    joint = np.bincount(idx.ravel(), minlength=oh * ow * bins * bins)
-    p = joint.reshape(oh, ow, bins, bins) / float(th * tw)
-    pa = p.sum(axis=3, keepdims=True)
-    pb = p.sum(axis=2, keepdims=True)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        terms = np.where(p > 0, p * np.log2(p / (pa * pb)), 0.0)
-    return terms.sum(axis=(2, 3))
 
 
 def _score_map(sar_patch, opt_patch, similarity: str, w: int, s: int):

@@ -37,14 +37,13 @@ from saropt.io.raster import read_raster
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.plots.adjustment import plot_tie_point_residuals
 from saropt.sensors.rpc import RPCModel
-from saropt.tiepoints import (
+from saropt.surface_heights import (
     SURFACE_RADIUS_M,
     PointSurface,
-    find_tie_points,
     point_heights,
     ray_footprint,
-    tie_point_candidates,
 )
+from saropt.tiepoints import find_tie_points, tie_point_candidates
 
 log = logging.getLogger("adjust_optical_rpc")
 

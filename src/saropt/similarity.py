@@ -1,0 +1,110 @@
+"""Multimodal similarity of SAR and optical patches (automatic tie points, :mod:`saropt.tiepoints`).
+
+- a gradient-orientation descriptor (absolute projections of the gradient on ``N_ORIENT``
+  directions, spatially smoothed, normalised per pixel; insensitive to the contrast
+  reversals between SAR and optical, like CFOG / HOPC), compared by normalised correlation;
+- Mutual Information of the intensities;
+- census: the Hamming distance of census codes (the matcher's own cost, :mod:`saropt.matching.census`).
+
+Every ``*_map`` function scores a template at every offset in a larger image.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+#: orientation channels of the descriptor [-] (20 deg apart over 0-180 deg)
+N_ORIENT = 9
+#: Gaussian smoothing of the descriptor channels [px]
+DESCRIPTOR_SIGMA_PX = 2.0
+#: bins of the Mutual Information histogram [-]
+MI_BINS = 16
+
+
+def orientation_descriptor(image, *, log_amplitude: bool = False,
+                           sigma_px: float = DESCRIPTOR_SIGMA_PX) -> np.ndarray:
+    """Dense gradient-orientation descriptor, (rows, cols, N_ORIENT) float32.
+
+    Channel j holds |gx cos(t_j) + gy sin(t_j)| (t_j = j * 180 / N_ORIENT deg), so a contrast
+    reversal (bright roof in SAR, dark in optical) gives the same descriptor; channels are
+    Gaussian-smoothed and normalised to unit length per pixel.
+    """
+    img = np.nan_to_num(np.asarray(image, np.float64))
+    if log_amplitude:
+        img = np.log1p(np.maximum(img, 0.0))
+    img = img.astype(np.float32)
+    gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3)
+    th = np.arange(N_ORIENT) * np.pi / N_ORIENT
+    d = np.abs(gx[..., None] * np.cos(th) + gy[..., None] * np.sin(th)).astype(np.float32)
+    for j in range(N_ORIENT):
+        d[..., j] = cv2.GaussianBlur(d[..., j], (0, 0), sigma_px)
+    norm = np.sqrt(np.sum(d**2, axis=-1, keepdims=True))
+    return d / np.maximum(norm, 1e-12)
+
+
+def mutual_information(a, b, bins: int = MI_BINS) -> float:
+    """Mutual information [bits] of two equally shaped arrays, equal-count quantisation."""
+    def quant(x):
+        x = np.ravel(x)
+        edges = np.quantile(x, np.linspace(0, 1, bins + 1)[1:-1])
+        return np.searchsorted(edges, x)
+    qa, qb = quant(a), quant(b)
+    joint = np.bincount(qa * bins + qb, minlength=bins * bins).reshape(bins, bins)
+    p = joint / joint.sum()
+    pa, pb = p.sum(1, keepdims=True), p.sum(0, keepdims=True)
+    nz = p > 0
+    return float(np.sum(p[nz] * np.log2(p[nz] / (pa @ pb)[nz])))
+
+
+def ncc_map(image, templ):
+    """Normalised cross-correlation of a multi-channel template at every offset.
+
+    image : (H, W, C); templ : (h, w, C). Returns (H - h + 1, W - w + 1): the correlation
+    of the mean-free stacked vectors (means per channel), in [-1, 1].
+    """
+    image = np.ascontiguousarray(image, np.float32)
+    t = np.asarray(templ, np.float64)
+    t = t - t.mean(axis=(0, 1))
+    num = cv2.matchTemplate(image, t.astype(np.float32), cv2.TM_CCORR).astype(np.float64)
+    th, tw = t.shape[:2]
+
+    def window_sum(a):  # sums over every th x tw window, by an integral image
+        c = np.zeros((a.shape[0] + 1, a.shape[1] + 1) + a.shape[2:])
+        c[1:, 1:] = a.cumsum(0).cumsum(1)
+        return c[th:, tw:] - c[:-th, tw:] - c[th:, :-tw] + c[:-th, :-tw]
+
+    img = image.astype(np.float64)
+    s1 = window_sum(img)
+    s2 = window_sum(img**2)
+    n = th * tw
+    var = np.maximum((s2 - s1**2 / n).sum(axis=-1), 0.0)
+    return num / np.maximum(np.sqrt(var) * np.sqrt(np.sum(t**2)), 1e-12)
+
+
+def _quantize(x, bins: int = MI_BINS):
+    """Equal-count quantisation of an array into ``bins`` levels (NaN-free input)."""
+    edges = np.quantile(x, np.linspace(0, 1, bins + 1)[1:-1])
+    return np.searchsorted(edges, x)
+
+
+def mi_map(image, templ, bins: int = MI_BINS):
+    """Mutual information [bits] of a 2-D template at every offset in a 2-D image.
+
+    Both are quantised once (equal-count levels over the whole template / image); the
+    joint histograms of all offsets come from one ``bincount``.
+    """
+    th, tw = templ.shape
+    qt = _quantize(np.ravel(templ), bins).reshape(th, tw)
+    qi = _quantize(np.ravel(image), bins).reshape(image.shape)
+    win = np.lib.stride_tricks.sliding_window_view(qi, (th, tw))
+    oh, ow = win.shape[:2]
+    idx = (np.arange(oh * ow).reshape(oh, ow, 1, 1) * bins * bins + qt * bins + win)
+    joint = np.bincount(idx.ravel(), minlength=oh * ow * bins * bins)
+    p = joint.reshape(oh, ow, bins, bins) / float(th * tw)
+    pa = p.sum(axis=3, keepdims=True)
+    pb = p.sum(axis=2, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(p > 0, p * np.log2(p / (pa * pb)), 0.0)
+    return terms.sum(axis=(2, 3))
