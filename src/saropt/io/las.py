@@ -31,6 +31,7 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 import laspy
@@ -107,27 +108,9 @@ def write_points(
     if not scale > 0:
         raise InputError(f"scale must be > 0, got {scale}", path=path, field="scale")
     the_crs = _resolve_crs(epsg, crs, path)
-
-    header = laspy.LasHeader(point_format=POINT_FORMAT, version=LAS_VERSION)
-    header.generating_software = "saropt"
-    header.system_identifier = "saropt"
-    header.scales = np.array([scale] * 3)
-    if len(xyz):
-        header.offsets = np.floor(xyz.min(axis=0) / scale) * scale
-        span = (xyz.max(axis=0) - header.offsets) / scale
-        if np.any(span > np.iinfo(np.int32).max):
-            raise InputError(
-                f"extent {span.max() * scale:.0f} too large for scale {scale}",
-                path=path, field="scale",
-            )
     columns = _check_extra(extra or {}, len(xyz), path)
-    if columns:
-        header.add_extra_dims(
-            [laspy.ExtraBytesParams(name=n, type=a.dtype) for n, a in columns.items()]
-        )
-    # OGC WKT1 (LAS 1.4 R15 section 2.5 cites OGC 01-009), which every LAS reader parses
-    header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(the_crs.to_wkt("WKT1_GDAL")))
-    header.global_encoding.wkt = True
+    lo, hi = (xyz.min(axis=0), xyz.max(axis=0)) if len(xyz) else (None, None)
+    header = _new_header(the_crs, {n: a.dtype for n, a in columns.items()}, lo, hi, scale, path)
 
     las = laspy.LasData(header)
     las.x = xyz[:, 0]
@@ -139,6 +122,128 @@ def write_points(
         # laspy picks LAZ by the file extension; the temporary file keeps it
         las.write(tmp, do_compress=path.suffix.lower() == ".laz")
     log.info("wrote %d points to %s (EPSG %s)", len(xyz), path, the_crs.to_epsg())
+
+
+def _new_header(the_crs: pyproj.CRS, extra_types: Mapping[str, np.dtype], lo, hi,
+                scale: float, path: Path) -> laspy.LasHeader:
+    """The header both writers use: scales, offsets from the minimum ``lo`` (None: no
+    point), the extent check against ``hi``, ExtraBytes dimensions, the WKT CRS VLR."""
+    header = laspy.LasHeader(point_format=POINT_FORMAT, version=LAS_VERSION)
+    header.generating_software = "saropt"
+    header.system_identifier = "saropt"
+    header.scales = np.array([scale] * 3)
+    if lo is not None:
+        header.offsets = np.floor(np.asarray(lo, dtype=np.float64) / scale) * scale
+        span = (np.asarray(hi, dtype=np.float64) - header.offsets) / scale
+        if np.any(span > np.iinfo(np.int32).max):
+            raise InputError(
+                f"extent {span.max() * scale:.0f} too large for scale {scale}",
+                path=path, field="scale",
+            )
+    if extra_types:
+        header.add_extra_dims(
+            [laspy.ExtraBytesParams(name=n, type=t) for n, t in extra_types.items()]
+        )
+    # OGC WKT1 (LAS 1.4 R15 section 2.5 cites OGC 01-009), which every LAS reader parses
+    header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(the_crs.to_wkt("WKT1_GDAL")))
+    header.global_encoding.wkt = True
+    return header
+
+
+class PointChunkWriter:
+    """Appends chunks of points to an open LAS / LAZ file (see :func:`open_point_writer`).
+
+    Each chunk must lie inside the bounds given when the file was opened (they fixed the
+    header's offsets) and carry every declared extra dimension. Attribute ``count``: points
+    written so far.
+    """
+
+    def __init__(self, writer, header, extra_types: Mapping[str, np.dtype], lo, hi, path: Path):
+        self._writer, self._header, self._path = writer, header, path
+        self._types = dict(extra_types)
+        self._lo, self._hi = lo, hi
+        self._stats = None  # ExtraBytes min / max after the first chunk
+        self.count = 0
+
+    def write(self, xyz: np.ndarray, extra: Mapping[str, np.ndarray] | None = None) -> None:
+        """Append (n, 3) float64 points and their extra values (name -> (n,) array)."""
+        path = self._path
+        xyz = np.asarray(xyz, dtype=np.float64)
+        if xyz.ndim != 2 or xyz.shape[1] != 3:
+            raise InputError(f"xyz must have shape (N, 3), got {xyz.shape}", path=path, field="xyz")
+        columns = _check_extra(extra or {}, len(xyz), path)
+        if set(columns) != set(self._types):
+            raise InputError(f"chunk has extra dimensions {sorted(columns)}, the file declares "
+                             f"{sorted(self._types)}", path=path, field="extra")
+        if len(xyz) == 0:
+            return
+        if not np.all(np.isfinite(xyz)):
+            raise InputError("non-finite coordinates in a chunk", path=path, field="xyz")
+        if self._lo is None or np.any(xyz.min(axis=0) < self._lo) or np.any(xyz.max(axis=0) > self._hi):
+            raise InputError(f"chunk outside the bounds given at opening {self._lo} .. {self._hi}",
+                             path=path, field="xyz")
+        rec = laspy.ScaleAwarePointRecord.zeros(len(xyz), header=self._header)
+        rec.x, rec.y, rec.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+        for name, arr in columns.items():
+            rec[name] = arr.astype(self._types[name], copy=False)
+        structs = self._eb_structs()
+        self._writer.write_points(rec)
+        # laspy (2.7) sets an ExtraBytes dimension's min / max from the first point of each
+        # write (pts[..., 0] on a 1-D field); one-shot LasData.write therefore records the
+        # first point's value: keep what the first chunk gave, so the file is byte for byte
+        # the one write_points writes
+        if self._stats is None:
+            self._stats = [(s._raw_min().copy(), s._raw_max().copy()) for s in structs]
+        else:
+            for s, (lo, hi) in zip(structs, self._stats):
+                s._raw_min()[:], s._raw_max()[:] = lo, hi
+        self.count += len(xyz)
+
+    def _eb_structs(self):
+        vlrs = self._writer.header.vlrs.get("ExtraBytesVlr")
+        return [s for s in vlrs[0].extra_bytes_structs if s.min_is_relevant()] if vlrs else []
+
+
+@contextmanager
+def open_point_writer(
+    path: str | os.PathLike,
+    *,
+    mins,
+    maxs,
+    epsg: int | None = None,
+    crs: pyproj.CRS | str | None = None,
+    extra_types: Mapping[str, np.dtype | str] | None = None,
+    scale: float = DEFAULT_SCALE_M,
+) -> Iterator[PointChunkWriter]:
+    """Write a LAS / LAZ file chunk by chunk, atomically: the file :func:`write_points`
+    writes for the concatenated chunks, byte for byte (tests/test_74_las_writer.py).
+
+    The header's offsets (and the extent check) need the cloud's bounds before the first
+    chunk: give the exact minimum and maximum of x, y, z over all points to be written
+    (``mins``, ``maxs``, (3,) in CRS units; None with no point at all). ``extra_types``:
+    name -> numpy type of each extra dimension, in file order (every chunk carries them).
+    The destination appears only when the block exits without an exception.
+
+    Raises
+    ------
+    InputError : bad extension, scale, CRS or extra type; a chunk outside the bounds.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in (".las", ".laz"):
+        raise InputError("expected a .las or .laz extension", path=path)
+    if not scale > 0:
+        raise InputError(f"scale must be > 0, got {scale}", path=path, field="scale")
+    the_crs = _resolve_crs(epsg, crs, path)
+    types = {n: np.zeros(0, np.dtype(t)) for n, t in (extra_types or {}).items()}
+    types = {n: a.dtype for n, a in _check_extra(types, 0, path).items()}
+    lo = None if mins is None else np.asarray(mins, dtype=np.float64)
+    hi = None if maxs is None else np.asarray(maxs, dtype=np.float64)
+    header = _new_header(the_crs, types, lo, hi, scale, path)
+    with atomic_path(path) as tmp:
+        with laspy.open(tmp, mode="w", header=header, do_compress=path.suffix.lower() == ".laz") as w:
+            chunks = PointChunkWriter(w, w.header, types, lo, hi, path)
+            yield chunks
+    log.info("wrote %d points to %s in chunks (EPSG %s)", chunks.count, path, the_crs.to_epsg())
 
 
 def read_points(
@@ -193,7 +298,8 @@ def read_point_chunks(
     crs: pyproj.CRS | str | int | None = None,
     to_metres: bool = True,
     chunk_points: int = DEFAULT_CHUNK_POINTS,
-) -> tuple[pyproj.CRS, int, Iterator[np.ndarray]]:
+    with_extra: bool = False,
+) -> tuple[pyproj.CRS, int, Iterator]:
     """Read a LAS / LAZ cloud's coordinates in chunks, for clouds too large to hold at once.
 
     The file and its CRS are checked at once (same rules and errors as :func:`read_points`);
@@ -204,12 +310,15 @@ def read_point_chunks(
     ----------
     path, crs, to_metres : as :func:`read_points`.
     chunk_points : points per chunk (the last one may be shorter).
+    with_extra : also give each chunk's extra values, as ``read_points`` returns them
+        (ExtraBytes dimensions and :data:`STANDARD_FIELDS`).
 
     Returns
     -------
     crs : pyproj.CRS of the returned coordinates.
     count : number of points the header declares.
-    chunks : iterator of (n, 3) float64 x, y, z arrays (metres unless ``to_metres=False``).
+    chunks : iterator of (n, 3) float64 x, y, z arrays (metres unless ``to_metres=False``);
+        with ``with_extra``, of (xyz, extra) pairs, extra: name -> (n,) array.
 
     Raises
     ------
@@ -245,7 +354,11 @@ def read_point_chunks(
                 if (h, v) != (1.0, 1.0):  # as _to_metres does it
                     xyz[:, :2] *= h
                     xyz[:, 2] *= v
-                yield xyz
+                if not with_extra:
+                    yield xyz
+                    continue
+                names = [*rec.point_format.extra_dimension_names, *STANDARD_FIELDS]
+                yield xyz, {name: np.asarray(rec[name]) for name in names}
 
     return out_crs, int(header.point_count), chunks()
 
