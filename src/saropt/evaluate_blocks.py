@@ -132,13 +132,14 @@ def block_margin_m(count: int, mins: np.ndarray, maxs: np.ndarray, *, k: int = D
 
 class _Coverage:
     """:func:`saropt.evaluate.inside_coverage` of one cloud, evaluated block by block on the
-    same cell lattice (origin ``lo``), so its answers are the same."""
+    same cell lattice (origin ``lo``), so its answers are the same. ``points_min_xy``: (2,)
+    the cloud's least x and y [m]."""
 
-    def __init__(self, ref_min_xy: np.ndarray, points: np.ndarray, gap_m: float):
+    def __init__(self, ref_min_xy: np.ndarray, points_min_xy: np.ndarray, gap_m: float):
         self.gap = float(gap_m)
         self.cell = self.gap / COVERAGE_CELLS_PER_GAP
         pad = COVERAGE_CELLS_PER_GAP + 2
-        self.lo = np.minimum(ref_min_xy, points[:, :2].min(axis=0)) - pad * self.cell
+        self.lo = np.minimum(ref_min_xy, points_min_xy) - pad * self.cell
         self.w = int(np.ceil(self.gap / self.cell)) + 1  # window half-width [cells]
 
     @staticmethod
@@ -341,8 +342,8 @@ def blockwise_accuracy_report(
                    results={"original": _Results(len(pts)),
                             "cloudcompare": _Results(len(pts), components=False),
                             "filtered": _Results(len(filt)), "srtm": _Results(len(pts))})
-    cov_p = _Coverage(mins[:2], pts, coverage_gap_m)
-    cov_f = _Coverage(mins[:2], filt, coverage_gap_m)
+    cov_p = _Coverage(mins[:2], pts[:, :2].min(axis=0), coverage_gap_m)
+    cov_f = _Coverage(mins[:2], filt[:, :2].min(axis=0), coverage_gap_m)
     inside = np.zeros(len(pts), bool)
     filt_inside = np.zeros(len(filt), bool)
     blocks = 0
