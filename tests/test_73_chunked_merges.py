@@ -1,6 +1,7 @@
 """Bounded-memory tile merges (issue 8): the chunked height_map_summary and the merges that
-hold one tile at a time (_tile_io.merge_raster_files / merge_cloud_files) give exactly the
-one-shot results (the whole-image code they replaced)."""
+hold one tile at a time (_tile_io.merge_raster_files), the streamed reconstruct merge
+(_cloud_merge.TileCloudStream) and the DSM made block by block (saropt.io.dsm_bins) give
+exactly the one-shot results (the whole-image code they replaced)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 
 from saropt import tiling
 from saropt.errors import InputError
-from saropt.io.raster import write_raster
+from saropt.io.raster import read_raster, write_raster
 from saropt.matching.epipolar_volume import height_map_summary
 from saropt.sensors.rpc import RPCModel
 
@@ -116,8 +117,19 @@ class _Cloud:
         self.xyz, self.lonlat, self.extra = xyz, lonlat, extra
 
 
-def test_merge_cloud_files_equals_merge_and_sort(tmp_path):
-    io = _tile_io()
+def _cloud_merge():
+    import sys
+
+    sys.path.insert(0, str(SCRIPTS))  # _cloud_merge imports _tile_io as the scripts do
+    spec = importlib.util.spec_from_file_location("t73_cloud_merge", SCRIPTS / "_cloud_merge.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("chunk_points", [1, 40, 333, 10**6])
+def test_streamed_cloud_merge_equals_merge_and_sort(tmp_path, chunk_points):
+    io, cm = _tile_io(), _cloud_merge()
     shape = (41, 57)
     tiles = tiling.tile_layout(shape, 16, 5)
     rng = np.random.default_rng(11)
@@ -138,30 +150,42 @@ def test_merge_cloud_files_equals_merge_and_sort(tmp_path):
         n = rr.size
         extra = {"sar_row": rr.astype(np.int32), "sar_col": cc.astype(np.int32),
                  "cost_id": rng.integers(0, 3, n).astype(np.uint8),
-                 "quality": rng.random(n).astype(np.float32)}
+                 "quality": rng.random(n).astype(np.float64 if i == 2 else np.float32)}  # types merge
         xyz, lonlat = rng.normal(size=(n, 3)), rng.normal(size=(n, 2))
         io.write_cloud_npz(p, _Cloud(xyz, lonlat, extra), epsg=32632, origin=t.outer[::2])
         clouds.append((xyz, extra, lonlat))
         paths.append(p)
-    xyz, lonlat, extra, epsgs = io.merge_cloud_files(tiles, paths)
-    # the code it replaced: merge_point_clouds with lon / lat as extras, then a lexsort
+    work = tmp_path / "work"
+    work.mkdir()
+    stream = cm.TileCloudStream(tiles, paths, work)
+    parts = list(stream.chunks(chunk_points))
+    xyz = np.concatenate([c[0] for c in parts])
+    lonlat = np.concatenate([c[1] for c in parts])
+    extra = {k: np.concatenate([c[2][k] for c in parts]) for k in parts[0][2]}
+    # the one-shot merge it replaced: merge_point_clouds with lon / lat as extras, then a lexsort
     ref_xyz, ref = tiling.merge_point_clouds(
         tiles, [(x, {**e, "_lon": ll[:, 0], "_lat": ll[:, 1]}) for x, e, ll in clouds])
     order = np.lexsort((ref["sar_col"], ref["sar_row"]))
     ref_xyz, ref = ref_xyz[order], {k: v[order] for k, v in ref.items()}
     ref_lonlat = np.column_stack([ref.pop("_lon"), ref.pop("_lat")])
-    assert epsgs == {32632}
-    assert len(xyz) == len(ref_xyz) > 0
+    assert stream.epsgs == {32632}
+    assert stream.count == len(xyz) == len(ref_xyz) > 0
+    np.testing.assert_array_equal(stream.mins, ref_xyz.min(axis=0))  # exact bounds for the LAZ header
+    np.testing.assert_array_equal(stream.maxs, ref_xyz.max(axis=0))
     np.testing.assert_array_equal(xyz, ref_xyz)
     np.testing.assert_array_equal(lonlat, ref_lonlat)
-    assert list(extra) == list(ref) == sorted(io.CLOUD_EXTRA)
+    assert list(extra) == list(ref) == stream.keys == sorted(io.CLOUD_EXTRA)
+    assert extra["quality"].dtype == np.float64  # np.result_type over the tiles, as one-shot
     for k in ref:
         assert extra[k].dtype == ref[k].dtype
         np.testing.assert_array_equal(extra[k], ref[k])
     pix = extra["sar_row"].astype(np.int64) * shape[1] + extra["sar_col"]
     assert np.all(np.diff(pix) > 0)  # SAR row-major, no pixel twice
+    if chunk_points < 10**6:
+        assert len(parts) > 1
+        assert max(len(c[0]) for c in parts) <= max(chunk_points, shape[1])  # a band, or one SAR row
     with pytest.raises(InputError, match="window origin"):
-        io.merge_cloud_files(tiles[::-1], paths)
+        cm.TileCloudStream(tiles[::-1], paths, work)
 
 
 @pytest.mark.parametrize("crs, res, datum", [(32632, 0.37, "ellipsoid"), (4326, 3e-6, "ellipsoid"),
@@ -198,22 +222,83 @@ def test_windowed_truth_sampler_equals_sample_dem(tmp_path, crs, res, datum):
     assert np.isnan(expected).any() and np.isfinite(expected).sum() > 3000
 
 
-@pytest.mark.parametrize("strip_points", [1, 37, 500, 10**6])
-def test_dsm_by_strips_equals_grid_dsm(strip_points):
-    from saropt.reconstruct import grid_dsm
-
-    spec = importlib.util.spec_from_file_location("t73_merge_rec", SCRIPTS / "merge_reconstruct_tiles.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    rng = np.random.default_rng(13)
-    n = 3000
+def _dsm_points(n=3000, seed=13):
+    rng = np.random.default_rng(seed)
     xyz = np.column_stack([691_000.3 + rng.uniform(0, 40, n), 5_335_000.7 + rng.uniform(0, 30, n),
                            500 + rng.normal(0, 5, n)])
     xyz[:40, :2] = xyz[40:80, :2]  # cells with several points (median of even and odd runs)
-    dsm, gt = mod.grid_dsm_by_strips(xyz, 0.7, strip_points)
-    ref, ref_gt = grid_dsm(xyz, 0.7)
-    assert gt == ref_gt
-    np.testing.assert_array_equal(dsm, ref)
-    assert np.isnan(ref).any() and np.isfinite(ref).sum() > 1000
-    with pytest.raises(InputError, match="non-empty"):
-        mod.grid_dsm_by_strips(np.empty((0, 3)), 0.7, strip_points)
+    xyz[80:90, 0] = 691_000.0 + 0.1 * np.arange(10)  # on cell edges: floor's exact side matters
+    xyz[90:100, 1] = 5_335_030.0 - 0.1 * np.arange(10)
+    return xyz
+
+
+@pytest.mark.parametrize("block_px", [7, 37, 256, 10**4])
+def test_dsm_by_blocks_equals_grid_dsm(tmp_path, block_px):
+    from saropt.dsm_blocks import DSMGrid
+    from saropt.io.dsm_bins import DSMBlockBins
+    from saropt.reconstruct import DSM_NODATA, grid_dsm
+
+    xyz = _dsm_points()
+    ref, ref_gt = grid_dsm(xyz, 0.1)  # 300 x 400 cells: several 256-cell blocks
+    grid = DSMGrid.around(xyz.min(axis=0), xyz.max(axis=0), 0.1)  # from the bounds alone
+    assert grid.transform == ref_gt and (grid.rows, grid.cols) == ref.shape
+    bins = DSMBlockBins(tmp_path, grid, block_px)
+    for s in range(0, len(xyz), 700):  # points arrive in chunks
+        bins.add(xyz[s:s + 700])
+    got = tmp_path / "blocks.tif"
+    valid = bins.write_geotiff(got, crs=32632, nodata=DSM_NODATA, tags={"VERTICAL_DATUM": "WGS84_ELLIPSOID"})
+    dsm, meta = read_raster(got)
+    expected = np.where(np.isfinite(ref), ref, DSM_NODATA).astype(np.float32)
+    np.testing.assert_array_equal(dsm, expected)  # every cell's median, bit for bit
+    assert valid == int(np.isfinite(ref).sum()) and np.isnan(ref).any() and valid > 1000
+    assert meta["transform"].to_gdal() == ref_gt
+    if block_px == 256:  # the GeoTIFF's own blocks: the file write_raster writes, byte for byte
+        from affine import Affine
+
+        one = write_raster(tmp_path / "one.tif", expected, crs=32632, transform=Affine.from_gdal(*ref_gt),
+                           nodata=DSM_NODATA, tags={"VERTICAL_DATUM": "WGS84_ELLIPSOID"})
+        assert got.read_bytes() == one.read_bytes()
+    with pytest.raises(InputError, match="outside the DSM grid"):
+        bins.add(xyz[:1] + [100.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="bounds"):
+        DSMGrid.around(None, None, 0.1)
+
+
+@pytest.mark.parametrize("chunk_points", [97, 2500, 10**6])
+def test_streamed_srtm_filter_writes_the_one_shot_file(tmp_path, monkeypatch, chunk_points):
+    """filter_srtm in two passes over chunks writes, byte for byte, what the one-shot
+    version (read_points, mask, write_points of the kept points) wrote."""
+    from affine import Affine
+
+    from saropt.evaluate import srtm_filter_mask
+    from saropt.geodesy import transform_xy, utm_to_lonlat
+    from saropt.io.dem import read_dem, sample_dem, write_dem
+    from saropt.io.las import extra_dimensions, read_points, write_points
+
+    io = _tile_io()
+    rng = np.random.default_rng(17)
+    n, epsg = 5000, 32632
+    e0, n0 = 691_000.0, 5_335_000.0
+    xyz = np.column_stack([e0 + rng.uniform(0, 300, n), n0 + rng.uniform(0, 300, n), 0.0 * np.ones(n)])
+    lon, lat = utm_to_lonlat(xyz[:, 0], xyz[:, 1], epsg)
+    dem_h = 480.0 + rng.normal(0.0, 1.0, (30, 30))
+    dem_h[3:5, 3:5] = np.nan  # voids: their points are dropped
+    srtm = write_dem(tmp_path / "srtm.tif", dem_h,
+                     Affine(1 / 3600, 0, float(lon.min()) - 0.001, 0, -1 / 3600, float(lat.max()) + 0.001))
+    z_srtm = sample_dem(read_dem(srtm), lon, lat)
+    xyz[:, 2] = np.where(np.isfinite(z_srtm), z_srtm, 500.0) + rng.normal(0.0, 6.0, n)  # some beyond 5 m
+    extra = {"sar_row": rng.integers(0, 999, n).astype(np.int32), "quality": rng.random(n).astype(np.float32)}
+    points = tmp_path / "points.laz"
+    write_points(points, xyz, epsg=epsg, extra=extra)
+    # the one-shot filter it replaced
+    pts, crs, ex = read_points(points)
+    plon, plat = transform_xy(pts[:, 0], pts[:, 1], crs, 4326)
+    keep = srtm_filter_mask(pts[:, 2], sample_dem(read_dem(srtm), plon, plat), 5.0)
+    assert 0.2 * n < keep.sum() < 0.9 * n
+    write_points(tmp_path / "one.laz", pts[keep], crs=crs, extra={k: v[keep] for k, v in extra_dimensions(ex).items()})
+    mod = io.load_script(SCRIPTS / "filter_srtm.py")
+    monkeypatch.setattr(mod, "CHUNK_POINTS", chunk_points)
+    mod.main(io.snakemake_like(input={"points": points, "srtm": srtm}, output={"filtered": tmp_path / "f.laz"},
+                               params={"cfg": {"srtm_threshold_m": 5.0}, "area": {}}, log=[tmp_path / "f.log"],
+                               wildcards={"cost": "census"}, threads=1))
+    assert (tmp_path / "f.laz").read_bytes() == (tmp_path / "one.laz").read_bytes()

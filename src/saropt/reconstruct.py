@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from saropt.dsm_blocks import cell_statistic
 from saropt.errors import ConvergenceError, InputError, OutsideValidityError
 from saropt.geodesy import geodetic_to_ecef, lonlat_to_utm, utm_epsg
 from saropt.sensors.base import SensorModel
@@ -203,15 +204,29 @@ def two_ray_check(
     ``tolerance_m``, ``max_residual_px`` (largest reprojection residual of the
     intersection) and ``failed`` (points the intersection did not return).
     """
+    idx = check_sample(len(cloud.xyz), max_points, seed)
+    return two_ray_check_points(
+        sar, optical, cloud.extra["sar_row"][idx], cloud.extra["sar_col"][idx],
+        cloud.lonlat[idx], cloud.xyz[idx, 2], tolerance_m=tolerance_m)
+
+
+def check_sample(n_points: int, max_points: int = DEFAULT_CHECK_POINTS, seed: int = 0) -> np.ndarray:
+    """Sorted indices of the points :func:`two_ray_check` checks: a seeded random subset of
+    ``min(n_points, max_points)`` of ``n_points``, so a streamed cloud can gather them."""
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(n_points, size=min(n_points, max_points), replace=False))
+
+
+def two_ray_check_points(sar: SensorModel, optical: SensorModel, sar_row, sar_col, lonlat,
+                         h, *, tolerance_m: float = 1.0) -> dict:
+    """:func:`two_ray_check` on given points: their source SAR pixel (row, col) [px],
+    (n, 2) longitude, latitude [deg] and ellipsoidal height h [m]; the same figures."""
     from saropt.triangulate import triangulate
 
-    n = len(cloud.xyz)
-    rng = np.random.default_rng(seed)
-    idx = np.sort(rng.choice(n, size=min(n, max_points), replace=False))
-    row = cloud.extra["sar_row"][idx].astype(np.float64)
-    col = cloud.extra["sar_col"][idx].astype(np.float64)
-    lon, lat = cloud.lonlat[idx, 0], cloud.lonlat[idx, 1]
-    h = cloud.xyz[idx, 2]
+    row = np.asarray(sar_row).astype(np.float64)
+    col = np.asarray(sar_col).astype(np.float64)
+    lonlat = np.asarray(lonlat)
+    lon, lat, h = lonlat[:, 0], lonlat[:, 1], np.asarray(h)
     orow, ocol = _project_unchecked(optical, lon, lat, h)
     tlon, tlat, th, res = triangulate([sar, optical], [row, np.asarray(orow)],
                                       [col, np.asarray(ocol)], h0=float(np.median(h)))
@@ -221,7 +236,7 @@ def two_ray_check(
     fine = np.isfinite(diff)
     d = diff[fine]
     out = {
-        "checked": int(idx.size),
+        "checked": int(row.size),
         "failed": int((~fine).sum()),
         "tolerance_m": float(tolerance_m),
         "median_m": float(np.median(d)) if d.size else None,
@@ -279,26 +294,7 @@ def grid_dsm(
     rows, cols = shape
     inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
     cell = row[inside] * cols + col[inside]
-    z = pts[inside, 2]
-    dsm = np.full(rows * cols, np.nan)
-    if cell.size:
-        if statistic == "mean":
-            s = np.bincount(cell, weights=z, minlength=rows * cols)
-            c = np.bincount(cell, minlength=rows * cols)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                dsm = np.where(c > 0, s / np.maximum(c, 1), np.nan)
-        else:
-            order = np.lexsort((z, cell))
-            cs, zs = cell[order], z[order]
-            starts = np.flatnonzero(np.r_[True, cs[1:] != cs[:-1]])
-            ends = np.r_[starts[1:], cs.size]
-            if statistic == "max":
-                val = zs[ends - 1]
-            else:  # median of each sorted run
-                lo = starts + (ends - starts - 1) // 2
-                hi = starts + (ends - starts) // 2
-                val = 0.5 * (zs[lo] + zs[hi])
-            dsm[cs[starts]] = val
+    dsm = cell_statistic(cell, pts[inside, 2], rows * cols, statistic)
     return dsm.reshape(rows, cols), (x0, res, 0.0, y0, 0.0, -res)
 
 

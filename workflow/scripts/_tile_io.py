@@ -186,65 +186,6 @@ def merge_raster_files(shape, tiles, paths):
     return out, meta
 
 
-def merge_cloud_files(tiles, paths, *, row_key: str = "sar_row", col_key: str = "sar_col"):
-    """Join per-tile point files (:func:`write_cloud_npz`) into one cloud in SAR row-major
-    order, as :func:`saropt.tiling.merge_point_clouds` followed by a stable
-    ``np.lexsort((col, row))`` does, without holding the tiles' arrays and the merged ones
-    together: a first pass finds each tile's core points and the order, a second pass
-    writes each tile's kept points straight into their sorted places, one array at a time.
-
-    Returns (xyz (M, 3) float64, lonlat (M, 2) float64, extra (name -> (M,), the names
-    common to all tiles, sorted), epsgs (set of the tiles' EPSG codes)). Raises InputError
-    when a tile's window origin is not the layout's.
-    """
-    if len(tiles) != len(paths):
-        raise InputError(f"{len(tiles)} tiles but {len(paths)} point clouds", field="clouds")
-    keeps, rows, cols, dtypes, keys, epsgs = [], [], [], {}, None, set()
-    for tile, p in zip(tiles, paths):  # pass 1: core points, types, checks
-        xyz, lonlat, extra, epsg, origin = read_cloud_npz(p)
-        if origin != tile.outer[::2]:
-            raise InputError(f"points of tile {tile.name} come from window origin {origin}, expected "
-                             f"{tile.outer[::2]}", path=p, field="origin")
-        epsgs.add(epsg)
-        keys = set(extra) if keys is None else keys & set(extra)
-        for needed in (row_key, col_key):
-            if needed not in extra:
-                raise InputError(f"point clouds lack the source SAR pixel column {needed!r}", path=p, field=needed)
-        n = len(xyz.reshape(-1, 3))
-        for k, v in {**extra, "lonlat": lonlat}.items():
-            if len(v) != n:
-                raise InputError(f"tile {tile.name}: {n} points but {len(v)} values of {k}", path=p, field=k)
-            dtypes.setdefault(k, []).append(np.asarray(v).dtype)
-        keep = tiling.in_core(tile, extra[row_key], extra[col_key])
-        keeps.append(keep)
-        rows.append(extra[row_key][keep])
-        cols.append(extra[col_key][keep])
-        del xyz, lonlat, extra
-    keys = sorted(keys or ())
-    row, col = np.concatenate(rows), np.concatenate(cols)
-    del rows, cols
-    order = np.lexsort((col, row))  # SAR row-major, as untiled
-    del row, col
-    m = order.size
-    dest = np.empty(m, dtype=np.int64)  # sorted place of each kept point, in tile order
-    dest[order] = np.arange(m)
-    del order
-    xyz_out = np.empty((m, 3), dtype=np.float64)
-    lonlat_out = np.empty((m, 2), dtype=np.result_type(*dtypes["lonlat"]))
-    extra_out = {k: np.empty(m, dtype=np.result_type(*dtypes[k])) for k in keys}
-    start = 0
-    for tile, p, keep in zip(tiles, paths, keeps):  # pass 2: kept points to their places
-        at = dest[start:start + int(np.count_nonzero(keep))]
-        start += at.size
-        with np.load(p) as z:
-            xyz_out[at] = np.asarray(z["xyz"], dtype=np.float64).reshape(-1, 3)[keep]
-            lonlat_out[at] = z["lonlat"].reshape(-1, 2)[keep]
-            for k in keys:
-                extra_out[k][at] = z[f"extra_{k}"][keep]
-        log.debug("tile %s: kept %d points", tile.name, at.size)
-    return xyz_out, lonlat_out, extra_out, epsgs
-
-
 #: GDAL block cache while a DEM is read by windows [MB] (its default, 5 % of the RAM, would
 #: end up holding the whole file)
 WINDOW_CACHE_MB = 32
