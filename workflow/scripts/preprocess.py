@@ -11,9 +11,10 @@ import time
 def run(inp: dict, out: dict, cfg: dict, area: dict) -> dict:
     from saropt.io.atomic import write_json
     from saropt.io.points import read_points, write_points
-    from saropt.io.raster import read_raster, write_raster
+    from saropt.io.raster_strips import RowReader, RowWriter, raster_info
     from saropt.io.terrasarx import read_tsx_annotation, write_tsx_annotation
     from saropt.scene import preprocess as P
+    from saropt.scene import preprocess_strips as S
 
     t0 = time.perf_counter()
     spacing = float(cfg["pixel_spacing_m"])
@@ -21,11 +22,11 @@ def run(inp: dict, out: dict, cfg: dict, area: dict) -> dict:
     lon, lat = float(area["centre"]["lon"]), float(area["centre"]["lat"])
     h0 = float(area["mean_height_m"])
     sar_model, meta = read_tsx_annotation(inp["sar_annotation"])
-    sar, sar_meta = read_raster(inp["sar"])
-    if sar_meta["shape"] != sar_model.shape:
+    sar_meta = raster_info(inp["sar"])
+    if tuple(sar_meta["shape"]) != tuple(sar_model.shape):
         raise P.InputError(f"image is {sar_meta['shape']} px, its annotation says "
                            f"{sar_model.shape}", path=inp["sar"], field="shape")
-    opt, opt_meta = read_raster(inp["optical"])
+    opt_meta = raster_info(inp["optical"])
     rpc = opt_meta["rpc"]
     if rpc is None:
         raise P.InputError("the optical image carries no RPC metadata", path=inp["optical"],
@@ -36,36 +37,40 @@ def run(inp: dict, out: dict, cfg: dict, area: dict) -> dict:
     opt_c = rpc.project(lon, lat, h0)
     opt_grid = P.centred_grid(opt_c, P.optical_steps(rpc, opt_c, spacing, h0), shape)
     P.check_inside(opt_grid, opt_meta["shape"], "optical", inp["optical"])
-
-    sar = abs(sar.astype("float64")) if sar.dtype.kind == "c" else sar.astype("float64")
-    amp = P.resample(sar * sar, sar_grid) ** 0.5
-    cv_before = P.speckle_cv(amp)
-    if cfg["speckle_filter"] == "nlmeans":
-        amp = P.nlmeans_log_amplitude(amp, h=cfg["nlmeans_h"], patch_px=cfg["nlmeans_patch_px"],
-                                      search_px=cfg["nlmeans_search_px"])
-    opt_new = P.resample(opt, opt_grid)
     sar_new = P.resampled_sar_model(sar_model, sar_grid)
     rpc_new = P.resampled_rpc(rpc, opt_grid)
     tie = P.transform_points(read_points(inp["tie_points"]), sar_grid, opt_grid)
     chk = P.transform_points(read_points(inp["check_points"]), sar_grid, opt_grid)
 
-    write_raster(out["sar"], amp.astype("float32"), tags={"UNITS": "amplitude DN"})
+    # both images by strips of whole output rows: the job holds a strip, not the area
+    strip = S.strip_rows(shape[1])
+    with RowReader(inp["sar"]) as sar_rows, \
+            RowWriter(out["sar"], shape, "float32", tags={"UNITS": "amplitude DN"}) as sar_out:
+        def amplitude_rows(k0, k1):
+            return S.sar_amplitude_rows(sar_rows, sar_rows.shape, sar_grid, k0, k1)
+
+        cv_before, cv_after = S.filter_sar_strips(
+            amplitude_rows, shape, sar_out, speckle_filter=cfg["speckle_filter"],
+            h=cfg["nlmeans_h"], patch_px=cfg["nlmeans_patch_px"],
+            search_px=cfg["nlmeans_search_px"], rows_per_strip=strip)
     meta = {k: v for k, v in meta.items() if isinstance(v, (str, int, float))}
     meta["image_file"] = "sar.tif"
     write_tsx_annotation(out["sar_annotation"], sar_new, meta)
-    dtype = opt.dtype if opt.dtype.kind in "ui" else "float32"
-    write_raster(out["optical"], opt_new.round() if dtype != "float32" else opt_new, rpc=rpc_new,
-                 dtype=dtype)
+    dtype = opt_meta["dtype"] if opt_meta["dtype"][0] in "ui" else "float32"
+    with RowReader(inp["optical"]) as opt_rows, \
+            RowWriter(out["optical"], shape, dtype, rpc=rpc_new) as opt_out:
+        S.resample_strips(opt_rows, opt_rows.shape, opt_grid, opt_out, dtype=dtype,
+                          rows_per_strip=strip)
     write_points(out["tie_points"], tie)
     write_points(out["check_points"], chk)
     summary = {"preprocess": {
         "pixel_spacing_m": spacing, "shape": list(shape), "sar_grid": sar_grid.to_dict(),
         "optical_grid": opt_grid.to_dict(), "speckle_filter": cfg["speckle_filter"],
-        "sar_cv_before_filter": cv_before, "sar_cv_after_filter": P.speckle_cv(amp),
+        "sar_cv_before_filter": cv_before, "sar_cv_after_filter": cv_after,
         "tie_points": len(tie), "check_points": len(chk),
         "seconds": time.perf_counter() - t0}}
     write_json(out["summary"], summary)
-    logging.getLogger(__name__).info("preprocess: %s", summary)
+    logging.getLogger(__name__).info("preprocess: %s rows per strip, %s", strip, summary)
     return summary
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from saropt.errors import InputError  # noqa: F401  (re-exported for scripts)
+from saropt.errors import InputError  # also used by the scripts as P.InputError
 from saropt.geodesy import lonlat_to_utm, utm_epsg
 
 log = logging.getLogger(__name__)
@@ -136,20 +136,66 @@ def resampled_rpc(rpc, grid: ResampleGrid):
     return RPCModel.from_gdal(d, shape=grid.shape, height_range=rpc.height_range)
 
 
-def resample(image: np.ndarray, grid: ResampleGrid, *, fill: float = 0.0) -> np.ndarray:
-    """Anti-aliased bilinear resampling of ``image`` onto ``grid`` (float32)."""
-    img = np.asarray(image, np.float32)
+def antialias_sigmas(grid: ResampleGrid) -> tuple[float, float]:
+    """(row, col) sigma [old px] of the Gaussian applied before bilinear sampling."""
     sr = 0.5 * np.sqrt(max(grid.row_step ** 2 - 1.0, 0.0))
     sc = 0.5 * np.sqrt(max(grid.col_step ** 2 - 1.0, 0.0))
+    return float(sr), float(sc)
+
+
+def antialias(image: np.ndarray, sigmas: tuple[float, float]) -> np.ndarray:
+    """The float32 image blurred by ``sigmas`` (row, col) [px]; as it is when both are tiny."""
+    img = np.asarray(image, np.float32)
+    sr, sc = sigmas
     if sr > 0.05 or sc > 0.05:
         img = cv2.GaussianBlur(img, (0, 0), sigmaX=max(sc, 1e-3), sigmaY=max(sr, 1e-3))
-    rows, cols = grid.shape
-    rr, cc = grid.to_old(np.arange(rows, dtype=np.float64)[:, None],
+    return img
+
+
+def sample_rows(image: np.ndarray, grid: ResampleGrid, k0: int, k1: int, row0: int = 0, *,
+                fill: float = 0.0) -> np.ndarray:
+    """Bilinear samples (float32, (k1 - k0, cols)) of new rows ``k0:k1`` from the float32
+    ``image`` whose first row is row ``row0`` of the old image; outside it ``fill``."""
+    cols = grid.shape[1]
+    rr, cc = grid.to_old(np.arange(k0, k1, dtype=np.float64)[:, None],
                          np.arange(cols, dtype=np.float64)[None, :])
-    mr = np.broadcast_to(rr, (rows, cols)).astype(np.float32)
-    mc = np.broadcast_to(cc, (rows, cols)).astype(np.float32)
-    return cv2.remap(img, mc, mr, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+    mr = np.broadcast_to(rr, (k1 - k0, cols)).astype(np.float32)
+    if row0:
+        mr -= np.float32(row0)  # exact in float32: the map moves by whole pixels
+    mc = np.broadcast_to(cc, (k1 - k0, cols)).astype(np.float32)
+    return cv2.remap(image, mc, mr, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                      borderValue=float(fill))
+
+
+def resample(image: np.ndarray, grid: ResampleGrid, *, fill: float = 0.0) -> np.ndarray:
+    """Anti-aliased bilinear resampling of ``image`` onto ``grid`` (float32).
+
+    The whole-image path; :func:`saropt.scene.preprocess_strips.resample_rows` gives the
+    same values, bit for bit, from a window of rows.
+    """
+    img = antialias(image, antialias_sigmas(grid))
+    return sample_rows(img, grid, 0, grid.shape[0], fill=fill)
+
+
+def log_amplitude(amplitude: np.ndarray, min_positive: float) -> np.ndarray:
+    """ln of the amplitude (float64), pixels <= 0 taking ``min_positive`` [ln DN]."""
+    a = np.asarray(amplitude, np.float64)
+    return np.log(np.where(a > 0, a, min_positive))
+
+
+def nlmeans_on_log(la: np.ndarray, lo: float, span: float, *, h: float, patch_px: int,
+                   search_px: int) -> np.ndarray:
+    """OpenCV's 8-bit non-local means of the log amplitude ``la``, ``lo .. lo + span``
+    mapped onto 0..255; returns the amplitude (float32)."""
+    u8 = np.clip(np.round((la - lo) / span * 255.0), 0, 255).astype(np.uint8)
+    out = cv2.fastNlMeansDenoising(u8, None, h=float(h) * 255.0 / span,
+                                   templateWindowSize=int(patch_px), searchWindowSize=int(search_px))
+    return np.exp(lo + out.astype(np.float64) / 255.0 * span).astype(np.float32)
+
+
+def nlmeans_reach_px(patch_px: int, search_px: int) -> int:
+    """Farthest pixel [px] that one output pixel of the non-local means reads."""
+    return int(search_px) // 2 + int(patch_px) // 2
 
 
 def nlmeans_log_amplitude(amplitude: np.ndarray, *, h: float, patch_px: int,
@@ -159,13 +205,10 @@ def nlmeans_log_amplitude(amplitude: np.ndarray, *, h: float, patch_px: int,
     pos = a > 0
     if not pos.any():
         return np.asarray(amplitude, np.float32)
-    la = np.log(np.where(pos, a, a[pos].min()))
+    la = log_amplitude(a, a[pos].min())
     lo, hi = np.percentile(la, NLM_RANGE_PERCENT)
     span = max(hi - lo, 1e-6)
-    u8 = np.clip(np.round((la - lo) / span * 255.0), 0, 255).astype(np.uint8)
-    out = cv2.fastNlMeansDenoising(u8, None, h=float(h) * 255.0 / span,
-                                   templateWindowSize=int(patch_px), searchWindowSize=int(search_px))
-    return np.exp(lo + out.astype(np.float64) / 255.0 * span).astype(np.float32)
+    return nlmeans_on_log(la, lo, span, h=h, patch_px=patch_px, search_px=search_px)
 
 
 def transform_points(table, sar_grid: ResampleGrid, opt_grid: ResampleGrid):

@@ -1,0 +1,182 @@
+"""Rasters read and written by strips of whole rows, so that a job holds one strip at a time.
+
+:class:`RowReader` reads rows ``r0:r1`` (all columns) of one band; :class:`RowWriter` writes a
+GeoTIFF row strip by row strip with the creation options of :func:`saropt.io.raster.write_raster`
+(tiled, deflate) and sets its tags and RPCs last, as ``write_raster`` does. Strips that start
+on GeoTIFF tile rows (:data:`saropt.io.raster.TILE_SIZE`) fill the tiles in the order
+``write_raster`` writes them: measured, the files are byte-identical (tests/test_31_*). The
+output is written to a temporary file and renamed only when the writer closes without error
+(:func:`saropt.io.atomic.atomic_path`).
+
+GDAL keeps every block it reads or writes in its block cache (by default 5 % of the
+machine's memory), which would hold the whole image after a pass; both classes cap it at
+:data:`STRIP_CACHE_MB` while they are open.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from saropt.errors import InputError
+from saropt.io.atomic import atomic_path
+from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE, _rasterio, read_raster
+
+log = logging.getLogger(__name__)
+
+#: GDAL block cache while strips are read or written [MB]: one tile row of a 16 k px wide
+#: float32 image (256 x 16384 x 4 B = 16 MB) in and one out
+STRIP_CACHE_MB = 32
+
+__all__ = ["STRIP_CACHE_MB", "TILE_SIZE", "RowReader", "RowWriter", "raster_info"]
+
+
+def raster_info(path: str | os.PathLike) -> dict:
+    """The ``meta`` dict of :func:`saropt.io.raster.read_raster` without reading the pixels
+    (one pixel is read; ``shape`` and ``rpc`` describe the whole raster)."""
+    _, meta = read_raster(path, window=(0, 1, 0, 1))
+    rasterio = _rasterio()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+        with rasterio.open(path) as src:
+            meta["shape"] = (src.height, src.width)
+            meta["transform"] = src.transform
+    if meta["rpc"] is not None:
+        meta["rpc"].shape = meta["shape"]
+    return meta
+
+
+class RowReader:
+    """Rows of band ``band`` of a raster, all columns: ``reader(r0, r1) -> (r1 - r0, cols)``."""
+
+    def __init__(self, path: str | os.PathLike, band: int = 1):
+        self.path = Path(path)
+        self.band = int(band)
+        self._stack = contextlib.ExitStack()
+        self._src = None
+
+    def __enter__(self):  # -> Self (typing.Self needs Python 3.11)
+        rasterio = _rasterio()
+        if not self.path.exists():
+            raise InputError("raster file not found", path=self.path)
+        try:
+            self._stack.enter_context(rasterio.Env(GDAL_CACHEMAX=STRIP_CACHE_MB))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+                self._src = self._stack.enter_context(rasterio.open(self.path))
+        except Exception as exc:
+            self._stack.close()
+            raise InputError(f"cannot read raster: {exc}", path=self.path) from exc
+        if not 1 <= self.band <= self._src.count:
+            self._stack.close()
+            raise InputError(f"band {self.band} requested, the file has {self._src.count}",
+                             path=self.path, field="band")
+        self.shape = (self._src.height, self._src.width)
+        self.dtype = np.dtype(self._src.dtypes[self.band - 1])
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stack.close()
+        self._src = None
+
+    def __call__(self, r0: int, r1: int) -> np.ndarray:
+        from rasterio.windows import Window
+
+        r0, r1 = int(r0), int(r1)
+        if not 0 <= r0 < r1 <= self.shape[0]:
+            raise InputError(f"rows {r0}:{r1} are not inside the {self.shape[0]} rows of the raster",
+                             path=self.path, field="window")
+        try:
+            return self._src.read(self.band, window=Window(0, r0, self.shape[1], r1 - r0))
+        except Exception as exc:
+            raise InputError(f"cannot read rows {r0}:{r1}: {exc}", path=self.path) from exc
+
+
+class RowWriter:
+    """A single-band GeoTIFF written strip by strip: ``writer(r0, rows)``.
+
+    Parameters
+    ----------
+    path : destination (.tif); written only when the ``with`` block ends without error.
+    shape : (rows, cols) of the whole raster [px].
+    dtype : pixel type of the file; strips are cast to it.
+    rpc, tags, crs, transform, nodata : as :func:`saropt.io.raster.write_raster`.
+    """
+
+    def __init__(self, path, shape, dtype, *, rpc=None, tags=None, crs=None, transform=None,
+                 nodata=None):
+        self.path = Path(path)
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.dtype = np.dtype(dtype)
+        if self.dtype == np.bool_:
+            self.dtype = np.dtype(np.uint8)
+        if rpc is not None and not hasattr(rpc, "to_gdal_metadata") and hasattr(rpc, "to_rpc"):
+            rpc = rpc.to_rpc()
+        self.rpc, self.tags = rpc, tags
+        self.crs, self.transform, self.nodata = crs, transform, nodata
+        self._stack = contextlib.ExitStack()
+        self._dst = None
+        self._rows_written = 0
+
+    def __enter__(self):  # -> Self (typing.Self needs Python 3.11)
+        rasterio = _rasterio()
+        from affine import Affine
+
+        profile = {"driver": "GTiff", "height": self.shape[0], "width": self.shape[1],
+                   "count": 1, "dtype": self.dtype.name, **GTIFF_OPTIONS}
+        if self.crs is not None:
+            profile["crs"] = rasterio.crs.CRS.from_user_input(self.crs)
+        if self.transform is not None:
+            t = self.transform
+            profile["transform"] = t if isinstance(t, Affine) else Affine.from_gdal(*t)
+        if self.nodata is not None:
+            profile["nodata"] = self.nodata
+        try:
+            tmp = self._stack.enter_context(atomic_path(self.path))
+            self._stack.enter_context(rasterio.Env(GDAL_TIFF_INTERNAL_MASK=True,
+                                                   GDAL_CACHEMAX=STRIP_CACHE_MB))
+            self._stack.enter_context(warnings.catch_warnings())
+            warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+            self._dst = self._stack.enter_context(rasterio.open(tmp, "w", **profile))
+        except Exception as exc:
+            self._stack.close()
+            raise InputError(f"cannot write raster: {exc}", path=self.path) from exc
+        return self
+
+    def __call__(self, r0: int, rows: np.ndarray) -> None:
+        from rasterio.windows import Window
+
+        arr = np.asarray(rows)
+        if arr.ndim != 2 or arr.shape[1] != self.shape[1] or not 0 <= r0 <= self.shape[0] - arr.shape[0]:
+            raise InputError(f"a strip of shape {arr.shape} at row {r0} does not fit the "
+                             f"{self.shape[0]} x {self.shape[1]} raster", path=self.path, field="window")
+        try:
+            self._dst.write(arr.astype(self.dtype, copy=False), 1,
+                            window=Window(0, int(r0), self.shape[1], arr.shape[0]))
+        except Exception as exc:
+            raise InputError(f"cannot write rows {r0}:{r0 + arr.shape[0]}: {exc}", path=self.path) from exc
+        self._rows_written += arr.shape[0]
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        try:
+            if exc_type is None:
+                if self._rows_written < self.shape[0]:
+                    raise InputError(f"only {self._rows_written} of {self.shape[0]} rows were "
+                                     "written", path=self.path, field="rows")
+                if self.tags:
+                    self._dst.update_tags(**{str(k): str(v) for k, v in self.tags.items()})
+                if self.rpc is not None:
+                    self._dst.update_tags(ns="RPC", **self.rpc.to_gdal_metadata())
+        except BaseException:
+            self._stack.__exit__(*sys.exc_info())
+            raise
+        # closes the dataset, then renames (or, after an error, removes) the temporary file
+        self._stack.__exit__(exc_type, exc, tb)
+        self._dst = None
+        return False
