@@ -230,7 +230,11 @@ def rows_in_input_order(store: PointBlockStore, rows: BlockRows,
         for key, c in run:
             part = rows.read(key, offsets[key], offsets[key] + c)
             offsets[key] += c
-            out[part[:, index_column].astype(np.int64) - start] = part
+            pos = part[:, index_column].astype(np.int64) - start
+            if len(pos) and not (0 <= pos.min() and pos.max() < n):
+                raise InputError(f"block {key} rows do not cover the points {start}.."
+                                 f"{start + n - 1}", path=rows.folder)
+            out[pos] = part
         if not np.array_equal(out[:, index_column], np.arange(start, start + n)):
             raise InputError(f"block rows do not cover the points {start}..{start + n - 1}",
                              path=rows.folder)
