@@ -196,17 +196,18 @@ def test_filter_sar_strips_all_zero_image_is_passed_through():
     assert np.array_equal(out, P.nlmeans_log_amplitude(amp, **NLM))
 
 
-def test_strip_rows_are_whole_tile_rows_near_the_budget():
-    assert S.strip_rows(1500) == 512 and S.strip_rows(3000) == 256  # 0.77 Mpx each
-    assert S.strip_rows(100_000) == 256  # at least one tile row
-    assert S.strip_rows(100, budget_px=10_000, align_px=16) == 96
+def test_strip_rows_hold_the_budget_whatever_the_width():
+    assert S.strip_rows(1000, budget_px=512_000) == 512
+    assert S.strip_rows(2000, budget_px=512_000) == 256  # the same pixels per strip
+    assert S.strip_rows(100_000, budget_px=512_000) == S.STRIP_MIN_ROWS
     assert S.strips(10, 4) == [(0, 4), (4, 8), (8, 10)]
 
 
 # --------------------------------------------------------------------------- raster_strips
 
 
-@pytest.mark.parametrize("dtype,rows_per_strip", [("float32", 256), ("uint16", 512)])
+@pytest.mark.parametrize("dtype,rows_per_strip", [("float32", 256), ("float32", 37),
+                                                  ("uint16", 100), ("uint16", 700)])
 def test_row_writer_files_are_byte_identical_to_write_raster(tmp_path, dtype, rows_per_strip):
     from saropt.rpcfit import fit_rpc
     from saropt.sensors.sar_synthetic import synthetic_model
@@ -241,6 +242,10 @@ def test_row_writer_leaves_nothing_when_incomplete_or_failed(tmp_path):
     with pytest.raises(InputError, match="does not fit"), \
             RowWriter(dest, (300, 40), "float32") as w:
         w(200, np.zeros((256, 40), np.float32))
+    with pytest.raises(InputError, match="after its first 10 rows"), \
+            RowWriter(dest, (300, 40), "float32") as w:
+        w(0, np.zeros((10, 40), np.float32))
+        w(20, np.zeros((10, 40), np.float32))  # rows must come in order
     assert list(tmp_path.iterdir()) == []
 
 
@@ -314,7 +319,7 @@ def test_script_by_strips_writes_the_whole_image_files(written_pair, monkeypatch
     d, inp, area = written_pair
     cfg = {"pixel_spacing_m": 1.0, "speckle_filter": "nlmeans", "nlmeans_h": 0.3,
            "nlmeans_patch_px": 5, "nlmeans_search_px": 15}
-    monkeypatch.setattr(S, "STRIP_BUDGET_PX", 1)  # 256-row strips: 3 strips of 600 rows
+    monkeypatch.setattr(S, "STRIP_BUDGET_PX", 1)  # STRIP_MIN_ROWS (64) rows: 10 strips
     names = ["sar", "sar_annotation", "optical", "tie_points", "check_points", "summary"]
     files = ["sar.tif", "sar.xml", "optical.tif", "tie.csv", "check.csv", "summary.json"]
     out = {k: str(d / "strips" / f) for k, f in zip(names, files)}

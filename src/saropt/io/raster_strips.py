@@ -2,10 +2,10 @@
 
 :class:`RowReader` reads rows ``r0:r1`` (all columns) of one band; :class:`RowWriter` writes a
 GeoTIFF row strip by row strip with the creation options of :func:`saropt.io.raster.write_raster`
-(tiled, deflate) and sets its tags and RPCs last, as ``write_raster`` does. Strips that start
-on GeoTIFF tile rows (:data:`saropt.io.raster.TILE_SIZE`) fill the tiles in the order
-``write_raster`` writes them: measured, the files are byte-identical (tests/test_31_*). The
-output is written to a temporary file and renamed only when the writer closes without error
+(tiled, deflate) and sets its tags and RPCs last, as ``write_raster`` does. It hands GDAL
+whole GeoTIFF tile rows (:data:`saropt.io.raster.TILE_SIZE`), which fill the tiles in the
+order ``write_raster`` writes them: measured, the files are then byte-identical (and not
+when strips of other heights go to GDAL directly: the tiles are reordered). The output is written to a temporary file and renamed only when the writer closes without error
 (:func:`saropt.io.atomic.atomic_path`).
 
 GDAL keeps every block it reads or writes in its block cache (by default 5 % of the
@@ -99,7 +99,11 @@ class RowReader:
 
 
 class RowWriter:
-    """A single-band GeoTIFF written strip by strip: ``writer(r0, rows)``.
+    """A single-band GeoTIFF written strip by strip: ``writer(r0, rows)``, rows in order.
+
+    Strips of any height are gathered into whole tile rows (:data:`TILE_SIZE` rows, one
+    buffer of that many image rows), and each tile row goes to GDAL once it is full, so the
+    file is byte-identical to :func:`saropt.io.raster.write_raster`'s whatever the strips.
 
     Parameters
     ----------
@@ -123,6 +127,7 @@ class RowWriter:
         self._stack = contextlib.ExitStack()
         self._dst = None
         self._rows_written = 0
+        self._buf: np.ndarray | None = None  # the tile row being filled
 
     def __enter__(self):  # -> Self (typing.Self needs Python 3.11)
         rasterio = _rasterio()
@@ -150,18 +155,35 @@ class RowWriter:
         return self
 
     def __call__(self, r0: int, rows: np.ndarray) -> None:
+        """Write ``rows`` ((n, cols)) at row ``r0``: the rows must follow the last ones written."""
+        arr = np.asarray(rows)
+        if arr.ndim != 2 or arr.shape[1] != self.shape[1] or int(r0) != self._rows_written \
+                or arr.shape[0] > self.shape[0] - int(r0):
+            raise InputError(f"a strip of shape {arr.shape} at row {r0} does not fit the "
+                             f"{self.shape[0]} x {self.shape[1]} raster after its first "
+                             f"{self._rows_written} rows", path=self.path, field="window")
+        if self._buf is None:
+            self._buf = np.empty((min(TILE_SIZE, self.shape[0]), self.shape[1]), self.dtype)
+        done = 0
+        while done < arr.shape[0]:  # fill the tile row, write it when full (or the last one)
+            row = self._rows_written
+            t0 = row - row % TILE_SIZE
+            t1 = min(t0 + TILE_SIZE, self.shape[0])
+            n = min(t1 - row, arr.shape[0] - done)
+            self._buf[row - t0:row - t0 + n] = arr[done:done + n]
+            done += n
+            self._rows_written += n
+            if self._rows_written == t1:
+                self._write(t0, self._buf[:t1 - t0])
+
+    def _write(self, r0: int, rows: np.ndarray) -> None:
         from rasterio.windows import Window
 
-        arr = np.asarray(rows)
-        if arr.ndim != 2 or arr.shape[1] != self.shape[1] or not 0 <= r0 <= self.shape[0] - arr.shape[0]:
-            raise InputError(f"a strip of shape {arr.shape} at row {r0} does not fit the "
-                             f"{self.shape[0]} x {self.shape[1]} raster", path=self.path, field="window")
         try:
-            self._dst.write(arr.astype(self.dtype, copy=False), 1,
-                            window=Window(0, int(r0), self.shape[1], arr.shape[0]))
+            self._dst.write(rows, 1, window=Window(0, int(r0), self.shape[1], rows.shape[0]))
         except Exception as exc:
-            raise InputError(f"cannot write rows {r0}:{r0 + arr.shape[0]}: {exc}", path=self.path) from exc
-        self._rows_written += arr.shape[0]
+            raise InputError(f"cannot write rows {r0}:{r0 + rows.shape[0]}: {exc}",
+                             path=self.path) from exc
 
     def __exit__(self, exc_type, exc, tb) -> bool:
         try:
@@ -178,5 +200,5 @@ class RowWriter:
             raise
         # closes the dataset, then renames (or, after an error, removes) the temporary file
         self._stack.__exit__(exc_type, exc, tb)
-        self._dst = None
+        self._dst = self._buf = None
         return False

@@ -187,10 +187,18 @@ def nlmeans_on_log(la: np.ndarray, lo: float, span: float, *, h: float, patch_px
                    search_px: int) -> np.ndarray:
     """OpenCV's 8-bit non-local means of the log amplitude ``la``, ``lo .. lo + span``
     mapped onto 0..255; returns the amplitude (float32)."""
-    u8 = np.clip(np.round((la - lo) / span * 255.0), 0, 255).astype(np.uint8)
+    t = np.subtract(la, lo)  # the steps of clip(round((la - lo) / span * 255), 0, 255), in place
+    t /= span
+    t *= 255.0
+    u8 = np.clip(np.round(t, out=t), 0, 255, out=t).astype(np.uint8)
+    del t
     out = cv2.fastNlMeansDenoising(u8, None, h=float(h) * 255.0 / span,
                                    templateWindowSize=int(patch_px), searchWindowSize=int(search_px))
-    return np.exp(lo + out.astype(np.float64) / 255.0 * span).astype(np.float32)
+    e = out.astype(np.float64)  # exp(lo + out / 255 * span), in place
+    e /= 255.0
+    e *= span
+    np.add(lo, e, out=e)
+    return np.exp(e, out=e).astype(np.float32)
 
 
 def nlmeans_reach_px(patch_px: int, search_px: int) -> int:

@@ -30,31 +30,29 @@ import math
 
 import numpy as np
 
-from saropt.io.raster import TILE_SIZE
 from saropt.scene import preprocess as P
 from saropt.scene.strip_stats import SpeckleCV, TailPercentiles
 
 log = logging.getLogger(__name__)
 
-#: output pixels per strip: about 1 Mpx (then the optical window of a 2x downsampling is
-#: about 4 Mpx); measured peak RSS of the preprocess job in the README [px]
-STRIP_BUDGET_PX = 1 << 20
-#: strips start on GeoTIFF tile rows, so that the files written by strips are byte-identical
-#: to the whole-image ones (measured: other strip heights reorder the tiles) [px]
-STRIP_ALIGN_PX = TILE_SIZE
+#: output pixels per strip: with a 2x downsampling the optical window is 4 times that;
+#: measured peak RSS of the job in the README "Tiles and clusters" [px]
+STRIP_BUDGET_PX = 1 << 19
+#: fewest rows of a strip: the halos (non-local means 9 rows on each side with the
+#: default 5 / 15 px windows) stay under a quarter of the rows computed [px]
+STRIP_MIN_ROWS = 64
 #: old rows read beyond the bilinear footprint (row and row + 1 of the mapped position) [px]
 BILINEAR_HALO_PX = 2
 #: reach of OpenCV's Gaussian for float images: ksize = round(8 sigma + 1) | 1 [sigma]
 GAUSS_REACH_SIGMA = 4.0
 
 
-def strip_rows(cols: int, *, budget_px: int | None = None, align_px: int | None = None) -> int:
-    """Rows per strip [px]: a multiple of ``align_px`` (default :data:`STRIP_ALIGN_PX`)
-    holding about ``budget_px`` (default :data:`STRIP_BUDGET_PX`) pixels of ``cols``
-    columns, at least ``align_px``."""
+def strip_rows(cols: int, *, budget_px: int | None = None, min_rows: int | None = None) -> int:
+    """Rows per strip [px]: about ``budget_px`` (default :data:`STRIP_BUDGET_PX`) pixels of
+    ``cols`` columns, at least ``min_rows`` (default :data:`STRIP_MIN_ROWS`)."""
     budget = STRIP_BUDGET_PX if budget_px is None else int(budget_px)
-    align = STRIP_ALIGN_PX if align_px is None else int(align_px)
-    return max(1, budget // max(int(cols), 1) // align) * align
+    least = STRIP_MIN_ROWS if min_rows is None else int(min_rows)
+    return max(least, budget // max(int(cols), 1))
 
 
 def strips(n_rows: int, rows_per_strip: int) -> list[tuple[int, int]]:

@@ -131,7 +131,7 @@ class RunningBoxMean:
         for r in np.asarray(row_sums, np.float64):
             if self._fed >= self.n_rows:
                 raise ValueError(f"more than the {self.n_rows} rows announced were pushed")
-            self._rows[self._fed] = r
+            self._rows[self._fed] = r.copy()  # a view would keep the caller's strip alive
             self._fed += 1
         return self._emit()
 
