@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import os
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -106,20 +105,18 @@ class DSMBlockBins:
                    "transform": Affine.from_gdal(*g.transform), "nodata": nodata}
         valid = 0
         try:
-            with atomic_path(path) as tmp:
-                with rasterio.Env(GDAL_TIFF_INTERNAL_MASK=True, GDAL_CACHEMAX=WRITE_CACHE_MB), warnings.catch_warnings():
-                    warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
-                    with rasterio.open(tmp, "w", **profile) as dst:
-                        for win in block_windows(g, self.block_px):
-                            rec = self.load((win[0] // self.block_px, win[2] // self.block_px))
-                            vals = block_values(win, rec["row"], rec["col"], rec["z"], statistic)
-                            finite = np.isfinite(vals)
-                            valid += int(finite.sum())
-                            vals[~finite] = nodata
-                            dst.write(vals.astype(dtype)[None],
-                                      window=Window(win[2], win[0], win[3] - win[2], win[1] - win[0]))
-                        if tags:
-                            dst.update_tags(**{str(k): str(v) for k, v in tags.items()})
+            env = rasterio.Env(GDAL_TIFF_INTERNAL_MASK=True, GDAL_CACHEMAX=WRITE_CACHE_MB)
+            with atomic_path(path) as tmp, env, rasterio.open(tmp, "w", **profile) as dst:
+                for win in block_windows(g, self.block_px):
+                    rec = self.load((win[0] // self.block_px, win[2] // self.block_px))
+                    vals = block_values(win, rec["row"], rec["col"], rec["z"], statistic)
+                    finite = np.isfinite(vals)
+                    valid += int(finite.sum())
+                    vals[~finite] = nodata
+                    dst.write(vals.astype(dtype)[None],
+                              window=Window(win[2], win[0], win[3] - win[2], win[1] - win[0]))
+                if tags:
+                    dst.update_tags(**{str(k): str(v) for k, v in tags.items()})
         except InputError:
             raise
         except Exception as exc:
