@@ -12,8 +12,10 @@ RMSE of dx, dy, dz; Table 6 the 25 / 50 / 75 % quantiles and the mean of |d|, fo
 * SRTM itself, sampled at the same (x, y) positions.
 
 Also by CloudCompare's C2C definition (``original_cloudcompare``), for comparison with it.
-:func:`accuracy_report` holds the whole reference in memory; the workflow uses its blockwise
-twin :func:`saropt.evaluate_blocks.blockwise_accuracy_report`, which gives the same bits.
+:func:`accuracy_report` holds the whole reference in memory; its blockwise twin
+:func:`saropt.evaluate_blocks.blockwise_accuracy_report` gives the same bits with the LiDAR
+on disk, and the workflow's :func:`saropt.evaluate_stream.streamed_accuracy_report` the same
+again with no cloud held whole.
 """
 
 from __future__ import annotations

@@ -22,7 +22,8 @@ points, the reference points within the block plus a margin (its *halo*) are loa
   by MARGIN_GROWTH, until it holds the whole reference.
 
 Memory: one block's halo and its tree, plus the reconstructed clouds (N points, which the
-outputs hold anyway). The margin: :func:`block_margin_m`.
+outputs hold anyway). The margin: :func:`block_margin_m`. :mod:`saropt.evaluate_stream` runs
+the same block evaluation on clouds binned on disk, holding none of them whole.
 """
 
 from __future__ import annotations

@@ -32,7 +32,6 @@ from saropt.evaluate import (
     reference_origin,
 )
 from saropt.evaluate_blocks import (
-    DEFAULT_BLOCK_SIZE_M,
     BlockedReference,
     _Context,
     _Coverage,

@@ -16,7 +16,11 @@ import numpy as np
 
 from saropt.evaluate import reproject_points
 from saropt.evaluate_blocks import DEFAULT_BLOCK_SIZE_M
-from saropt.evaluate_stream import FILTERED_COLUMNS, POINT_COLUMNS, streamed_accuracy_report
+from saropt.evaluate_stream import (
+    FILTERED_COLUMNS,
+    POINT_COLUMNS,
+    streamed_accuracy_report,
+)
 from saropt.geodesy import transform_xy
 from saropt.io.atomic import atomic_path, write_json
 from saropt.io.dem import read_dem, sample_dem
