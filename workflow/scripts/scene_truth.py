@@ -7,18 +7,46 @@ summary) and Fig 8."""
 import json
 import logging
 
+#: DSM rows per strip when its height range is read [cells]
+RANGE_STRIP_ROWS = 1024
+
+
+def dsm_reader(path: str):
+    """(read_dsm(i0, i1, j0, j1) -> float32 block, (min, max) of the whole DSM, shape):
+    the truth DSM by windows, its range from one pass over row strips."""
+    import numpy as np
+
+    from saropt.io.raster import read_raster
+
+    def read(i0, i1, j0, j1):
+        return read_raster(path, window=(i0, i1, j0, j1))[0].astype(np.float32, copy=False)
+
+    rows, cols = (int(v) for v in _file_shape(path))
+    lo, hi = np.float32(np.inf), np.float32(-np.inf)
+    for a in range(0, rows, RANGE_STRIP_ROWS):
+        strip = read(a, min(a + RANGE_STRIP_ROWS, rows), 0, cols)
+        lo, hi = min(lo, np.nanmin(strip)), max(hi, np.nanmax(strip))
+    return read, (lo, hi), (rows, cols)
+
+
+def _file_shape(path: str):
+    import rasterio
+
+    with rasterio.open(path) as src:
+        return src.height, src.width
+
 
 def run(inp: dict, out: dict, area: dict) -> dict:
     import numpy as np
 
     from saropt.io.atomic import write_json
-    from saropt.io.dem import read_dem
     from saropt.io.raster import read_raster, write_raster
     from saropt.io.terrasarx import read_tsx_annotation
     from saropt.plots.scene import plot_pair_in_sar
     from saropt.scene.geometry import GridSpec
     from saropt.scene.preprocess import speckle_cv
-    from saropt.scene.truth import optical_in_sar, pair_statistics
+    from saropt.scene.truth import pair_statistics
+    from saropt.scene.truth_blocks import optical_in_sar_blocks
     from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 
     truth = json.loads(open(inp["truth"]).read())
@@ -27,13 +55,19 @@ def run(inp: dict, out: dict, area: dict) -> dict:
     opt, opt_meta = read_raster(inp["optical"])
     b = truth["optical_rpc_bias_px"]
     opt_true = BiasCorrectedModel(opt_meta["rpc"], ImageBias.shift(b["row"], b["col"]))
-    dem = read_dem(inp["truth_dsm"])
     grid = GridSpec(**{k: (tuple(v) if k == "shape" else v) for k, v in truth["grid"].items()})
-    dsm, _ = read_raster(inp["truth_dsm"])
-    img, mask, height, crossings = optical_in_sar(dsm, grid, sar_model, opt_true, opt,
-                                       np.array(truth["sar"]["to_sensor_enu"]),
-                                       np.array(truth["optical"]["to_sensor_enu"]))
-    del dem
+    # the DSM by windows: memory follows the SAR blocks, not the DSM (saropt.scene.truth_blocks)
+    read_dsm, dsm_range, shape = dsm_reader(inp["truth_dsm"])
+    if tuple(shape) != tuple(grid.shape):
+        from saropt.errors import InputError
+
+        raise InputError(f"truth DSM is {shape[0]} x {shape[1]}, truth.json's grid "
+                         f"{grid.shape[0]} x {grid.shape[1]}", path=inp["truth_dsm"],
+                         field="grid.shape")
+    img, mask, height, crossings = optical_in_sar_blocks(
+        read_dsm, dsm_range, grid, sar_model, opt_true, opt,
+        np.array(truth["sar"]["to_sensor_enu"]), np.array(truth["optical"]["to_sensor_enu"]))
+    del opt
     write_raster(out["coregistered"], np.stack([img, mask.astype(np.float32), height,
                                                 crossings.astype(np.float32)]),
                  nodata=float("nan"), tags={"BAND_1": "optical grey value in SAR geometry",

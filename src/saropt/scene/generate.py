@@ -35,7 +35,7 @@ from saropt.scene.geometry import (
     look_angles,
     sun_position,
 )
-from saropt.scene.raycast import march_direction
+from saropt.scene.raycast import local_max_map, march_direction
 
 log = logging.getLogger(__name__)
 
@@ -45,9 +45,30 @@ HEIGHT_PAD_M = 25.0
 POINT_CROP_SHARE = 0.45
 
 
+@dataclass(frozen=True)
+class LidarSurvey:
+    """The LiDAR of an area, drawn on demand (:func:`saropt.scene.reference.lidar_chunks`):
+    box ((e0, e1), (n0, n1)) [m], density [1/m^2], noise std [m], seed."""
+
+    box_en: tuple
+    density_per_m2: float
+    noise_m: float
+    seed: int
+
+    @property
+    def count(self) -> int:
+        from saropt.scene.reference import lidar_count
+
+        return lidar_count(self.box_en, self.density_per_m2)
+
+
 @dataclass
 class Scene:
-    """Everything generate_scene writes (arrays in memory)."""
+    """Everything generate_scene writes (arrays in memory, the LiDAR drawn on demand).
+
+    After rendering, ``city`` keeps its DSM, ground, material and building maps; its
+    latents are dropped (only the renderers use them).
+    """
 
     city: City
     sar_model: object
@@ -55,12 +76,26 @@ class Scene:
     optical_model: object
     optical_dn: np.ndarray
     optical_rpc: object
-    lidar_xyz: np.ndarray
+    lidar: LidarSurvey
     srtm_geoid: np.ndarray
     srtm_transform: object
     tie: object
     check: object
     truth: dict = field(default_factory=dict)
+
+    def lidar_chunks(self, chunk_points: int | None = None):
+        """The LiDAR points as (k, 3) blocks [m] (easting, northing, ellipsoidal height)."""
+        from saropt.scene.reference import LIDAR_CHUNK_POINTS, lidar_chunks
+
+        sv = self.lidar
+        return lidar_chunks(self.city, sv.box_en, sv.density_per_m2, sv.noise_m, sv.seed,
+                            chunk_points=chunk_points or LIDAR_CHUNK_POINTS)
+
+    @property
+    def lidar_xyz(self) -> np.ndarray:
+        """All LiDAR points, (N, 3) [m] (a copy made on each call)."""
+        blocks = list(self.lidar_chunks())
+        return np.concatenate(blocks) if blocks else np.zeros((0, 3))
 
 
 def image_shapes(area: dict, pixel_spacing_m: float):
@@ -137,13 +172,26 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     log.info("DSM grid %s (%.1f Mcells), heights %.1f .. %.1f m", grid.shape,
              grid.shape[0] * grid.shape[1] / 1e6, *h_range)
 
+    # memory: the renderers' per-cell inputs first (SAR scatterers, optical reflectance),
+    # then the city's latents go; one local-maximum map serves both renderers and the points
+    t = time.perf_counter()
+    scatterers = sar_render.scatterer_maps(city, seed=seed, radiometry=radiometry)
+    refl, facade = optical_render.reflectance_map(city, seed, radiometry)
+    city.latents = None
+    zmax = local_max_map(city.dsm)
+    timings["scatterers_s"] = time.perf_counter() - t
+    log.info("renderer inputs ready (%.1f s)", timings["scatterers_s"])
+
     t = time.perf_counter()
     fwd = forward_poly(sar, grid, h_range, "SAR (i, j, h) -> (row, col)")
     sar_look = look_grid(sar, grid, h0)
-    amp, sar_visible, speckle = sar_render.render_sar(city, fwd, sar_look, sar_shape, seed=seed,
-                                                      calibration=sar_cfg["calibration"],
-                                                      radiometry=radiometry)
+    amp, _, speckle = sar_render.render_sar(city, fwd, sar_look, sar_shape, seed=seed,
+                                            calibration=sar_cfg["calibration"],
+                                            radiometry=radiometry, scatterers=scatterers,
+                                            zmax_map=zmax)
+    del scatterers
     timings["sar_render_s"] = time.perf_counter() - t
+    log.info("SAR rendered (%.1f s)", timings["sar_render_s"])
 
     t = time.perf_counter()
     inv = inverse_poly(pb, grid, ((-0.5, opt_shape[0] - 0.5), (-0.5, opt_shape[1] - 0.5)),
@@ -155,13 +203,13 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
                           "optical image would be dark", field="optical.acquisition")
     a, e = np.radians(sun_az), np.radians(sun_el)
     sun = np.array([np.sin(a) * np.cos(e), np.cos(a) * np.cos(e), np.sin(e)])
-    refl, facade = optical_render.reflectance_map(city, seed, radiometry)
     dn, _ = optical_render.render_optical(
         city, refl, facade, inv, opt_shape, sun, march_direction(sun, grid.posting_m),
         blur_sigma_px=opt_cfg["blur_sigma_px"], gain_dn=opt_cfg["gain_dn"],
-        read_noise_dn=opt_cfg["read_noise_dn"], seed=seed)
+        read_noise_dn=opt_cfg["read_noise_dn"], seed=seed, zmax_map=zmax, hit_map=False)
     del refl
     timings["optical_render_s"] = time.perf_counter() - t
+    log.info("optical rendered (%.1f s)", timings["optical_render_s"])
 
     t = time.perf_counter()
     rpc_range = (h0 + opt_cfg["rpc_height_min_m"], h0 + opt_cfg["rpc_height_max_m"])
@@ -178,7 +226,7 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     half_e = 0.5 * area["study"]["cols"] * pixel_spacing_m + ref["lidar_margin_m"]
     half_n = 0.5 * area["study"]["rows"] * pixel_spacing_m + ref["lidar_margin_m"]
     box = ((float(e_c) - half_e, float(e_c) + half_e), (float(n_c) - half_n, float(n_c) + half_n))
-    lidar = reference.sample_lidar(city, box, ref["lidar_density_per_m2"], ref["lidar_noise_m"], seed)
+    lidar = LidarSurvey(box, float(ref["lidar_density_per_m2"]), float(ref["lidar_noise_m"]), seed)
     srtm, srtm_tr = reference.make_srtm(city, bias_m=ref["srtm_bias_m"], noise_m=ref["srtm_noise_m"],
                                         seed=seed)
     inner = ((float(e_c) - 0.8 * half_e, float(e_c) + 0.8 * half_e),
@@ -193,7 +241,9 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     tie, chk = reference.select_points(city, sar, pb, sar_look[2, 2], opt_look, inner,
                                        n_tie=ref["tie_points"], n_check=ref["check_points"],
                                        noise_px=ref["point_noise_px"], seed=seed,
-                                       sar_half_px=sar_half, opt_half_px=opt_half)
+                                       sar_half_px=sar_half, opt_half_px=opt_half,
+                                       zmax_map=zmax)
+    del zmax
     timings["reference_s"] = time.perf_counter() - t
     timings["total_s"] = time.perf_counter() - t0
 
@@ -221,7 +271,7 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
                     "sun_azimuth_deg": sun_az, "sun_elevation_deg": sun_el},
         "city": {"buildings": len(city.buildings), "trees": int(len(city.trees)),
                  "dsm_shape": list(grid.shape)},
-        "lidar_points": int(len(lidar)), "timings_s": timings, "sar_speckle": speckle,
+        "lidar_points": lidar.count, "timings_s": timings, "sar_speckle": speckle,
     }
     log.info("scene generated in %.1f s: %s", timings["total_s"], timings)
     return Scene(city, sar, amp, pb, dn, rpc, lidar, srtm, srtm_tr, tie, chk, truth)

@@ -62,12 +62,17 @@ SHARED_FINE_LOG_STD = 0.6
 WALL_NZ = 0.35
 #: tolerance of the sun-shadow test above the surface [m]
 SHADOW_EPS_M = 0.25
+#: DSM rows per strip when the reflectance map is formed [cells]
+STRIP_ROWS = 512
 
 
-def reflectance_map(city, seed: int, radiometry: Radiometry = Radiometry()
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def reflectance_map(city, seed: int, radiometry: Radiometry = Radiometry(), *,
+                    strip_rows: int = STRIP_ROWS) -> tuple[np.ndarray, np.ndarray]:
     """Per-cell pan reflectance (float32, DSM shape) and per-building facade reflectance;
-    ``radiometry`` scales what it shares with the SAR (:mod:`saropt.scene.radiometry`)."""
+    ``radiometry`` scales what it shares with the SAR (:mod:`saropt.scene.radiometry`).
+
+    The random fields are drawn whole, in their order; the element-wise formulas run by
+    strips of ``strip_rows`` DSM rows (the same numbers for any strip height)."""
     rng = np.random.default_rng([seed, 11])
     mat = city.material
     nb = len(city.buildings) + 1
@@ -81,23 +86,31 @@ def reflectance_map(city, seed: int, radiometry: Radiometry = Radiometry()
     per_building = erf(zb / np.sqrt(2.0)).astype(np.float32)
     refl = np.zeros(mat.shape, np.float32)
     p = city.grid.posting_m
-    fine = mix(share * RHO_FINE, lat.fine, multiscale_noise(
-        rng, mat.shape, [1.5, 4.0 / p, 20.0 / p], [0.6, 0.8, 0.5]))
-    for code, (mean, spread) in REFLECTANCE.items():
-        sel = mat == code
-        if not sel.any():
-            continue
-        base = mean + spread * np.where(city.building[sel] > 0, per_building[city.building[sel]],
-                                        0.0)
-        refl[sel] = base * (1.0 + TEXTURE[code] * fine[sel])
-    # shared fine structure (log reflectance), on top of the material texture
-    refl *= np.exp(SHARED_FINE_LOG_STD * radiometry.shared_texture * share
-                   * lat.fine).astype(np.float32)
+    rows = mat.shape[0]
+    step = max(int(strip_rows), 1)
+    fine_own = multiscale_noise(rng, mat.shape, [1.5, 4.0 / p, 20.0 / p], [0.6, 0.8, 0.5])
+    for a in range(0, rows, step):
+        sl = slice(a, min(a + step, rows))
+        m, b, r = mat[sl], city.building[sl], refl[sl]
+        fine = mix(share * RHO_FINE, lat.fine[sl], fine_own[sl])
+        for code, (mean, spread) in REFLECTANCE.items():
+            sel = m == code
+            if not sel.any():
+                continue
+            base = mean + spread * np.where(b[sel] > 0, per_building[b[sel]], 0.0)
+            r[sel] = base * (1.0 + TEXTURE[code] * fine[sel])
+        # shared fine structure (log reflectance), on top of the material texture
+        r *= np.exp(SHARED_FINE_LOG_STD * radiometry.shared_texture * share
+                    * lat.fine[sl]).astype(np.float32)
+    del fine_own
     # patches on the ground (lawn wear, asphalt repairs, wet areas): 25-60 m, optical only
-    ground = city.building == 0
-    patches = mix(coarse * RHO_COVER, COARSE_SIGN * lat.cover,
-                  multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
-    refl[ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[ground])
+    patches_own = multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])
+    for a in range(0, rows, step):
+        sl = slice(a, min(a + step, rows))
+        ground = city.building[sl] == 0
+        patches = mix(coarse * RHO_COVER, COARSE_SIGN * lat.cover[sl], patches_own[sl])
+        refl[sl][ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[ground])
+    del patches_own
     # the shared clutter objects (their relief is in the DSM: shading, cast shadows)
     obj = lat.clutter > 0
     if obj.any():
@@ -109,13 +122,13 @@ def reflectance_map(city, seed: int, radiometry: Radiometry = Radiometry()
         kind = lat.clutter[obj]
         refl[obj] = lo[kind] + (hi[kind] - lo[kind]) * u
     facade = rng.uniform(*FACADE_RANGE, nb).astype(np.float32)
-    return np.clip(refl, 0.005, 0.95), facade
+    return np.clip(refl, 0.005, 0.95, out=refl), facade
 
 
 @njit(cache=True, parallel=True)
 def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top, z_bot,
             rows, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u, posting,
-            sky, out, hit):
+            sky, out, hit, store_hit):
     z_max = dsm.max() + 1.0
     nrows, ncols = dsm.shape
     for r in prange(rows):
@@ -127,9 +140,10 @@ def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_s
             ib = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_bot)
             jb = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_bot)
             i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
-            hit[r, c, 0] = i
-            hit[r, c, 1] = j
-            hit[r, c, 2] = z
+            if store_hit:
+                hit[r, c, 0] = i
+                hit[r, c, 1] = j
+                hit[r, c, 2] = z
             if not ok:
                 out[r, c] = 0.1
                 continue
@@ -170,7 +184,7 @@ def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_s
 
 def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *,
                    blur_sigma_px: float, gain_dn: float, read_noise_dn: float, seed: int,
-                   bits: int = 11, block=None):
+                   bits: int = 11, block=None, zmax_map=None, hit_map: bool = True):
     """Render the pan image (uint16 DN, ``shape``) and the hit map (rows, cols, 3).
 
     Parameters
@@ -184,20 +198,47 @@ def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *
     blur_sigma_px, gain_dn, read_noise_dn : camera: MTF blur, DN for unit radiance, read
         noise [DN]; shot noise has variance = DN / 4 (a gain of 4 electrons per DN).
     block : optional (row0, col0, rows, cols) to render a window only (tests).
+    zmax_map : :func:`~saropt.scene.raycast.local_max_map` of ``city.dsm`` when the caller
+        already has it (computed here otherwise).
+    hit_map : False to skip the hit map (None is returned; it is 24 bytes per pixel).
     """
     z_top = float(city.dsm.max()) + 1.0
     z_bot = float(city.dsm.min()) - 1.0
     r0, c0, rows, cols = (0, 0, *shape) if block is None else block
     out = np.zeros((rows, cols), np.float32)
-    hit = np.zeros((rows, cols, 3), np.float64)
-    _render(city.dsm, local_max_map(city.dsm), city.ground, reflect, city.building, facade, inv_poly.coeffs,
+    hit = np.zeros((rows, cols, 3) if hit_map else (1, 1, 3), np.float64)
+    if zmax_map is None:
+        zmax_map = local_max_map(city.dsm)
+    _render(city.dsm, zmax_map, city.ground, reflect, city.building, facade, inv_poly.coeffs,
             inv_poly.offset, inv_poly.scale, z_top, z_bot, rows, cols, r0, c0, *sun_march,
-            *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit)
+            *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit, hit_map)
     rng = np.random.default_rng([seed, 12])
-    img = out * np.float32(gain_dn)
+    img = out
+    img *= np.float32(gain_dn)
     if blur_sigma_px > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur_sigma_px)
-    noise = rng.standard_normal(img.shape).astype(np.float32)
-    img = img + noise * np.sqrt(read_noise_dn ** 2 + np.maximum(img, 0) / 4.0)
-    dn = np.clip(np.round(img), 1, 2 ** bits - 1).astype(np.uint16)
-    return dn, hit
+    del out
+    return camera_noise(img, rng, read_noise_dn=read_noise_dn, bits=bits), (hit if hit_map else None)
+
+
+#: image rows per strip of :func:`camera_noise` [px]
+NOISE_STRIP_ROWS = 256
+
+
+def camera_noise(img, rng, *, read_noise_dn: float, bits: int = 11,
+                 strip_rows: int = NOISE_STRIP_ROWS) -> np.ndarray:
+    """Shot and read noise, rounding and clipping to ``bits``: radiance [DN] -> uint16 DN.
+
+    The noise is one standard normal per pixel in row-major order from ``rng``, drawn strip
+    by strip (the same numbers as one draw over the image: a normal draw keeps no state
+    between calls), so the temporaries are a strip's.
+    """
+    rows = img.shape[0]
+    dn = np.empty(img.shape, np.uint16)
+    for a in range(0, rows, max(int(strip_rows), 1)):
+        b = min(a + int(strip_rows), rows)
+        s = img[a:b]
+        noise = rng.standard_normal(s.shape).astype(np.float32)
+        v = s + noise * np.sqrt(read_noise_dn ** 2 + np.maximum(s, 0) / 4.0)
+        dn[a:b] = np.clip(np.round(v), 1, 2 ** bits - 1).astype(np.uint16)
+    return dn

@@ -37,6 +37,9 @@ FOOT_OFFSET_M = 0.4
 ROOF_INSET_M = 1.0
 #: occlusion tolerance of the visibility tests [m]
 VIS_EPS_M = 0.2
+#: LiDAR points per chunk of :func:`lidar_chunks`: easting, northing, grid coordinates,
+#: noise and the (n, 3) block, float64 each, about 70 MB
+LIDAR_CHUNK_POINTS = 1_000_000
 
 
 @njit(cache=True)
@@ -56,17 +59,71 @@ def _visible(dsm, zmax, i, j, z, di, dj, rise):
     return out
 
 
+def lidar_count(box_en, density_per_m2: float) -> int:
+    """Number of LiDAR points over box_en ((e0, e1), (n0, n1)) [m] at density [1/m^2]."""
+    (e0, e1), (n0, n1) = box_en
+    return int(round((e1 - e0) * (n1 - n0) * density_per_m2))
+
+
 def sample_lidar(city, box_en, density_per_m2: float, noise_m: float, seed: int) -> np.ndarray:
     """(N, 3) LiDAR points (easting, northing, ellipsoidal height) [m] over box_en
-    ((e0, e1), (n0, n1))."""
+    ((e0, e1), (n0, n1)), all at once: the reference of :func:`lidar_chunks`."""
     rng = np.random.default_rng([seed, 31])
     (e0, e1), (n0, n1) = box_en
-    n = int(round((e1 - e0) * (n1 - n0) * density_per_m2))
+    n = lidar_count(box_en, density_per_m2)
     e = rng.uniform(e0, e1, n)
     no = rng.uniform(n0, n1, n)
     i, j = city.grid.en_to_ij(e, no)
     z = _sample(city.dsm, i, j) + rng.normal(0.0, noise_m, n)
     return np.column_stack([e, no, z])
+
+
+def _advanced(rng: np.random.Generator, draws: int) -> np.random.Generator:
+    """A copy of ``rng`` moved on by ``draws`` 64-bit words (PCG64 ``advance``)."""
+    bits = type(rng.bit_generator)()
+    bits.state = rng.bit_generator.state
+    bits.advance(int(draws))
+    return np.random.Generator(bits)
+
+
+def lidar_chunks(city, box_en, density_per_m2: float, noise_m: float, seed: int, *,
+                 chunk_points: int = LIDAR_CHUNK_POINTS):
+    """:func:`sample_lidar`'s points as a sequence of (k, 3) float64 blocks of at most
+    ``chunk_points``, in order: concatenated they are its array bit for bit.
+
+    sample_lidar draws all N eastings, then all N northings, then all N noise values from
+    one PCG64 stream. A uniform double takes one 64-bit word, so the northings start N
+    words and the noise 2 N words into the stream: three copies of the generator, moved on
+    by 0, N and 2 N words, each drawn in order chunk by chunk (a normal draw may take more
+    than one word, which is why the noise is the last block of the stream and drawn in
+    sequence). Memory: a few chunks, whatever N.
+    """
+    rng = np.random.default_rng([seed, 31])
+    (e0, e1), (n0, n1) = box_en
+    n = lidar_count(box_en, density_per_m2)
+    east, north, noise = rng, _advanced(rng, n), _advanced(rng, 2 * n)
+    for k0 in range(0, n, max(int(chunk_points), 1)):
+        k = min(int(chunk_points), n - k0)
+        e = east.uniform(e0, e1, k)
+        no = north.uniform(n0, n1, k)
+        i, j = city.grid.en_to_ij(e, no)
+        z = _sample(city.dsm, i, j) + noise.normal(0.0, noise_m, k)
+        yield np.column_stack([e, no, z])
+
+
+def lidar_bounds(chunks) -> tuple[np.ndarray, np.ndarray, int]:
+    """Exact (3,) minimum and maximum and the count over an iterable of (k, 3) blocks
+    (None, None, 0 without any point): what a chunked LAS writer needs up front."""
+    lo = hi = None
+    count = 0
+    for xyz in chunks:
+        if not len(xyz):
+            continue
+        count += len(xyz)
+        a, b = xyz.min(axis=0), xyz.max(axis=0)
+        lo = a if lo is None else np.minimum(lo, a)
+        hi = b if hi is None else np.maximum(hi, b)
+    return lo, hi, count
 
 
 def make_srtm(city, *, bias_m: float, noise_m: float, seed: int):
@@ -129,17 +186,19 @@ def _spread(xy, n, rng):
 
 
 def select_points(city, sar_model, opt_model, sar_enu, opt_enu, box_en, *, n_tie: int,
-                  n_check: int, noise_px: float, seed: int, sar_half_px=None, opt_half_px=None):
+                  n_check: int, noise_px: float, seed: int, sar_half_px=None, opt_half_px=None,
+                  zmax_map=None):
     """Tie and check point tables (raw image geometries) of corners both sensors see.
 
     sar_half_px, opt_half_px : (rows, cols) half-sizes around each raw image's centre that
     the points must lie within (so that they fall inside the cropped sub-scenes).
+    zmax_map : :func:`~saropt.scene.raycast.local_max_map` of ``city.dsm``, if at hand.
     """
     from saropt.geodesy import utm_to_lonlat
 
     rng = np.random.default_rng([seed, 33])
     g = city.grid
-    zmax = local_max_map(city.dsm)
+    zmax = local_max_map(city.dsm) if zmax_map is None else zmax_map
     feet, roofs = _corner_candidates(city, box_en)
     kinds = np.array(["wall_foot"] * len(feet) + ["roof_corner"] * len(roofs))
     en = np.vstack([feet, roofs])

@@ -18,6 +18,7 @@ variation is that of a Rayleigh law, sqrt(4 / pi - 1) = 0.523.
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import numpy as np
 from numba import get_num_threads, njit, prange
@@ -26,7 +27,13 @@ from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
 from saropt.scene.latent import empty_latents, mix, object_noise
 from saropt.scene.radiometry import Radiometry
-from saropt.scene.raycast import MARCH_STEP_CELLS, bilinear, hash_uniform, local_max_map, occluded
+from saropt.scene.raycast import (
+    MARCH_STEP_CELLS,
+    bilinear,
+    hash_uniform,
+    local_max_map,
+    occluded,
+)
 from saropt.scene.terrain import multiscale_noise
 
 log = logging.getLogger(__name__)
@@ -231,8 +238,85 @@ def _psf_kernel() -> np.ndarray:
     return k / np.sqrt(np.sum(k * k))
 
 
+#: DSM rows per strip when the per-cell scattering maps are formed [cells]
+STRIP_ROWS = 512
+
+
+def _strips(rows: int, strip_rows: int = STRIP_ROWS):
+    for a in range(0, rows, max(int(strip_rows), 1)):
+        yield slice(a, min(a + int(strip_rows), rows))
+
+
+@dataclass
+class Scatterers:
+    """Per-cell inputs of the SAR kernel drawn from the SAR's own stream.
+
+    Attributes
+    ----------
+    texture : (rows, cols) float32 sigma0 factor of each DSM cell [-].
+    wall_tex : (n_buildings + 1,) float64 facade factor of each building [-].
+    obj_rcs : (rows, cols) float32 RCS of the clutter objects' point scatterers [m^2]
+        (non-zero at their centre cells only).
+    rng : the SAR's generator after these draws (speckle and noise come next).
+    """
+
+    texture: np.ndarray
+    wall_tex: np.ndarray
+    obj_rcs: np.ndarray
+    rng: np.random.Generator
+
+
+def scatterer_maps(city, *, seed: int, radiometry: Radiometry = Radiometry(),
+                   strip_rows: int = STRIP_ROWS) -> Scatterers:
+    """The SAR's texture, facade and clutter-object maps (see :func:`render_sar`).
+
+    The random fields are drawn whole and in the same order as ever (fine texture, per
+    building, ground cover, facades); the element-wise formulas run by strips of
+    ``strip_rows`` DSM rows, so the temporaries are a strip's; object RCS only at the
+    objects' centre cells (the only ones read).
+    """
+    rng = np.random.default_rng([seed, 21])
+    p = city.grid.posting_m
+    nb = len(city.buildings) + 1
+    lat = city.latents
+    share = 1.0 if lat is not None else 0.0
+    if lat is None:
+        lat = empty_latents(city.dsm.shape, len(city.buildings))
+    rows = city.dsm.shape[0]
+    fine_own = multiscale_noise(rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5])
+    coarse = share * radiometry.shared_coarse
+    per_building = np.exp(BUILDING_LOG_STD * mix(coarse * RHO_BUILDING, lat.per_building,
+                                                 rng.standard_normal(nb)))
+    per_building[0] = 1.0
+    texture = np.empty(city.dsm.shape, np.float32)
+    for sl in _strips(rows, strip_rows):
+        mat = city.material[sl]
+        fine = mix(share * RHO_FINE, lat.fine[sl], fine_own[sl])
+        t = np.exp(SAR_TEXTURE_STD[mat] * fine
+                   + share * radiometry.shared_texture * SHARED_FINE_LOG_STD[mat]
+                   * lat.fine[sl]).astype(np.float32)
+        t *= per_building[city.building[sl]].astype(np.float32)
+        texture[sl] = t
+    del fine_own
+    cover_own = multiscale_noise(rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])
+    for sl in _strips(rows, strip_rows):
+        ground = city.building[sl] == 0
+        cover = mix(coarse * RHO_COVER, lat.cover[sl], cover_own[sl])
+        texture[sl][ground] *= np.exp(GROUND_LOG_STD * cover[ground]).astype(np.float32)
+    del cover_own
+    obj_rcs = np.zeros(city.dsm.shape, np.float32)
+    centre = np.flatnonzero(lat.clutter_centre)
+    value = lat.clutter_value.ravel()[centre]
+    obj = mix(share * RHO_OBJECT, np.sqrt(3.0) * value, object_noise(value, 2))
+    obj_rcs.ravel()[centre] = (OBJECT_POINT_RCS * np.exp(
+        OBJECT_LOG_STD * obj - 0.5 * OBJECT_LOG_STD ** 2)).astype(np.float32)
+    wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
+    return Scatterers(texture, wall_tex, obj_rcs, rng)
+
+
 def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: float = 100.0,
-               radiometry: Radiometry = Radiometry()):
+               radiometry: Radiometry = Radiometry(), scatterers: Scatterers | None = None,
+               zmax_map=None):
     """Single-look amplitude image (float32, ``shape``) and the radar visibility map.
 
     Parameters
@@ -244,6 +328,11 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     shape : (rows, cols) of the SAR image.
     seed : speckle / texture seed.
     calibration : amplitude of a unit sigma0 over one square metre [DN].
+    scatterers : :func:`scatterer_maps` of the same city, seed and radiometry, when the
+        caller made them first (so that it could drop the city's latents); made here
+        otherwise (it is then consumed: its arrays are released as the image forms).
+    zmax_map : :func:`~saropt.scene.raycast.local_max_map` of ``city.dsm`` when the caller
+        already has it.
 
     Returns
     -------
@@ -252,32 +341,9 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     intensity varies by less than HOMOGENEOUS_MAX_VARIATION and hold no point scatterer)
     and ``homogeneous_windows``.
     """
-    rng = np.random.default_rng([seed, 21])
+    if scatterers is None:
+        scatterers = scatterer_maps(city, seed=seed, radiometry=radiometry)
     p = city.grid.posting_m
-    nb = len(city.buildings) + 1
-    lat = city.latents
-    share = 1.0 if lat is not None else 0.0
-    if lat is None:
-        lat = empty_latents(city.dsm.shape, len(city.buildings))
-    fine = mix(share * RHO_FINE, lat.fine, multiscale_noise(
-        rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5]))
-    texture = np.exp(SAR_TEXTURE_STD[city.material] * fine
-                     + share * radiometry.shared_texture * SHARED_FINE_LOG_STD[city.material]
-                     * lat.fine).astype(np.float32)
-    coarse = share * radiometry.shared_coarse
-    per_building = np.exp(BUILDING_LOG_STD * mix(coarse * RHO_BUILDING, lat.per_building,
-                                                 rng.standard_normal(nb)))
-    per_building[0] = 1.0
-    texture *= per_building[city.building].astype(np.float32)
-    ground = city.building == 0
-    cover = mix(coarse * RHO_COVER, lat.cover, multiscale_noise(
-        rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
-    texture[ground] *= np.exp(GROUND_LOG_STD * cover[ground]).astype(np.float32)
-    obj = mix(share * RHO_OBJECT, np.sqrt(3.0) * lat.clutter_value,
-              object_noise(lat.clutter_value, 2))
-    obj_rcs = np.where(lat.clutter_centre, OBJECT_POINT_RCS * np.exp(
-        OBJECT_LOG_STD * obj - 0.5 * OBJECT_LOG_STD ** 2), 0.0).astype(np.float32)
-    wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
     sigma0_k = SIGMA0_K.copy()
     sigma0_k[C.ROOF_FLAT] = radiometry.flat_roof_sigma0
     n_chunks = max(get_num_threads(), 1)
@@ -285,14 +351,16 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     pre = np.zeros((n_chunks, *shape), np.float32)
     pim = np.zeros((n_chunks, *shape), np.float32)
     visible = np.zeros(city.dsm.shape, np.bool_)
-    _render(city.dsm, local_max_map(city.dsm), city.ground, city.material, city.building,
-            texture, wall_tex, obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
+    _render(city.dsm, local_max_map(city.dsm) if zmax_map is None else zmax_map, city.ground,
+            city.material, city.building, scatterers.texture, scatterers.wall_tex,
+            scatterers.obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
             np.ascontiguousarray(look_grid, np.float64), sigma0_k, SIGMA0_P, p, n_chunks,
             dist, pre, pim, visible)
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
     del dist, pre, pim
-    amp = form_image(intensity, points, rng, calibration=calibration)
+    log.info("SAR scatterers summed into the image grid")
+    amp = form_image(intensity, points, scatterers.rng, calibration=calibration)
     return amp, visible, homogeneous_cv(amp, intensity, points)
 
 

@@ -21,9 +21,11 @@ def smooth_noise(rng: np.random.Generator, shape, wavelength_px: float) -> np.nd
     nx = max(int(np.ceil(cols / wavelength_px)) + 1, 2)
     coarse = rng.standard_normal((ny, nx)).astype(np.float32)
     out = cv2.resize(coarse, (int(cols), int(rows)), interpolation=cv2.INTER_CUBIC)
-    out = out - out.mean()
+    out -= out.mean()  # in place: the same float32 values, one field less in memory
     sd = out.std()
-    return out / sd if sd > 0 else out
+    if sd > 0:
+        out /= sd
+    return out
 
 
 def multiscale_noise(rng: np.random.Generator, shape, wavelengths_px, weights) -> np.ndarray:
@@ -32,7 +34,9 @@ def multiscale_noise(rng: np.random.Generator, shape, wavelengths_px, weights) -
     for wl, w in zip(wavelengths_px, weights):
         acc += np.float32(w) * smooth_noise(rng, shape, max(float(wl), 1.5))
     sd = acc.std()
-    return acc / sd if sd > 0 else acc
+    if sd > 0:
+        acc /= sd
+    return acc
 
 
 def make_terrain(rng: np.random.Generator, shape, posting_m: float, mean_height_m: float,

@@ -99,9 +99,36 @@ def _coregister(dsm, zmax_map, ic, ioff, isc, z_top, z_bot, sar_dir, opt_dir, fc
             out_mask[r, c] = 1
 
 
+def _truth_maps(grid, sar_model, optical_model, h_range):
+    """The SAR (row, col, h) -> DSM (i, j) and DSM (i, j, h) -> optical (row, col) cubic
+    fits of :func:`optical_in_sar` (they depend on the grid, not on the DSM's values)."""
+    from saropt.scene.geometry import LocalPolynomial, inverse_poly
+
+    rows, cols = sar_model.shape
+    inv = inverse_poly(sar_model, grid, ((-0.5, rows - 0.5), (-0.5, cols - 0.5)), h_range,
+                       "SAR (row, col, h) -> (i, j)")
+    # the part of the DSM the SAR sub-scene sees, where the optical model must be valid
+    rr = np.array([0, 0, rows - 1, rows - 1] * 2, float)
+    cc = np.array([0, cols - 1, 0, cols - 1] * 2, float)
+    hh = np.repeat(h_range, 4)
+    ii, jj = inv(rr, cc, hh)
+    i0, i1 = max(float(ii.min()) - 20, 0.0), min(float(ii.max()) + 20, grid.shape[0] - 1.0)
+    j0, j1 = max(float(jj.min()) - 20, 0.0), min(float(jj.max()) + 20, grid.shape[1] - 1.0)
+
+    def func(i, j, h):
+        lon, lat = grid.ij_to_lonlat(i, j)
+        return optical_model.project(lon, lat, h, check_validity=False)
+
+    fwd = LocalPolynomial.fit(func, ((i0, i1), (j0, j1), h_range), what="optical forward")
+    return inv, fwd
+
+
 def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_enu,
                    opt_to_sensor_enu):
     """Optical image in SAR geometry, mask of what both see, truth height per SAR pixel.
+
+    The whole DSM in memory; :func:`optical_in_sar_blocks` gives the same arrays bit for
+    bit from a DSM read block by block.
 
     Parameters
     ----------
@@ -117,25 +144,11 @@ def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_e
     where no crossing is seen by the SAR), crossings (uint8: surface crossings of the
     pixel's locus; > 1 is layover).
     """
-    from saropt.scene.geometry import LocalPolynomial, inverse_poly
     from saropt.scene.raycast import local_max_map, march_direction
 
     rows, cols = sar_model.shape
     h_range = (float(np.nanmin(dsm)) - 1.0, float(np.nanmax(dsm)) + 1.0)
-    inv = inverse_poly(sar_model, grid, ((-0.5, rows - 0.5), (-0.5, cols - 0.5)), h_range,
-                       "SAR (row, col, h) -> (i, j)")
-    # the part of the DSM the SAR sub-scene sees, where the optical model must be valid
-    rr = np.array([0, 0, rows - 1, rows - 1] * 2, float)
-    cc = np.array([0, cols - 1, 0, cols - 1] * 2, float)
-    hh = np.repeat(h_range, 4)
-    ii, jj = inv(rr, cc, hh)
-    i0, i1 = max(float(ii.min()) - 20, 0.0), min(float(ii.max()) + 20, grid.shape[0] - 1.0)
-    j0, j1 = max(float(jj.min()) - 20, 0.0), min(float(jj.max()) + 20, grid.shape[1] - 1.0)
-    def func(i, j, h):
-        lon, lat = grid.ij_to_lonlat(i, j)
-        return optical_model.project(lon, lat, h, check_validity=False)
-
-    fwd = LocalPolynomial.fit(func, ((i0, i1), (j0, j1), h_range), what="optical forward")
+    inv, fwd = _truth_maps(grid, sar_model, optical_model, h_range)
     out_opt = np.empty((rows, cols), np.float32)
     out_mask = np.empty((rows, cols), np.uint8)
     out_h = np.empty((rows, cols), np.float32)
