@@ -13,7 +13,9 @@ file, and the Table 5 / 6 figures are computed from those columns in chunks
 (:mod:`saropt.evaluate_stats`: numpy's pairwise sums and exact order statistics).
 
 Memory: one block (its points, halo and tree), one file chunk of results and one chunk of
-values; nothing proportional to the number of points or to the area.
+values, and the stores' tables (an entry per block and per block of each file chunk); no
+per-point array. Measured peak RSS of the evaluate script: 369 MB on Munich (0.92 M points,
+10 M LiDAR), 371 MB on a 4x area (3.66 M, 39 M LiDAR); before, 552 / 1099 MB.
 """
 
 from __future__ import annotations
