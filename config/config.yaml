@@ -62,18 +62,25 @@ adjustment:
   auto_tie_points: true
   # Number of SAR corner candidates to try for automatic tie points [-].
   auto_candidates: 200
-  # Similarity of automatic tie points: mi (Mutual Information) or orientation
-  # (gradient-orientation descriptor with NCC; more matches, less accurate on the tests).
-  auto_similarity: mi
+  # Similarity of automatic tie points: census (Hamming distance of census codes, the
+  # matcher's cost), mi (Mutual Information) or orientation (gradient-orientation
+  # descriptor with NCC). Only census recovers the bias on both study areas (README).
+  auto_similarity: census
   # Half size of the SAR template of an automatic tie point [px].
   auto_template_px: 20
   # Half size of the search around the RPC prediction [px] (it must cover the optical
   # RPC's bias; raise it for a worse RPC).
   auto_search_px: 12
   # Gaussian sigma on the SAR log amplitude before the tie-point similarity [px] (0 none).
-  # Measured on Munich after the light speckle filter: 0 -> 6 of 31 matches consistent
-  # (unreliable), 1.5 -> 10 of 38, 2 -> 12 of 39 (bias within 0.05 px), 3 -> 3 of 25.
-  auto_sar_smoothing_px: 2.0
+  # census wants the speckle-filtered image as it is (0); mi needed 2 (Munich: 0 -> 6 of
+  # 31 matches consistent, 1.5 -> 10 of 38, 2 -> 12 of 39, 3 -> 3 of 25).
+  auto_sar_smoothing_px: 0.0
+  # census with a LiDAR: compare only the template pixels whose ground point lies within
+  # this of the height hypothesis' plane, and take the plane's median height [m] (0 off).
+  auto_plane_tol_m: 2.0
+  # Lowest similarity score of an automatic tie point's peak [-] (census: 1 - 2 x mean
+  # Hamming distance / bits, 0 = unrelated; mi: bits).
+  auto_min_score: 0.2
   # Rejection threshold of automatic tie points in the robust adjustment [px].
   auto_threshold_px: 1.0
   # When the automatic tie points are reliable, estimate the bias from manual and automatic

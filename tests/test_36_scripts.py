@@ -28,7 +28,8 @@ AUTO_TARGET_PX = 0.2
 NOISE_PX = 0.05
 CFG = {"model": "shift", "height_source": "lidar", "outlier_threshold_px": 3.0,
        "max_iterations": 20, "tolerance_px": 1e-6, "auto_tie_points": True,
-       "auto_candidates": 60, "auto_template_px": 15, "auto_search_px": 8}
+       "auto_candidates": 60, "auto_template_px": 15, "auto_search_px": 8,
+       "auto_similarity": "mi", "auto_min_score": 0.3}
 EPI_CFG = {"height_min_m": -50.0, "height_max_m": 150.0, "height_step_m": 10.0}
 
 

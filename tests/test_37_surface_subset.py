@@ -29,6 +29,7 @@ from saropt.surface_heights import (
 )
 from saropt.tiepoints import find_tie_points, tie_point_candidates
 from tests.test_36_scripts import CFG, _outputs, _script
+from tests.test_36_similarity import make_census_pair
 from tests.test_36_tiepoints import H0, LAT0, LON0, N_PX, TRUE_SHIFT, _models, pair  # noqa: F401
 
 #: LiDAR density of the test clouds [points / m^2] and their half extent [m]
@@ -214,8 +215,17 @@ def test_find_tie_points_with_its_candidates_given(pair):  # noqa: F811
 def relief_scene(pair, tmp_path_factory):  # noqa: F811
     """The written scene of tests/test_36_scripts.py, but a LiDAR with relief (0.5 m boxes
     on a tilted ground: the adjustment still works, heights differ from ray to ray)."""
+    return _write_relief_scene(pair, tmp_path_factory.mktemp("relief"))
+
+
+@pytest.fixture(scope="module")
+def census_relief_scene(tmp_path_factory):
+    """The same with the census pair of tests/test_36_similarity.py."""
+    return _write_relief_scene(make_census_pair(), tmp_path_factory.mktemp("census_relief"))
+
+
+def _write_relief_scene(pair, d):  # noqa: F811
     sar, opt, sar_img, opt_img = pair
-    d = tmp_path_factory.mktemp("relief")
     rng = np.random.default_rng(8)
     truth = BiasCorrectedModel(opt, ImageBias.shift(*TRUE_SHIFT))
     write_rpc_json(d / "sar.rpc.json", sar)
@@ -239,21 +249,36 @@ def relief_scene(pair, tmp_path_factory):  # noqa: F811
                "truth": d / "truth.json"}
 
 
-def test_adjust_script_same_result_from_the_subset(relief_scene, tmp_path):
-    _, inputs = relief_scene
+def _same_from_subset(inputs, cfg, tmp_path):
     adj = _script("adjust_optical_rpc")
     outs = {}
     for whole in (False, True):
         o = tmp_path / ("whole" if whole else "subset")
         o.mkdir()
         outs[whole] = _outputs(o)
-        s = adj.run(inputs, outs[whole], CFG, {"mean_height_m": H0}, whole_lidar=whole)
+        s = adj.run(inputs, outs[whole], cfg, {"mean_height_m": H0}, whole_lidar=whole)
         outs[whole]["result"] = s
     sub, ref = outs[False]["result"], outs[True]["result"]
     assert ref["tie_points_used"] >= 5 and ref["auto_status"] == "ok"
     assert sub == ref
     for key in ("rpc_json", "rpb", "table3", "table4", "summary"):
         assert outs[False][key].read_bytes() == outs[True][key].read_bytes(), key
+    return adj, ref
+
+
+def test_adjust_script_census_plane_masks_same_result_from_the_subset(census_relief_scene,
+                                                                       tmp_path):
+    # census with plane masks reads the LiDAR a second time, near the templates only
+    cfg = dict(CFG, auto_similarity="census", auto_min_score=0.2, auto_plane_tol_m=2.0)
+    _, ref = _same_from_subset(census_relief_scene[1], cfg, tmp_path)
+    assert ref["auto_plane_masks"] and ref["auto_tie_points_used"] >= 10
+    assert abs(ref["auto_bias_row_px"] - TRUE_SHIFT[0]) < 0.2
+    assert abs(ref["auto_bias_col_px"] - TRUE_SHIFT[1]) < 0.2
+
+
+def test_adjust_script_same_result_from_the_subset(relief_scene, tmp_path):
+    _, inputs = relief_scene
+    adj, _ = _same_from_subset(inputs, CFG, tmp_path)
     # and the subset really is a part of the cloud
     tie, chk = (read_table(inputs[k], sar_shape=(N_PX, N_PX), opt_shape=(N_PX, N_PX))
                 for k in ("tie_points", "check_points"))

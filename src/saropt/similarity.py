@@ -108,3 +108,47 @@ def mi_map(image, templ, bins: int = MI_BINS):
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(p > 0, p * np.log2(p / (pa * pb)), 0.0)
     return terms.sum(axis=(2, 3))
+
+
+# ------------------------------------------------------------------------- census
+#: census window of the tie-point similarity (rows, cols) [px]: the matcher's default
+CENSUS_WINDOW = (7, 9)
+
+
+def census_codes(image, window=CENSUS_WINDOW) -> np.ndarray:
+    """Census codes (uint64, (H, W)) of an image; NaN compares as false.
+
+    Census compares each pixel with its neighbours only, so it is unchanged by any monotonic
+    radiometric mapping: the SAR log amplitude and the optical intensity need no common scale.
+    """
+    from saropt.matching.census import census_transform
+
+    return census_transform(np.asarray(image, np.float32), window)
+
+
+def _popcount(x: np.ndarray) -> np.ndarray:
+    """Set bits of every element of a uint64 array."""
+    if hasattr(np, "bitwise_count"):  # numpy >= 2.0
+        return np.bitwise_count(x)
+    return np.unpackbits(x.view(np.uint8).reshape(*x.shape, 8), axis=-1).sum(-1)
+
+
+def census_map(image_codes, templ_codes, window=CENSUS_WINDOW, weight=None) -> np.ndarray:
+    """Census similarity of a template at every offset in an image, in [-1, 1].
+
+    image_codes : (H, W) uint64; templ_codes : (h, w) uint64 (from :func:`census_codes`
+    with the same ``window``); weight : optional (h, w) >= 0 weight of each template pixel
+    (e.g. 0 where the template's pixels do not lie on the plane its mapping assumes).
+    Returns (H - h + 1, W - w + 1): 1 - 2 * (weighted) mean Hamming distance / bits per code,
+    so identical codes give 1 and unrelated images about 0.
+    """
+    nbits = int(window[0]) * int(window[1]) - 1
+    t = np.ascontiguousarray(templ_codes, np.uint64)
+    win = np.lib.stride_tricks.sliding_window_view(np.asarray(image_codes, np.uint64), t.shape)
+    pc = _popcount(win ^ t)
+    if weight is None:
+        ham = pc.sum(axis=(2, 3), dtype=np.int64) / float(t.size)
+    else:
+        wt = np.asarray(weight, np.float64)
+        ham = np.tensordot(pc.astype(np.float32), wt.astype(np.float32), axes=2) / max(wt.sum(), 1e-12)
+    return 1.0 - 2.0 * ham / float(nbits)

@@ -1,26 +1,27 @@
-"""Tie-point heights and automatic SAR-optical tie points (beyond the paper, 2.3 / 3.4).
+"""Automatic SAR-optical tie points (beyond the paper, 2.3 / 3.4).
 
 The paper measured its tie points by hand. This module finds them:
 
 1. candidates: corners of the SAR image (Shi-Tomasi on the smoothed log amplitude), the
    bright, stable structures (double-bounce lines, building corners) a person would pick;
 2. heights: where the SAR "ray" of the candidate (its pixel localized over a height range)
-   meets a reference surface (LiDAR points or SRTM), :func:`ray_surface_heights`; several
+   meets a reference surface (LiDAR points or SRTM),
+   :func:`saropt.surface_heights.ray_surface_heights`; several
    roots (layover) are all tried; without a surface, a grid over the height range;
 3. search: for each height hypothesis the optical image is resampled around the candidate
    into the SAR geometry through the models (SAR localization at that height, optical
    projection), and the SAR template is searched there within +-``search_px`` (the
    uncertainty of the optical RPC);
-4. similarity: a gradient-orientation descriptor (absolute projections of the gradient on
-   ``N_ORIENT`` directions, spatially smoothed, normalised per pixel; insensitive to the
-   contrast reversals between SAR and optical, like CFOG / HOPC) with normalised
-   correlation, or Mutual Information of the intensities;
+4. similarity (:mod:`saropt.similarity`): census (the matcher's cost), a gradient-orientation
+   descriptor with normalised correlation, or Mutual Information of the intensities; with
+   a LiDAR, census compares only the template pixels that lie on the hypothesis' plane;
 5. consistency: the best score must beat the second-best peak by a ratio, and matching the
    optical patch back into the SAR must land on the candidate within ``consistency_px``.
 
 The tie points then go through the same robust adjustment as manual ones
 (:func:`saropt.adjustment.estimate_bias` with ``robust_start``).
 """
+
 from __future__ import annotations
 
 import logging
@@ -30,7 +31,13 @@ import cv2
 import numpy as np
 
 from saropt.epipolar import _kwargs
-from saropt.similarity import mi_map, ncc_map, orientation_descriptor
+from saropt.similarity import (
+    census_codes,
+    census_map,
+    mi_map,
+    ncc_map,
+    orientation_descriptor,
+)
 from saropt.surface_heights import ray_surface_heights
 
 log = logging.getLogger(__name__)
@@ -42,6 +49,8 @@ PATCH_MAP_NODES = 5
 #: sub-pixel refinement: resample-and-remeasure iterations, and their stop [px]
 REFINE_ITER = 4
 REFINE_TOL_PX = 0.01
+#: a height hypothesis whose template has fewer pixels on its plane than this share is skipped [-]
+MIN_PLANE_FRACTION = 0.25
 
 
 # ------------------------------------------------------------------------- candidates
@@ -108,18 +117,65 @@ def _peak(score, border_ok: bool = False):
     return i - s + di, j - s + dj, best, second
 
 
-def _score_map(sar_patch, opt_patch, similarity: str, w: int, s: int):
-    """Similarity of the SAR template (centre of sar_patch) at every offset in opt_patch."""
-    t = sar_patch[s:s + 2 * w + 1, s:s + 2 * w + 1]
+#: similarities of :func:`match_tie_points`
+SIMILARITIES = ("mi", "orientation", "census")
+
+
+def _sar_features(sar_image, similarity: str) -> np.ndarray:
+    """The SAR image as the similarity compares it: descriptor, log amplitude or census codes."""
     if similarity == "orientation":
-        return ncc_map(opt_patch, t)
-    return mi_map(opt_patch, t)
+        return orientation_descriptor(sar_image, log_amplitude=True)
+    la = np.log1p(np.maximum(np.nan_to_num(np.asarray(sar_image, float)), 0))
+    return census_codes(la) if similarity == "census" else la
+
+
+def _optical_features(patch, similarity: str) -> np.ndarray:
+    """A resampled optical patch as the similarity compares it (same margins as the SAR)."""
+    if similarity == "orientation":
+        return orientation_descriptor(patch)
+    return census_codes(patch) if similarity == "census" else patch
+
+
+def _similarity_map(image, templ, similarity: str, weight=None):
+    """Score of ``templ`` at every offset in ``image`` (both as _*_features give them);
+    ``weight`` (census only) weighs the template's pixels."""
+    if similarity == "orientation":
+        return ncc_map(image, templ)
+    if similarity == "census":
+        return census_map(image, templ, weight=weight)
+    return mi_map(image, templ)
+
+
+def _score_map(sar_patch, opt_patch, similarity: str, w: int, s: int, weight=None):
+    """Similarity of the SAR template (centre of sar_patch) at every offset in opt_patch."""
+    return _similarity_map(opt_patch, sar_patch[s:s + 2 * w + 1, s:s + 2 * w + 1], similarity,
+                           weight)
+
+
+def _plane_weights(sar_model, surface, rows, cols, heights, w, tol_m):
+    """Per (candidate, height): a (2w+1, 2w+1) 0/1 mask of the template pixels whose ground
+    point at that height lies on the surface within ``tol_m`` (the pixels the one-height
+    mapping of the patch is right for), and the median surface height of those pixels [m]
+    (NaN where none)."""
+    t = np.arange(-w, w + 1, dtype=float)
+    tr, tc = (a.ravel() for a in np.meshgrid(t, t, indexing="ij"))
+    masks, plane = [], np.full(len(heights), np.nan)
+    for i, (r0, c0, h) in enumerate(zip(rows, cols, heights)):
+        lon, lat = sar_model.localize(r0 + tr, c0 + tc, np.full(tr.size, h),
+                                      **_kwargs(sar_model.localize, True))
+        z = surface(np.asarray(lon), np.asarray(lat))
+        on = np.abs(z - h) <= tol_m
+        masks.append(on.astype(np.float64).reshape(t.size, t.size))
+        if on.any():
+            plane[i] = float(np.median(z[on]))
+    return masks, plane
 
 
 def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hypotheses, *,
                      similarity: str = "mi", template_px: int = 20,
                      search_px: int = 12, min_score: float = 0.3, min_gap: float = 0.02,
-                     consistency_px: float = 1.0) -> AutoTiePoints:
+                     consistency_px: float = 1.0, surface=None,
+                     plane_tol_m: float | None = None) -> AutoTiePoints:
     """Match SAR points into the optical image through the models (steps 3-5 above).
 
     Parameters
@@ -128,21 +184,27 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     sar_model, opt_model : their SensorModels (the optical one as delivered, biased).
     rows, cols : (n,) integer SAR candidate positions [px].
     hypotheses : list of n arrays of heights [m] to try per candidate.
-    similarity : 'mi' (Mutual Information of the intensities, the default: on the test
-        pair of tests/test_36_tiepoints.py it recovers the bias within 0.05 px) or
-        'orientation' (gradient-orientation descriptor with NCC; more matches on weak
-        texture but measured 0.2 px less accurate there).
+    similarity : 'mi' (Mutual Information of the intensities; on the test pair of
+        tests/test_36_tiepoints.py it recovers the bias within 0.05 px), 'orientation'
+        (gradient-orientation descriptor with NCC; more matches on weak texture but measured
+        0.2 px less accurate there) or 'census' (mean Hamming distance of census codes, the
+        matcher's cost; on the synthetic study areas the only one of the three whose
+        adjustment recovers the bias, see README "Automatic tie points").
     template_px : half size of the SAR template [px]; search_px : half size of the search
         in the SAR geometry [px]; min_score, min_gap : acceptance of the peak (score and
         its lead over the second peak); consistency_px : tolerance of the reverse match.
+    surface, plane_tol_m : census only: a surface (lon, lat) -> h [m] (the LiDAR) and a
+        tolerance [m]. A template is then compared only on its pixels whose ground point at
+        the hypothesis lies on the surface within the tolerance (the pixels the one-height
+        mapping is right for: not a roof above, nor a wall), and the hypothesis becomes the
+        median surface height of those pixels. Hypotheses with fewer than
+        :data:`MIN_PLANE_FRACTION` of the template on their plane are skipped.
     """
-    if similarity not in ("orientation", "mi"):
-        raise ValueError(f"similarity {similarity!r}; expected 'orientation' or 'mi'")
+    if similarity not in SIMILARITIES:
+        raise ValueError(f"similarity {similarity!r}; expected one of {SIMILARITIES}")
     w, s = int(template_px), int(search_px)
     half = w + s
-    sar_d = (orientation_descriptor(sar_image, log_amplitude=True)
-             if similarity == "orientation" else
-             np.log1p(np.maximum(np.nan_to_num(np.asarray(sar_image, float)), 0)))
+    sar_d = _sar_features(sar_image, similarity)
     opt_img = np.asarray(opt_image, np.float32)
     g = np.arange(-half - w, half + w + 1, dtype=float)  # patch with descriptor margin
     gr, gc = np.meshgrid(g, g, indexing="ij")
@@ -162,6 +224,14 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     hyps = [np.atleast_1d(np.asarray(hh, float)) for hh in hypotheses]
     cand = np.repeat(np.arange(rows_i.size), [hh.size for hh in hyps])
     hflat = np.concatenate(hyps) if hyps else np.zeros(0)
+    weights = [None] * hflat.size
+    if surface is not None and plane_tol_m is not None and similarity == "census":
+        # the template pixels on the hypothesis' plane, and the plane's height from all of
+        # them (a height error moves the match along the epipolar curve: about 2 px per m
+        # on the synthetic areas, so one noisy LiDAR root is not precise enough)
+        weights, hplane = _plane_weights(sar_model, surface, rows_i[cand], cols_i[cand],
+                                         hflat, w, plane_tol_m)
+        hflat = np.where(np.isfinite(hplane), hplane, hflat)
     lon, lat = sar_model.localize(rows_i[cand, None] + cr.ravel(), cols_i[cand, None] +
                                   cc.ravel(), hflat[:, None], **_kwargs(sar_model.localize, True))
     er, ec = opt_model.project(lon, lat, hflat[:, None], **_kwargs(opt_model.project, True))
@@ -177,8 +247,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
                         borderValue=float("nan"))
         if not np.all(np.isfinite(pat)):
             return None
-        return (orientation_descriptor(pat)[w:-w, w:-w] if similarity == "orientation"
-                else pat[w:-w, w:-w])
+        return _optical_features(pat, similarity)[w:-w, w:-w]
 
     out = []
     for ci, (r0, c0) in enumerate(zip(rows_i, cols_i)):
@@ -191,7 +260,9 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
             opt_patch = optical_patch(coefs[m])
             if opt_patch is None:
                 continue
-            pk = _peak(_score_map(sar_patch, opt_patch, similarity, w, s))
+            if weights[m] is not None and weights[m].mean() < MIN_PLANE_FRACTION:
+                continue
+            pk = _peak(_score_map(sar_patch, opt_patch, similarity, w, s, weights[m]))
             if pk is None:
                 continue
             di, dj, sc, second = pk
@@ -206,7 +277,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
         for _ in range(REFINE_ITER):
             opt_patch = optical_patch(coefs[m], di, dj)
             pk = None if opt_patch is None else _peak(_score_map(sar_patch, opt_patch,
-                                                                 similarity, w, s))
+                                                                 similarity, w, s, weights[m]))
             if pk is None or max(abs(pk[0]), abs(pk[1])) > 1.0:
                 ok = False
                 break
@@ -218,8 +289,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
         # consistency: the optical template at the match, searched in the SAR around the
         # candidate, must come back to the candidate
         t_opt = opt_patch[s:s + 2 * w + 1, s:s + 2 * w + 1]
-        rev = (ncc_map(sar_patch, t_opt) if similarity == "orientation"
-               else mi_map(sar_patch, t_opt))
+        rev = _similarity_map(sar_patch, t_opt, similarity, weights[m])
         # (the patch is resampled at the match, so its centre shows the candidate: the
         # reverse peak must sit at offset 0)
         pk = _peak(rev, border_ok=True)
@@ -264,10 +334,43 @@ def _candidates(smoothed, n_candidates, template_px, search_px):
     return np.round(rows), np.round(cols)
 
 
+def height_hypotheses(sar_model, rows, cols, surface, h_range, *, max_hypotheses: int = 4,
+                      height_step_m: float = 2.0) -> list[np.ndarray]:
+    """Heights [m] to try per SAR candidate: where its ray meets ``surface`` (at most
+    ``max_hypotheses``, the highest first; layover gives several), or without a surface a
+    grid over ``h_range`` in ``height_step_m`` steps."""
+    if surface is not None:
+        _, roots = ray_surface_heights(sar_model, rows, cols, surface, h_range)
+        return [r[::-1][:max_hypotheses] for r in roots]
+    grid = np.arange(h_range[0], h_range[1] + 0.5 * height_step_m, height_step_m)
+    return [grid] * np.size(rows)
+
+
+def template_ground_points(sar_model, rows, cols, hypotheses, template_px: int):
+    """Ground points of every template pixel at every height hypothesis: (lon, lat) [deg],
+    each (n_lines, 2 * template_px + 1), one line per template row and hypothesis: where the
+    plane masks of :func:`match_tie_points` query the surface (a LiDAR read for them needs
+    only the points near these, :func:`saropt.io.las_subset.read_points_near`)."""
+    t = np.arange(-int(template_px), int(template_px) + 1, dtype=float)
+    tr, tc = np.meshgrid(t, t, indexing="ij")
+    rr, cc, hh = [], [], []
+    for r0, c0, hyp in zip(np.ravel(rows), np.ravel(cols), hypotheses):
+        for h in np.atleast_1d(hyp):
+            rr.append(r0 + tr)
+            cc.append(c0 + tc)
+            hh.append(np.full(tr.shape, h))
+    if not rr:
+        return np.zeros((0, t.size)), np.zeros((0, t.size))
+    rr, cc, hh = (np.concatenate(a) for a in (rr, cc, hh))
+    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
+    return np.asarray(lon, float).reshape(rr.shape), np.asarray(lat, float).reshape(rr.shape)
+
+
 def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates: int,
                     h_range, surface=None, height_step_m: float = 2.0,
                     max_hypotheses: int = 4, sar_smoothing_px: float = 0.0,
-                    candidates=None, **kwargs) -> AutoTiePoints:
+                    candidates=None, hypotheses=None, plane_surface=None,
+                    **kwargs) -> AutoTiePoints:
     """Corners of the SAR image matched into the optical image (the whole pipeline).
 
     Parameters
@@ -282,6 +385,11 @@ def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates:
     candidates : (rows, cols) from :func:`tie_point_candidates` with the same image,
         ``n_candidates``, ``sar_smoothing_px``, ``template_px`` and ``search_px``, when the
         caller already has them (default: found here, the same way).
+    hypotheses : the heights per candidate when the caller has them
+        (:func:`height_hypotheses` with the same surface, range, ``max_hypotheses`` and
+        ``height_step_m``; default: found here).
+    plane_surface : the surface of the plane masks (``plane_tol_m``, census only), e.g. a
+        LiDAR read near :func:`template_ground_points`; default ``surface``.
     kwargs : passed to :func:`match_tie_points`.
     """
     sar_image = smooth_log_amplitude(sar_image, sar_smoothing_px)
@@ -290,11 +398,9 @@ def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates:
                                  kwargs.get("search_px", 12))
     else:
         rows, cols = (np.asarray(a, float) for a in candidates)
-    if surface is not None:
-        _, roots = ray_surface_heights(sar_model, rows, cols, surface, h_range)
-        hyps = [r[::-1][:max_hypotheses] for r in roots]
-    else:
-        grid = np.arange(h_range[0], h_range[1] + 0.5 * height_step_m, height_step_m)
-        hyps = [grid] * rows.size
+    hyps = hypotheses if hypotheses is not None else height_hypotheses(
+        sar_model, rows, cols, surface, h_range, max_hypotheses=max_hypotheses,
+        height_step_m=height_step_m)
     return match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyps,
+                            surface=plane_surface if plane_surface is not None else surface,
                             **kwargs)

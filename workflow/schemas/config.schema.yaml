@@ -65,11 +65,13 @@ properties:
       tolerance_px: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0e-6, description: "convergence threshold on the update [px]"}
       auto_tie_points: {type: boolean, default: true, description: "also find tie points automatically"}
       auto_candidates: {type: integer, minimum: 1, maximum: 100000, default: 200, description: "SAR corner candidates for automatic tie points"}
-      auto_similarity: {type: string, enum: [mi, orientation], default: mi, description: "similarity of automatic tie points"}
+      auto_similarity: {type: string, enum: [census, mi, orientation], default: census, description: "similarity of automatic tie points"}
       auto_template_px: {type: integer, minimum: 3, maximum: 200, default: 20, description: "half size of the SAR template [px]"}
       auto_search_px: {type: integer, minimum: 1, maximum: 500, default: 12, description: "half size of the search around the RPC prediction [px]"}
       auto_threshold_px: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1.0, description: "rejection threshold of automatic tie points [px]"}
-      auto_sar_smoothing_px: {type: number, minimum: 0, maximum: 20, default: 2.0, description: "Gaussian sigma on the SAR log amplitude before the tie-point similarity [px]"}
+      auto_sar_smoothing_px: {type: number, minimum: 0, maximum: 20, default: 0.0, description: "Gaussian sigma on the SAR log amplitude before the tie-point similarity [px]"}
+      auto_plane_tol_m: {type: number, minimum: 0, maximum: 100, default: 2.0, description: "census: template pixels within this of the hypothesis plane are compared [m] (0 off)"}
+      auto_min_score: {type: number, minimum: -1, maximum: 100, default: 0.2, description: "lowest similarity score of an automatic tie point's peak"}
       auto_combine: {type: boolean, default: true, description: "estimate from manual and reliable automatic tie points together"}
 
   epipolar:

@@ -43,7 +43,12 @@ from saropt.surface_heights import (
     point_heights,
     ray_footprint,
 )
-from saropt.tiepoints import find_tie_points, tie_point_candidates
+from saropt.tiepoints import (
+    find_tie_points,
+    height_hypotheses,
+    template_ground_points,
+    tie_point_candidates,
+)
 
 log = logging.getLogger("adjust_optical_rpc")
 
@@ -204,8 +209,13 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
     }
     final, auto_plot, combined = res, None, None
     if cfg.get("auto_tie_points", False):
+        # plane masks need the LiDAR around the templates (a second streamed read), or the
+        # whole LiDAR when the surface already holds it
+        plane_lidar = None
+        if src == "lidar" and "lidar" in surfaces:
+            plane_lidar = surfaces["lidar"][0] if whole_lidar else inputs["lidar"]
         auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
-                                              h0, ls, cand)
+                                              h0, ls, cand, plane_lidar=plane_lidar)
         summary.update(auto)
         if cfg.get("auto_combine", True) and auto_res is not None and auto["auto_status"] == "ok":
             # manual and reliable automatic tie points in one adjustment, each group weighted
@@ -255,13 +265,33 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
     return summary
 
 
-def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None):
-    """Automatic tie points and their robust adjustment: (summary entries, plot data)."""
+def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None, *,
+              plane_lidar=None):
+    """Automatic tie points and their robust adjustment: (summary entries, plot data).
+
+    ``plane_lidar``: where the plane masks of census matching read the LiDAR: a LAS / LAZ
+    path (only the points near the templates are read) or a surface holding the whole
+    LiDAR; None turns the masks off.
+    """
     surf, h_range = surface if surface else (None, (h0 - 30.0, h0 + 80.0))
+    kw = _candidate_kwargs(cfg)
+    similarity = cfg.get("auto_similarity", "census")
+    tol = cfg.get("auto_plane_tol_m")
+    hyps = plane = None
+    if similarity == "census" and tol and plane_lidar is not None:
+        hyps = height_hypotheses(sar, *candidates, surf, h_range)
+        if isinstance(plane_lidar, PointSurface):
+            plane = plane_lidar
+        else:
+            near = read_points_near(plane_lidar, lambda z0, z1: template_ground_points(
+                sar, *candidates, hyps, kw["template_px"]), SURFACE_RADIUS_M + RAY_BUFFER_M)
+            plane = PointSurface(near.xyz, near.crs, z_range=near.z_range)
     tp = find_tie_points(sar_img, opt_img, sar, opt, h_range=h_range, surface=surf,
-                         similarity=cfg.get("auto_similarity", "mi"), candidates=candidates,
-                         **_candidate_kwargs(cfg))
-    out = {"auto_candidates": tp.n_candidates, "auto_tie_points_found": len(tp)}
+                         similarity=similarity, candidates=candidates, hypotheses=hyps,
+                         plane_surface=plane, plane_tol_m=float(tol) if plane else None,
+                         min_score=float(cfg.get("auto_min_score", 0.2)), **kw)
+    out = {"auto_candidates": tp.n_candidates, "auto_tie_points_found": len(tp),
+           "auto_similarity": similarity, "auto_plane_masks": plane is not None}
     try:
         pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
         r = estimate_bias(pr, pc, tp.opt_row, tp.opt_col, robust_start=True,
