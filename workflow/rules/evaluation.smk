@@ -12,9 +12,13 @@ rule filter_srtm:
         cfg=config["evaluation"],
     log:
         "logs/{area}/evaluation/{cost}/filter_srtm.log",
+    benchmark:
+        "benchmarks/{area}/evaluation/{cost}/filter_srtm.tsv"
     threads: 1
     resources:
-        mem_mb=1500,
+        # max RSS of filter_srtm.py, two streamed passes over 250 k-point chunks: 260-261 MB
+        # at 1.5 Mpx, 263-267 MB at 6 Mpx (was 358 / 832 MB): flat, 267 MB + 25 %
+        mem_mb=340,
     script:
         "../scripts/filter_srtm.py"
 
@@ -37,11 +41,11 @@ rule evaluate:
     benchmark:
         "benchmarks/{area}/evaluation/{cost}/evaluate.tsv"
     threads: 1
-    # blockwise over a binned LiDAR: peak RSS measured 0.46 GB on Munich (10 M LiDAR points,
-    # was 1.7 GB), 0.86 GB on a 4x area (40 M, was 5.9 GB; benchmarks/evaluate_4x.py); what
-    # still grows is the reconstructed cloud's arrays, ~0.2 kB per reconstructed point
+    # blockwise: the LiDAR and both clouds binned into 250 m blocks, results reassembled from
+    # disk (saropt.evaluate_stream): peak RSS 366-369 MB on Munich, 371-373 MB on a 4x area
+    # (was 552 / 1099 MB): flat, 373 MB + 25 %
     resources:
-        mem_mb=1200,
+        mem_mb=470,
     script:
         "../scripts/evaluate.py"
 

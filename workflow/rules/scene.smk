@@ -58,7 +58,9 @@ rule preprocess:
         "benchmarks/{area}/preprocess/preprocess.tsv"
     threads: 2
     resources:
-        mem_mb=3000,
+        # max RSS of preprocess.py by row strips: 276-282 MB at 1.5 Mpx, 286-292 MB at 6 Mpx
+        # (was 352 / 678 MB whole-image): flat, 292 MB + 25 %
+        mem_mb=370,
     script:
         "../scripts/preprocess.py"
 

@@ -194,10 +194,9 @@ if TILED:
             "benchmarks/{area}/reconstruction/{cost}/reconstruct.tsv"
         threads: 1
         resources:
-            # max RSS of merge_reconstruct_tiles.py (as above): 276-284 MB at 1.5 Mpx, 578-585 MB
-            # at 6 Mpx (the LAZ writer's copy of the points grows with them): 190 MB + 66 MB per
-            # Mpx of the study area, +25 %
-            mem_mb=lambda wc, attempt: int((190 + 66e-6 * __import__("math").prod(json.loads(Path(
-                f"results/{wc.area}/tiles/layout.json").read_text())["shape"])) * 1.25 * (1 + 0.5 * (attempt - 1))),
+            # max RSS of merge_reconstruct_tiles.py, streamed (tiles to a temporary folder, then
+            # bands of SAR rows; DSM binned by blocks): 247-253 MB at 1.5 Mpx, 251-256 MB at
+            # 6 Mpx (was 276-284 / 578-585 before streaming): flat, 256 MB + 25 %
+            mem_mb=lambda wc, attempt: int(320 * (1 + 0.5 * (attempt - 1))),
         script:
             "../scripts/merge_reconstruct_tiles.py"

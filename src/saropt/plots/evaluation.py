@@ -96,9 +96,11 @@ def plot_near_points(path: str | os.PathLike, data: Mapping[str, Mapping[str, np
         cat = np.where(near, 3, np.where(far, 2, 1))
         if geometry == "image" and u.size:
             r, c = v.astype(np.int64), u.astype(np.int64)
-            img = np.zeros((r.max() + 1, c.max() + 1), dtype=np.int64)
+            # category per SAR pixel as uint8 and 8-bit colours (what imshow makes of the
+            # float ones): a quarter of the int64 image, an eighth of its float RGB
+            img = np.zeros((r.max() + 1, c.max() + 1), dtype=np.uint8)
             img[r, c] = cat
-            ax.imshow(colours[img], interpolation="nearest")
+            ax.imshow((colours * 255).astype(np.uint8)[img], interpolation="nearest")
             ax.set_xlabel("SAR column [px]")
             ax.set_ylabel("SAR row [px]")
         else:
