@@ -219,7 +219,8 @@ def test_sar_scatterer_maps_equal_the_whole_grid_formulas(city):
     for strip in (1, 37, 10 ** 6):
         got = scatterer_maps(city, seed=5, radiometry=rad, strip_rows=strip)
         assert _same(got.texture, texture), strip
-        assert _same(got.obj_rcs, obj_rcs) and _same(got.wall_tex, wall_tex)
+        assert _same(got.dense_obj_rcs(city.dsm.shape), obj_rcs)
+        assert _same(got.wall_tex, wall_tex)
         # the speckle that follows is drawn from the same point of the stream
         assert got.rng.bit_generator.state == rng.bit_generator.state
 

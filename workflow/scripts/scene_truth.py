@@ -7,6 +7,8 @@ summary) and Fig 8."""
 import json
 import logging
 
+log = logging.getLogger(__name__)
+
 #: DSM rows per strip when its height range is read [cells]
 RANGE_STRIP_ROWS = 1024
 
@@ -75,13 +77,17 @@ def run(inp: dict, out: dict, area: dict) -> dict:
                                             "BAND_3": "truth height [m ellipsoidal]",
                                             "BAND_4": "surface crossings of the pixel's "
                                                       "range-Doppler locus (> 1: layover)"})
+    log.info("coregistered pair written")
     stats = pair_statistics(sar, img, mask)
+    log.info("pair statistics done")
+    sar_cv = speckle_cv(sar)
+    log.info("speckle CV done")
     hit = np.isfinite(height)
     stats.update({
         "both_visible_fraction": float(mask.mean()),
         "imaged_fraction": float(hit.mean()),
         "layover_fraction": float((crossings > 1).mean()),
-        "sar_cv_preprocessed": speckle_cv(sar),
+        "sar_cv_preprocessed": sar_cv,
         "sar_single_look_cv_homogeneous": truth.get("sar_speckle", {}).get("homogeneous_cv"),
         "real_urban_pairs": {"correlation": [0.09, 0.25], "mutual_information_bits": [0.05, 0.16]},
         "generation_seconds": truth.get("timings_s", {}).get("total_s"),
@@ -96,7 +102,7 @@ def run(inp: dict, out: dict, area: dict) -> dict:
                      title=f"{area.get('name', '')}: pair in SAR geometry, correlation "
                            f"{stats['correlation'] or float('nan'):.3f}, MI "
                            f"{stats['mutual_information_bits'] or float('nan'):.3f} bits")
-    logging.getLogger(__name__).info("scene truth: %s", stats)
+    log.info("scene truth: %s", stats)
     return stats
 
 

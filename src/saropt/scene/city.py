@@ -312,5 +312,6 @@ def generate_city(recipe: dict, grid: GridSpec, mean_height_m: float, seed: int)
     latents.clutter_centre[under_tree] = False
     log.info("city: %d blocks, %d buildings, %d trees, rotation %.1f deg", len(blocks),
              len(pt.buildings), len(tr), np.degrees(theta))
-    return City(grid, pt.dsm, pt.ground if not water.any() else np.where(water, pt.dsm, ground),
-                pt.material, pt.building, pt.buildings, tr, latents)
+    if water.any():  # the ground under water is the water surface (in place: painting is done)
+        ground[water] = pt.dsm[water]
+    return City(grid, pt.dsm, ground, pt.material, pt.building, pt.buildings, tr, latents)

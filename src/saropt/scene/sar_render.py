@@ -118,8 +118,9 @@ def _splat(acc, r, c, v):
 
 
 @njit(cache=True, parallel=True)
-def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_rcs, fc, foff,
-            fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim, visible):
+def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr, obj_col,
+            obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim,
+            visible):
     rows, cols = dsm.shape
     z_max = dsm.max() + 1.0
     chunk = (rows + n_chunks - 1) // n_chunks
@@ -129,7 +130,14 @@ def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_rc
         are = pre[k]
         aim = pim[k]
         for i in range(k * chunk, min((k + 1) * chunk, rows)):
+            cur = obj_ptr[i]
+            end = obj_ptr[i + 1]
             for j in range(cols):
+                # the clutter object centred on this cell, if any (row-sorted lists)
+                orcs = 0.0
+                if cur < end and obj_col[cur] == j:
+                    orcs = obj_val[cur]
+                    cur += 1
                 # line of sight to the sensor (bilinear on the coarse look grid)
                 gi = i / (rows - 1.0) * (ni - 1.0)
                 gj = j / (cols - 1.0) * (nj - 1.0)
@@ -173,8 +181,8 @@ def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_rc
                             if hash_uniform(i, j, 7) < prob:
                                 a = np.sqrt(CLUTTER_POINT_RCS * (0.1 - np.log(
                                     1e-6 + hash_uniform(i, j, 9))))
-                            if obj_rcs[i, j] > 0.0:
-                                a = np.sqrt(a * a + obj_rcs[i, j])
+                            if orcs > 0.0:
+                                a = np.sqrt(a * a + orcs)
                             if a > 0.0:
                                 ph = 2 * np.pi * hash_uniform(i, j, 8)
                                 _splat(are, r, c, a * np.cos(ph))
@@ -255,15 +263,26 @@ class Scatterers:
     ----------
     texture : (rows, cols) float32 sigma0 factor of each DSM cell [-].
     wall_tex : (n_buildings + 1,) float64 facade factor of each building [-].
-    obj_rcs : (rows, cols) float32 RCS of the clutter objects' point scatterers [m^2]
-        (non-zero at their centre cells only).
+    obj_ptr, obj_col, obj_rcs : the clutter objects' point scatterers by DSM row (compressed
+        sparse rows): the objects of row i are obj_ptr[i]:obj_ptr[i + 1], at columns
+        obj_col (ascending), with float32 RCS obj_rcs [m^2] (a dense map would be 4 bytes
+        a cell for a few objects); :meth:`dense_obj_rcs` gives the map.
     rng : the SAR's generator after these draws (speckle and noise come next).
     """
 
     texture: np.ndarray
     wall_tex: np.ndarray
+    obj_ptr: np.ndarray
+    obj_col: np.ndarray
     obj_rcs: np.ndarray
     rng: np.random.Generator
+
+    def dense_obj_rcs(self, shape) -> np.ndarray:
+        """The object RCS as a (rows, cols) float32 map (0 off the objects' centres)."""
+        out = np.zeros(shape, np.float32)
+        rows = np.repeat(np.arange(len(self.obj_ptr) - 1), np.diff(self.obj_ptr))
+        out[rows, self.obj_col] = self.obj_rcs
+        return out
 
 
 def scatterer_maps(city, *, seed: int, radiometry: Radiometry = Radiometry(),
@@ -304,14 +323,15 @@ def scatterer_maps(city, *, seed: int, radiometry: Radiometry = Radiometry(),
         cover = mix(coarse * RHO_COVER, lat.cover[sl], cover_own[sl])
         texture[sl][ground] *= np.exp(GROUND_LOG_STD * cover[ground]).astype(np.float32)
     del cover_own
-    obj_rcs = np.zeros(city.dsm.shape, np.float32)
-    centre = np.flatnonzero(lat.clutter_centre)
+    centre = np.flatnonzero(lat.clutter_centre)  # row-major: by row, then column
     value = lat.clutter_value.ravel()[centre]
     obj = mix(share * RHO_OBJECT, np.sqrt(3.0) * value, object_noise(value, 2))
-    obj_rcs.ravel()[centre] = (OBJECT_POINT_RCS * np.exp(
-        OBJECT_LOG_STD * obj - 0.5 * OBJECT_LOG_STD ** 2)).astype(np.float32)
+    obj_rcs = (OBJECT_POINT_RCS * np.exp(OBJECT_LOG_STD * obj - 0.5 * OBJECT_LOG_STD ** 2)
+               ).astype(np.float32)
+    obj_row, obj_col = np.divmod(centre, city.dsm.shape[1])
+    obj_ptr = np.searchsorted(obj_row, np.arange(rows + 1)).astype(np.int64)
     wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
-    return Scatterers(texture, wall_tex, obj_rcs, rng)
+    return Scatterers(texture, wall_tex, obj_ptr, obj_col.astype(np.int64), obj_rcs, rng)
 
 
 def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: float = 100.0,
@@ -353,7 +373,7 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     visible = np.zeros(city.dsm.shape, np.bool_)
     _render(city.dsm, local_max_map(city.dsm) if zmax_map is None else zmax_map, city.ground,
             city.material, city.building, scatterers.texture, scatterers.wall_tex,
-            scatterers.obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
+            scatterers.obj_ptr, scatterers.obj_col, scatterers.obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
             np.ascontiguousarray(look_grid, np.float64), sigma0_k, SIGMA0_P, p, n_chunks,
             dist, pre, pim, visible)
     intensity = dist.sum(0)

@@ -32,7 +32,10 @@ def multiscale_noise(rng: np.random.Generator, shape, wavelengths_px, weights) -
     """Weighted sum of :func:`smooth_noise` fields, normalised to unit std."""
     acc = np.zeros(shape, np.float32)
     for wl, w in zip(wavelengths_px, weights):
-        acc += np.float32(w) * smooth_noise(rng, shape, max(float(wl), 1.5))
+        field = smooth_noise(rng, shape, max(float(wl), 1.5))
+        field *= np.float32(w)  # in place: the same float32 products, one field less
+        acc += field
+        del field
     sd = acc.std()
     if sd > 0:
         acc /= sd
