@@ -71,7 +71,7 @@ def _old_multiscale_noise(rng, shape, wavelengths_px, weights):
 
 def _old_sar_maps(city, seed, radiometry):
     """render_sar's whole-grid texture / object / facade formulas before issue 8."""
-    from saropt.scene import sar_render as S
+    from saropt.scene import sar_scatter as S
     from saropt.scene.latent import mix, object_noise
 
     rng = np.random.default_rng([seed, 21])
@@ -211,7 +211,7 @@ def test_generate_scene_laz_is_the_whole_cloud_file(tiny_scene, tiny_area, tmp_p
 # ----------------------------------------------------------------------------- renderers
 def test_sar_scatterer_maps_equal_the_whole_grid_formulas(city):
     from saropt.scene.radiometry import Radiometry
-    from saropt.scene.sar_render import scatterer_maps
+    from saropt.scene.sar_scatter import scatterer_maps
 
     rad = Radiometry(shared_texture=0.8, shared_coarse=0.9, flat_roof_sigma0=0.04)
     texture, wall_tex, obj_rcs, rng = _old_sar_maps(city, 5, rad)
