@@ -304,14 +304,19 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     return AutoTiePoints(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5], len(rows))
 
 
-def smooth_log_amplitude(image, sigma_px: float) -> np.ndarray:
+def smooth_log_amplitude(image, sigma_px: float, *, floor: float | None = None) -> np.ndarray:
     """Gaussian smoothing of the SAR log amplitude [sigma in px] (multi-looking for the
-    template similarity: single-look speckle dominates a 41 x 41 px MI histogram)."""
+    template similarity: single-look speckle dominates a 41 x 41 px MI histogram).
+
+    Zero, negative and NaN pixels take ``floor``, by default the image's smallest positive
+    pixel (1.0 when none); a window of a larger image passes the whole image's.
+    """
     a = np.asarray(image, np.float32)
     if sigma_px <= 0:
         return a
     pos = a > 0
-    floor = float(a[pos].min()) if pos.any() else 1.0
+    if floor is None:
+        floor = float(a[pos].min()) if pos.any() else 1.0
     la = np.log(np.where(pos, a, floor))
     return np.exp(cv2.GaussianBlur(la, (0, 0), float(sigma_px))).astype(np.float32)
 
