@@ -167,5 +167,6 @@ def draw_latents(rng, dsm, material, building, n_buildings: int, posting_m: floa
             centre[ci, cj] = True
     log.info("shared latents: %d roof objects, %d cars, %d furniture", count[ROOF_OBJECT],
              count[CAR], count[FURNITURE])
-    return SharedLatents(fine.astype(np.float32), cover.astype(np.float32), per_building,
-                         clutter, value, centre)
+    # copy=False: the fields are float32 already (a copy would double them for a moment)
+    return SharedLatents(fine.astype(np.float32, copy=False), cover.astype(np.float32, copy=False),
+                         per_building, clutter, value, centre)

@@ -181,7 +181,9 @@ def mutual_information_bits(a, b, bins: int = MI_BINS) -> float:
 def pair_statistics(sar, optical_in_sar_img, mask) -> dict:
     """Correlation and MI of SAR amplitude vs optical grey value over ``mask``."""
     m = (mask > 0) & np.isfinite(optical_in_sar_img) & np.isfinite(sar)
-    a, b = np.asarray(sar, float)[m], np.asarray(optical_in_sar_img, float)[m]
+    # the selected pixels only in float64 (not whole-image float64 copies first)
+    a = np.asarray(sar)[m].astype(float)
+    b = np.asarray(optical_in_sar_img)[m].astype(float)
     if a.size < 100:
         return {"pixels": int(a.size), "correlation": None, "mutual_information_bits": None}
     return {"pixels": int(a.size), "correlation": float(np.corrcoef(a, b)[0, 1]),
