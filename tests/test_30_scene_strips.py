@@ -251,11 +251,33 @@ def test_camera_noise_by_strips_equals_one_draw():
 
 
 # ----------------------------------------------------------------------------- truth
-def test_optical_in_sar_by_blocks_equals_the_whole_dsm(tiny_scene):
+#: the tiny area seen at Berlin's angles (paper Table 1): steeper SAR and a 29 deg optical
+#: view looking south, i.e. longer occlusion marches towards both sensors
+BERLIN_VIEW = {"sar": {"off_nadir_deg": 36.11, "azimuth_spacing_m": 0.6},
+               "optical": {"off_nadir_deg": 29.1, "look_azimuth_deg": 180.0, "gsd_m": 0.6}}
+
+
+@pytest.fixture(scope="module", params=["munich", "berlin"])
+def scene_view(request, tiny_scene, tiny_area):
+    if request.param == "munich":
+        return tiny_scene
+    import copy
+
+    from saropt.scene.generate import generate_area
+    from saropt.scene.recipe import check_area
+
+    area = copy.deepcopy(tiny_area)
+    for key, values in BERLIN_VIEW.items():
+        area[key].update(values)
+    check_area(area)
+    return generate_area(area)
+
+
+def test_optical_in_sar_by_blocks_equals_the_whole_dsm(scene_view):
     from saropt.scene.truth import optical_in_sar
     from saropt.scene.truth_blocks import optical_in_sar_blocks
 
-    sc = tiny_scene
+    sc = scene_view
     dsm = sc.city.dsm
     sar_enu = np.array(sc.truth["sar"]["to_sensor_enu"])
     opt_enu = np.array(sc.truth["optical"]["to_sensor_enu"])
@@ -276,3 +298,21 @@ def test_optical_in_sar_by_blocks_equals_the_whole_dsm(tiny_scene):
             assert _same(a, b), block
         if block == 53:
             assert len(windows) > 4 and max(windows) < dsm.size
+
+
+def test_blocks_without_their_margins_differ(tiny_scene, monkeypatch):
+    """Control: a block that reads only its loci (no march reach, no local-maximum margin)
+    gives other pixels, so the equality above is a test of the margins."""
+    from saropt.scene import truth_blocks as TB
+    from saropt.scene.truth import optical_in_sar
+
+    sc = tiny_scene
+    dsm = sc.city.dsm
+    args = (sc.city.grid, sc.sar_model, sc.optical_rpc, sc.optical_dn.astype(np.float32),
+            np.array(sc.truth["sar"]["to_sensor_enu"]), np.array(sc.truth["optical"]["to_sensor_enu"]))
+    whole = optical_in_sar(dsm, *args)
+    monkeypatch.setattr(TB, "march_reach_cells", lambda *a: 0.0)
+    monkeypatch.setattr(TB, "ZMAX_MARGIN_CELLS", 0)
+    got = TB.optical_in_sar_blocks(lambda i0, i1, j0, j1: dsm[i0:i1, j0:j1].copy(),
+                                   (dsm.min(), dsm.max()), *args, block_px=53)
+    assert not _same(got[2], whole[2])
