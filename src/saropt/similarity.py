@@ -6,7 +6,8 @@
 - Mutual Information of the intensities;
 - census: the Hamming distance of census codes (the matcher's own cost, :mod:`saropt.matching.census`).
 
-Every ``*_map`` function scores a template at every offset in a larger image.
+Every ``*_map`` function scores a template at every offset in a larger image;
+:func:`sar_features` and :func:`optical_features` turn the images into what they compare.
 """
 
 from __future__ import annotations
@@ -20,6 +21,10 @@ N_ORIENT = 9
 DESCRIPTOR_SIGMA_PX = 2.0
 #: bins of the Mutual Information histogram [-]
 MI_BINS = 16
+#: reach of each similarity's SAR features [px]: a feature pixel depends on the image this
+#: far around it (census (7, 9): 4; orientation: Sobel 1 + DESCRIPTOR_SIGMA_PX's 17-tap
+#: OpenCV kernel 8; mi: none)
+FEATURE_REACH_PX = {"census": 4, "orientation": 9, "mi": 0}
 
 
 def orientation_descriptor(image, *, log_amplitude: bool = False,
@@ -152,3 +157,36 @@ def census_map(image_codes, templ_codes, window=CENSUS_WINDOW, weight=None) -> n
         wt = np.asarray(weight, np.float64)
         ham = np.tensordot(pc.astype(np.float32), wt.astype(np.float32), axes=2) / max(wt.sum(), 1e-12)
     return 1.0 - 2.0 * ham / float(nbits)
+
+
+# ------------------------------------------------------------------------- features
+def smooth_log_amplitude(image, sigma_px: float, *, floor: float | None = None) -> np.ndarray:
+    """Gaussian smoothing of the SAR log amplitude [sigma in px] (multi-looking for the
+    template similarity: single-look speckle dominates a 41 x 41 px MI histogram).
+
+    Zero, negative and NaN pixels take ``floor``, by default the image's smallest positive
+    pixel (1.0 when none); a window of a larger image passes the whole image's.
+    """
+    a = np.asarray(image, np.float32)
+    if sigma_px <= 0:
+        return a
+    pos = a > 0
+    if floor is None:
+        floor = float(a[pos].min()) if pos.any() else 1.0
+    la = np.log(np.where(pos, a, floor))
+    return np.exp(cv2.GaussianBlur(la, (0, 0), float(sigma_px))).astype(np.float32)
+
+
+def sar_features(sar_image, similarity: str) -> np.ndarray:
+    """The SAR image as the similarity compares it: descriptor, log amplitude or census codes."""
+    if similarity == "orientation":
+        return orientation_descriptor(sar_image, log_amplitude=True)
+    la = np.log1p(np.maximum(np.nan_to_num(np.asarray(sar_image, float)), 0))
+    return census_codes(la) if similarity == "census" else la
+
+
+def optical_features(patch, similarity: str) -> np.ndarray:
+    """A resampled optical patch as the similarity compares it (same margins as the SAR)."""
+    if similarity == "orientation":
+        return orientation_descriptor(patch)
+    return census_codes(patch) if similarity == "census" else patch

@@ -31,14 +31,23 @@ import cv2
 import numpy as np
 
 from saropt.epipolar import _kwargs
+from saropt.corners import block_corners
 from saropt.similarity import (
-    census_codes,
     census_map,
     mi_map,
     ncc_map,
-    orientation_descriptor,
+    optical_features,
+    sar_features,
+    smooth_log_amplitude,
 )
 from saropt.surface_heights import ray_surface_heights
+from saropt.tiepoint_windows import is_reader, sources
+
+#: the feature functions under their former names (importers and tests)
+_sar_features, _optical_features = sar_features, optical_features
+__all__ = ["smooth_log_amplitude", "sar_corners", "match_tie_points", "find_tie_points",
+           "tie_point_candidates", "height_hypotheses", "template_ground_points",
+           "AutoTiePoints", "SIMILARITIES"]
 
 log = logging.getLogger(__name__)
 
@@ -121,21 +130,6 @@ def _peak(score, border_ok: bool = False):
 SIMILARITIES = ("mi", "orientation", "census")
 
 
-def _sar_features(sar_image, similarity: str) -> np.ndarray:
-    """The SAR image as the similarity compares it: descriptor, log amplitude or census codes."""
-    if similarity == "orientation":
-        return orientation_descriptor(sar_image, log_amplitude=True)
-    la = np.log1p(np.maximum(np.nan_to_num(np.asarray(sar_image, float)), 0))
-    return census_codes(la) if similarity == "census" else la
-
-
-def _optical_features(patch, similarity: str) -> np.ndarray:
-    """A resampled optical patch as the similarity compares it (same margins as the SAR)."""
-    if similarity == "orientation":
-        return orientation_descriptor(patch)
-    return census_codes(patch) if similarity == "census" else patch
-
-
 def _similarity_map(image, templ, similarity: str, weight=None):
     """Score of ``templ`` at every offset in ``image`` (both as _*_features give them);
     ``weight`` (census only) weighs the template's pixels."""
@@ -175,12 +169,15 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
                      similarity: str = "mi", template_px: int = 20,
                      search_px: int = 12, min_score: float = 0.3, min_gap: float = 0.02,
                      consistency_px: float = 1.0, surface=None,
-                     plane_tol_m: float | None = None) -> AutoTiePoints:
+                     plane_tol_m: float | None = None,
+                     sar_smoothing_px: float = 0.0) -> AutoTiePoints:
     """Match SAR points into the optical image through the models (steps 3-5 above).
 
     Parameters
     ----------
-    sar_image, opt_image : 2-D arrays (SAR amplitude, optical intensity).
+    sar_image, opt_image : 2-D arrays (SAR amplitude, optical intensity), or readers
+        (:mod:`saropt.tiepoint_windows`): each candidate then reads its SAR patch and
+        optical window alone, with the same result.
     sar_model, opt_model : their SensorModels (the optical one as delivered, biased).
     rows, cols : (n,) integer SAR candidate positions [px].
     hypotheses : list of n arrays of heights [m] to try per candidate.
@@ -199,13 +196,14 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
         mapping is right for: not a roof above, nor a wall), and the hypothesis becomes the
         median surface height of those pixels. Hypotheses with fewer than
         :data:`MIN_PLANE_FRACTION` of the template on their plane are skipped.
+    sar_smoothing_px : with a SAR reader, :func:`smooth_log_amplitude`'s sigma applied to
+        its windows [px] (an array is taken as smoothed already).
     """
     if similarity not in SIMILARITIES:
         raise ValueError(f"similarity {similarity!r}; expected one of {SIMILARITIES}")
     w, s = int(template_px), int(search_px)
     half = w + s
-    sar_d = _sar_features(sar_image, similarity)
-    opt_img = np.asarray(opt_image, np.float32)
+    sar_src, opt_src = sources(sar_image, opt_image, similarity, smoothing_px=sar_smoothing_px)
     g = np.arange(-half - w, half + w + 1, dtype=float)  # patch with descriptor margin
     gr, gc = np.meshgrid(g, g, indexing="ij")
     cg = np.linspace(g[0], g[-1], PATCH_MAP_NODES)
@@ -242,19 +240,28 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     def optical_patch(coef, dr=0.0, dc=0.0):
         """Optical image resampled onto the SAR grid of a candidate shifted by (dr, dc)."""
         qr, qc = (basis(gr + dr, gc + dc) @ coef).T.reshape(2, *gr.shape)
-        pat = cv2.remap(opt_img, qc.astype(np.float32), qr.astype(np.float32),
-                        cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                        borderValue=float("nan"))
+        pat = opt_src.remap(qr.astype(np.float32), qc.astype(np.float32))
         if not np.all(np.isfinite(pat)):
             return None
-        return _optical_features(pat, similarity)[w:-w, w:-w]
+        return optical_features(pat, similarity)[w:-w, w:-w]
+
+    # the optical pixels a candidate's resamplings reach: its patch mappings at every
+    # hypothesis, shifted by up to the search and the refinement steps
+    reach = s + REFINE_ITER + 1.0
+    gb = np.arange(g[0] - reach, g[-1] + reach + 1.0, 2.0)
+    box_basis = basis(*(a.ravel() for a in np.meshgrid(gb, gb, indexing="ij")))
+
+    def optical_box(m0, m1):
+        q = np.einsum("pk,mkj->mpj", box_basis, coefs[m0:m1])  # (hyps, points, 2)
+        return q[..., 0].min(), q[..., 0].max(), q[..., 1].min(), q[..., 1].max()
 
     out = []
     for ci, (r0, c0) in enumerate(zip(rows_i, cols_i)):
-        if r0 - half < 0 or c0 - half < 0 or r0 + half >= sar_d.shape[0] \
-                or c0 + half >= sar_d.shape[1]:
+        if not sar_src.inside(r0, c0, half):
             continue
-        sar_patch = sar_d[r0 - half:r0 + half + 1, c0 - half:c0 + half + 1]
+        sar_patch = sar_src.patch(r0, c0, half)
+        if first[ci + 1] > first[ci]:
+            opt_src.prepare(*optical_box(first[ci], first[ci + 1]))
         best = None
         for m in range(first[ci], first[ci + 1]):
             opt_patch = optical_patch(coefs[m])
@@ -304,23 +311,6 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     return AutoTiePoints(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5], len(rows))
 
 
-def smooth_log_amplitude(image, sigma_px: float, *, floor: float | None = None) -> np.ndarray:
-    """Gaussian smoothing of the SAR log amplitude [sigma in px] (multi-looking for the
-    template similarity: single-look speckle dominates a 41 x 41 px MI histogram).
-
-    Zero, negative and NaN pixels take ``floor``, by default the image's smallest positive
-    pixel (1.0 when none); a window of a larger image passes the whole image's.
-    """
-    a = np.asarray(image, np.float32)
-    if sigma_px <= 0:
-        return a
-    pos = a > 0
-    if floor is None:
-        floor = float(a[pos].min()) if pos.any() else 1.0
-    la = np.log(np.where(pos, a, floor))
-    return np.exp(cv2.GaussianBlur(la, (0, 0), float(sigma_px))).astype(np.float32)
-
-
 def tie_point_candidates(sar_image, n_candidates: int, *, sar_smoothing_px: float = 0.0,
                          template_px: int = 20, search_px: int = 12):
     """SAR pixels that :func:`find_tie_points` tries: (rows, cols), integer-valued [px].
@@ -328,7 +318,14 @@ def tie_point_candidates(sar_image, n_candidates: int, *, sar_smoothing_px: floa
     Shi-Tomasi corners of the (optionally smoothed) SAR image, far enough from its edge for
     a template of ``template_px`` plus a search of ``search_px``, rounded to whole pixels.
     Known before any surface: the LiDAR near their rays can be read alone.
+    ``sar_image`` may be a reader (:mod:`saropt.tiepoint_windows`): the corners are then
+    found by blocks (:func:`saropt.corners.block_corners`, the same corners).
     """
+    border = 2 * (template_px + search_px) + 1
+    if is_reader(sar_image):
+        rows, cols = block_corners(sar_image, sar_image.shape, n_candidates, border_px=border,
+                                   smoothing_px=sar_smoothing_px)
+        return np.round(rows), np.round(cols)
     return _candidates(smooth_log_amplitude(sar_image, sar_smoothing_px), n_candidates,
                        template_px, search_px)
 
@@ -396,11 +393,21 @@ def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates:
     plane_surface : the surface of the plane masks (``plane_tol_m``, census only), e.g. a
         LiDAR read near :func:`template_ground_points`; default ``surface``.
     kwargs : passed to :func:`match_tie_points`.
+
+    ``sar_image`` and ``opt_image`` may be readers (:mod:`saropt.tiepoint_windows`): the
+    corners are then found by blocks and every candidate reads its own windows, with the
+    same result as on the whole images and memory bounded by the windows.
     """
-    sar_image = smooth_log_amplitude(sar_image, sar_smoothing_px)
+    tw = {"template_px": kwargs.get("template_px", 20), "search_px": kwargs.get("search_px", 12)}
+    if is_reader(sar_image):
+        kwargs["sar_smoothing_px"] = sar_smoothing_px
+        if candidates is None:
+            candidates = tie_point_candidates(sar_image, n_candidates,
+                                              sar_smoothing_px=sar_smoothing_px, **tw)
+    else:
+        sar_image = smooth_log_amplitude(sar_image, sar_smoothing_px)
     if candidates is None:
-        rows, cols = _candidates(sar_image, n_candidates, kwargs.get("template_px", 20),
-                                 kwargs.get("search_px", 12))
+        rows, cols = _candidates(sar_image, n_candidates, tw["template_px"], tw["search_px"])
     else:
         rows, cols = (np.asarray(a, float) for a in candidates)
     hyps = hypotheses if hypotheses is not None else height_hypotheses(

@@ -34,6 +34,7 @@ from saropt.io.las import read_points as read_las
 from saropt.io.las_subset import read_points_near
 from saropt.io.points import read_points
 from saropt.io.raster import read_raster
+from saropt.io.raster_windows import WindowReader, raster_info
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.plots.adjustment import plot_tie_point_residuals
 from saropt.sensors.rpc import RPCModel
@@ -146,12 +147,25 @@ def mean_height(area: dict, surfaces: dict) -> float:
 
 
 def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
-        whole_lidar: bool = False) -> dict:
-    """The adjustment on files; ``whole_lidar`` builds the LiDAR surface from the whole cloud
-    (the reference the bounded-memory default is tested against)."""
+        whole_lidar: bool = False, whole_images: bool = False) -> dict:
+    """The adjustment on files; ``whole_lidar`` builds the LiDAR surface from the whole cloud,
+    ``whole_images`` reads the whole SAR and optical images (the references the
+    bounded-memory default is tested against: by default the automatic tie points read the
+    images by windows, :mod:`saropt.tiepoint_windows`)."""
+    if whole_images:
+        sar_img, sar_meta = read_raster(inputs["sar"])
+        opt_img, opt_meta = read_raster(inputs["optical"])
+        return _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img,
+                    opt_meta)
+    sar_meta, opt_meta = raster_info(inputs["sar"]), raster_info(inputs["optical"])
+    with WindowReader(inputs["sar"]) as sar_img, WindowReader(inputs["optical"]) as opt_img:
+        return _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img,
+                    opt_meta)
+
+
+def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, opt_meta):
+    """:func:`run` with the images (arrays or window readers) and their ``meta`` dicts."""
     sar = RPCModel.from_file(inputs["sar_rpc"])
-    sar_img, sar_meta = read_raster(inputs["sar"])
-    opt_img, opt_meta = read_raster(inputs["optical"])
     opt = opt_meta["rpc"]
     if opt is None:
         raise InputError("the optical image carries no RPC metadata", path=inputs["optical"],

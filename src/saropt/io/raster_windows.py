@@ -1,0 +1,84 @@
+"""A raster band read by windows: ``reader(r0, r1, c0, c1)`` returns rows r0:r1, columns c0:c1.
+
+The dataset stays open while the reader is (a ``with`` block), with GDAL's block cache
+capped at :data:`saropt.io.raster_strips.STRIP_CACHE_MB`, so reading many small windows
+(the tie-point candidates' patches, the corner blocks) costs one open and holds a few
+decompressed tiles, not the image.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from saropt.errors import InputError
+from saropt.io.raster import _rasterio
+from saropt.io.raster_strips import STRIP_CACHE_MB, raster_info
+
+log = logging.getLogger(__name__)
+
+__all__ = ["WindowReader", "raster_info"]
+
+
+class WindowReader:
+    """Windows of band ``band`` of a raster: ``reader(r0, r1, c0, c1) -> (r1 - r0, c1 - c0)``.
+
+    ``shape`` (rows, cols) [px] and ``dtype`` are set on entering the ``with`` block;
+    ``windows`` counts the reads and ``pixels`` the pixels read.
+    """
+
+    def __init__(self, path: str | os.PathLike, band: int = 1):
+        self.path = Path(path)
+        self.band = int(band)
+        self._stack = contextlib.ExitStack()
+        self._src = None
+        self.windows = self.pixels = 0
+
+    def __enter__(self):  # -> Self (typing.Self needs Python 3.11)
+        rasterio = _rasterio()
+        if not self.path.exists():
+            raise InputError("raster file not found", path=self.path)
+        try:
+            self._stack.enter_context(rasterio.Env(GDAL_CACHEMAX=STRIP_CACHE_MB))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+                self._src = self._stack.enter_context(rasterio.open(self.path))
+        except Exception as exc:
+            self._stack.close()
+            raise InputError(f"cannot read raster: {exc}", path=self.path) from exc
+        if not 1 <= self.band <= self._src.count:
+            self._stack.close()
+            raise InputError(f"band {self.band} requested, the file has {self._src.count}",
+                             path=self.path, field="band")
+        self.shape = (self._src.height, self._src.width)
+        self.dtype = np.dtype(self._src.dtypes[self.band - 1])
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stack.close()
+        self._src = None
+        log.debug("%s: %d windows, %d px read", self.path, self.windows, self.pixels)
+
+    def __call__(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        from rasterio.windows import Window
+
+        r0, r1, c0, c1 = int(r0), int(r1), int(c0), int(c1)
+        if self._src is None:
+            raise InputError("the reader is not open (use it in a with block)", path=self.path)
+        if not (0 <= r0 < r1 <= self.shape[0] and 0 <= c0 < c1 <= self.shape[1]):
+            raise InputError(f"window rows {r0}:{r1}, cols {c0}:{c1} is not inside the "
+                             f"{self.shape[0]} x {self.shape[1]} raster", path=self.path,
+                             field="window")
+        try:
+            out = self._src.read(self.band, window=Window(c0, r0, c1 - c0, r1 - r0))
+        except Exception as exc:
+            raise InputError(f"cannot read rows {r0}:{r1}, cols {c0}:{c1}: {exc}",
+                             path=self.path) from exc
+        self.windows += 1
+        self.pixels += out.size
+        return out
