@@ -9,6 +9,17 @@ from saropt.plots import plt, save_figure
 
 #: percentiles of the display stretch [%]
 STRETCH = (1.0, 99.0)
+#: longest side of an image as drawn [px]: larger ones are shown every n-th pixel (a panel
+#: is under 1000 px wide in the saved figure; matplotlib's resampling of a full-size
+#: scene took 1.1 GB on Munich and 3.4 GB on a 4x area)
+DISPLAY_MAX_PX = 1500
+
+
+def _display(a):
+    """(every n-th row and column of ``a``, the imshow extent of the whole array in pixels)."""
+    a = np.asarray(a)
+    step = max(1, -(-max(a.shape[:2]) // DISPLAY_MAX_PX))
+    return a[::step, ::step], (-0.5, a.shape[1] - 0.5, a.shape[0] - 0.5, -0.5)
 
 
 def _stretch(a, mask=None):
@@ -34,11 +45,16 @@ def plot_scene_images(path, sar_amplitude, optical, dsm, *, title: str = "",
     dsm_extent : (left, right, bottom, top) in metres for the DSM axes, or None.
     """
     fig, ax = plt.subplots(1, 3, figsize=(18, 6))
-    ax[0].imshow(_stretch(sar_db(sar_amplitude)), cmap="gray", interpolation="nearest")
+    sar_amplitude, ext = _display(sar_amplitude)
+    ax[0].imshow(_stretch(sar_db(sar_amplitude)), cmap="gray", interpolation="nearest",
+                 extent=ext)
     ax[0].set_title("SAR amplitude [dB] (azimuth x slant range)")
-    ax[1].imshow(_stretch(optical), cmap="gray", interpolation="nearest")
+    optical, ext = _display(optical)
+    ax[1].imshow(_stretch(optical), cmap="gray", interpolation="nearest", extent=ext)
     ax[1].set_title("optical pan (sensor geometry)")
-    im = ax[2].imshow(dsm, cmap="terrain", extent=dsm_extent, interpolation="nearest")
+    dsm, ext = _display(dsm)
+    im = ax[2].imshow(dsm, cmap="terrain", extent=dsm_extent if dsm_extent is not None else ext,
+                      interpolation="nearest")
     ax[2].set_title("truth DSM [m, ellipsoidal] (UTM)")
     fig.colorbar(im, ax=ax[2], fraction=0.046)
     for a in ax[:2]:
@@ -53,15 +69,19 @@ def plot_pair_in_sar(path, sar, optical_in_sar, mask, height, *, title: str = ""
     """The preprocessed SAR, the optical image resampled into it through the truth DSM, the
     mask of what both sensors see and the truth height per SAR pixel."""
     fig, ax = plt.subplots(2, 2, figsize=(14, 10))
+    seen = 100 * np.mean(np.asarray(mask) > 0)  # of every pixel, before thinning for display
+    (sar, ext), (optical_in_sar, _), (mask, _), (height, _) = (
+        _display(a) for a in (sar, optical_in_sar, mask, height))
     m = mask > 0
-    ax[0, 0].imshow(_stretch(sar_db(sar)), cmap="gray", interpolation="nearest")
+    ax[0, 0].imshow(_stretch(sar_db(sar)), cmap="gray", interpolation="nearest", extent=ext)
     ax[0, 0].set_title("preprocessed SAR [dB]")
-    ax[0, 1].imshow(_stretch(optical_in_sar, m), cmap="gray", interpolation="nearest")
+    ax[0, 1].imshow(_stretch(optical_in_sar, m), cmap="gray", interpolation="nearest",
+                    extent=ext)
     ax[0, 1].set_title("optical in SAR geometry (truth DSM)")
-    ax[1, 0].imshow(m, cmap="gray", interpolation="nearest")
-    ax[1, 0].set_title(f"seen by both ({100 * m.mean():.0f} %)")
+    ax[1, 0].imshow(m, cmap="gray", interpolation="nearest", extent=ext)
+    ax[1, 0].set_title(f"seen by both ({seen:.0f} %)")
     im = ax[1, 1].imshow(np.where(np.isfinite(height), height, np.nan), cmap="terrain",
-                         interpolation="nearest")
+                         interpolation="nearest", extent=ext)
     ax[1, 1].set_title("truth height per SAR pixel [m]")
     fig.colorbar(im, ax=ax[1, 1], fraction=0.046)
     if title:
