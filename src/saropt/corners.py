@@ -19,7 +19,9 @@ the blocks' cores tile the image. Step 2's maximum is global, so the blocks are 
 twice (first pass: the maximum; second: the local maxima above the threshold), then
 steps 4 and 5 run on the collected (response, position) pairs, a few bytes per local
 maximum. Windows start at multiples of :data:`ALIGN_PX` columns, so OpenCV's vectorised
-filters see every pixel at the same lane as on the whole image (tested bit for bit).
+filters see every pixel at the same lane as on the whole image (insurance: on this machine
+unaligned windows gave the same responses too). tests/test_38_windowed_tiepoints.py checks
+the corners against :func:`saropt.tiepoints.sar_corners` on the study areas' SAR images.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ def gaussian_radius_px(sigma_px: float) -> int:
     has ``round(8 sigma + 1) | 1`` taps for float images (``createGaussianKernels``)."""
     if sigma_px <= 0:
         return 0
-    return (int(math.floor(sigma_px * 8 + 1 + 0.5)) | 1) // 2
+    return (math.floor(sigma_px * 8 + 1 + 0.5) | 1) // 2
 
 
 def positive_floor(read, shape, block_px: int = BLOCK_PX) -> float:
@@ -158,7 +160,7 @@ def select_spaced(rows, cols, n: int, min_distance_px: float):
     limit = rows.size if n <= 0 else min(int(n), rows.size)
     if min_distance_px < 1:
         return rows[:limit], cols[:limit]
-    cell = max(int(round(min_distance_px)), 1)
+    cell = max(round(min_distance_px), 1)
     d2 = float(min_distance_px) ** 2
     grid: dict[tuple[int, int], list[tuple[int, int]]] = {}
     taken: list[int] = []

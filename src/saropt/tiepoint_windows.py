@@ -138,10 +138,10 @@ class WindowedOptical(WholeOptical):
         """Whole pixels rows r0..r1, cols c0..c1 (inclusive, float [px]) with the margin,
         clipped to the image: (r0, r1, c0, c1) half-open, or None when empty."""
         h, w = self.shape
-        br0 = max(int(math.floor(r0)) - REMAP_MARGIN_PX, 0)
-        br1 = min(int(math.floor(r1)) + 2 + REMAP_MARGIN_PX, h)
-        bc0 = max(int(math.floor(c0)) - REMAP_MARGIN_PX, 0)
-        bc1 = min(int(math.floor(c1)) + 2 + REMAP_MARGIN_PX, w)
+        br0 = max(math.floor(r0) - REMAP_MARGIN_PX, 0)
+        br1 = min(math.floor(r1) + 2 + REMAP_MARGIN_PX, h)
+        bc0 = max(math.floor(c0) - REMAP_MARGIN_PX, 0)
+        bc1 = min(math.floor(c1) + 2 + REMAP_MARGIN_PX, w)
         return (br0, br1, bc0, bc1) if br1 > br0 and bc1 > bc0 else None
 
     def _load(self, box) -> None:

@@ -20,6 +20,10 @@ The paper measured its tie points by hand. This module finds them:
 
 The tie points then go through the same robust adjustment as manual ones
 (:func:`saropt.adjustment.estimate_bias` with ``robust_start``).
+
+The images may be arrays or readers of windows (:mod:`saropt.tiepoint_windows`): then the
+corners are found by blocks (:mod:`saropt.corners`) and every candidate reads its own SAR
+and optical windows, with the same result and memory bounded by the windows.
 """
 
 from __future__ import annotations
@@ -30,24 +34,18 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from saropt.epipolar import _kwargs
 from saropt.corners import block_corners
+from saropt.epipolar import _kwargs
+from saropt.plane_masks import plane_weights, template_ground_points  # noqa: F401 (API)
 from saropt.similarity import (
     census_map,
     mi_map,
     ncc_map,
     optical_features,
-    sar_features,
     smooth_log_amplitude,
 )
 from saropt.surface_heights import ray_surface_heights
 from saropt.tiepoint_windows import is_reader, sources
-
-#: the feature functions under their former names (importers and tests)
-_sar_features, _optical_features = sar_features, optical_features
-__all__ = ["smooth_log_amplitude", "sar_corners", "match_tie_points", "find_tie_points",
-           "tie_point_candidates", "height_hypotheses", "template_ground_points",
-           "AutoTiePoints", "SIMILARITIES"]
 
 log = logging.getLogger(__name__)
 
@@ -146,25 +144,6 @@ def _score_map(sar_patch, opt_patch, similarity: str, w: int, s: int, weight=Non
                            weight)
 
 
-def _plane_weights(sar_model, surface, rows, cols, heights, w, tol_m):
-    """Per (candidate, height): a (2w+1, 2w+1) 0/1 mask of the template pixels whose ground
-    point at that height lies on the surface within ``tol_m`` (the pixels the one-height
-    mapping of the patch is right for), and the median surface height of those pixels [m]
-    (NaN where none)."""
-    t = np.arange(-w, w + 1, dtype=float)
-    tr, tc = (a.ravel() for a in np.meshgrid(t, t, indexing="ij"))
-    masks, plane = [], np.full(len(heights), np.nan)
-    for i, (r0, c0, h) in enumerate(zip(rows, cols, heights)):
-        lon, lat = sar_model.localize(r0 + tr, c0 + tc, np.full(tr.size, h),
-                                      **_kwargs(sar_model.localize, True))
-        z = surface(np.asarray(lon), np.asarray(lat))
-        on = np.abs(z - h) <= tol_m
-        masks.append(on.astype(np.float64).reshape(t.size, t.size))
-        if on.any():
-            plane[i] = float(np.median(z[on]))
-    return masks, plane
-
-
 def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hypotheses, *,
                      similarity: str = "mi", template_px: int = 20,
                      search_px: int = 12, min_score: float = 0.3, min_gap: float = 0.02,
@@ -227,7 +206,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
         # the template pixels on the hypothesis' plane, and the plane's height from all of
         # them (a height error moves the match along the epipolar curve: about 2 px per m
         # on the synthetic areas, so one noisy LiDAR root is not precise enough)
-        weights, hplane = _plane_weights(sar_model, surface, rows_i[cand], cols_i[cand],
+        weights, hplane = plane_weights(sar_model, surface, rows_i[cand], cols_i[cand],
                                          hflat, w, plane_tol_m)
         hflat = np.where(np.isfinite(hplane), hplane, hflat)
     lon, lat = sar_model.localize(rows_i[cand, None] + cr.ravel(), cols_i[cand, None] +
@@ -346,26 +325,6 @@ def height_hypotheses(sar_model, rows, cols, surface, h_range, *, max_hypotheses
         return [r[::-1][:max_hypotheses] for r in roots]
     grid = np.arange(h_range[0], h_range[1] + 0.5 * height_step_m, height_step_m)
     return [grid] * np.size(rows)
-
-
-def template_ground_points(sar_model, rows, cols, hypotheses, template_px: int):
-    """Ground points of every template pixel at every height hypothesis: (lon, lat) [deg],
-    each (n_lines, 2 * template_px + 1), one line per template row and hypothesis: where the
-    plane masks of :func:`match_tie_points` query the surface (a LiDAR read for them needs
-    only the points near these, :func:`saropt.io.las_subset.read_points_near`)."""
-    t = np.arange(-int(template_px), int(template_px) + 1, dtype=float)
-    tr, tc = np.meshgrid(t, t, indexing="ij")
-    rr, cc, hh = [], [], []
-    for r0, c0, hyp in zip(np.ravel(rows), np.ravel(cols), hypotheses):
-        for h in np.atleast_1d(hyp):
-            rr.append(r0 + tr)
-            cc.append(c0 + tc)
-            hh.append(np.full(tr.shape, h))
-    if not rr:
-        return np.zeros((0, t.size)), np.zeros((0, t.size))
-    rr, cc, hh = (np.concatenate(a) for a in (rr, cc, hh))
-    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
-    return np.asarray(lon, float).reshape(rr.shape), np.asarray(lat, float).reshape(rr.shape)
 
 
 def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates: int,

@@ -1,9 +1,9 @@
 """A raster band read by windows: ``reader(r0, r1, c0, c1)`` returns rows r0:r1, columns c0:c1.
 
 The dataset stays open while the reader is (a ``with`` block), with GDAL's block cache
-capped at :data:`saropt.io.raster_strips.STRIP_CACHE_MB`, so reading many small windows
-(the tie-point candidates' patches, the corner blocks) costs one open and holds a few
-decompressed tiles, not the image.
+capped at :data:`WINDOW_CACHE_MB`, so reading many small windows (the tie-point
+candidates' patches, the corner blocks) costs one open and holds a few decompressed tiles,
+not the image.
 """
 
 from __future__ import annotations
@@ -18,11 +18,16 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.io.raster import _rasterio
-from saropt.io.raster_strips import STRIP_CACHE_MB, raster_info
+from saropt.io.raster_strips import raster_info
 
 log = logging.getLogger(__name__)
 
-__all__ = ["WindowReader", "raster_info"]
+#: GDAL block cache while a reader is open [MB]: the 256 x 256 px tiles of a 1152 x 1152 px
+#: float32 corner block (25 tiles, 6.4 MB) with room to spare; a candidate's window
+#: touches a few tiles
+WINDOW_CACHE_MB = 8
+
+__all__ = ["WINDOW_CACHE_MB", "WindowReader", "raster_info"]
 
 
 class WindowReader:
@@ -44,7 +49,7 @@ class WindowReader:
         if not self.path.exists():
             raise InputError("raster file not found", path=self.path)
         try:
-            self._stack.enter_context(rasterio.Env(GDAL_CACHEMAX=STRIP_CACHE_MB))
+            self._stack.enter_context(rasterio.Env(GDAL_CACHEMAX=WINDOW_CACHE_MB))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
                 self._src = self._stack.enter_context(rasterio.open(self.path))
