@@ -19,25 +19,7 @@ MARCH_STEP_CELLS = 0.5
 @njit(cache=True, inline="always")
 def bilinear(a, i, j):
     """Bilinear sample of 2-D array a at fractional (i, j), clamped at the border."""
-    rows, cols = a.shape
-    if i < 0.0:
-        i = 0.0
-    if j < 0.0:
-        j = 0.0
-    if i > rows - 1.0:
-        i = rows - 1.0
-    if j > cols - 1.0:
-        j = cols - 1.0
-    i0 = int(i)
-    j0 = int(j)
-    if i0 > rows - 2:
-        i0 = rows - 2
-    if j0 > cols - 2:
-        j0 = cols - 2
-    fi = i - i0
-    fj = j - j0
-    return ((1 - fi) * ((1 - fj) * a[i0, j0] + fj * a[i0, j0 + 1])
-            + fi * ((1 - fj) * a[i0 + 1, j0] + fj * a[i0 + 1, j0 + 1]))
+    return wbilinear(a, 0, 0, a.shape[0], a.shape[1], i, j)
 
 
 #: radii of the two local-maximum maps that let marches skip empty space [cells]
@@ -59,35 +41,56 @@ def local_max_map(dsm: np.ndarray) -> np.ndarray:
     return out
 
 
+# the kernels on a block of the grid (offset (oi, oj), full grid (rows, cols)): every
+# coordinate in the full grid's frame, only the array reads offset; the whole-grid kernels
+# are these at offset 0 (saropt.scene.raycast_window)
 @njit(cache=True, inline="always")
-def _near(a, i, j):
-    rows, cols = a.shape
+def wbilinear(a, oi, oj, rows, cols, i, j):
+    """Bilinear sample at fractional (i, j) of a (rows, cols) grid, clamped at its border,
+    read from the grid's block ``a`` at offset (oi, oj) (:mod:`saropt.scene.raycast_window`)."""
+    if i < 0.0:
+        i = 0.0
+    if j < 0.0:
+        j = 0.0
+    if i > rows - 1.0:
+        i = rows - 1.0
+    if j > cols - 1.0:
+        j = cols - 1.0
+    i0 = int(i)
+    j0 = int(j)
+    if i0 > rows - 2:
+        i0 = rows - 2
+    if j0 > cols - 2:
+        j0 = cols - 2
+    fi = i - i0
+    fj = j - j0
+    i0 -= oi
+    j0 -= oj
+    return ((1 - fi) * ((1 - fj) * a[i0, j0] + fj * a[i0, j0 + 1])
+            + fi * ((1 - fj) * a[i0 + 1, j0] + fj * a[i0 + 1, j0 + 1]))
+
+
+@njit(cache=True, inline="always")
+def _wnear(a, oi, oj, rows, cols, i, j):
     ii = min(max(int(i + 0.5), 0), rows - 1)
     jj = min(max(int(j + 0.5), 0), cols - 1)
-    return a[ii, jj]
+    return a[ii - oi, jj - oj]
 
 
 @njit(cache=True)
-def occluded(dsm, zmax_map, i, j, z, di, dj, rise, z_max, eps):
-    """True if the line from (i, j, z) towards a distant source hits the DSM.
-
-    Marches in steps (di, dj) [cells] rising ``rise`` [m] per step until the ray is above
-    ``z_max`` or leaves the grid; a DSM sample more than ``eps`` [m] above the ray occludes.
-    Where the ray is above ``zmax_map`` (:func:`local_max_map`) it jumps
-    SKIP_RADIUS_CELLS at once: nothing that close can be higher.
-    """
-    rows, cols = dsm.shape
+def woccluded(dsm, zmax_map, oi, oj, rows, cols, i, j, z, di, dj, rise, z_max, eps):
+    """:func:`occluded` on a block at offset (oi, oj) of a (rows, cols) grid."""
     hor = np.sqrt(di * di + dj * dj)
     jump = int(SKIP_RADIUS_CELLS / hor) if hor > 0 else 1
     jump_far = int(SKIP_RADIUS_FAR_CELLS / hor) if hor > 0 else 1
     near_map = zmax_map[0]
     far_map = zmax_map[1]
     while True:
-        if z > _near(far_map, i, j) + eps and rise >= 0.0:
+        if z > _wnear(far_map, oi, oj, rows, cols, i, j) + eps and rise >= 0.0:
             i += jump_far * di
             j += jump_far * dj
             z += jump_far * rise
-        elif z > _near(near_map, i, j) + eps and rise >= 0.0:
+        elif z > _wnear(near_map, oi, oj, rows, cols, i, j) + eps and rise >= 0.0:
             i += jump * di
             j += jump * dj
             z += jump * rise
@@ -99,32 +102,28 @@ def occluded(dsm, zmax_map, i, j, z, di, dj, rise, z_max, eps):
             return False
         if i < 0.0 or j < 0.0 or i > rows - 1.0 or j > cols - 1.0:
             return False
-        if bilinear(dsm, i, j) > z + eps:
+        if wbilinear(dsm, oi, oj, rows, cols, i, j) > z + eps:
             return True
 
 
 @njit(cache=True)
-def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
-    """First intersection of the straight ray (top -> bottom) with the DSM surface.
-
-    Returns (i, j, z, ok); ok is False when the ray leaves the grid or never hits.
-    """
-    rows, cols = dsm.shape
+def wfirst_hit(dsm, zmax_map, oi, oj, rows, cols, i_top, j_top, z_top, i_bot, j_bot, z_bot):
+    """:func:`first_hit` on a block at offset (oi, oj) of a (rows, cols) grid."""
     n = int(max(abs(i_bot - i_top), abs(j_bot - j_top)) / MARCH_STEP_CELLS) + 2
     dz_step = (z_top - z_bot) / n
     max_jump = int(2 * SKIP_RADIUS_CELLS / MARCH_STEP_CELLS)
-    prev_d = z_top - bilinear(dsm, i_top, j_top)
+    prev_d = z_top - wbilinear(dsm, oi, oj, rows, cols, i_top, j_top)
     prev_f = 0.0
     k = 0
     while k < n:
         i = i_top + prev_f * (i_bot - i_top)
         j = j_top + prev_f * (j_bot - j_top)
         z = z_top + prev_f * (z_bot - z_top)
-        room = z - _near(zmax_map[0], i, j)
+        room = z - _wnear(zmax_map[0], oi, oj, rows, cols, i, j)
         step = 1
         if room > 0.0:
             step = min(max(int(room / dz_step), 1), max_jump // 2)
-        room_far = z - _near(zmax_map[1], i, j)
+        room_far = z - _wnear(zmax_map[1], oi, oj, rows, cols, i, j)
         if room_far > 0.0:
             step = max(step, min(max(int(room_far / dz_step), 1),
                                  int(2 * SKIP_RADIUS_FAR_CELLS / MARCH_STEP_CELLS) // 2))
@@ -135,16 +134,15 @@ def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
         z = z_top + f * (z_bot - z_top)
         if i < 0.0 or j < 0.0 or i > rows - 1.0 or j > cols - 1.0:
             return i, j, z, False
-        d = z - bilinear(dsm, i, j)
+        d = z - wbilinear(dsm, oi, oj, rows, cols, i, j)
         if d <= 0.0:
-            # bisection / secant refinement between the last two samples
             fa, da, fb, db = prev_f, prev_d, f, d
             for _ in range(12):
                 fm = 0.5 * (fa + fb) if step > 1 else fa + (fb - fa) * da / (da - db)
                 im = i_top + fm * (i_bot - i_top)
                 jm = j_top + fm * (j_bot - j_top)
                 zm = z_top + fm * (z_bot - z_top)
-                dm = zm - bilinear(dsm, im, jm)
+                dm = zm - wbilinear(dsm, oi, oj, rows, cols, im, jm)
                 if dm > 0.0:
                     fa, da = fm, dm
                 else:
@@ -157,6 +155,29 @@ def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
         prev_d = d
         prev_f = f
     return i_bot, j_bot, z_bot, False
+
+
+@njit(cache=True)
+def occluded(dsm, zmax_map, i, j, z, di, dj, rise, z_max, eps):
+    """True if the line from (i, j, z) towards a distant source hits the DSM.
+
+    Marches in steps (di, dj) [cells] rising ``rise`` [m] per step until the ray is above
+    ``z_max`` or leaves the grid; a DSM sample more than ``eps`` [m] above the ray occludes.
+    Where the ray is above ``zmax_map`` (:func:`local_max_map`) it jumps
+    SKIP_RADIUS_CELLS at once: nothing that close can be higher.
+    """
+    return woccluded(dsm, zmax_map, 0, 0, dsm.shape[0], dsm.shape[1], i, j, z, di, dj, rise,
+                     z_max, eps)
+
+
+@njit(cache=True)
+def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
+    """First intersection of the straight ray (top -> bottom) with the DSM surface.
+
+    Returns (i, j, z, ok); ok is False when the ray leaves the grid or never hits.
+    """
+    return wfirst_hit(dsm, zmax_map, 0, 0, dsm.shape[0], dsm.shape[1], i_top, j_top, z_top,
+                      i_bot, j_bot, z_bot)
 
 
 @njit(cache=True, inline="always")
