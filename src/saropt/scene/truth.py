@@ -20,10 +20,6 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from numba import njit, prange
-
-from saropt.scene.geometry import poly_eval
-from saropt.scene.raycast import MARCH_STEP_CELLS, bilinear, first_hit, occluded
 
 log = logging.getLogger(__name__)
 
@@ -33,70 +29,6 @@ MI_BINS = 32
 MI_CLIP_PERCENT = (0.5, 99.5)
 #: occlusion tolerance of the visibility tests [m]
 VIS_EPS_M = 0.3
-
-
-@njit(cache=True)
-def _exit_fraction(dsm, f0, it, jt, zt, ib, jb, zb, df):
-    """First fraction after f0 where the ray top -> bottom is above the DSM again (it left
-    the solid it entered at f0), or 1.0 when it stays inside down to the bottom."""
-    f = f0 + df
-    while f < 1.0:
-        i = it + f * (ib - it)
-        j = jt + f * (jb - jt)
-        if zt + f * (zb - zt) - bilinear(dsm, i, j) > 0.0:
-            return f
-        f += df
-    return 1.0
-
-
-@njit(cache=True, parallel=True)
-def _coregister(dsm, zmax_map, ic, ioff, isc, z_top, z_bot, sar_dir, opt_dir, fc, foff, fsc,
-                optical, out_opt, out_mask, out_h, out_n):
-    rows, cols = out_opt.shape
-    orows, ocols = optical.shape
-    z_max = dsm.max() + 1.0
-    for r in prange(rows):
-        for c in range(cols):
-            it = poly_eval(ic[0], ioff, isc, r, c, z_top)
-            jt = poly_eval(ic[1], ioff, isc, r, c, z_top)
-            ib = poly_eval(ic[0], ioff, isc, r, c, z_bot)
-            jb = poly_eval(ic[1], ioff, isc, r, c, z_bot)
-            out_opt[r, c] = np.nan
-            out_h[r, c] = np.nan
-            out_mask[r, c] = 0
-            out_n[r, c] = 0
-            span = max(abs(ib - it), abs(jb - jt))
-            df = MARCH_STEP_CELLS / max(span, 1.0)
-            # walk down the locus: every crossing into the surface counts (layover: more
-            # than one); the first one the SAR sees is the pixel's point
-            f0, found, zs, is_, js = 0.0, False, 0.0, 0.0, 0.0
-            while f0 < 1.0:
-                i0 = it + f0 * (ib - it)
-                j0 = jt + f0 * (jb - jt)
-                z0 = z_top + f0 * (z_bot - z_top)
-                i, j, z, ok = first_hit(dsm, zmax_map, i0, j0, z0, ib, jb, z_bot)
-                if not ok:
-                    break
-                out_n[r, c] += 1
-                if not found and not occluded(dsm, zmax_map, i, j, z + 0.05, sar_dir[0],
-                                              sar_dir[1], sar_dir[2], z_max, VIS_EPS_M):
-                    found, zs, is_, js = True, z, i, j
-                if z_top == z_bot:
-                    break
-                fh = (z_top - z) / (z_top - z_bot)
-                f0 = _exit_fraction(dsm, fh, it, jt, z_top, ib, jb, z_bot, df)
-            if not found:
-                continue
-            out_h[r, c] = zs
-            orr = poly_eval(fc[0], foff, fsc, is_, js, zs)
-            occ = poly_eval(fc[1], foff, fsc, is_, js, zs)
-            if orr < 0.0 or occ < 0.0 or orr > orows - 1.0 or occ > ocols - 1.0:
-                continue
-            out_opt[r, c] = bilinear(optical, orr, occ)
-            if occluded(dsm, zmax_map, is_, js, zs + 0.05, opt_dir[0], opt_dir[1], opt_dir[2],
-                        z_max, VIS_EPS_M):
-                continue
-            out_mask[r, c] = 1
 
 
 def _truth_maps(grid, sar_model, optical_model, h_range):
@@ -145,6 +77,7 @@ def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_e
     pixel's locus; > 1 is layover).
     """
     from saropt.scene.raycast import local_max_map, march_direction
+    from saropt.scene.truth_blocks import _coregister_block  # (it imports this module)
 
     rows, cols = sar_model.shape
     h_range = (float(np.nanmin(dsm)) - 1.0, float(np.nanmax(dsm)) + 1.0)
@@ -154,11 +87,13 @@ def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_e
     out_h = np.empty((rows, cols), np.float32)
     out_n = np.empty((rows, cols), np.uint8)
     d = np.ascontiguousarray(dsm, np.float32)
-    _coregister(d, local_max_map(d), inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
-                np.array(march_direction(sar_to_sensor_enu, grid.posting_m)),
-                np.array(march_direction(opt_to_sensor_enu, grid.posting_m)),
-                fwd.coeffs, fwd.offset, fwd.scale, np.ascontiguousarray(optical, np.float32),
-                out_opt, out_mask, out_h, out_n)
+    # the block kernel on one block: the whole DSM at offset (0, 0), every SAR pixel
+    _coregister_block(d, local_max_map(d), 0, 0, d.shape[0], d.shape[1], 0, 0, inv.coeffs,
+                      inv.offset, inv.scale, h_range[1], h_range[0], h_range[1],
+                      np.array(march_direction(sar_to_sensor_enu, grid.posting_m)),
+                      np.array(march_direction(opt_to_sensor_enu, grid.posting_m)),
+                      fwd.coeffs, fwd.offset, fwd.scale, np.ascontiguousarray(optical, np.float32),
+                      out_opt, out_mask, out_h, out_n)
     return out_opt, out_mask, out_h, out_n
 
 

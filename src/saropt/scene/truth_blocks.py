@@ -60,8 +60,12 @@ def _exit_fraction_w(dsm, oi, oj, rows, cols, f0, it, jt, zt, ib, jb, zb, df):
 def _coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc, z_top, z_bot,
                       z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt, out_mask, out_h,
                       out_n):
-    """:func:`saropt.scene.truth._coregister` for the SAR pixels r0.., c0.. of the block
-    outputs, on the DSM block dsm = full[oi:, oj:] of a (grows, gcols) grid."""
+    """The truth of the SAR pixels r0.., c0.. of the block outputs, on the DSM block
+    dsm = full[oi:, oj:] of a (grows, gcols) grid: each pixel's locus is walked down through
+    its surface crossings (layover: more than one, counted in out_n); the first one the SAR
+    sees is its point (out_h), imaged in the optical image (out_opt) where that sees it too
+    (out_mask). :func:`saropt.scene.truth.optical_in_sar` runs it on the whole DSM at
+    offset 0."""
     rows, cols = out_opt.shape
     orows, ocols = optical.shape
     for rb in prange(rows):
