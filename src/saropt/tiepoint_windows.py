@@ -27,6 +27,7 @@ columns c0:c1 (half-open [px]) with a ``shape`` (rows, cols) attribute, e.g.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 
@@ -42,6 +43,22 @@ log = logging.getLogger(__name__)
 REMAP_MARGIN_PX = 2
 #: extra reach of the SAR feature windows beyond the features' own [px] (slack)
 FEATURE_SLACK_PX = 4
+
+
+@contextlib.contextmanager
+def one_numba_thread():
+    """Numba's parallel kernels (the census transform) on one thread inside the block: a
+    window of ~100 x 200 px is less work than waking the pool (measured on the shared
+    2-core machine under load: 15 ms per census of 97 x 200 px with two threads, 0.4 ms
+    with one); the codes do not depend on the thread count."""
+    import numba
+
+    n = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(n)
 
 
 class ArrayReader:
@@ -103,8 +120,9 @@ class WindowedSar(WholeSar):
         # the right edge also past a vector's width of columns (OpenCV's scalar tail)
         wc1 = min(c0 + half + 1 + self.halo + ALIGN_PX, w)
         raw = np.ascontiguousarray(self.read(wr0, wr1, wc0, wc1))
-        f = sar_features(smooth_log_amplitude(raw, self.smoothing_px, floor=self.floor),
-                         self.similarity)
+        with one_numba_thread():
+            f = sar_features(smooth_log_amplitude(raw, self.smoothing_px, floor=self.floor),
+                             self.similarity)
         return f[r0 - half - wr0:r0 + half + 1 - wr0, c0 - half - wc0:c0 + half + 1 - wc0]
 
 
