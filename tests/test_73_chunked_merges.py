@@ -29,6 +29,16 @@ def _tile_io():
     return mod
 
 
+def _script_module(name):
+    import sys
+
+    sys.path.insert(0, str(SCRIPTS))  # the scripts import _tile_io as a sibling
+    spec = importlib.util.spec_from_file_location(f"t73_{name}", SCRIPTS / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def _rpc(shape):
     """Image coordinates nearly linear in lon, lat, h, with a cross term so that Newton iterates."""
     line, samp = [0.0] * 20, [0.0] * 20
@@ -91,25 +101,29 @@ def test_height_map_summary_without_truth_or_valid_pixels():
         height_map_summary(model, height, np.ones(SHAPE, bool), _truth, chunk_px=0)
 
 
-def test_merge_raster_files_equals_merge_rasters(tmp_path):
-    io = _tile_io()
+def test_merge_match_strips_equal_merge_rasters(tmp_path):
+    from saropt.io.raster_strips import raster_info
+
+    mm = _script_module("merge_match_tiles")
     shape = (53, 67)
     tiles = tiling.tile_layout(shape, 20, 4)
     rng = np.random.default_rng(5)
-    arrays, paths = [], []
+    arrays, paths = [], {}
     for t in tiles:
         a = rng.normal(size=t.outer_shape).astype(np.float32)
         arrays.append(a)
-        paths.append(write_raster(tmp_path / f"{t.name}.tif", a, nodata=-9999.0))
-    merged, meta = io.merge_raster_files(shape, tiles, paths)
-    expected = tiling.merge_rasters(shape, tiles, arrays, fill=-9999.0)
-    assert merged.dtype == expected.dtype == np.float32
-    np.testing.assert_array_equal(merged, expected)
-    assert meta["nodata"] == -9999.0
+        paths[t.name] = write_raster(tmp_path / f"{t.name}.tif", a, nodata=-9999.0)
+    meta = raster_info(paths[tiles[0].name])
+    for strip in (7, 20, 256):  # strips across, along and beyond the tiles' cores
+        merged = np.concatenate([mm.band_of(shape, band, paths, meta)
+                                 for band in mm.core_bands(shape, tiles, strip_rows=strip)])
+        expected = tiling.merge_rasters(shape, tiles, arrays, fill=-9999.0)
+        assert merged.dtype == expected.dtype == np.float32
+        np.testing.assert_array_equal(merged, expected)
+    swapped = dict(zip(paths, list(paths.values())[::-1]))
     with pytest.raises(InputError, match="outer window shape"):
-        io.merge_raster_files(shape, tiles[::-1], paths)
-    with pytest.raises(InputError, match="rasters"):
-        io.merge_raster_files(shape, tiles, paths[:-1])
+        for band in mm.core_bands(shape, tiles):
+            mm.band_of(shape, band, swapped, meta)
 
 
 class _Cloud:
@@ -302,3 +316,43 @@ def test_streamed_srtm_filter_writes_the_one_shot_file(tmp_path, monkeypatch, ch
                                params={"cfg": {"srtm_threshold_m": 5.0}, "area": {}}, log=[tmp_path / "f.log"],
                                wildcards={"cost": "census"}, threads=1))
     assert (tmp_path / "f.laz").read_bytes() == (tmp_path / "one.laz").read_bytes()
+
+
+@pytest.mark.parametrize("bands", [[(0, SHAPE[0])], [(0, 1), (1, 13), (13, SHAPE[0])],
+                                   [(a, min(a + 7, SHAPE[0])) for a in range(0, SHAPE[0], 7)]])
+def test_height_error_accumulator_by_bands_equals_the_whole_summary(tmp_path, bands):
+    from saropt.io.point_bins import RawColumn
+    from saropt.matching.height_summary import HeightErrorAccumulator
+
+    rng = np.random.default_rng(4)
+    model = _rpc(SHAPE)
+    height = (500.0 + rng.normal(0.0, 3.0, SHAPE)).astype(np.float32)
+    height[rng.random(SHAPE) < 0.05] = np.nan
+    valid = rng.random(SHAPE) > 0.2
+    for truth in (_truth, None):
+        acc = HeightErrorAccumulator(model, truth, RawColumn(tmp_path / f"e{truth is None}.f8"),
+                                     chunk_px=50)
+        for a, b in reversed(bands):  # any order
+            acc.add(height[a:b], valid[a:b], a)
+        expected = height_map_summary(model, height, valid, truth)
+        assert acc.summary() == expected and list(acc.summary()) == list(expected)
+    # an even and an odd number of errors: the median of two middle values, or the middle one
+    for n in (6, 7):
+        acc = HeightErrorAccumulator(model, lambda lon, lat: np.full(np.shape(lon), 500.0),
+                                     RawColumn(tmp_path / f"n{n}.f8"))
+        h = np.full((1, n), 500.0, np.float32) + np.arange(n, dtype=np.float32)
+        acc.add(h, np.ones((1, n), bool), 0)
+        assert acc.summary()["median_abs_height_error_m"] == float(np.median(np.arange(n)))
+
+
+def test_merge_match_core_bands_cover_every_row_once():
+    mm = _script_module("merge_match_tiles")
+    shape = (530, 670)
+    tiles = tiling.tile_layout(shape, 200, 40)
+    bands = mm.core_bands(shape, tiles, strip_rows=64)
+    assert bands[0][0] == 0 and bands[-1][1] == shape[0]
+    assert all(b[1] == n[0] for b, n in zip(bands[:-1], bands[1:]))
+    assert all(b[1] - b[0] <= 64 for b in bands)
+    for a, b, ts in bands:  # the tiles of a strip tile its columns exactly
+        assert [t.core[2] for t in ts][0] == 0 and ts[-1].core[3] == shape[1]
+        assert all(t.core[0] <= a and t.core[1] >= b for t in ts)

@@ -143,10 +143,10 @@ if TILED:
             "benchmarks/{area}/matching/{cost}/match.tsv"
         threads: 1
         resources:
-            # max RSS of merge_match_tiles.py (benchmarks/scale_4x.py areas, census): 277-289 MB at
-            # 1.5 Mpx, 342-350 MB at 6 Mpx: 250 MB + 16 MB per Mpx of the study area, +25 %
-            mem_mb=lambda wc, attempt: int((250 + 16e-6 * __import__("math").prod(json.loads(Path(
-                f"results/{wc.area}/tiles/layout.json").read_text())["shape"])) * 1.25 * (1 + 0.5 * (attempt - 1))),
+            # max RSS of merge_match_tiles.py in strips of 256 rows (errors against the truth to a
+            # temporary file): 303 MB at 1.5 Mpx, 321 MB at 6 Mpx (was 300 / 376 holding the
+            # merged rasters; it grows with the image width only): 321 MB + 25 %
+            mem_mb=lambda wc, attempt: int(400 * (1 + 0.5 * (attempt - 1))),
         script:
             "../scripts/merge_match_tiles.py"
 

@@ -158,34 +158,6 @@ def read_cloud_npz(path):
         raise InputError(f"not a tile point file: {exc}", path=path) from exc
 
 
-def merge_raster_files(shape, tiles, paths):
-    """Join per-tile rasters (files, each of its tile's outer shape) into the full image,
-    as :func:`saropt.tiling.merge_rasters` does, holding one tile at a time: each tile's
-    core is copied into the preallocated output as soon as the tile is read.
-
-    Returns (merged (rows, cols) of the first tile's type, the first tile's metadata);
-    pixels no core covers get the nodata value (0 without one).
-    """
-    if len(tiles) != len(paths):
-        raise InputError(f"{len(tiles)} tiles but {len(paths)} rasters", field="arrays")
-    if not tiles:
-        raise InputError("no tiles to merge", field="tiles")
-    out, meta = None, None
-    for tile, p in zip(tiles, paths):
-        arr, m = read_raster(p)
-        if out is None:
-            meta = m
-            fill = meta["nodata"] if meta["nodata"] is not None else 0
-            out = np.full(arr.shape[:-2] + (int(shape[0]), int(shape[1])), fill, dtype=arr.dtype)
-        if arr.shape[-2:] != tile.outer_shape:
-            raise InputError(f"tile {tile.name}: raster shape {arr.shape[-2:]} != outer window shape "
-                             f"{tile.outer_shape}", path=p, field=tile.name)
-        rs, cs = tile.core_in_outer
-        out[(...,) + tile.core_slices] = arr[..., rs, cs]
-        del arr
-    return out, meta
-
-
 #: GDAL block cache while a DEM is read by windows [MB] (its default, 5 % of the RAM, would
 #: end up holding the whole file)
 WINDOW_CACHE_MB = 32

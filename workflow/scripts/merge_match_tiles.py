@@ -2,29 +2,71 @@
 
 Every pixel comes from the tile whose core contains it (no seams, no averaging). The merged
 rasters keep the tiles' data type, nodata and tags, with the full SAR RPC where the tiles
-carried the tile's. One tile is held at a time (its core is copied into the preallocated
-raster), and the summary localizes the valid pixels in chunks (height_map_summary) and
-samples the truth DSM by windows, so memory grows only with the merged rasters themselves. The summary fragment recomputes the height-map figures on the merged
-rasters as match.py does and combines the tiles' own figures (see _tile_summary.py).
+carried the tile's. The rasters are written in strips of rows (only the tiles' cores in one
+strip are read; saropt.io.raster_strips.RowWriter gives the same file as writing the whole
+raster), and the summary's errors against the truth DSM (read by windows) go to a
+temporary file, from which the median is an exact order statistic, so the memory is bounded
+by a strip of rows (it grows with the image width only), not by the area. The summary
+fragment recomputes the height-map figures on the merged rasters as match.py does and
+combines the tiles' own figures (see _tile_summary.py).
 """
 
+import contextlib
 import json
 import logging
 import sys
+import tempfile
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _tile_io import WindowedDEMSampler, merge_raster_files, read_layout, setup_logging  # noqa: E402
+from _tile_io import WindowedDEMSampler, read_layout, setup_logging  # noqa: E402
 from _tile_summary import merge_tile_summaries  # noqa: E402
 
+from saropt.errors import InputError  # noqa: E402
 from saropt.io.atomic import write_json  # noqa: E402
-from saropt.io.raster import read_raster, write_raster  # noqa: E402
+from saropt.io.point_bins import RawColumn  # noqa: E402
+from saropt.io.raster import read_raster  # noqa: E402
+from saropt.io.raster_strips import RowWriter, raster_info  # noqa: E402
 from saropt.io.rpc_readers import read_rpc  # noqa: E402
-from saropt.matching.epipolar_volume import height_map_summary  # noqa: E402
+from saropt.matching.height_summary import HeightErrorAccumulator  # noqa: E402
 
 log = logging.getLogger("merge_match_tiles")
 
 RASTERS = ("height", "disparity", "valid")
+#: rows merged at a time [px] (the GeoTIFF tile height, so each strip fills whole tile rows)
+STRIP_ROWS = 256
+
+
+def core_bands(shape, tiles, strip_rows: int = STRIP_ROWS):
+    """[(row0, row1, tiles)]: strips of at most ``strip_rows`` rows, top to bottom, each
+    with the tiles whose cores hold its rows (a strip no core covers gets no tiles)."""
+    cuts = {0, int(shape[0])} | {t.core[0] for t in tiles} | {t.core[1] for t in tiles}
+    cuts |= set(range(0, int(shape[0]), int(strip_rows)))
+    cuts = sorted(cuts)
+    return [(a, b, sorted((t for t in tiles if t.core[0] < b and t.core[1] > a),
+                          key=lambda t: t.core[2]))
+            for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def band_of(shape, band, paths, meta):
+    """The rows band[0]:band[1] of the merged raster: each tile's core rows there, read by
+    window from its file (of its tile's outer shape), nodata (0 without one) elsewhere."""
+    r0, r1, tiles = band
+    fill = meta["nodata"] if meta["nodata"] is not None else 0
+    out = np.full((r1 - r0, int(shape[1])), fill, dtype=meta["dtype"])
+    for tile in tiles:
+        p = paths[tile.name]
+        got = raster_info(p)["shape"]
+        if tuple(got) != tuple(tile.outer_shape):
+            raise InputError(f"tile {tile.name}: raster shape {tuple(got)} != outer window shape "
+                             f"{tile.outer_shape}", path=p, field=tile.name)
+        o0, _, q0, _ = tile.outer
+        a, b = max(r0, tile.core[0]), min(r1, tile.core[1])
+        part, _ = read_raster(p, window=(a - o0, b - o0, tile.core[2] - q0, tile.core[3] - q0))
+        out[a - r0:b - r0, tile.core[2]:tile.core[3]] = part
+    return out
 
 
 def main(snakemake):
@@ -32,20 +74,35 @@ def main(snakemake):
     cost = snakemake.wildcards.cost
     shape, tiles, record = read_layout(snakemake.input.layout)
     sar_rpc = read_rpc(snakemake.input.sar_rpc)
-    for key in RASTERS:  # one raster at a time, each tile dropped once its core is copied
-        merged, meta = merge_raster_files(shape, tiles, list(getattr(snakemake.input, key)))
-        write_raster(getattr(snakemake.output, key), merged, nodata=meta["nodata"], tags=meta["tags"],
-                     rpc=sar_rpc if meta["rpc"] is not None else None, dtype=meta["dtype"])
-        del merged
-        log.info("%s: merged %d tiles into %s", key, len(tiles), shape)
+    paths = {}
+    for key in RASTERS:
+        files = list(getattr(snakemake.input, key))
+        if len(files) != len(tiles):
+            raise InputError(f"{len(tiles)} tiles but {len(files)} {key} rasters", field=key)
+        if not tiles:
+            raise InputError("no tiles to merge", field="tiles")
+        paths[key] = {t.name: p for t, p in zip(tiles, files)}
+    metas = {key: raster_info(paths[key][tiles[0].name]) for key in RASTERS}
+    tmp_root = getattr(snakemake.resources, "tmpdir", None)
+    if not tmp_root:  # beside the outputs
+        tmp_root = Path(snakemake.output.summary).parent
+        tmp_root.mkdir(parents=True, exist_ok=True)
+    with contextlib.ExitStack() as stack:
+        tmp = stack.enter_context(tempfile.TemporaryDirectory(prefix="merge_match_", dir=tmp_root))
+        truth_at = (stack.enter_context(WindowedDEMSampler(snakemake.input.truth_dsm))
+                    if snakemake.input.get("truth_dsm") else None)
+        acc = HeightErrorAccumulator(sar_rpc, truth_at, RawColumn(Path(tmp) / "errors.f8"))
+        writers = {key: stack.enter_context(RowWriter(
+            getattr(snakemake.output, key), shape, m["dtype"], nodata=m["nodata"], tags=m["tags"],
+            rpc=sar_rpc if m["rpc"] is not None else None)) for key, m in metas.items()}
+        for band in core_bands(shape, tiles):
+            arrays = {key: band_of(shape, band, paths[key], metas[key]) for key in RASTERS}
+            for key in RASTERS:
+                writers[key](band[0], arrays[key])
+            acc.add(arrays["height"], arrays["valid"] != 0, band[0])
+        recomputed = acc.summary()
+    log.info("merged %d tiles into %s in strips of %d rows", len(tiles), shape, STRIP_ROWS)
     parts = [json.loads(Path(p).read_text()) for p in snakemake.input.summaries]
-    height, _ = read_raster(snakemake.output.height)
-    valid, _ = read_raster(snakemake.output.valid)
-    if snakemake.input.get("truth_dsm"):  # the truth DSM is read by windows, chunk by chunk
-        with WindowedDEMSampler(snakemake.input.truth_dsm) as truth_at:
-            recomputed = height_map_summary(sar_rpc, height, valid != 0, truth_at)
-    else:
-        recomputed = height_map_summary(sar_rpc, height, valid != 0, None)
     summary = merge_tile_summaries(parts, cost, recomputed)
     summary["matching"][cost]["tiles"].update(
         {"count": len(tiles), "tile_size_px": record["tile_size_px"], "overlap_px": record["overlap_px"]})

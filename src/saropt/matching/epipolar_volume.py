@@ -25,7 +25,6 @@ pairs go through the same code.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import logging
 import math
 from dataclasses import dataclass
@@ -38,11 +37,22 @@ from saropt.errors import InputError
 from saropt.matching import mi
 from saropt.matching.census import census_transform, check_census_window, hamming_lut
 from saropt.matching.costs import COST_SCALE
-from saropt.matching.epipolar_kernels import (_consistent, _other_view_heights,
-                                              epipolar_cost_volume, warp_slice)
+from saropt.matching.epipolar_kernels import (
+    _consistent,
+    _other_view_heights,
+    epipolar_cost_volume,
+    warp_slice,
+)
+from saropt.matching.height_summary import (  # noqa: F401  (re-exported: match.py, tests)
+    SUMMARY_CHUNK_PX,
+    height_map_summary,
+)
 from saropt.matching.hierarchy import LevelProblem, SGMParams, match_pyramid
-from saropt.matching.projection_grid import (GRID_TOLERANCE_PX, ProjectionGrid,
-                                             fit_projection_grid)
+from saropt.matching.projection_grid import (
+    GRID_TOLERANCE_PX,
+    ProjectionGrid,
+    fit_projection_grid,
+)
 from saropt.matching.rectified import downsample, valid_mask
 from saropt.matching.sgm import guide_image
 from saropt.sensors.base import SensorModel
@@ -283,71 +293,3 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
             kw[key] = cfg[key]
     return SGMParams(**kw)
 
-
-#: pixels localized and compared with the truth per step of :func:`height_map_summary`, as a
-#: square block (its RPC Newton temporaries are some tens of float64 arrays of this length)
-SUMMARY_CHUNK_PX = 200_000
-
-
-def height_map_summary(model: SensorModel, height: np.ndarray, valid: np.ndarray,
-                       truth_height_at=None, *, chunk_px: int = SUMMARY_CHUNK_PX) -> dict:
-    """Figures of a height map: share of valid pixels and, with a truth surface, the error
-    of every valid pixel against it.
-
-    truth_height_at : optional function (lon, lat) -> true surface height [m, same datum],
-        NaN outside; each valid pixel is localized at its matched height with ``model``.
-    chunk_px : pixels per chunk [px]: square image blocks of about this many pixels are
-        localized and compared one after the other (a compact footprint on the ground, so
-        ``truth_height_at`` may read its surface by windows); only the errors (float64, one
-        per valid pixel) are kept. Each pixel is localized on its own and the figures do
-        not depend on the order of the errors, so they do not depend on ``chunk_px``.
-    Returns a JSON-ready dict: valid_fraction, valid_pixels, and with truth
-    median_abs_height_error_m, within_1m / within_2m / within_5m (shares of the valid
-    pixels with truth) and truth_pixels.
-    """
-    valid = np.asarray(valid, bool) & np.isfinite(height)
-    n_valid = int(np.count_nonzero(valid))
-    out = {"valid_fraction": float(valid.mean()), "valid_pixels": n_valid}
-    if truth_height_at is None or not n_valid:
-        return out
-    if not chunk_px >= 1:
-        raise InputError(f"chunk_px must be >= 1, got {chunk_px}", field="chunk_px")
-    kw = {"check_validity": False} if "check_validity" in \
-        __import__("inspect").signature(model.localize).parameters else {}
-    err = np.empty(n_valid, dtype=np.float64)
-    n_err = 0
-    side = max(1, math.isqrt(int(chunk_px)))  # square blocks: a compact ground footprint
-    for r0, c0 in itertools.product(range(0, valid.shape[0], side), range(0, valid.shape[1], side)):
-        rr, cc = np.nonzero(valid[r0:r0 + side, c0:c0 + side])
-        if not rr.size:
-            continue
-        rr += r0
-        cc += c0
-        h = height[rr, cc].astype(np.float64)
-        lon, lat = model.localize(rr.astype(float), cc.astype(float), h, **kw)
-        e = np.abs(h - np.asarray(truth_height_at(lon, lat), float))
-        e = e[np.isfinite(e)]
-        err[n_err:n_err + e.size] = e
-        n_err += e.size
-    err = err[:n_err]
-    out["truth_pixels"] = int(err.size)
-    if err.size:
-        within = {tol: float((err <= tol).mean()) for tol in (1, 2, 5)}
-        out["median_abs_height_error_m"] = float(np.median(err, overwrite_input=True))
-        for tol in (1, 2, 5):
-            out[f"within_{tol}m"] = within[tol]
-    return out
-    rr, cc = np.nonzero(valid)
-    h = height[rr, cc].astype(np.float64)
-    kw = {"check_validity": False} if "check_validity" in \
-        __import__("inspect").signature(model.localize).parameters else {}
-    lon, lat = model.localize(rr.astype(float), cc.astype(float), h, **kw)
-    truth = np.asarray(truth_height_at(lon, lat), float)
-    err = np.abs(h - truth)
-    err = err[np.isfinite(err)]
-    out["truth_pixels"] = int(err.size)
-    if err.size:
-        out["median_abs_height_error_m"] = float(np.median(err))
-        for tol in (1, 2, 5):
-            out[f"within_{tol}m"] = float((err <= tol).mean())
-    return out
