@@ -29,7 +29,12 @@ rule generate_scene:
         "benchmarks/{area}/scene/generate_scene.tsv"
     threads: 2
     resources:
-        mem_mb=4000,
+        # max RSS (benchmarks/scale_4x.py): 844 MB for a 1000 x 1500 px study area, 1919 MB
+        # for 2000 x 3000 px: the city grid is held whole (about 240 MB per Mpx of the SAR
+        # study area), 490 MB + 240 MB per Mpx, +50 % (Berlin's grid is denser per pixel)
+        mem_mb=lambda wc, attempt: int((490 + 240e-6 * AREA_CFG[wc.area]["study"]["rows"] *
+                                        AREA_CFG[wc.area]["study"]["cols"]) * 1.5
+                                       * (1 + 0.5 * (attempt - 1))),
     script:
         "../scripts/generate_scene.py"
 
