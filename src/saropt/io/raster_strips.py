@@ -26,7 +26,8 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.io.atomic import atomic_path
-from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE, _rasterio, read_raster
+from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE, _rasterio
+from saropt.io.raster_windows import WindowReader, raster_info
 
 log = logging.getLogger(__name__)
 
@@ -37,65 +38,19 @@ STRIP_CACHE_MB = 32
 __all__ = ["STRIP_CACHE_MB", "TILE_SIZE", "RowReader", "RowWriter", "raster_info"]
 
 
-def raster_info(path: str | os.PathLike) -> dict:
-    """The ``meta`` dict of :func:`saropt.io.raster.read_raster` without reading the pixels
-    (one pixel is read; ``shape`` and ``rpc`` describe the whole raster)."""
-    _, meta = read_raster(path, window=(0, 1, 0, 1))
-    rasterio = _rasterio()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
-        with rasterio.open(path) as src:
-            meta["shape"] = (src.height, src.width)
-            meta["transform"] = src.transform
-    if meta["rpc"] is not None:
-        meta["rpc"].shape = meta["shape"]
-    return meta
-
-
-class RowReader:
-    """Rows of band ``band`` of a raster, all columns: ``reader(r0, r1) -> (r1 - r0, cols)``."""
+class RowReader(WindowReader):
+    """Rows of band ``band`` of a raster, all columns: ``reader(r0, r1) -> (r1 - r0, cols)``
+    (a :class:`saropt.io.raster_windows.WindowReader` with the strip cache)."""
 
     def __init__(self, path: str | os.PathLike, band: int = 1):
-        self.path = Path(path)
-        self.band = int(band)
-        self._stack = contextlib.ExitStack()
-        self._src = None
-
-    def __enter__(self):  # -> Self (typing.Self needs Python 3.11)
-        rasterio = _rasterio()
-        if not self.path.exists():
-            raise InputError("raster file not found", path=self.path)
-        try:
-            self._stack.enter_context(rasterio.Env(GDAL_CACHEMAX=STRIP_CACHE_MB))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
-                self._src = self._stack.enter_context(rasterio.open(self.path))
-        except Exception as exc:
-            self._stack.close()
-            raise InputError(f"cannot read raster: {exc}", path=self.path) from exc
-        if not 1 <= self.band <= self._src.count:
-            self._stack.close()
-            raise InputError(f"band {self.band} requested, the file has {self._src.count}",
-                             path=self.path, field="band")
-        self.shape = (self._src.height, self._src.width)
-        self.dtype = np.dtype(self._src.dtypes[self.band - 1])
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stack.close()
-        self._src = None
+        super().__init__(path, band, cache_mb=STRIP_CACHE_MB)
 
     def __call__(self, r0: int, r1: int) -> np.ndarray:
-        from rasterio.windows import Window
-
         r0, r1 = int(r0), int(r1)
-        if not 0 <= r0 < r1 <= self.shape[0]:
+        if self._src is not None and not 0 <= r0 < r1 <= self.shape[0]:
             raise InputError(f"rows {r0}:{r1} are not inside the {self.shape[0]} rows of the raster",
                              path=self.path, field="window")
-        try:
-            return self._src.read(self.band, window=Window(0, r0, self.shape[1], r1 - r0))
-        except Exception as exc:
-            raise InputError(f"cannot read rows {r0}:{r1}: {exc}", path=self.path) from exc
+        return super().__call__(r0, r1, 0, self.shape[1] if self._src is not None else 1)
 
 
 class RowWriter:

@@ -17,8 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from saropt.errors import InputError
-from saropt.io.raster import _rasterio
-from saropt.io.raster_strips import raster_info
+from saropt.io.raster import _rasterio, read_raster
 
 log = logging.getLogger(__name__)
 
@@ -30,6 +29,21 @@ WINDOW_CACHE_MB = 8
 __all__ = ["WINDOW_CACHE_MB", "WindowReader", "raster_info"]
 
 
+def raster_info(path: str | os.PathLike) -> dict:
+    """The ``meta`` dict of :func:`saropt.io.raster.read_raster` without reading the pixels
+    (one pixel is read; ``shape`` and ``rpc`` describe the whole raster)."""
+    _, meta = read_raster(path, window=(0, 1, 0, 1))
+    rasterio = _rasterio()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+        with rasterio.open(path) as src:
+            meta["shape"] = (src.height, src.width)
+            meta["transform"] = src.transform
+    if meta["rpc"] is not None:
+        meta["rpc"].shape = meta["shape"]
+    return meta
+
+
 class WindowReader:
     """Windows of band ``band`` of a raster: ``reader(r0, r1, c0, c1) -> (r1 - r0, c1 - c0)``.
 
@@ -37,9 +51,11 @@ class WindowReader:
     ``windows`` counts the reads and ``pixels`` the pixels read.
     """
 
-    def __init__(self, path: str | os.PathLike, band: int = 1):
+    def __init__(self, path: str | os.PathLike, band: int = 1, *,
+                 cache_mb: int = WINDOW_CACHE_MB):
         self.path = Path(path)
         self.band = int(band)
+        self.cache_mb = int(cache_mb)
         self._stack = contextlib.ExitStack()
         self._src = None
         self.windows = self.pixels = 0
@@ -49,7 +65,7 @@ class WindowReader:
         if not self.path.exists():
             raise InputError("raster file not found", path=self.path)
         try:
-            self._stack.enter_context(rasterio.Env(GDAL_CACHEMAX=WINDOW_CACHE_MB))
+            self._stack.enter_context(rasterio.Env(GDAL_CACHEMAX=self.cache_mb))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
                 self._src = self._stack.enter_context(rasterio.open(self.path))
