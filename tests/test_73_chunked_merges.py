@@ -1,7 +1,7 @@
-"""Bounded-memory tile merges (issue 8): the chunked height_map_summary and the merges that
-hold one tile at a time (_tile_io.merge_raster_files), the streamed reconstruct merge
-(_cloud_merge.TileCloudStream) and the DSM made block by block (saropt.io.dsm_bins) give
-exactly the one-shot results (the whole-image code they replaced)."""
+"""Bounded-memory tile merges (issue 8): the chunked and band-by-band height-map figures
+(saropt.matching.height_summary), the match merge in strips of rows (merge_match_tiles.py),
+the streamed reconstruct merge (_cloud_merge.TileCloudStream) and the DSM made block by block
+(saropt.io.dsm_bins) give exactly the one-shot results (the whole-image code they replaced)."""
 
 from __future__ import annotations
 
