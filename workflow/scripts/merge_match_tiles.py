@@ -12,6 +12,7 @@ combines the tiles' own figures (see _tile_summary.py).
 """
 
 import contextlib
+import functools
 import json
 import logging
 import sys
@@ -50,6 +51,12 @@ def core_bands(shape, tiles, strip_rows: int = STRIP_ROWS):
             for a, b in zip(cuts[:-1], cuts[1:])]
 
 
+@functools.lru_cache(maxsize=None)
+def _file_shape(path) -> tuple[int, int]:
+    """(rows, cols) of a tile raster, read once per file (every strip checks it)."""
+    return tuple(raster_info(path)["shape"])
+
+
 def band_of(shape, band, paths, meta):
     """The rows band[0]:band[1] of the merged raster: each tile's core rows there, read by
     window from its file (of its tile's outer shape), nodata (0 without one) elsewhere."""
@@ -58,9 +65,9 @@ def band_of(shape, band, paths, meta):
     out = np.full((r1 - r0, int(shape[1])), fill, dtype=meta["dtype"])
     for tile in tiles:
         p = paths[tile.name]
-        got = raster_info(p)["shape"]
-        if tuple(got) != tuple(tile.outer_shape):
-            raise InputError(f"tile {tile.name}: raster shape {tuple(got)} != outer window shape "
+        got = _file_shape(str(p))
+        if got != tuple(tile.outer_shape):
+            raise InputError(f"tile {tile.name}: raster shape {got} != outer window shape "
                              f"{tile.outer_shape}", path=p, field=tile.name)
         o0, _, q0, _ = tile.outer
         a, b = max(r0, tile.core[0]), min(r1, tile.core[1])
