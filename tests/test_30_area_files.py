@@ -92,20 +92,12 @@ def test_inverted_range_is_refused(tmp_path):
         check_area(load_area(_write(tmp_path, data), SCHEMA))
 
 
-def test_radiometry_keys_are_checked(tmp_path):
-    """The area file's radiometry: unknown keys and impossible values stop with the key
-    named, in the schema and in saropt.scene.radiometry alike; defaults when absent."""
-    from saropt.scene.radiometry import FLAT_ROOF_SIGMA0_K, Radiometry
-
-    for bad, key in (({"flat_roof_sigma": 0.02}, "flat_roof_sigma"),
-                     ({"shared_texture": -1.0}, "shared_texture"),
-                     ({"shared_coarse": 1.5}, "shared_coarse")):
-        area = _munich()
-        area["radiometry"] = bad
-        with pytest.raises(ConfigError, match=key):
-            load_area(_write(tmp_path, area), SCHEMA)
-        with pytest.raises(ConfigError, match=key):
-            Radiometry.from_area({"radiometry": bad})
-    assert Radiometry.from_area({}).flat_roof_sigma0 == FLAT_ROOF_SIGMA0_K
-    shipped = load_area(AREAS / "berlin.yaml", SCHEMA)
-    assert Radiometry.from_area(shipped).flat_roof_sigma0 == pytest.approx(0.02)
+def test_no_per_area_radiometry(tmp_path):
+    """Issue 13: one set of renderer laws for every area. An area file that still says how
+    alike its images should be (the old ``radiometry:`` keys) stops, naming the key."""
+    area = _munich()
+    area["radiometry"] = {"flat_roof_sigma0": 0.02}
+    with pytest.raises(ConfigError, match="radiometry"):
+        load_area(_write(tmp_path, area), SCHEMA)
+    for name in ("munich", "berlin", "tiny"):
+        assert "radiometry" not in load_area(AREAS / f"{name}.yaml", SCHEMA)

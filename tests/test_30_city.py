@@ -7,7 +7,7 @@ import pytest
 
 from saropt.config import load_area
 from saropt.scene import city as C
-from saropt.scene import latent as L
+from saropt.scene import epochs as L
 from saropt.scene.geometry import GridSpec
 
 from conftest import REPO_ROOT
@@ -36,7 +36,9 @@ def test_same_seed_same_city_different_seed_different_city(recipe):
 
 
 def test_heights_materials_and_buildings(recipe):
-    city = C.generate_city(recipe, GRID, 570.0, 3)
+    base = C.generate_city(recipe, GRID, 570.0, 3)
+    eps = L.epochs("2015-03-22T05:25:00Z", "2012-07-12T09:45:00Z", 48.14)
+    city, _ = L.city_at(base, L.plan_changes(base, eps, 3), eps["sar"], 3)
     ndsm = city.dsm - city.ground
     hmin, hmax = recipe["building_height_m"]
     on_roof = city.building > 0
@@ -46,12 +48,12 @@ def test_heights_materials_and_buildings(recipe):
     assert ndsm[on_roof].max() <= hmax + 8.0 + L.ROOF_OBJECT_HEIGHT_M[1] + 1e-3
     assert np.percentile(ndsm[on_roof], 5) >= hmin - 1.0
     # ground where there is no building, tree or clutter object (cars, street furniture)
-    lat = city.latents
+    lat = city.clutter
     bare = (~on_roof) & (city.material != C.TREE) & (city.material != C.WATER)
-    assert np.abs(ndsm[bare & (lat.clutter == L.NO_OBJECT)]).max() < 1e-4
+    assert np.abs(ndsm[bare & (lat.kind == L.NO_OBJECT)]).max() < 1e-4
     # cars and street furniture stand on the ground, within their height ranges
     for kind, (lo, hi) in ((L.CAR, L.CAR_HEIGHT_M), (L.FURNITURE, L.FURNITURE_HEIGHT_M)):
-        sel = bare & (lat.clutter == kind)
+        sel = bare & (lat.kind == kind)
         assert sel.any()
         assert ndsm[sel].min() >= lo - OBJECT_GROUND_TOL_M
         assert ndsm[sel].max() <= hi + OBJECT_GROUND_TOL_M

@@ -20,6 +20,7 @@ import pytest
 from conftest import REPO_ROOT
 
 from saropt.config import load_area
+from saropt.scene import city as C
 
 sys.path.insert(0, str(REPO_ROOT / "workflow" / "scripts"))
 SCHEMA = REPO_ROOT / "workflow" / "schemas" / "area.schema.yaml"
@@ -39,14 +40,18 @@ def tiny_scene(tiny_area):
 
 @pytest.fixture(scope="module")
 def city(tiny_area):
-    """A small city with its latents (generate_area drops them after rendering)."""
+    """A small city at the SAR's (leaf-off) date, with its clutter objects (generate_area
+    drops them after rendering)."""
     from saropt.geodesy import lonlat_to_utm
+    from saropt.scene import epochs as E
     from saropt.scene.city import generate_city
     from saropt.scene.geometry import GridSpec
 
     e, n = lonlat_to_utm(11.56, 48.14, 32632)
     grid = GridSpec(float(e) - 90.0, float(n) + 70.0, 0.5, (283, 361), 32632)
-    return generate_city(tiny_area["city"], grid, 570.0, 7)
+    base = generate_city(tiny_area["city"], grid, 570.0, 7)
+    eps = E.epochs(tiny_area["sar"]["acquisition"], tiny_area["optical"]["acquisition"], 48.14)
+    return E.city_at(base, E.plan_changes(base, eps, 7), eps["sar"], 7)[0]
 
 
 # ----------------------------------------------------------------------------- references
@@ -69,79 +74,68 @@ def _old_multiscale_noise(rng, shape, wavelengths_px, weights):
     return acc / sd if sd > 0 else acc
 
 
-def _old_sar_maps(city, seed, radiometry):
-    """render_sar's whole-grid texture / object / facade formulas before issue 8."""
+def _old_sar_maps(city):
+    """scatterer_maps' formulas on the whole grid at once (issue 13: nothing shared)."""
     from saropt.scene import sar_scatter as S
-    from saropt.scene.latent import mix, object_noise
+    from saropt.scene.epochs import object_noise
 
-    rng = np.random.default_rng([seed, 21])
+    rng = np.random.default_rng([5, 21])
     p = city.grid.posting_m
     nb = len(city.buildings) + 1
-    lat = city.latents
-    share = 1.0
-    fine = mix(share * S.RHO_FINE, lat.fine, _old_multiscale_noise(
-        rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5]))
-    texture = np.exp(S.SAR_TEXTURE_STD[city.material] * fine
-                     + share * radiometry.shared_texture * S.SHARED_FINE_LOG_STD[city.material]
-                     * lat.fine).astype(np.float32)
-    coarse = share * radiometry.shared_coarse
-    per_building = np.exp(S.BUILDING_LOG_STD * mix(coarse * S.RHO_BUILDING, lat.per_building,
-                                                   rng.standard_normal(nb)))
+    fine = _old_multiscale_noise(rng, city.dsm.shape, [w / p for w in S.TEXTURE_WAVELENGTHS_M],
+                                 S.TEXTURE_WEIGHTS)
+    per_building = np.exp(S.BUILDING_LOG_STD * rng.standard_normal(nb))
     per_building[0] = 1.0
+    texture = np.exp(S.SAR_TEXTURE_STD[city.material] * fine).astype(np.float32)
     texture *= per_building[city.building].astype(np.float32)
     ground = city.building == 0
-    cover = mix(coarse * S.RHO_COVER, lat.cover, _old_multiscale_noise(
-        rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
+    cover = _old_multiscale_noise(rng, city.dsm.shape, [w / p for w in S.COVER_WAVELENGTHS_M],
+                                  S.COVER_WEIGHTS)
     texture[ground] *= np.exp(S.GROUND_LOG_STD * cover[ground]).astype(np.float32)
-    obj = mix(share * S.RHO_OBJECT, np.sqrt(3.0) * lat.clutter_value,
-              object_noise(lat.clutter_value, 2))
-    obj_rcs = np.where(lat.clutter_centre, S.OBJECT_POINT_RCS * np.exp(
+    obj = object_noise(city.clutter.key, S.OBJECT_STREAM)
+    obj_rcs = np.where(city.clutter.centre, S.OBJECT_POINT_RCS * np.exp(
         S.OBJECT_LOG_STD * obj - 0.5 * S.OBJECT_LOG_STD ** 2), 0.0).astype(np.float32)
-    wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
+    wall_tex = np.exp(S.FACADE_LOG_STD * rng.standard_normal(nb))
     return texture, wall_tex, obj_rcs, rng
 
 
-def _old_reflectance(city, seed, radiometry):
-    """reflectance_map's whole-grid formulas before issue 8."""
-    from scipy.special import erf
-
+def _old_reflectance(city):
+    """reflectance_map's formulas on the whole grid at once (issue 13: nothing shared)."""
     from saropt.scene import optical_render as O
-    from saropt.scene.latent import mix, object_noise
+    from saropt.scene.epochs import object_noise
 
-    rng = np.random.default_rng([seed, 11])
+    rng = np.random.default_rng([5, 11])
     mat = city.material
     nb = len(city.buildings) + 1
-    lat = city.latents
-    share = 1.0
-    coarse = share * radiometry.shared_coarse
-    zb = mix(coarse * O.RHO_BUILDING, O.COARSE_SIGN * lat.per_building, rng.standard_normal(nb))
-    per_building = erf(zb / np.sqrt(2.0)).astype(np.float32)
+    from scipy.special import erf
+
+    per_building = erf(O.OWN_BUILDING_SHARE * rng.standard_normal(nb) / np.sqrt(2.0)
+                       ).astype(np.float32)
     refl = np.zeros(mat.shape, np.float32)
     p = city.grid.posting_m
-    fine = mix(share * O.RHO_FINE, lat.fine, _old_multiscale_noise(
-        rng, mat.shape, [1.5, 4.0 / p, 20.0 / p], [0.6, 0.8, 0.5]))
-    for code, (mean, spread) in O.REFLECTANCE.items():
+    table, texture = dict(O.REFLECTANCE), dict(O.TEXTURE)
+    if not city.epoch.leaf_on:
+        table[C.TREE], texture[C.TREE] = O.BARE_TREE_REFLECTANCE, O.BARE_TREE_TEXTURE
+    fine = _old_multiscale_noise(rng, mat.shape, [w / p for w in O.OWN_FINE_WAVELENGTHS_M],
+                                 O.OWN_FINE_WEIGHTS)
+    for code, (mean, spread) in table.items():
         sel = mat == code
         if not sel.any():
             continue
         base = mean + spread * np.where(city.building[sel] > 0, per_building[city.building[sel]],
                                         0.0)
-        refl[sel] = base * (1.0 + O.TEXTURE[code] * fine[sel])
-    refl *= np.exp(O.SHARED_FINE_LOG_STD * radiometry.shared_texture * share
-                   * lat.fine).astype(np.float32)
+        refl[sel] = base * (1.0 + O.OWN_FINE_SHARE * texture[code] * fine[sel])
     ground = city.building == 0
-    patches = mix(coarse * O.RHO_COVER, O.COARSE_SIGN * lat.cover,
-                  _old_multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7]))
+    patches = _old_multiscale_noise(rng, mat.shape, [w / p for w in O.PATCH_WAVELENGTHS_M],
+                                    O.PATCH_WEIGHTS)
     refl[ground] *= np.exp(O.GROUND_PATCH_LOG_STD * patches[ground])
-    obj = lat.clutter > 0
-    if obj.any():
-        z = mix(share * O.RHO_OBJECT, np.sqrt(3.0) * lat.clutter_value[obj],
-                object_noise(lat.clutter_value[obj], 1))
-        u = 0.5 * (1.0 + erf(z / np.sqrt(2.0)))
-        lo = np.array([O.OBJECT_REFLECTANCE.get(k, (0, 0))[0] for k in range(4)], np.float32)
-        hi = np.array([O.OBJECT_REFLECTANCE.get(k, (0, 0))[1] for k in range(4)], np.float32)
-        kind = lat.clutter[obj]
-        refl[obj] = lo[kind] + (hi[kind] - lo[kind]) * u
+    obj = city.clutter.kind > 0
+    assert obj.any()
+    u = 0.5 * (1.0 + object_noise(city.clutter.key[obj], O.OBJECT_STREAM) / np.sqrt(3.0))
+    lo = np.array([O.OBJECT_REFLECTANCE.get(k, (0, 0))[0] for k in range(4)], np.float32)
+    hi = np.array([O.OBJECT_REFLECTANCE.get(k, (0, 0))[1] for k in range(4)], np.float32)
+    kind = city.clutter.kind[obj]
+    refl[obj] = lo[kind] + (hi[kind] - lo[kind]) * u
     facade = rng.uniform(*O.FACADE_RANGE, nb).astype(np.float32)
     return np.clip(refl, 0.005, 0.95), facade
 
@@ -210,14 +204,12 @@ def test_generate_scene_laz_is_the_whole_cloud_file(tiny_scene, tiny_area, tmp_p
 
 # ----------------------------------------------------------------------------- renderers
 def test_sar_scatterer_maps_equal_the_whole_grid_formulas(city):
-    from saropt.scene.radiometry import Radiometry
     from saropt.scene.sar_scatter import scatterer_maps
 
-    rad = Radiometry(shared_texture=0.8, shared_coarse=0.9, flat_roof_sigma0=0.04)
-    texture, wall_tex, obj_rcs, rng = _old_sar_maps(city, 5, rad)
+    texture, wall_tex, obj_rcs, rng = _old_sar_maps(city)
     assert np.count_nonzero(obj_rcs) > 0 and np.ptp(texture) > 0
     for strip in (1, 37, 10 ** 6):
-        got = scatterer_maps(city, seed=5, radiometry=rad, strip_rows=strip)
+        got = scatterer_maps(city, seed=5, strip_rows=strip)
         assert _same(got.texture, texture), strip
         assert _same(got.dense_obj_rcs(city.dsm.shape), obj_rcs)
         assert _same(got.wall_tex, wall_tex)
@@ -227,12 +219,10 @@ def test_sar_scatterer_maps_equal_the_whole_grid_formulas(city):
 
 def test_reflectance_map_equals_the_whole_grid_formulas(city):
     from saropt.scene.optical_render import reflectance_map
-    from saropt.scene.radiometry import Radiometry
 
-    rad = Radiometry(shared_texture=1.2, shared_coarse=0.7)
-    refl, facade = _old_reflectance(city, 5, rad)
+    refl, facade = _old_reflectance(city)
     for strip in (1, 50, 10 ** 6):
-        got, got_facade = reflectance_map(city, 5, rad, strip_rows=strip)
+        got, got_facade = reflectance_map(city, 5, strip_rows=strip)
         assert _same(got, refl), strip
         assert _same(got_facade, facade)
 

@@ -97,3 +97,29 @@ def test_matching_parameter_reruns_only_matching_and_after(tiny_run, tmp_path):
     upstream = {"generate_scene", "preprocess", "fit_sar_rpc", "adjust_optical_rpc", "analyse_epipolar", "scene_truth"}
     assert not upstream & set(jobs), f"a matching parameter reran upstream rules: {jobs}"
     assert jobs.get("match") or jobs.get("match_tile"), jobs
+
+
+def test_tiny_scene_is_as_hard_as_real_pairs(tiny_run):
+    """Issue 13: the tiny area's pair in band (correlation, MI, census / MI window
+    matchability: saropt.scene.realism.TARGETS), with what changed between the dates."""
+    scene = json.loads((tiny_run / "results" / "tiny" / "summary.json").read_text())["scene"]
+    realism = scene["realism"]
+    assert realism["all_in_band"], realism
+    assert scene["matchability_windows"] >= 30
+    change = scene["change"]
+    assert change["reference_epoch"] == "sar" and change["dsm_changed_fraction"] > 0
+    assert change["objects"]["sar"]["cars"] > 0 and change["objects"]["optical"]["cars"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("area", ["munich", "berlin"])
+def test_shipped_areas_are_as_hard_as_real_pairs(area, tmp_path):
+    """Issue 13: every shipped area's scene, generated and resampled by the workflow, has
+    its four realism figures in the band of real urban pairs (one set of renderer laws)."""
+    target = f"results/{area}/scene/summary_part.json"
+    res = snakemake(tmp_path, "--cores", "2", target,
+                    "--config", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
+                    timeout=E2E_TIMEOUT_S)
+    assert res.returncode == 0, res.stderr[-4000:]
+    scene = json.loads((tmp_path / target).read_text())["scene"]
+    assert scene["realism"]["all_in_band"], scene["realism"]

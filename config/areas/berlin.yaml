@@ -30,11 +30,6 @@ optical:
   gsd_m: 0.6
   acquisition: "2013-04-20T10:05:00Z"
   rpc_bias_px: {row: 1.5, col: -3.0}
-# Flat roofs darker than the renderer's default K 0.06 (gravel / bitumen at X band);
-# measured: correlation 0.299 -> 0.222, MI 0.135 -> 0.100 (real urban pairs 0.09-0.25 / 0.05-0.16);
-# census height error on two 400 px crops 0.81 / 0.93 -> 0.87 / 1.03 m
-radiometry:
-  flat_roof_sigma0: 0.02
 reference:
   lidar_density_per_m2: 6.25
   tie_points: 8

@@ -29,11 +29,6 @@ optical:
   gsd_m: 0.5
   acquisition: "2012-07-12T10:15:00Z"
   rpc_bias_px: {row: -0.5, col: -2.5}   # paper Table 3
-# Flat roofs darker than the renderer's default K 0.06 (gravel / bitumen at X band);
-# measured: correlation 0.252 -> 0.225, MI 0.082 -> 0.073 (real urban pairs 0.09-0.25 / 0.05-0.16);
-# census height error on two 400 px crops 0.36 / 0.52 -> 0.37 / 0.54 m
-radiometry:
-  flat_roof_sigma0: 0.04
 reference:
   lidar_density_per_m2: 6.25
   tie_points: 7

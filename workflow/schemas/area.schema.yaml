@@ -112,15 +112,6 @@ properties:
       hall: {type: boolean, default: true, description: "one large station hall at the centre"}
       water: {type: boolean, default: true, description: "ponds in some parks"}
       street_tree_spacing_m: {type: number, minimum: 0, maximum: 100, default: 12.0, description: "spacing of street trees [m] (0 none)"}
-  radiometry:
-    type: object
-    additionalProperties: false
-    default: {}
-    description: synthetic areas - how strongly both renderers share the city's latents (saropt.scene.radiometry)
-    properties:
-      shared_texture: {type: number, minimum: 0, maximum: 5, default: 1.0, description: "multiplier of the shared fine log-texture std in both images [-]"}
-      shared_coarse: {type: number, minimum: 0, maximum: 1, default: 1.0, description: "multiplier of the correlation of per-building and ground-cover factors with their shared latents [-]"}
-      flat_roof_sigma0: {type: number, minimum: 0, maximum: 1, default: 0.06, description: "K of the flat-roof sigma0 law K cos(theta)^P [-]"}
   sar:
     type: object
     additionalProperties: false

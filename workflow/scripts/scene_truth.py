@@ -38,15 +38,33 @@ def _file_shape(path: str):
         return src.height, src.width
 
 
+#: half size of the Fig 8 panel around a changed building [px]
+CHANGE_PANEL_HALF_PX = 40
+
+
+def change_site_box(sar_model, shape, change):
+    """((row0, row1, col0, col1), label) of the first building absent at one date whose
+    panel lies inside the SAR image, or None."""
+    for site in (change or {}).get("absent_sites", []):
+        r, c = sar_model.project(site["lon"], site["lat"], site["h"])
+        r, c, h = int(round(float(r))), int(round(float(c))), CHANGE_PANEL_HALF_PX
+        if h <= r < shape[0] - h and h <= c < shape[1] - h:
+            return ((r - h, r + h, c - h, c + h),
+                    f"building {site['id']} absent at the {site['epoch_absent']} date")
+    return None
+
+
 def run(inp: dict, out: dict, area: dict) -> dict:
     import numpy as np
 
     from saropt.io.atomic import write_json
     from saropt.io.raster import read_raster, write_raster
     from saropt.io.terrasarx import read_tsx_annotation
+    from saropt.matchability import summary, window_matchability
     from saropt.plots.scene import plot_pair_in_sar
     from saropt.scene.geometry import GridSpec
     from saropt.scene.preprocess import speckle_cv
+    from saropt.scene.realism import REAL_PAIRS_MEASURED, check_realism
     from saropt.scene.truth import pair_statistics
     from saropt.scene.truth_blocks import optical_in_sar_blocks
     from saropt.sensors.bias import BiasCorrectedModel, ImageBias
@@ -80,6 +98,12 @@ def run(inp: dict, out: dict, area: dict) -> dict:
     log.info("coregistered pair written")
     stats = pair_statistics(sar, img, mask)
     log.info("pair statistics done")
+    match = summary(window_matchability(sar, img, np.asarray(mask) > 0))
+    stats.update({"census_matchability": match["census_matchability"],
+                  "mi_matchability": match["mi_matchability"],
+                  "matchability_windows": match["windows"],
+                  "matchability_protocol": match["protocol"]})
+    log.info("window matchability done")
     sar_cv = speckle_cv(sar)
     log.info("speckle CV done")
     hit = np.isfinite(height)
@@ -89,7 +113,8 @@ def run(inp: dict, out: dict, area: dict) -> dict:
         "layover_fraction": float((crossings > 1).mean()),
         "sar_cv_preprocessed": sar_cv,
         "sar_single_look_cv_homogeneous": truth.get("sar_speckle", {}).get("homogeneous_cv"),
-        "real_urban_pairs": {"correlation": [0.09, 0.25], "mutual_information_bits": [0.05, 0.16]},
+        "real_urban_pairs": {"correlation": [0.09, 0.25], "mutual_information_bits": [0.05, 0.16],
+                             **REAL_PAIRS_MEASURED},
         "generation_seconds": truth.get("timings_s", {}).get("total_s"),
         "generation_peak_memory_mb": truth.get("peak_memory_mb"),
         "optical_rpc_fit_check_max_px": truth.get("optical_rpc_fit", {}).get("check_max_px"),
@@ -97,8 +122,11 @@ def run(inp: dict, out: dict, area: dict) -> dict:
         "sar_incidence_deg": truth["sar"].get("incidence_deg"),
         "optical_off_nadir_deg": truth["optical"].get("off_nadir_deg"),
     })
+    stats["realism"] = check_realism(stats)
+    stats["change"] = truth.get("change")
     write_json(out["summary"], {"scene": stats})
     plot_pair_in_sar(out["figure"], sar, img, mask, height,
+                     change_box=change_site_box(sar_model, sar.shape, truth.get("change")),
                      title=f"{area.get('name', '')}: pair in SAR geometry, correlation "
                            f"{stats['correlation'] or float('nan'):.3f}, MI "
                            f"{stats['mutual_information_bits'] or float('nan'):.3f} bits")

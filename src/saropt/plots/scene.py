@@ -65,10 +65,25 @@ def plot_scene_images(path, sar_amplitude, optical, dsm, *, title: str = "",
     save_figure(fig, path)
 
 
-def plot_pair_in_sar(path, sar, optical_in_sar, mask, height, *, title: str = "") -> None:
+def plot_pair_in_sar(path, sar, optical_in_sar, mask, height, *, title: str = "",
+                     change_box=None) -> None:
     """The preprocessed SAR, the optical image resampled into it through the truth DSM, the
-    mask of what both sensors see and the truth height per SAR pixel."""
-    fig, ax = plt.subplots(2, 2, figsize=(14, 10))
+    mask of what both sensors see and the truth height per SAR pixel; with ``change_box``
+    ((row0, row1, col0, col1), label), a third row shows both images at a place that
+    changed between the dates (issue 13)."""
+    rows = 3 if change_box is not None else 2
+    fig, ax = plt.subplots(rows, 2, figsize=(14, 5 * rows))
+    if change_box is not None:
+        (r0, r1, c0, c1), label = change_box
+        m_all = np.asarray(mask) > 0
+        zs = np.asarray(sar)[r0:r1, c0:c1]
+        zo = np.asarray(optical_in_sar)[r0:r1, c0:c1]
+        zext = (c0 - 0.5, c1 - 0.5, r1 - 0.5, r0 - 0.5)
+        ax[2, 0].imshow(_stretch(sar_db(zs)), cmap="gray", interpolation="nearest", extent=zext)
+        ax[2, 0].set_title(f"SAR at its date: {label}")
+        ax[2, 1].imshow(_stretch(zo, m_all[r0:r1, c0:c1]), cmap="gray", interpolation="nearest",
+                        extent=zext)
+        ax[2, 1].set_title("optical at its date, same place (cars, objects, trees differ too)")
     seen = 100 * np.mean(np.asarray(mask) > 0)  # of every pixel, before thinning for display
     (sar, ext), (optical_in_sar, _), (mask, _), (height, _) = (
         _display(a) for a in (sar, optical_in_sar, mask, height))

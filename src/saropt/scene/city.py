@@ -19,15 +19,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from saropt.scene.geometry import GridSpec
-from saropt.scene.latent import SharedLatents, draw_latents
 from saropt.scene.terrain import make_terrain
 
 log = logging.getLogger(__name__)
 
 #: material codes of the material map
+#: (roof_flat is a gravel roof; bitumen and green roofs are the other flat-roof finishes;
+#: soil: bare ground of a cleared or building site)
 ASPHALT, PAVEMENT, ROOF_TILE, ROOF_FLAT, ROOF_METAL, GRASS, TREE, WATER = range(8)
+ROOF_BITUMEN, ROOF_GREEN, SOIL = range(8, 11)
 MATERIAL_NAMES = ("asphalt", "pavement", "roof_tile", "roof_flat", "roof_metal", "grass",
-                  "tree", "water")
+                  "tree", "water", "roof_bitumen", "roof_green", "soil")
+#: finishes of flat roofs and their shares in a central European city: gravel, bitumen
+#: membrane, extensive green roof [-]
+FLAT_ROOF_FINISHES = ((ROOF_FLAT, 0.45), (ROOF_BITUMEN, 0.35), (ROOF_GREEN, 0.20))
 #: sidewalk width inside each block edge [m]
 SIDEWALK_M = 3.0
 #: roof pitch of gabled roofs [deg]
@@ -54,8 +59,9 @@ class City:
     buildings : one dict per building (id, kind, footprint corners (4, 2) E/N [m], base_m,
         height_m (eave above base), roof).
     trees : (n, 4) float64 (easting, northing, crown radius, height above ground) [m].
-    latents : :class:`~saropt.scene.latent.SharedLatents` both renderers use (clutter
-        objects, shared fields), or None (renderers then draw everything independently).
+    clutter : :class:`~saropt.scene.epochs.Clutter` of the city at one date (cars, roof
+        objects, furniture painted into ``dsm``), or None for the base city (none painted).
+    epoch : the :class:`~saropt.scene.epochs.Epoch` the maps show, None for the base city.
     """
 
     grid: GridSpec
@@ -65,7 +71,8 @@ class City:
     building: np.ndarray
     buildings: list = field(default_factory=list)
     trees: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    latents: SharedLatents | None = None
+    clutter: object | None = None
+    epoch: object | None = None
 
 
 class _Painter:
@@ -159,6 +166,23 @@ class _Painter:
             self.dsm[sl][upd] = z[upd].astype(np.float32)
             self.material[sl][upd] = TREE
             self.building[sl][upd] = 0
+
+
+def flat_roof_finish(rng) -> int:
+    """One flat-roof material code drawn with the shares of :data:`FLAT_ROOF_FINISHES`."""
+    codes, shares = zip(*FLAT_ROOF_FINISHES)
+    return int(codes[rng.choice(len(codes), p=np.array(shares) / sum(shares))])
+
+
+def _flat_roof_finishes(pt: "_Painter", seed: int) -> None:
+    """Give each flat-roofed building its finish (own stream: the layout does not change)."""
+    rng = np.random.default_rng([seed, 36])
+    lut = np.full(len(pt.buildings) + 1, ROOF_FLAT, np.uint8)
+    for b in pt.buildings:
+        if b["roof"] == "flat":
+            lut[b["id"]] = flat_roof_finish(rng)
+    sel = pt.material == ROOF_FLAT
+    pt.material[sel] = lut[pt.building[sel]]
 
 
 def _splits(rng, total, lo, hi):
@@ -302,16 +326,10 @@ def generate_city(recipe: dict, grid: GridSpec, mean_height_m: float, seed: int)
     water = pt.material == WATER
     if water.any():
         pt.dsm[water] = np.float32(np.percentile(ground[water], 5) - 0.5)
-    # shared latents from their own stream, so the city's layout does not depend on them
-    latents = draw_latents(np.random.default_rng([seed, 31]), pt.dsm, pt.material, pt.building,
-                           len(pt.buildings), p, {"asphalt": ASPHALT, "pavement": PAVEMENT})
     pt.trees(tr)
-    under_tree = pt.material == TREE
-    latents.clutter[under_tree] = 0
-    latents.clutter_value[under_tree] = 0.0
-    latents.clutter_centre[under_tree] = False
+    _flat_roof_finishes(pt, seed)
     log.info("city: %d blocks, %d buildings, %d trees, rotation %.1f deg", len(blocks),
              len(pt.buildings), len(tr), np.degrees(theta))
     if water.any():  # the ground under water is the water surface (in place: painting is done)
         ground[water] = pt.dsm[water]
-    return City(grid, pt.dsm, ground, pt.material, pt.building, pt.buildings, tr, latents)
+    return City(grid, pt.dsm, ground, pt.material, pt.building, pt.buildings, tr)

@@ -66,8 +66,9 @@ class LidarSurvey:
 class Scene:
     """Everything generate_scene writes (arrays in memory, the LiDAR drawn on demand).
 
-    After rendering, ``city`` keeps its DSM, ground, material and building maps; its
-    latents are dropped (only the renderers use them).
+    ``city`` is the city at the SAR's date (:data:`saropt.scene.epochs.REFERENCE_EPOCH`):
+    the LiDAR, the truth DSM, SRTM and the points are of it; ``truth["change"]`` says what
+    differs at the optical's date.
     """
 
     city: City
@@ -96,6 +97,38 @@ class Scene:
         """All LiDAR points, (N, 3) [m] (a copy made on each call)."""
         blocks = list(self.lidar_chunks())
         return np.concatenate(blocks) if blocks else np.zeros((0, 3))
+
+
+#: a DSM cell whose height differs by more than this between the two dates has changed [m]
+CHANGE_THRESHOLD_M = 0.5
+#: DSM rows per strip of :func:`_changed_share` [cells]
+CHANGE_STRIP_ROWS = 1024
+
+
+def _changed_share(dsm_a, dsm_b) -> dict:
+    """Share of DSM cells whose height differs by more than CHANGE_THRESHOLD_M."""
+    n = 0
+    for a in range(0, dsm_a.shape[0], CHANGE_STRIP_ROWS):
+        sl = slice(a, a + CHANGE_STRIP_ROWS)
+        n += int(np.count_nonzero(np.abs(dsm_a[sl] - dsm_b[sl]) > CHANGE_THRESHOLD_M))
+    return {"cells": n, "fraction": n / float(dsm_a.size)}
+
+
+def _absent_sites(city, plan) -> list:
+    """Where the buildings absent at one date stand at the other: [{"epoch_absent", "id",
+    "lon", "lat", "h"}] (footprint centre, mid height) for figures and checks."""
+    from saropt.geodesy import utm_to_lonlat
+
+    by_id = {b["id"]: b for b in city.buildings}
+    out = []
+    for epoch, ids in sorted(plan.absent.items()):
+        for bid in sorted(ids):
+            b = by_id[bid]
+            e, n = np.asarray(b["footprint_en"]).mean(0)
+            lon, lat = utm_to_lonlat(np.array([e]), np.array([n]), city.grid.epsg)
+            out.append({"epoch_absent": epoch, "id": int(bid), "lon": float(lon[0]),
+                        "lat": float(lat[0]), "h": float(b["base_m"] + 0.5 * b["height_m"])})
+    return out
 
 
 def image_shapes(area: dict, pixel_spacing_m: float):
@@ -144,8 +177,8 @@ def footprint_grid(models, shapes, h_range, epsg: int, margin_m: float, posting_
 def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     """Generate the synthetic study area described by ``area`` (see the module docstring)."""
     from saropt.rpcfit import fit_rpc
+    from saropt.scene import epochs as E
     from saropt.scene import optical_render, reference, sar_render
-    from saropt.scene.radiometry import Radiometry
 
     if area.get("kind") != "synthetic":
         raise ConfigError(f"area kind {area.get('kind')!r}: only synthetic areas are generated",
@@ -158,7 +191,6 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     epsg = int(area.get("utm_epsg") or utm_epsg(lon, lat))
     sar_cfg, opt_cfg, city_cfg, ref = area["sar"], area["optical"], area["city"], area["reference"]
     sar_shape, opt_shape = image_shapes(area, pixel_spacing_m)
-    radiometry = Radiometry.from_area(area)
     h_nom = nominal_height_range(area)
     sar = build_sar_model(lon, lat, h0, sar_cfg, sar_shape, h_nom)
     pb = build_pushbroom_model(lon, lat, h0, opt_cfg, opt_shape, h_nom)
@@ -168,30 +200,20 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     t = time.perf_counter()
     city = generate_city(city_cfg, grid, h0, seed)
     timings["city_s"] = time.perf_counter() - t
-    h_range = (float(city.dsm.min()) - 1.0, float(city.dsm.max()) + 1.0)
+    # the clutter objects come later, at each date: room for the tallest on the tallest roof
+    h_range = (float(city.dsm.min()) - 1.0,
+               float(city.dsm.max()) + 1.0 + E.ROOF_OBJECT_HEIGHT_M[1])
     log.info("DSM grid %s (%.1f Mcells), heights %.1f .. %.1f m", grid.shape,
              grid.shape[0] * grid.shape[1] / 1e6, *h_range)
 
-    # memory: the renderers' per-cell inputs first (SAR scatterers, optical reflectance),
-    # then the city's latents go; one local-maximum map serves both renderers and the points
+    # the optical's date first, on a copy of the base city; then the base city becomes the
+    # SAR's date in place (the reference date: LiDAR, truth DSM, points), so two cities at most
     t = time.perf_counter()
-    scatterers = sar_render.scatterer_maps(city, seed=seed, radiometry=radiometry)
-    refl, facade = optical_render.reflectance_map(city, seed, radiometry)
-    city.latents = None
-    zmax = local_max_map(city.dsm)
-    timings["scatterers_s"] = time.perf_counter() - t
-    log.info("renderer inputs ready (%.1f s)", timings["scatterers_s"])
-
-    t = time.perf_counter()
-    fwd = forward_poly(sar, grid, h_range, "SAR (i, j, h) -> (row, col)")
-    sar_look = look_grid(sar, grid, h0)
-    amp, _, speckle = sar_render.render_sar(city, fwd, sar_look, sar_shape, seed=seed,
-                                            calibration=sar_cfg["calibration"],
-                                            radiometry=radiometry, scatterers=scatterers,
-                                            zmax_map=zmax)
-    del scatterers
-    timings["sar_render_s"] = time.perf_counter() - t
-    log.info("SAR rendered (%.1f s)", timings["sar_render_s"])
+    eps = E.epochs(sar_cfg["acquisition"], opt_cfg["acquisition"], lat)
+    plan = E.plan_changes(city, eps, seed)
+    opt_city, opt_stats = E.city_at(city, plan, eps["optical"], seed, copy=True)
+    refl, facade = optical_render.reflectance_map(opt_city, seed)
+    timings["optical_city_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
     inv = inverse_poly(pb, grid, ((-0.5, opt_shape[0] - 0.5), (-0.5, opt_shape[1] - 0.5)),
@@ -204,12 +226,30 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
     a, e = np.radians(sun_az), np.radians(sun_el)
     sun = np.array([np.sin(a) * np.cos(e), np.cos(a) * np.cos(e), np.sin(e)])
     dn, _ = optical_render.render_optical(
-        city, refl, facade, inv, opt_shape, sun, march_direction(sun, grid.posting_m),
+        opt_city, refl, facade, inv, opt_shape, sun, march_direction(sun, grid.posting_m),
         blur_sigma_px=opt_cfg["blur_sigma_px"], gain_dn=opt_cfg["gain_dn"],
-        read_noise_dn=opt_cfg["read_noise_dn"], seed=seed, zmax_map=zmax, hit_map=False)
+        read_noise_dn=opt_cfg["read_noise_dn"], seed=seed, hit_map=False)
     del refl
+    opt_dsm = opt_city.dsm
+    del opt_city
     timings["optical_render_s"] = time.perf_counter() - t
     log.info("optical rendered (%.1f s)", timings["optical_render_s"])
+
+    t = time.perf_counter()
+    city, sar_stats = E.city_at(city, plan, eps["sar"], seed, copy=False)
+    changed = _changed_share(city.dsm, opt_dsm)
+    del opt_dsm
+    scatterers = sar_render.scatterer_maps(city, seed=seed)
+    zmax = local_max_map(city.dsm)
+    fwd = forward_poly(sar, grid, h_range, "SAR (i, j, h) -> (row, col)")
+    sar_look = look_grid(sar, grid, h0)
+    amp, _, speckle = sar_render.render_sar(city, fwd, sar_look, sar_shape, seed=seed,
+                                            calibration=sar_cfg["calibration"],
+                                            scatterers=scatterers, zmax_map=zmax)
+    del scatterers
+    city.clutter = None
+    timings["sar_render_s"] = time.perf_counter() - t
+    log.info("SAR rendered (%.1f s)", timings["sar_render_s"])
 
     t = time.perf_counter()
     rpc_range = (h0 + opt_cfg["rpc_height_min_m"], h0 + opt_cfg["rpc_height_max_m"])
@@ -242,7 +282,7 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
                                        n_tie=ref["tie_points"], n_check=ref["check_points"],
                                        noise_px=ref["point_noise_px"], seed=seed,
                                        sar_half_px=sar_half, opt_half_px=opt_half,
-                                       zmax_map=zmax)
+                                       zmax_map=zmax, exclude_buildings=plan.changed_buildings)
     del zmax
     timings["reference_s"] = time.perf_counter() - t
     timings["total_s"] = time.perf_counter() - t0
@@ -272,6 +312,14 @@ def generate_area(area: dict, *, pixel_spacing_m: float = 1.0) -> Scene:
         "city": {"buildings": len(city.buildings), "trees": int(len(city.trees)),
                  "dsm_shape": list(grid.shape)},
         "lidar_points": lidar.count, "timings_s": timings, "sar_speckle": speckle,
+        "change": {**plan.to_dict(), "reference_epoch": E.REFERENCE_EPOCH,
+                   "dates": {k: str(v.date) for k, v in eps.items()},
+                   "leaf_on": {k: v.leaf_on for k, v in eps.items()},
+                   "objects": {"sar": sar_stats, "optical": opt_stats},
+                   "dsm_changed_fraction": changed["fraction"],
+                   "dsm_change_threshold_m": CHANGE_THRESHOLD_M,
+                   "excluded_from_evaluation": False,
+                   "absent_sites": _absent_sites(city, plan)},
     }
     log.info("scene generated in %.1f s: %s", timings["total_s"], timings)
     return Scene(city, sar, amp, pb, dn, rpc, lidar, srtm, srtm_tr, tie, chk, truth)

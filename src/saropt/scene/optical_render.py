@@ -21,8 +21,7 @@ from scipy.special import erf
 
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
-from saropt.scene.latent import CAR, FURNITURE, ROOF_OBJECT, empty_latents, mix, object_noise
-from saropt.scene.radiometry import Radiometry
+from saropt.scene.epochs import CAR, FURNITURE, ROOF_OBJECT, object_noise
 from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 
@@ -31,10 +30,12 @@ log = logging.getLogger(__name__)
 #: pan reflectance of each material code (mean, spread between objects)
 REFLECTANCE = {C.ASPHALT: (0.09, 0.02), C.PAVEMENT: (0.22, 0.04), C.ROOF_TILE: (0.17, 0.07),
                C.ROOF_FLAT: (0.26, 0.12), C.ROOF_METAL: (0.32, 0.03), C.GRASS: (0.12, 0.02),
-               C.TREE: (0.07, 0.015), C.WATER: (0.04, 0.005)}
+               C.TREE: (0.07, 0.015), C.WATER: (0.04, 0.005), C.ROOF_BITUMEN: (0.08, 0.02),
+               C.ROOF_GREEN: (0.10, 0.02), C.SOIL: (0.20, 0.04)}
 #: relative texture strength of each material [-]
 TEXTURE = {C.ASPHALT: 0.12, C.PAVEMENT: 0.10, C.ROOF_TILE: 0.12, C.ROOF_FLAT: 0.15,
-           C.ROOF_METAL: 0.05, C.GRASS: 0.25, C.TREE: 0.35, C.WATER: 0.05}
+           C.ROOF_METAL: 0.05, C.GRASS: 0.25, C.TREE: 0.35, C.WATER: 0.05,
+           C.ROOF_BITUMEN: 0.10, C.ROOF_GREEN: 0.30, C.SOIL: 0.25}
 #: facade reflectance range and window reflectance [-]
 FACADE_RANGE = (0.15, 0.45)
 WINDOW_REFLECTANCE = 0.06
@@ -44,20 +45,27 @@ WINDOW_PITCH_M = 2.8
 #: diffuse sky irradiance relative to the direct sun [-]
 SKY_FRACTION = 0.22
 #: std of the log reflectance of ground patches [-]
-GROUND_PATCH_LOG_STD = 0.3
+GROUND_PATCH_LOG_STD = 0.16
 #: reflectance range of the shared clutter objects (roof objects, cars, furniture) [-]
 OBJECT_REFLECTANCE = {ROOF_OBJECT: (0.03, 0.6), CAR: (0.03, 0.6), FURNITURE: (0.05, 0.4)}
-#: correlation of the optical factors with the shared latents [-] (fine texture, per
-#: building, ground cover, object brightness) and the sign of the per-building and cover
-#: relation (negative: SAR-bright roofs and patches tend to be dark in the optical, so the
-#: global relation is not a monotonic brightness mapping)
-RHO_FINE = 0.6
-RHO_BUILDING = 0.85
-RHO_COVER = 0.85
-RHO_OBJECT = 0.5
-COARSE_SIGN = -1.0
-#: std of the log reflectance factor of the shared fine field [-]
-SHARED_FINE_LOG_STD = 0.6
+#: reflectance (mean, spread) and texture strength of bare crowns (leaf-off: branches over
+#: the ground below, brighter and more mottled than a crown in leaf) [-]
+BARE_TREE_REFLECTANCE = (0.11, 0.02)
+BARE_TREE_TEXTURE = 0.45
+#: issue 13 removed the part of each factor that was shared with the SAR and kept the
+#: optical's own part as it was (its former std times sqrt(1 - rho^2) of its former
+#: correlation rho): the own part of the fine texture (rho 0.6), of the per-building
+#: spread and of the ground patches (rho 0.85) [-]
+OWN_FINE_SHARE = 0.8
+OWN_BUILDING_SHARE = 0.53
+#: wavelengths [m] and weights of the optical's own fine texture field
+OWN_FINE_WAVELENGTHS_M = (0.75, 4.0, 20.0)
+OWN_FINE_WEIGHTS = (0.6, 0.8, 0.5)
+#: wavelengths [m] and weights of the ground patches (lawn wear, asphalt repairs, wet areas)
+PATCH_WAVELENGTHS_M = (25.0, 60.0)
+PATCH_WEIGHTS = (1.0, 0.7)
+#: renderer stream of :func:`~saropt.scene.epochs.object_noise`
+OBJECT_STREAM = 1
 #: a normal with vertical component below this is a facade [-]
 WALL_NZ = 0.35
 #: tolerance of the sun-shadow test above the surface [m]
@@ -66,61 +74,60 @@ SHADOW_EPS_M = 0.25
 STRIP_ROWS = 512
 
 
-def reflectance_map(city, seed: int, radiometry: Radiometry = Radiometry(), *,
-                    strip_rows: int = STRIP_ROWS) -> tuple[np.ndarray, np.ndarray]:
-    """Per-cell pan reflectance (float32, DSM shape) and per-building facade reflectance;
-    ``radiometry`` scales what it shares with the SAR (:mod:`saropt.scene.radiometry`).
+def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-cell pan reflectance (float32, DSM shape) and per-building facade reflectance of
+    ``city`` at the optical's date (:func:`saropt.scene.epochs.city_at`).
 
+    Every draw is the optical's own (issue 13): material means with a per-building spread,
+    the material texture, ground patches, object brightness from the
+    object's identity key; leaf-off crowns (``city.epoch``) get :data:`BARE_TREE_REFLECTANCE`.
     The random fields are drawn whole, in their order; the element-wise formulas run by
     strips of ``strip_rows`` DSM rows (the same numbers for any strip height)."""
     rng = np.random.default_rng([seed, 11])
     mat = city.material
     nb = len(city.buildings) + 1
-    lat = city.latents
-    share = 1.0 if lat is not None else 0.0
-    if lat is None:
-        lat = empty_latents(mat.shape, len(city.buildings))
-    # per-building factor in [-1, 1]: the shared latent (Gaussian) through its CDF
-    coarse = share * radiometry.shared_coarse
-    zb = mix(coarse * RHO_BUILDING, COARSE_SIGN * lat.per_building, rng.standard_normal(nb))
-    per_building = erf(zb / np.sqrt(2.0)).astype(np.float32)
+    # per-building factor in (-1, 1): the own part of a Gaussian latent through its CDF
+    per_building = erf(OWN_BUILDING_SHARE * rng.standard_normal(nb) / np.sqrt(2.0)
+                       ).astype(np.float32)
+    leaf = city.epoch is None or city.epoch.leaf_on
+    table = dict(REFLECTANCE)
+    texture = dict(TEXTURE)
+    if not leaf:
+        table[C.TREE], texture[C.TREE] = BARE_TREE_REFLECTANCE, BARE_TREE_TEXTURE
     refl = np.zeros(mat.shape, np.float32)
     p = city.grid.posting_m
     rows = mat.shape[0]
     step = max(int(strip_rows), 1)
-    fine_own = multiscale_noise(rng, mat.shape, [1.5, 4.0 / p, 20.0 / p], [0.6, 0.8, 0.5])
+    fine = multiscale_noise(rng, mat.shape, [w / p for w in OWN_FINE_WAVELENGTHS_M],
+                            OWN_FINE_WEIGHTS)
     for a in range(0, rows, step):
         sl = slice(a, min(a + step, rows))
-        m, b, r = mat[sl], city.building[sl], refl[sl]
-        fine = mix(share * RHO_FINE, lat.fine[sl], fine_own[sl])
-        for code, (mean, spread) in REFLECTANCE.items():
+        m, b, r, f = mat[sl], city.building[sl], refl[sl], fine[sl]
+        for code, (mean, spread) in table.items():
             sel = m == code
             if not sel.any():
                 continue
             base = mean + spread * np.where(b[sel] > 0, per_building[b[sel]], 0.0)
-            r[sel] = base * (1.0 + TEXTURE[code] * fine[sel])
-        # shared fine structure (log reflectance), on top of the material texture
-        r *= np.exp(SHARED_FINE_LOG_STD * radiometry.shared_texture * share
-                    * lat.fine[sl]).astype(np.float32)
-    del fine_own
-    # patches on the ground (lawn wear, asphalt repairs, wet areas): 25-60 m, optical only
-    patches_own = multiscale_noise(rng, mat.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])
+            r[sel] = base * (1.0 + OWN_FINE_SHARE * texture[code] * f[sel])
+    del fine
+    patches = multiscale_noise(rng, mat.shape, [w / p for w in PATCH_WAVELENGTHS_M],
+                               PATCH_WEIGHTS)
     for a in range(0, rows, step):
         sl = slice(a, min(a + step, rows))
         ground = city.building[sl] == 0
-        patches = mix(coarse * RHO_COVER, COARSE_SIGN * lat.cover[sl], patches_own[sl])
-        refl[sl][ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[ground])
-    del patches_own
-    # the shared clutter objects (their relief is in the DSM: shading, cast shadows)
-    obj = lat.clutter > 0
-    if obj.any():
-        z = mix(share * RHO_OBJECT, np.sqrt(3.0) * lat.clutter_value[obj],
-                object_noise(lat.clutter_value[obj], 1))
-        u = 0.5 * (1.0 + erf(z / np.sqrt(2.0)))
-        lo = np.array([OBJECT_REFLECTANCE.get(k, (0, 0))[0] for k in range(4)], np.float32)
-        hi = np.array([OBJECT_REFLECTANCE.get(k, (0, 0))[1] for k in range(4)], np.float32)
-        kind = lat.clutter[obj]
-        refl[obj] = lo[kind] + (hi[kind] - lo[kind]) * u
+        refl[sl][ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[sl][ground])
+    del patches
+    # the clutter objects of this date (their relief is in the DSM: shading, cast shadows)
+    if city.clutter is not None:
+        obj = city.clutter.kind > 0
+        if obj.any():
+            z = object_noise(city.clutter.key[obj], OBJECT_STREAM) / np.sqrt(3.0)  # U(-1, 1)
+            u = 0.5 * (1.0 + z)
+            lo = np.array([OBJECT_REFLECTANCE.get(k, (0, 0))[0] for k in range(4)], np.float32)
+            hi = np.array([OBJECT_REFLECTANCE.get(k, (0, 0))[1] for k in range(4)], np.float32)
+            kind = city.clutter.kind[obj]
+            refl[obj] = lo[kind] + (hi[kind] - lo[kind]) * u
     facade = rng.uniform(*FACADE_RANGE, nb).astype(np.float32)
     return np.clip(refl, 0.005, 0.95, out=refl), facade
 

@@ -155,13 +155,14 @@ def make_srtm(city, *, bias_m: float, noise_m: float, seed: int):
     return geoid, transform
 
 
-def _corner_candidates(city, box_en):
+def _corner_candidates(city, box_en, exclude=frozenset()):
     feet, roofs = [], []
     (e0, e1), (n0, n1) = box_en
     for b in city.buildings:
         fp = np.asarray(b["footprint_en"])
         c = fp.mean(0)
-        if not (e0 < c[0] < e1 and n0 < c[1] < n1) or b["kind"] == "rooftop":
+        if (not (e0 < c[0] < e1 and n0 < c[1] < n1) or b["kind"] == "rooftop"
+                or b["id"] in exclude):
             continue
         for corner in fp:
             d = corner - c
@@ -187,9 +188,11 @@ def _spread(xy, n, rng):
 
 def select_points(city, sar_model, opt_model, sar_enu, opt_enu, box_en, *, n_tie: int,
                   n_check: int, noise_px: float, seed: int, sar_half_px=None, opt_half_px=None,
-                  zmax_map=None):
+                  zmax_map=None, exclude_buildings=()):
     """Tie and check point tables (raw image geometries) of corners both sensors see.
 
+    exclude_buildings : ids of buildings that change between the dates (no operator picks
+    a tie point on a building that one image does not show as the other).
     sar_half_px, opt_half_px : (rows, cols) half-sizes around each raw image's centre that
     the points must lie within (so that they fall inside the cropped sub-scenes).
     zmax_map : :func:`~saropt.scene.raycast.local_max_map` of ``city.dsm``, if at hand.
@@ -199,7 +202,7 @@ def select_points(city, sar_model, opt_model, sar_enu, opt_enu, box_en, *, n_tie
     rng = np.random.default_rng([seed, 33])
     g = city.grid
     zmax = local_max_map(city.dsm) if zmax_map is None else zmax_map
-    feet, roofs = _corner_candidates(city, box_en)
+    feet, roofs = _corner_candidates(city, box_en, set(exclude_buildings))
     kinds = np.array(["wall_foot"] * len(feet) + ["roof_corner"] * len(roofs))
     en = np.vstack([feet, roofs])
     i, j = g.en_to_ij(en[:, 0], en[:, 1])

@@ -25,7 +25,6 @@ from numba import get_num_threads, njit, prange
 
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
-from saropt.scene.radiometry import Radiometry
 from saropt.scene.raycast import (
     MARCH_STEP_CELLS,
     bilinear,
@@ -38,8 +37,13 @@ from saropt.scene.sar_scatter import Scatterers, scatterer_maps
 log = logging.getLogger(__name__)
 
 #: sigma0 law per material: sigma0 = K * cos(local incidence) ** P  (linear, not dB)
-SIGMA0_K = np.array([0.012, 0.05, 0.25, 0.06, 0.02, 0.08, 0.18, 0.002], np.float64)
-SIGMA0_P = np.array([3.0, 2.0, 1.5, 2.0, 6.0, 1.2, 0.5, 4.0], np.float64)
+#: (asphalt, pavement, roof tile, gravel roof, metal roof, grass, tree, water, bitumen roof,
+#: green roof, soil): gravel about -14 dB at X band, a bitumen membrane smooth and dark,
+#: a green roof a low volume like grass, metal roofs specular (dark but at normal incidence:
+#: P = 6); vegetation bright, asphalt and water dark (reversed in the optical)
+SIGMA0_K = np.array([0.012, 0.05, 0.25, 0.04, 0.02, 0.08, 0.18, 0.002, 0.012, 0.1, 0.06],
+                    np.float64)
+SIGMA0_P = np.array([3.0, 2.0, 1.5, 2.0, 6.0, 1.2, 0.5, 4.0, 3.0, 1.2, 2.0], np.float64)
 #: facade sigma0 law (K, P)
 WALL_K, WALL_P = 0.25, 1.0
 #: vertical sampling of walls [m]; a step below WALL_MIN_M is not a wall
@@ -63,6 +67,11 @@ GROUND_POINT_PROB = 0.0005
 CLUTTER_POINT_RCS = 3.0
 #: samples across the crown depth of trees [-]
 TREE_LAYERS = 4
+#: crowns in leaf: volume power factor and the share of the crown top's height above the
+#: ground over which it spreads; bare crowns (leaf-off) return less and X band reaches
+#: through them to the ground below [-]
+LEAF_ON_CROWN = (1.0, 0.5)
+LEAF_OFF_CROWN = (0.35, 1.0)
 #: occlusion tolerance of the radar line of sight [m]
 SHADOW_EPS_M = 0.3
 #: window [px] and largest relative intensity variation of a "homogeneous" window, over
@@ -98,7 +107,7 @@ def _splat(acc, r, c, v):
 @njit(cache=True, parallel=True)
 def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr, obj_col,
             obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim,
-            visible):
+            visible, crown_power, crown_depth):
     rows, cols = dsm.shape
     z_max = dsm.max() + 1.0
     chunk = (rows + n_chunks - 1) // n_chunks
@@ -143,7 +152,8 @@ def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_pt
                     if cos_l > 0.0:
                         s = sig_k[mat] * cos_l ** sig_p[mat] * texture[i, j] * posting * posting * nn
                         if mat == C.TREE:
-                            depth = 0.5 * (z - ground[i, j])
+                            s *= crown_power
+                            depth = crown_depth * (z - ground[i, j])
                             for t in range(TREE_LAYERS):
                                 zt = z - depth * t / TREE_LAYERS
                                 r = poly_eval(fc[0], foff, fsc, i, j, zt)
@@ -225,13 +235,13 @@ def _psf_kernel() -> np.ndarray:
 
 
 def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: float = 100.0,
-               radiometry: Radiometry = Radiometry(), scatterers: Scatterers | None = None,
-               zmax_map=None):
+               scatterers: Scatterers | None = None, zmax_map=None):
     """Single-look amplitude image (float32, ``shape``) and the radar visibility map.
 
     Parameters
     ----------
-    city : :class:`~saropt.scene.city.City`.
+    city : :class:`~saropt.scene.city.City` at the SAR's date
+        (:func:`saropt.scene.epochs.city_at`; its ``epoch`` sets leaf-on or -off crowns).
     fwd_poly : LocalPolynomial DSM (i, j, h) -> SAR (row, col).
     look_grid : (n, m, 3) unit ENU vectors ground -> sensor on a regular grid spanning the
         DSM (corners included).
@@ -239,8 +249,7 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     seed : speckle / texture seed.
     calibration : amplitude of a unit sigma0 over one square metre [DN].
     scatterers : :func:`~saropt.scene.sar_scatter.scatterer_maps` of the same city, seed
-        and radiometry, when the caller made them first (so that it could drop the city's
-        latents); made here otherwise. Its generator goes on to draw the speckle.
+        when the caller made them first; made here otherwise. Its generator goes on to draw the speckle.
     zmax_map : :func:`~saropt.scene.raycast.local_max_map` of ``city.dsm`` when the caller
         already has it.
 
@@ -252,10 +261,10 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     and ``homogeneous_windows``.
     """
     if scatterers is None:
-        scatterers = scatterer_maps(city, seed=seed, radiometry=radiometry)
+        scatterers = scatterer_maps(city, seed=seed)
     p = city.grid.posting_m
-    sigma0_k = SIGMA0_K.copy()
-    sigma0_k[C.ROOF_FLAT] = radiometry.flat_roof_sigma0
+    leaf = city.epoch is None or city.epoch.leaf_on
+    crown_power, crown_depth = LEAF_ON_CROWN if leaf else LEAF_OFF_CROWN
     n_chunks = max(get_num_threads(), 1)
     dist = np.zeros((n_chunks, *shape), np.float32)
     pre = np.zeros((n_chunks, *shape), np.float32)
@@ -264,8 +273,8 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     _render(city.dsm, local_max_map(city.dsm) if zmax_map is None else zmax_map, city.ground,
             city.material, city.building, scatterers.texture, scatterers.wall_tex,
             scatterers.obj_ptr, scatterers.obj_col, scatterers.obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
-            np.ascontiguousarray(look_grid, np.float64), sigma0_k, SIGMA0_P, p, n_chunks,
-            dist, pre, pim, visible)
+            np.ascontiguousarray(look_grid, np.float64), SIGMA0_K, SIGMA0_P, p, n_chunks,
+            dist, pre, pim, visible, crown_power, crown_depth)
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
     del dist, pre, pim

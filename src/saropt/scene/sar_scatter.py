@@ -1,12 +1,14 @@
 """The SAR renderer's per-cell scattering maps, drawn from its own random stream.
 
 :func:`scatterer_maps` gives what :func:`~saropt.scene.sar_render.render_sar`'s kernel
-reads besides the city: the sigma0 texture of every DSM cell (an SAR-only fine texture
-mixed with the city's shared fine latent, a per-building factor, a ground-cover field on
-the ground), the facade factor of each building, and the point scatterers of the city's
-clutter objects. The random fields are drawn whole and in a fixed order; the element-wise
-formulas run by row strips (issue 8: the temporaries are a strip's), and the objects are
-kept as sparse rows, so a caller can make these maps and then drop the city's latents.
+reads besides the city: the sigma0 texture of every DSM cell (an SAR-only fine texture per
+material, a per-building factor, a ground-cover field on the ground), the facade factor of
+each building, and the point scatterers of the clutter objects of the city at the SAR's date
+(:mod:`saropt.scene.epochs`). Nothing here is shared with the optical renderer (issue 13):
+the two images have the scene's geometry, materials and objects in common, never a texture
+or a brightness draw. The random fields are drawn whole and in a fixed order; the
+element-wise formulas run by row strips (the temporaries are a strip's), and the objects
+are kept as sparse rows.
 """
 
 from __future__ import annotations
@@ -15,31 +17,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from saropt.scene.latent import empty_latents, mix, object_noise
-from saropt.scene.radiometry import Radiometry
+from saropt.scene.epochs import object_noise
 from saropt.scene.terrain import multiscale_noise
 
-#: shared clutter objects (city latents): mean RCS of the object's point scatterer [m^2] and
-#: std of its log RCS [-]
+#: clutter objects: mean RCS of the object's point scatterer [m^2] and std of its log RCS [-]
+#: (the own part of the former 0.8 at rho 0.5)
 OBJECT_POINT_RCS = 5.0
-OBJECT_LOG_STD = 0.8
-#: correlation of the SAR's log sigma0 factors with the shared latents [-]: fine texture,
-#: per building, ground cover, clutter object brightness
-RHO_FINE = 0.6
-RHO_BUILDING = 0.85
-RHO_COVER = 0.85
-RHO_OBJECT = 0.5
-#: std of the log sigma0 factor of the shared fine field (city latents) per material code:
-#: roof structure, paving and lawn patterns the optical image shows too; water stays
-#: homogeneous [-]
-SHARED_FINE_LOG_STD = np.array([1.2, 1.2, 1.4, 1.4, 0.8, 0.8, 0.5, 0.0], np.float32)
-#: std of the SAR-only fine log texture per material code (roofs rough and cluttered,
-#: lawns and water homogeneous) [-]
-SAR_TEXTURE_STD = np.array([0.25, 0.3, 0.6, 0.6, 0.6, 0.1, 0.4, 0.05], np.float32)
+OBJECT_LOG_STD = 0.69
+#: std of the SAR's own fine log texture per material code [-] (asphalt, pavement, roof
+#: tile, gravel roof, metal roof, grass, tree, water, bitumen roof, green roof, soil): roofs
+#: rough and cluttered at X band, lawns and water homogeneous. Issue 13 removed the part
+#: of each factor that was shared with the optical image and kept the SAR's own part as it
+#: was (the former std times sqrt(1 - rho^2) of its former correlation rho): the variation
+#: the two sensors had in common is now carried by explicit materials (flat-roof finishes,
+#: soil), not by a common random field
+SAR_TEXTURE_STD = np.array([0.2, 0.24, 0.48, 0.48, 0.48, 0.08, 0.32, 0.04, 0.24, 0.24, 0.32],
+                           np.float32)
+#: wavelengths [m] and weights of the SAR's own fine texture field
+TEXTURE_WAVELENGTHS_M = (2.0, 8.0, 30.0)
+TEXTURE_WEIGHTS = (0.5, 0.7, 0.5)
 #: std of the log sigma0 factor of each building (roof materials, structures) and of the
 #: coarse ground field [-]: what makes the same material look different from roof to roof
-BUILDING_LOG_STD = 1.0
-GROUND_LOG_STD = 0.7
+#: (the own parts of the former 1.0 and 0.7 at rho 0.85)
+BUILDING_LOG_STD = 0.53
+GROUND_LOG_STD = 0.37
+#: wavelengths of the coarse ground-cover field [m] and weights
+COVER_WAVELENGTHS_M = (25.0, 60.0)
+COVER_WEIGHTS = (1.0, 0.7)
+#: std of the log facade factor of each building [-]
+FACADE_LOG_STD = 0.5
+#: renderer stream of :func:`~saropt.scene.epochs.object_noise`
+OBJECT_STREAM = 2
 
 #: DSM rows per strip when the per-cell scattering maps are formed [cells]
 STRIP_ROWS = 512
@@ -80,50 +88,43 @@ class Scatterers:
         return out
 
 
-def scatterer_maps(city, *, seed: int, radiometry: Radiometry = Radiometry(),
-                   strip_rows: int = STRIP_ROWS) -> Scatterers:
+def scatterer_maps(city, *, seed: int, strip_rows: int = STRIP_ROWS) -> Scatterers:
     """The SAR's texture, facade and clutter-object maps (see :func:`render_sar`).
 
-    The random fields are drawn whole and in the same order as ever (fine texture, per
-    building, ground cover, facades); the element-wise formulas run by strips of
-    ``strip_rows`` DSM rows, so the temporaries are a strip's; object RCS only at the
-    objects' centre cells (the only ones read).
+    The random fields are drawn whole and in a fixed order (fine texture, per building,
+    ground cover, facades); the element-wise formulas run by strips of ``strip_rows`` DSM
+    rows; object RCS only at the objects' centre cells (the only ones read). ``city`` is
+    the city at the SAR's date (its ``clutter`` may be None: no objects).
     """
     rng = np.random.default_rng([seed, 21])
     p = city.grid.posting_m
     nb = len(city.buildings) + 1
-    lat = city.latents
-    share = 1.0 if lat is not None else 0.0
-    if lat is None:
-        lat = empty_latents(city.dsm.shape, len(city.buildings))
-    rows = city.dsm.shape[0]
-    fine_own = multiscale_noise(rng, city.dsm.shape, [2.0 / p, 8.0 / p, 30.0 / p], [0.5, 0.7, 0.5])
-    coarse = share * radiometry.shared_coarse
-    per_building = np.exp(BUILDING_LOG_STD * mix(coarse * RHO_BUILDING, lat.per_building,
-                                                 rng.standard_normal(nb)))
+    rows, cols = city.dsm.shape
+    fine = multiscale_noise(rng, city.dsm.shape, [w / p for w in TEXTURE_WAVELENGTHS_M],
+                            TEXTURE_WEIGHTS)
+    per_building = np.exp(BUILDING_LOG_STD * rng.standard_normal(nb))
     per_building[0] = 1.0
     texture = np.empty(city.dsm.shape, np.float32)
     for sl in _strips(rows, strip_rows):
-        mat = city.material[sl]
-        fine = mix(share * RHO_FINE, lat.fine[sl], fine_own[sl])
-        t = np.exp(SAR_TEXTURE_STD[mat] * fine
-                   + share * radiometry.shared_texture * SHARED_FINE_LOG_STD[mat]
-                   * lat.fine[sl]).astype(np.float32)
+        t = np.exp(SAR_TEXTURE_STD[city.material[sl]] * fine[sl]).astype(np.float32)
         t *= per_building[city.building[sl]].astype(np.float32)
         texture[sl] = t
-    del fine_own
-    cover_own = multiscale_noise(rng, city.dsm.shape, [25.0 / p, 60.0 / p], [1.0, 0.7])
+    del fine
+    cover = multiscale_noise(rng, city.dsm.shape, [w / p for w in COVER_WAVELENGTHS_M],
+                             COVER_WEIGHTS)
     for sl in _strips(rows, strip_rows):
         ground = city.building[sl] == 0
-        cover = mix(coarse * RHO_COVER, lat.cover[sl], cover_own[sl])
-        texture[sl][ground] *= np.exp(GROUND_LOG_STD * cover[ground]).astype(np.float32)
-    del cover_own
-    centre = np.flatnonzero(lat.clutter_centre)  # row-major: by row, then column
-    value = lat.clutter_value.ravel()[centre]
-    obj = mix(share * RHO_OBJECT, np.sqrt(3.0) * value, object_noise(value, 2))
+        texture[sl][ground] *= np.exp(GROUND_LOG_STD * cover[sl][ground]).astype(np.float32)
+    del cover
+    if city.clutter is not None:
+        centre = np.flatnonzero(city.clutter.centre)  # row-major: by row, then column
+        key = city.clutter.key.ravel()[centre]
+    else:
+        centre, key = np.zeros(0, np.int64), np.zeros(0, np.float32)
+    obj = object_noise(key, OBJECT_STREAM)
     obj_rcs = (OBJECT_POINT_RCS * np.exp(OBJECT_LOG_STD * obj - 0.5 * OBJECT_LOG_STD ** 2)
                ).astype(np.float32)
-    obj_row, obj_col = np.divmod(centre, city.dsm.shape[1])
+    obj_row, obj_col = np.divmod(centre, cols)
     obj_ptr = np.searchsorted(obj_row, np.arange(rows + 1)).astype(np.int64)
-    wall_tex = np.exp(0.5 * rng.standard_normal(len(city.buildings) + 1))
+    wall_tex = np.exp(FACADE_LOG_STD * rng.standard_normal(nb))
     return Scatterers(texture, wall_tex, obj_ptr, obj_col.astype(np.int64), obj_rcs, rng)
