@@ -12,11 +12,50 @@ paper:
   epipolar_linear_max_abs_px: {munich: 0.25, berlin: 0.25}
   table6_q50_original_m: {munich: 1.89, berlin: 2.01}
 
+# The project's figures before issue 13 (the study areas shared a random texture between the
+# two renderers and had per-area radiometry keys): README default-run table at commit 36fc2b0
+# (outputs unchanged to 8221e88); the window matchability of Munich measured on that scene
+# (commit 8221e88) with saropt.matchability.
+previous:
+  label: "before #13"
+  values:
+    scene.correlation: {munich: 0.215, berlin: 0.199}
+    scene.mutual_information_bits: {munich: 0.061, berlin: 0.082}
+    scene.census_matchability: {munich: 0.977}
+    scene.mi_matchability: {munich: 0.705}
+    adjustment.bias_row_px: {munich: -0.533, berlin: 1.555}
+    adjustment.bias_col_px: {munich: -2.499, berlin: -2.915}
+    adjustment.check_rmse_before_m: {munich: 2.67, berlin: 3.39}
+    adjustment.check_rmse_after_m: {munich: 0.63, berlin: 0.45}
+    epipolar.linear_max_abs_px: {munich: 0.038, berlin: 0.068}
+    accuracy.census.original.q50: {munich: 0.382, berlin: 0.771}
+    accuracy.mi.original.q50: {munich: 2.88, berlin: 3.15}
+    accuracy.mi_census.original.q50: {munich: 0.50, berlin: 1.06}
+    accuracy.census.points: {munich: 880111, berlin: 781383}
+
+notes:
+  - >-
+    Since issue 13 the synthetic study areas are as hard to match as real SAR-optical pairs:
+    the two renderers share the scene (geometry, materials, objects) but no texture, each
+    image shows the city at its own date (cars, roof objects, trees in or out of leaf, some
+    buildings built, demolished or re-roofed), and one set of renderer laws serves every area.
+    Before, a random texture that both images multiplied in let census find the true offset
+    in 98 % of 48 px windows on Munich (real pairs: 0-29 %); the accuracy figures measured on
+    those scenes said more about the scene than about the method. The figures below are
+    measured on the new scenes, whatever they give. Where our median distance (Table 6) is
+    above the paper's, the method falls behind the paper on pairs this hard: that is the state
+    of the method and the starting point of a SAR-optical similarity (docs/realism.md).
+
 tables:
   - title: "Scene realism (Table 1 geometry; synthetic areas only)"
     rows:
-      - {label: "SAR-optical intensity correlation", key: scene.correlation}
-      - {label: "SAR-optical mutual information [bits]", key: scene.mutual_information_bits}
+      - {label: "SAR-optical intensity correlation (real: 0.09-0.25)", key: scene.correlation}
+      - {label: "SAR-optical mutual information [bits] (real: 0.05-0.16)", key: scene.mutual_information_bits}
+      - {label: "census window matchability (real: 0.00-0.29; target <= 0.35)", key: scene.census_matchability}
+      - {label: "MI window matchability (real: 0.11-0.71; target <= 0.60)", key: scene.mi_matchability}
+      - {label: "share of SAR pixels seen by both", key: scene.both_visible_fraction}
+      - {label: "all four in the band of real pairs", key: scene.realism.all_in_band}
+      - {label: "DSM cells changed between the dates (> 0.5 m)", key: scene.change.dsm_changed_fraction}
   - title: "Table 2: SAR RPC fit residuals [px]"
     rows:
       - {label: "VGCP row STD", key: sar_rpc.vgcp_row_std_px}

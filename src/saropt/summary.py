@@ -72,14 +72,21 @@ def render_tables(
     summaries: Mapping[str, Mapping[str, Any]],
     tables: list[Mapping[str, Any]],
     paper: Mapping[str, Any] | None = None,
+    previous: Mapping[str, Any] | None = None,
+    notes: list[str] | None = None,
 ) -> str:
-    """Markdown with one table per paper table: rows = figures, columns = areas (+ paper).
+    """Markdown with one table per paper table: rows = figures, columns = areas (+ paper,
+    + an earlier state of the project where ``previous`` gives one).
 
     ``tables`` is a list of ``{"title": str, "rows": [{"label": str, "key": dotted, "paper": key}]}``
     where ``key`` may contain ``{cost}``, expanded over the costs found in the summaries.
-    ``paper`` maps ``"<paper key>"`` to ``{area: value}``.
+    ``paper`` maps ``"<paper key>"`` to ``{area: value}``; ``previous`` has ``"label"`` (the
+    column's name) and ``"values"``: ``{dotted summary key: {area: value}}``; ``notes`` are
+    paragraphs printed under the heading.
     """
     paper = paper or {}
+    prev_label = (previous or {}).get("label")
+    prev = (previous or {}).get("values") or {}
     areas = list(summaries)
     costs = sorted({c for s in summaries.values() for c in (lookup(s, "accuracy") or {})})
     lines = ["# saropt: the paper's tables, per study area", ""]
@@ -87,12 +94,21 @@ def render_tables(
                  "Bagheri et al. (2018) report for their real TerraSAR-X / WorldView-2 data "
                  "(— where the paper gives none for that row).")
     lines.append("")
+    if prev_label:
+        lines.append(f"\"{prev_label}\" columns are this project's own figures from before a "
+                     "change of the study areas (— where none was recorded).")
+        lines.append("")
+    for note in notes or []:
+        lines.append(note.strip())
+        lines.append("")
     for table in tables:
         lines.append(f"## {table['title']}")
         lines.append("")
         header = ["figure"]
         for area in areas:
             header += [area, f"{area} (paper)"]
+            if prev_label:
+                header.append(f"{area} ({prev_label})")
         lines.append("| " + " | ".join(header) + " |")
         lines.append("|" + "---|" * len(header))
         for row in table["rows"]:
@@ -109,6 +125,8 @@ def render_tables(
                     cells.append(_fmt(lookup(summaries[area], key)))
                     pval = (paper.get(pkey) or {}).get(area) if pkey else None
                     cells.append(_fmt(pval))
+                    if prev_label:
+                        cells.append(_fmt((prev.get(key) or {}).get(area)))
                 lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines) + "\n"

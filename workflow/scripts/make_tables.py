@@ -17,7 +17,9 @@ def main(snakemake):
         area: json.loads(Path(path).read_text())
         for area, path in zip(snakemake.params.areas, snakemake.input.summaries)
     }
-    write_text(snakemake.output.tables, render_tables(summaries, layout["tables"], layout["paper"]))
+    write_text(snakemake.output.tables, render_tables(summaries, layout["tables"], layout["paper"],
+                                                          previous=layout.get("previous"),
+                                                          notes=layout.get("notes")))
 
 
 if "snakemake" in globals():
