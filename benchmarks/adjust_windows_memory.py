@@ -25,7 +25,7 @@ from saropt.io.dem import read_dem, sample_dem
 from saropt.io.raster import read_raster
 from saropt.io.raster_windows import WindowReader, raster_info
 from saropt.sensors.rpc import RPCModel
-from saropt.tiepoints import find_tie_points, height_hypotheses, tie_point_candidates
+from saropt.adjustment.tiepoints.match import find_tie_points, height_hypotheses, tie_point_candidates
 
 res, mode, out = sys.argv[1:4]
 sar = RPCModel.from_file(f"{res}/sar_rpc/sar.rpc.json")

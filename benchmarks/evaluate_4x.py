@@ -113,12 +113,12 @@ def tile_inputs(src: Path, dst: Path) -> dict:
 def before_script(rev: str, dst: Path) -> Path:
     """The evaluate script and library of git revision ``rev``, importable side by side."""
     dst.mkdir(parents=True, exist_ok=True)
-    lib = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:src/saropt/evaluate.py"],
+    lib = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:src/saropt/evaluation/api.py"],
                          check=True, capture_output=True, text=True).stdout
     script = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:workflow/scripts/evaluate.py"],
                             check=True, capture_output=True, text=True).stdout
     (dst / "evaluate_lib_before.py").write_text(lib)
-    script = script.replace("from saropt.evaluate import", "from evaluate_lib_before import")
+    script = script.replace("from saropt.evaluation.api import", "from evaluate_lib_before import")
     (dst / "evaluate_before.py").write_text(script)
     return dst / "evaluate_before.py"
 

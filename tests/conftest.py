@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -26,3 +28,60 @@ def shared_file(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"real validation file not found: {path}")
     return path
+
+
+# ----------------------------------------------------------------------------- rule scripts
+#: the workflow's rule scripts
+SCRIPTS = REPO_ROOT / "workflow" / "scripts"
+
+
+def load_script(path):
+    """Import a rule script as a module (its `main(snakemake)` is not run on import)."""
+    path = Path(path)
+    spec = importlib.util.spec_from_file_location(f"saropt_rule_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    if not hasattr(module, "main"):
+        raise AssertionError(f"rule script {path} has no main(snakemake)")
+    return module
+
+
+class NamedList(list):
+    """A list whose items also have names (attribute and key access), like Snakemake's."""
+
+    def __init__(self, named: dict):
+        super().__init__(named.values())
+        self._names = list(named)
+        for k, v in named.items():
+            setattr(self, k, v)
+
+    def keys(self):
+        return list(self._names)
+
+    def items(self):
+        return [(k, getattr(self, k)) for k in self._names]
+
+    def get(self, key, default=None):
+        return getattr(self, key) if key in self._names else default
+
+    def __getitem__(self, key):
+        return getattr(self, key) if isinstance(key, str) else super().__getitem__(key)
+
+    def __contains__(self, key):
+        return key in self._names if isinstance(key, str) else super().__contains__(key)
+
+
+def snakemake_like(*, input: dict, output: dict, params: dict, log: list, wildcards: dict,
+                   threads: int, resources=None, rule: str = ""):
+    """An object with the attributes a rule script reads from `snakemake`."""
+
+    def nl(d):
+        return NamedList({k: (str(v) if isinstance(v, os.PathLike) else
+                              [str(x) for x in v] if isinstance(v, (list, tuple)) else v)
+                          for k, v in d.items()})
+
+    return SimpleNamespace(input=nl(input), output=nl(output), params=nl(params), log=[str(p) for p in log],
+                           wildcards=nl(wildcards), threads=threads, resources=resources or nl({}),
+                           rule=rule, config={})
+
+

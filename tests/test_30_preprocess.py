@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from saropt.errors import InputError
-from saropt.scene import preprocess as P
+from saropt.preprocess import resample as P
 
 #: a model carried through a crop + resampling vs the image coordinates mapped by the grid
 MODEL_TOL_PX = 1e-6

@@ -1,7 +1,7 @@
 """Preprocessing by strips (issue 8): every strip path equals the whole-image path bit for bit.
 
 Library layer (strip_stats, preprocess_strips) against cv2.blur, np.percentile, and
-saropt.scene.preprocess's whole-image functions; io layer (raster_strips) against
+saropt.preprocess.resample's whole-image functions; io layer (raster_strips) against
 write_raster / read_raster, byte for byte; the preprocess script on a small written pair
 against the whole-image arithmetic it replaced, file bytes and summary figures.
 """
@@ -18,9 +18,9 @@ import pytest
 from saropt.errors import InputError
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.raster_strips import RowReader, RowWriter, raster_info
-from saropt.scene import preprocess as P
-from saropt.scene import preprocess_strips as S
-from saropt.scene.strip_stats import (
+from saropt.preprocess import resample as P
+from saropt.preprocess import strips as S
+from saropt.preprocess.strip_stats import (
     RunningBoxMean,
     SpeckleCV,
     TailPercentiles,

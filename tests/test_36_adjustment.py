@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from saropt.adjustment import (
+from saropt.adjustment.estimate import (
     adjust_optical_rpc,
     check_point_residuals,
     estimate_bias,

@@ -1,14 +1,14 @@
-"""Census similarity and the plane masks of automatic tie points (saropt.similarity,
-saropt.tiepoints)."""
+"""Census similarity and the plane masks of automatic tie points (saropt.adjustment.tiepoints.similarity,
+saropt.adjustment.tiepoints.match)."""
 
 import cv2
 import numpy as np
 import pytest
 
-from saropt.adjustment import estimate_bias, predict_in_optical
+from saropt.adjustment.estimate import estimate_bias, predict_in_optical
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
-from saropt.similarity import census_codes, census_map
-from saropt.tiepoints import find_tie_points, height_hypotheses, template_ground_points
+from saropt.adjustment.tiepoints.similarity import census_codes, census_map
+from saropt.adjustment.tiepoints.match import find_tie_points, height_hypotheses, template_ground_points
 from tests.test_36_tiepoints import (
     AUTO_TARGET_PX,
     H0,

@@ -7,12 +7,12 @@ import cv2
 import numpy as np
 import pytest
 
-from saropt.adjustment import estimate_bias, predict_in_optical
+from saropt.adjustment.estimate import estimate_bias, predict_in_optical
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import RPCModel
-from saropt.similarity import mutual_information, orientation_descriptor
-from saropt.surface_heights import PointSurface, ray_surface_heights
-from saropt.tiepoints import find_tie_points, sar_corners
+from saropt.adjustment.tiepoints.similarity import mutual_information, orientation_descriptor
+from saropt.adjustment.surface_heights import PointSurface, ray_surface_heights
+from saropt.adjustment.tiepoints.match import find_tie_points, sar_corners
 
 #: the issue's target for automatic tie points: bias recovered within this [px]
 AUTO_TARGET_PX = 0.2
@@ -146,7 +146,7 @@ def test_auto_tie_points_recover_bias(pair, similarity, tol):
 
 
 def test_point_heights_precedence_and_layover_choice():
-    from saropt.surface_heights import point_heights
+    from saropt.adjustment.surface_heights import point_heights
 
     sar, opt = _models()
     # a 'building' 20 m high east of a line, seen by both sensors
@@ -170,7 +170,7 @@ def test_point_heights_precedence_and_layover_choice():
 
 
 def test_point_heights_untrusted_root_is_unresolved():
-    from saropt.surface_heights import point_heights
+    from saropt.adjustment.surface_heights import point_heights
 
     sar, opt = _models()
     # the surface says 20 m lower than where the two rays meet: not trusted within 2 m
@@ -187,7 +187,7 @@ def test_point_heights_untrusted_root_is_unresolved():
 
 
 def test_smooth_log_amplitude_multilooks_speckle_and_keeps_a_constant():
-    from saropt.tiepoints import smooth_log_amplitude
+    from saropt.adjustment.tiepoints.match import smooth_log_amplitude
 
     rng = np.random.default_rng(3)
     const = np.full((64, 64), 5.0, np.float32)

@@ -21,13 +21,13 @@ from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import RPCModel
-from saropt.surface_heights import (
+from saropt.adjustment.surface_heights import (
     SURFACE_RADIUS_M,
     PointSurface,
     ray_footprint,
     ray_surface_heights,
 )
-from saropt.tiepoints import find_tie_points, tie_point_candidates
+from saropt.adjustment.tiepoints.match import find_tie_points, tie_point_candidates
 from tests.test_36_scripts import CFG, _outputs, _script
 from tests.test_36_similarity import make_census_pair
 from tests.test_36_tiepoints import H0, LAT0, LON0, N_PX, TRUE_SHIFT, _models, pair  # noqa: F401

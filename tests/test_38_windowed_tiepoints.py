@@ -1,7 +1,7 @@
-"""Automatic tie points from windows: the block-wise corners (saropt.corners) equal
+"""Automatic tie points from windows: the block-wise corners (saropt.adjustment.tiepoints.corners) equal
 sar_corners / goodFeaturesToTrack (same rows, cols and order) on the study areas' SAR images
 and on small synthetic ones; SAR patches and optical resamplings read by windows
-(saropt.tiepoint_windows) equal the whole-image ones bit for bit; find_tie_points and the
+(saropt.adjustment.tiepoints.windows) equal the whole-image ones bit for bit; find_tie_points and the
 adjust script give the same result from readers as from whole images."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from saropt.corners import block_corners, corner_response, select_spaced
+from saropt.adjustment.tiepoints.corners import block_corners, corner_response, select_spaced
 from saropt.errors import InputError
 from saropt.geodesy import lonlat_to_utm, utm_epsg
 from saropt.io.las import write_points as write_las
@@ -20,15 +20,15 @@ from saropt.io.raster import read_raster, write_raster
 from saropt.io.raster_windows import WindowReader
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
-from saropt.similarity import smooth_log_amplitude
-from saropt.tiepoint_windows import (
+from saropt.adjustment.tiepoints.similarity import smooth_log_amplitude
+from saropt.adjustment.tiepoints.windows import (
     ArrayReader,
     WholeOptical,
     WholeSar,
     WindowedOptical,
     WindowedSar,
 )
-from saropt.tiepoints import find_tie_points, sar_corners, tie_point_candidates
+from saropt.adjustment.tiepoints.match import find_tie_points, sar_corners, tie_point_candidates
 from tests.conftest import REPO_ROOT
 from tests.test_36_scripts import CFG, _outputs, _points
 from tests.test_36_similarity import make_census_pair

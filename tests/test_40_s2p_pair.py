@@ -14,7 +14,7 @@ import pytest
 
 from saropt.matching.epipolar_volume import height_map_summary, match_epipolar
 from saropt.matching.hierarchy import SGMParams
-from saropt.tiling import crop_rpc
+from saropt.tiling.layout import crop_rpc
 from tests.conftest import shared_file
 
 pytestmark = pytest.mark.realdata

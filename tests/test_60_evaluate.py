@@ -1,4 +1,4 @@
-"""saropt.evaluate: kNN-plane distances (paper 3.5), Tables 5-6 statistics, SRTM filter,
+"""saropt.evaluation.api: kNN-plane distances (paper 3.5), Tables 5-6 statistics, SRTM filter,
 agreement with CloudCompare, injected offsets on a real LiDAR cloud."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pyproj
 import pytest
 
 from saropt.errors import InputError
-from saropt.evaluate import (
+from saropt.evaluation.api import (
     axis_statistics,
     build_reference_tree,
     distance_quantiles,
@@ -180,7 +180,7 @@ def test_cloudcompare_agreement_own_cloud(tmp_path):
 
 
 def test_numba_planes_match_lapack():
-    from saropt.evaluate import _planes, _planes_fast
+    from saropt.evaluation.api import _planes, _planes_fast
 
     rng = np.random.default_rng(8)
     nbr = rng.normal(size=(20_000, 6, 3)) * [5.0, 5.0, 0.3] + [300.0, 200.0, 50.0]

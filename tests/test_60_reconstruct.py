@@ -1,4 +1,4 @@
-"""saropt.reconstruct: height map -> UTM points (extra dims), two-ray check, DSM gridding."""
+"""saropt.reconstruction.points: height map -> UTM points (extra dims), two-ray check, DSM gridding."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 
 from saropt.errors import InputError
 from saropt.geodesy import lonlat_to_utm
-from saropt.reconstruct import (
+from saropt.reconstruction.points import (
     COST_IDS,
     grid_dsm,
     grid_dsm_loop,
@@ -136,7 +136,7 @@ def test_grid_dsm_matches_per_cell_reference(statistic):
 
 
 def test_compare_dsms_by_hand():
-    from saropt.reconstruct import compare_dsms
+    from saropt.reconstruction.points import compare_dsms
 
     ref = np.array([[1.0, 2.0, np.nan], [4.0, 5.0, 6.0]])
     ours = np.array([[1.5, 1.0, 3.0], [np.nan, 5.0, 8.0]])

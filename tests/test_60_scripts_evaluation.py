@@ -194,7 +194,7 @@ def test_plot_evaluation(evaluated):
 def test_lidar_in_another_crs_is_reprojected(evaluated, tmp_path):
     tmp, _, _ = evaluated
     xyz, _, _ = read_points(tmp / "lidar.laz")
-    from saropt.evaluate import reproject_points
+    from saropt.evaluation.api import reproject_points
 
     write_points(tmp_path / "lidar_etrs.laz", reproject_points(xyz, EPSG, 25832), epsg=25832)
     d = tmp / "census"

@@ -10,9 +10,9 @@ import pyproj
 import pytest
 
 from saropt.config import load_area
-from saropt.evaluate import distance_quantiles, knn_plane_distances
+from saropt.evaluation.api import distance_quantiles, knn_plane_distances
 from saropt.io.dem import DEM, sample_dem
-from saropt.reconstruct import points_from_height_map
+from saropt.reconstruction.points import points_from_height_map
 
 from conftest import REPO_ROOT
 

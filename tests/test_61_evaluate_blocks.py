@@ -1,4 +1,4 @@
-"""saropt.evaluate_blocks and the evaluate script's streaming path (issue 8): the blockwise
+"""saropt.evaluation.blocks and the evaluate script's streaming path (issue 8): the blockwise
 evaluation equals the whole-cloud kd-tree bit for bit (synthetic and real LiDAR, block-border
 points, empty blocks, halos with fewer than k points), kNN ties broken by coordinates, the
 chunked LAS reader and the on-disk block store."""
@@ -15,8 +15,8 @@ import pytest
 from affine import Affine
 
 from saropt.errors import InputError
-from saropt.evaluate import accuracy_report, knn_plane_distances
-from saropt.evaluate_blocks import ArrayReference, blockwise_accuracy_report
+from saropt.evaluation.api import accuracy_report, knn_plane_distances
+from saropt.evaluation.blocks import ArrayReference, blockwise_accuracy_report
 from saropt.geodesy import lonlat_to_utm, transform_xy
 from saropt.io.las import read_point_chunks, read_points, write_points
 from saropt.io.point_bins import PointBlockStore
@@ -235,7 +235,7 @@ def _write_dem(path, pts, epsg):
 def test_evaluate_script_streams_and_cleans_up(tmp_path, synthetic):
     """The script's outputs equal the whole-cloud report on the same files, with the LiDAR
     in another CRS (reprojected chunk by chunk); its temporary block folder is removed."""
-    from saropt.evaluate import reproject_points
+    from saropt.evaluation.api import reproject_points
     from saropt.io.dem import read_dem, sample_dem
 
     ref, pts, filt, _ = synthetic

@@ -1,4 +1,4 @@
-"""saropt.evaluate_stream, saropt.evaluate_stats and the streaming parts of
+"""saropt.evaluation.stream, saropt.evaluation.stats and the streaming parts of
 saropt.io.point_bins (issue 8): the evaluation with no cloud held whole gives the whole-cloud
 report and arrays bit for bit; chunked mean / std / rmse / quantile equal numpy's; per-block
 rows come back in file order; the streamed .npz equals np.savez_compressed's."""
@@ -11,11 +11,11 @@ import zipfile
 import numpy as np
 import pytest
 
-from saropt import evaluate_stats as es
+from saropt.evaluation import stats as es
 from saropt.errors import InputError
-from saropt.evaluate import accuracy_report
-from saropt.evaluate_blocks import ArrayReference, blockwise_accuracy_report
-from saropt.evaluate_stream import (
+from saropt.evaluation.api import accuracy_report
+from saropt.evaluation.blocks import ArrayReference, blockwise_accuracy_report
+from saropt.evaluation.stream import (
     FILTERED_COLUMNS,
     POINT_COLUMNS,
     streamed_accuracy_report,

@@ -1,4 +1,4 @@
-"""saropt.tiling: layouts partition the image, merges are seamless and duplicate-free,
+"""saropt.tiling.layout: layouts partition the image, merges are seamless and duplicate-free,
 and tiled semi-global matching equals the untiled one with the default overlap."""
 
 from __future__ import annotations

@@ -5,9 +5,7 @@ are exact), and the tiled reconstruction gives the untiled point cloud, DSM and 
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +18,7 @@ from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_formats import write_rpc_json
 from saropt.sensors.rpc import RPCModel
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
+from conftest import SCRIPTS, load_script, snakemake_like
 LON0, LAT0 = 11.57, 48.14
 M_PER_DEG_LAT = 111_200.0
 SAR_SHAPE = (150, 170)
@@ -61,10 +59,7 @@ def main(snakemake):
 
 
 def _load(name, path=None):
-    spec = importlib.util.spec_from_file_location(f"t71_{name}", path or SCRIPTS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(path or SCRIPTS / f"{name}.py")
 
 
 def _affine_rpc(shape, tan_e, tan_n):
@@ -83,8 +78,7 @@ def _affine_rpc(shape, tan_e, tan_n):
 
 
 def _smk(inputs, outputs, params, log, wildcards, threads=1):
-    smk = _load("_tile_io").snakemake_like
-    return smk(input=inputs, output=outputs, params=params, log=[log], wildcards=wildcards, threads=threads)
+    return snakemake_like(input=inputs, output=outputs, params=params, log=[log], wildcards=wildcards, threads=threads)
 
 
 @pytest.fixture(scope="module")
@@ -116,6 +110,10 @@ OUTS = ("height", "disparity", "valid", "summary")
 
 @pytest.fixture(scope="module")
 def matched(scene):
+    """The stand-in matcher run untiled, and tiled through match_tile (its match_files
+    replaced by the stand-in on the tile's cut-out files)."""
+    import saropt.matching.files as mf
+
     tmp, inputs = scene
     fake = _load("fake_match", tmp / "fake_match.py")
     full = {k: tmp / "untiled" / f"{k}.{'json' if k == 'summary' else 'tif'}" for k in OUTS}
@@ -130,12 +128,22 @@ def matched(scene):
     names = [t["name"] for t in record["tiles"]]
     match_tile = _load("match_tile")
     tile_out = {}
-    for name in names:
-        out = {k: tmp / "tiles" / name / f"{k}.{'json' if k == 'summary' else 'tif'}" for k in OUTS}
-        match_tile.main(_smk({**inputs, "layout": layout}, out,
-                             {"cfg": MATCHING, "tiling": TILING, "area": {}, "script": tmp / "fake_match.py"},
-                             str(tmp / f"{name}.log"), {**wc, "tile": name}))
-        tile_out[name] = out
+    real = mf.match_files
+
+    def stand_in(files, out, *, cfg, area, cost, px_per_m=None):
+        fake.main(_smk(files, out, {"cfg": cfg, "area": area, "px_per_m": px_per_m},
+                       str(tmp / "fake.log"), {"area": "t", "cost": cost}))
+
+    mf.match_files = stand_in
+    try:
+        for name in names:
+            out = {k: tmp / "tiles" / name / f"{k}.{'json' if k == 'summary' else 'tif'}" for k in OUTS}
+            match_tile.main(_smk({**inputs, "layout": layout}, out,
+                                 {"cfg": MATCHING, "tiling": TILING, "area": {}},
+                                 str(tmp / f"{name}.log"), {**wc, "tile": name}))
+            tile_out[name] = out
+    finally:
+        mf.match_files = real
     merged = {k: tmp / "merged" / f"{k}.{'json' if k == 'summary' else 'tif'}" for k in OUTS}
     _load("merge_match_tiles").main(_smk(
         {"layout": layout, "sar_rpc": inputs["sar_rpc"],
@@ -213,7 +221,7 @@ def test_tiled_reconstruction_equals_untiled(matched):
 
 
 def test_tile_summaries_combine_only_measured_figures():
-    merge = _load("_tile_summary").merge_tile_summaries
+    from saropt.tiling.summaries import merge_tile_summaries as merge
     parts = [{"matching": {"mi": {"seconds": 2.0, "grid_max_error_px": 0.01, "step_m": 0.41,
                                   "height_source": "srtm", "valid_fraction": 0.5}}},
              {"matching": {"mi": {"seconds": 3.5, "grid_max_error_px": 0.03, "step_m": 0.43,

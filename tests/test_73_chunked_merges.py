@@ -1,11 +1,10 @@
 """Bounded-memory tile merges (issue 8): the chunked and band-by-band height-map figures
 (saropt.matching.height_summary), the match merge in strips of rows (merge_match_tiles.py),
-the streamed reconstruct merge (_cloud_merge.TileCloudStream) and the DSM made block by block
+the streamed reconstruct merge (saropt.tiling.cloud_merge.TileCloudStream) and the DSM made block by block
 (saropt.io.dsm_bins) give exactly the one-shot results (the whole-image code they replaced)."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -23,20 +22,21 @@ SHAPE = (60, 70)
 
 
 def _tile_io():
-    spec = importlib.util.spec_from_file_location("t73_tile_io", SCRIPTS / "_tile_io.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    """The tile file plumbing and the script runner, under one name as the tests use them."""
+    from types import SimpleNamespace
+
+    from saropt.io import dem_windows, tile_files
+
+    from conftest import load_script, snakemake_like
+
+    return SimpleNamespace(**vars(tile_files), WindowedDEMSampler=dem_windows.WindowedDEMSampler,
+                           load_script=load_script, snakemake_like=snakemake_like)
 
 
 def _script_module(name):
-    import sys
+    from conftest import load_script
 
-    sys.path.insert(0, str(SCRIPTS))  # the scripts import _tile_io as a sibling
-    spec = importlib.util.spec_from_file_location(f"t73_{name}", SCRIPTS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(SCRIPTS / f"{name}.py")
 
 
 def _rpc(shape):
@@ -132,13 +132,9 @@ class _Cloud:
 
 
 def _cloud_merge():
-    import sys
+    from saropt.tiling import cloud_merge
 
-    sys.path.insert(0, str(SCRIPTS))  # _cloud_merge imports _tile_io as the scripts do
-    spec = importlib.util.spec_from_file_location("t73_cloud_merge", SCRIPTS / "_cloud_merge.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return cloud_merge
 
 
 @pytest.mark.parametrize("chunk_points", [1, 40, 333, 10**6])
@@ -248,9 +244,9 @@ def _dsm_points(n=3000, seed=13):
 
 @pytest.mark.parametrize("block_px", [7, 37, 256, 10**4])
 def test_dsm_by_blocks_equals_grid_dsm(tmp_path, block_px):
-    from saropt.dsm_blocks import DSMGrid
+    from saropt.reconstruction.dsm import DSMGrid
     from saropt.io.dsm_bins import DSMBlockBins
-    from saropt.reconstruct import DSM_NODATA, grid_dsm
+    from saropt.reconstruction.points import DSM_NODATA, grid_dsm
 
     xyz = _dsm_points()
     ref, ref_gt = grid_dsm(xyz, 0.1)  # 300 x 400 cells: several 256-cell blocks
@@ -284,7 +280,7 @@ def test_streamed_srtm_filter_writes_the_one_shot_file(tmp_path, monkeypatch, ch
     version (read_points, mask, write_points of the kept points) wrote."""
     from affine import Affine
 
-    from saropt.evaluate import srtm_filter_mask
+    from saropt.evaluation.api import srtm_filter_mask
     from saropt.geodesy import transform_xy, utm_to_lonlat
     from saropt.io.dem import read_dem, sample_dem, write_dem
     from saropt.io.las import extra_dimensions, read_points, write_points

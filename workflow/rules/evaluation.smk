@@ -42,7 +42,7 @@ rule evaluate:
         "benchmarks/{area}/evaluation/{cost}/evaluate.tsv"
     threads: 1
     # blockwise: the LiDAR and both clouds binned into 250 m blocks, results reassembled from
-    # disk (saropt.evaluate_stream): peak RSS 366-369 MB on Munich, 371-373 MB on a 4x area
+    # disk (saropt.evaluation.stream): peak RSS 366-369 MB on Munich, 371-373 MB on a 4x area
     # (was 552 / 1099 MB): flat, 373 MB + 25 %
     resources:
         mem_mb=470,

@@ -1,16 +1,17 @@
-# Tiled matching and reconstruction (DESIGN.md "Scale", saropt.tiling): with
+# Tiled matching and reconstruction (docs/design.md "Tiles and clusters", saropt.tiling): with
 # config tiling.enabled the study area is cut into tiles in SAR geometry (checkpoint
 # tile_layout), match_tile / reconstruct_tile run once per tile and cost as independent
 # jobs, and the rules `match` and `reconstruct` merge them into the contract paths
 # results/{area}/matching/{cost}/... and results/{area}/reconstruction/{cost}/..., so every
-# downstream rule is unchanged. match_tile runs the untiled rule's own script (match.py)
-# on cut-out inputs; reconstruct_tile calls the library function reconstruct.py calls.
+# downstream rule is unchanged. match_tile calls the untiled rule's own entry point
+# (saropt.matching.files.match_files) on cut-out inputs; reconstruct_tile calls the library
+# function reconstruct.py calls.
 # With tiling off, matching.smk and reconstruction.smk define the one-job-per-area rules.
 
 TILED = bool(config["tiling"]["enabled"])
 
 # Peak resident memory of one match_tile job [MB], measured with /usr/bin/time -v (max
-# RSS) on the munich area (README, "Scale"): 500 MB for a 656 x 656 px outer window, 690-734
+# RSS) on the munich area (docs/results.md): 500 MB for a 656 x 656 px outer window, 690-734
 # for 1000 x 896, 960 for the untiled 1000 x 1500 image, each at 83 height hypotheses, the
 # same for census and mi_census: about 300 MB + 5.2 MB per Mpx and hypothesis. Declared
 # with a 25 % margin; a retry asks for 50 % more.
@@ -108,7 +109,6 @@ if TILED:
             area=area_cfg,
             cfg=config["matching"],
             tiling=config["tiling"],
-            script=str(Path(workflow.basedir) / "workflow" / "scripts" / "match.py"),
         log:
             "logs/{area}/matching/{cost}/tiles/{tile}.log",
         benchmark:

@@ -122,7 +122,7 @@ properties:
     type: object
     default: {}
     additionalProperties: false
-    description: per-tile matching and reconstruction (saropt.tiling)
+    description: per-tile matching and reconstruction (saropt.tiling.layout)
     properties:
       enabled: {type: boolean, default: true, description: "one match / reconstruct job per tile"}
       tile_size_px: {type: integer, minimum: 64, maximum: 16384, default: 1024, description: "largest tile core in SAR geometry [px]"}

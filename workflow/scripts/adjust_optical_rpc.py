@@ -18,7 +18,7 @@ import logging
 
 import numpy as np
 
-from saropt.adjustment import (
+from saropt.adjustment.estimate import (
     adjust_optical_rpc,
     check_point_residuals,
     combine_groups,
@@ -38,13 +38,13 @@ from saropt.io.raster_windows import WindowReader, raster_info
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.plots.adjustment import plot_tie_point_residuals
 from saropt.sensors.rpc import RPCModel
-from saropt.surface_heights import (
+from saropt.adjustment.surface_heights import (
     SURFACE_RADIUS_M,
     PointSurface,
     point_heights,
     ray_footprint,
 )
-from saropt.tiepoints import (
+from saropt.adjustment.tiepoints.match import (
     find_tie_points,
     height_hypotheses,
     template_ground_points,
@@ -151,7 +151,7 @@ def run(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
     """The adjustment on files; ``whole_lidar`` builds the LiDAR surface from the whole cloud,
     ``whole_images`` reads the whole SAR and optical images (the references the
     bounded-memory default is tested against: by default the automatic tie points read the
-    images by windows, :mod:`saropt.tiepoint_windows`)."""
+    images by windows, :mod:`saropt.adjustment.tiepoints.windows`)."""
     if whole_images:
         sar_img, sar_meta = read_raster(inputs["sar"])
         opt_img, opt_meta = read_raster(inputs["optical"])

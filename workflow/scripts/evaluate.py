@@ -5,7 +5,7 @@ No cloud is held whole (issue 8): one pass over each file in chunks bins the LiD
 reconstructed cloud (with each point's SRTM height and index) and the SRTM-filtered cloud
 into per-block files in a temporary folder (under ``resources.tmpdir``, removed afterwards);
 the evaluation runs block by block and its figures are computed from the results on disk
-(saropt.evaluate_stream), and distances.npz is streamed from them, so the memory is bounded
+(saropt.evaluation.stream), and distances.npz is streamed from them, so the memory is bounded
 by the block and chunk sizes, not by the area."""
 
 import logging
@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from saropt.evaluate import reproject_points
-from saropt.evaluate_blocks import DEFAULT_BLOCK_SIZE_M
-from saropt.evaluate_stream import (
+from saropt.evaluation.api import reproject_points
+from saropt.evaluation.blocks import DEFAULT_BLOCK_SIZE_M
+from saropt.evaluation.stream import (
     FILTERED_COLUMNS,
     POINT_COLUMNS,
     streamed_accuracy_report,

@@ -12,7 +12,7 @@ import logging
 
 import numpy as np
 
-from saropt.evaluate import srtm_filter_mask
+from saropt.evaluation.api import srtm_filter_mask
 from saropt.geodesy import transform_xy
 from saropt.io.dem import read_dem, sample_dem
 from saropt.io.las import extra_dimensions, open_point_writer, read_point_chunks

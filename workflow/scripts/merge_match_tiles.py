@@ -1,4 +1,4 @@
-"""Rule match (tiled): join the per-tile height, disparity and valid rasters (saropt.tiling).
+"""Rule match (tiled): join the per-tile height, disparity and valid rasters (saropt.tiling.layout).
 
 Every pixel comes from the tile whose core contains it (no seams, no averaging). The merged
 rasters keep the tiles' data type, nodata and tags, with the full SAR RPC where the tiles
@@ -8,30 +8,30 @@ raster), and the summary's errors against the truth DSM (read by windows) go to 
 temporary file, from which the median is an exact order statistic, so the memory is bounded
 by a strip of rows (it grows with the image width only), not by the area. The summary
 fragment recomputes the height-map figures on the merged rasters as match.py does and
-combines the tiles' own figures (see _tile_summary.py).
+combines the tiles' own figures (see saropt.tiling.summaries).
 """
 
 import contextlib
 import functools
 import json
 import logging
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _tile_io import WindowedDEMSampler, read_layout, setup_logging  # noqa: E402
-from _tile_summary import merge_tile_summaries  # noqa: E402
+from saropt.io.dem_windows import WindowedDEMSampler
+from saropt.io.tile_files import read_layout
+from saropt.io.logs import setup_logging
+from saropt.tiling.summaries import merge_tile_summaries
 
-from saropt.errors import InputError  # noqa: E402
-from saropt.io.atomic import write_json  # noqa: E402
-from saropt.io.point_bins import RawColumn  # noqa: E402
-from saropt.io.raster import read_raster  # noqa: E402
-from saropt.io.raster_strips import RowWriter, raster_info  # noqa: E402
-from saropt.io.rpc_readers import read_rpc  # noqa: E402
-from saropt.matching.height_summary import HeightErrorAccumulator  # noqa: E402
+from saropt.errors import InputError
+from saropt.io.atomic import write_json
+from saropt.io.point_bins import RawColumn
+from saropt.io.raster import read_raster
+from saropt.io.raster_strips import RowWriter, raster_info
+from saropt.io.rpc_readers import read_rpc
+from saropt.matching.height_summary import HeightErrorAccumulator
 
 log = logging.getLogger("merge_match_tiles")
 

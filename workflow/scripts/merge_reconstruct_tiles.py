@@ -7,28 +7,28 @@ core points to a temporary folder and hands the merged cloud back in chunks; eac
 appended to the LAZ (saropt.io.las.open_point_writer, the header's offsets from the exact
 bounds found in the first pass), binned by DSM block (saropt.io.dsm_bins, the DSM written
 block by block) and searched for the points of the two-ray check (the seeded subset of
-saropt.reconstruct.check_sample). The LAZ, the DSM and the summary are byte for byte what
+saropt.reconstruction.points.check_sample). The LAZ, the DSM and the summary are byte for byte what
 the one-shot merge wrote (measured on munich and munich_4x).
 """
 
 import logging
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _cloud_merge import TileCloudStream  # noqa: E402
-from _tile_io import WINDOW_CACHE_MB, raster_shape, read_layout, read_window, setup_logging  # noqa: E402
+from saropt.tiling.cloud_merge import TileCloudStream
+from saropt.io.dem_windows import WINDOW_CACHE_MB
+from saropt.io.tile_files import raster_shape, read_layout, read_window
+from saropt.io.logs import setup_logging
 
-from saropt.dsm_blocks import DSMGrid  # noqa: E402
-from saropt.errors import InputError  # noqa: E402
-from saropt.io.atomic import write_json  # noqa: E402
-from saropt.io.dsm_bins import DSMBlockBins  # noqa: E402
-from saropt.io.las import open_point_writer  # noqa: E402
-from saropt.io.rpc_readers import read_rpc  # noqa: E402
-from saropt.reconstruct import DSM_NODATA, check_sample, two_ray_check_points  # noqa: E402
+from saropt.reconstruction.dsm import DSMGrid
+from saropt.errors import InputError
+from saropt.io.atomic import write_json
+from saropt.io.dsm_bins import DSMBlockBins
+from saropt.io.las import open_point_writer
+from saropt.io.rpc_readers import read_rpc
+from saropt.reconstruction.points import DSM_NODATA, check_sample, two_ray_check_points
 
 log = logging.getLogger("merge_reconstruct_tiles")
 

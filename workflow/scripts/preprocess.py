@@ -1,7 +1,7 @@
 """Rule preprocess (paper 3.1): resample both images to pixel_spacing_m on the ground,
 filter SAR speckle (non-local means on log amplitude), crop the study sub-scenes centred on
 the area's centre, and carry the sensor models and the points along exactly
-(:mod:`saropt.scene.preprocess`). Works on real products as on synthetic ones."""
+(:mod:`saropt.preprocess.resample`). Works on real products as on synthetic ones."""
 
 
 import logging
@@ -13,8 +13,8 @@ def run(inp: dict, out: dict, cfg: dict, area: dict) -> dict:
     from saropt.io.points import read_points, write_points
     from saropt.io.raster_strips import RowReader, RowWriter, raster_info
     from saropt.io.terrasarx import read_tsx_annotation, write_tsx_annotation
-    from saropt.scene import preprocess as P
-    from saropt.scene import preprocess_strips as S
+    from saropt.preprocess import resample as P
+    from saropt.preprocess import strips as S
 
     t0 = time.perf_counter()
     spacing = float(cfg["pixel_spacing_m"])

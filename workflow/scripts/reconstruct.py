@@ -9,7 +9,7 @@ from saropt.io.atomic import write_json
 from saropt.io.las import write_points
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_formats import read_rpc
-from saropt.reconstruct import DSM_NODATA, grid_dsm, points_from_height_map, two_ray_check
+from saropt.reconstruction.points import DSM_NODATA, grid_dsm, points_from_height_map, two_ray_check
 
 log = logging.getLogger("reconstruct")
 

@@ -1,7 +1,7 @@
 """Rule reconstruct_tile: ground points of one tile (paper 3.5), as reconstruct.py makes them.
 
 The tile's outer window of the merged height / valid maps is read and
-:func:`saropt.reconstruct.points_from_height_map` is called as reconstruct.py calls it, with
+:func:`saropt.reconstruction.points.points_from_height_map` is called as reconstruct.py calls it, with
 the window's offset in the SAR image. The points are kept unrounded (float64 .npz, not 1 mm LAZ), so that
 the merge (merge_reconstruct_tiles.py, which keeps each tile's core points only) grids the
 same DSM as an untiled run. The UTM zone is fixed for the whole area (the area's utm_epsg,
@@ -9,17 +9,15 @@ else the zone of the SAR image centre) so that no tile picks another zone.
 """
 
 import logging
-import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _tile_io import read_layout, read_window, setup_logging, tile_by_name, write_cloud_npz  # noqa: E402
+from saropt.io.tile_files import read_layout, read_window, tile_by_name, write_cloud_npz
+from saropt.io.logs import setup_logging
 
-from saropt.geodesy import utm_epsg  # noqa: E402
-from saropt.io.rpc_readers import read_rpc  # noqa: E402
-from saropt.reconstruct import points_from_height_map  # noqa: E402
+from saropt.geodesy import utm_epsg
+from saropt.io.rpc_readers import read_rpc
+from saropt.reconstruction.points import points_from_height_map
 
 log = logging.getLogger("reconstruct_tile")
 

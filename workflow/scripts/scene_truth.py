@@ -63,7 +63,7 @@ def run(inp: dict, out: dict, area: dict) -> dict:
     from saropt.matchability import summary, window_matchability
     from saropt.plots.scene import plot_pair_in_sar
     from saropt.scene.geometry import GridSpec
-    from saropt.scene.preprocess import speckle_cv
+    from saropt.preprocess.resample import speckle_cv
     from saropt.scene.realism import REAL_PAIRS_MEASURED, check_realism
     from saropt.scene.truth import pair_statistics
     from saropt.scene.truth_blocks import optical_in_sar_blocks

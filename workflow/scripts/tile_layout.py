@@ -1,4 +1,4 @@
-"""Rule tile_layout (checkpoint): cut the preprocessed SAR image into tiles (saropt.tiling).
+"""Rule tile_layout (checkpoint): cut the preprocessed SAR image into tiles (saropt.tiling.layout).
 
 Writes results/{area}/tiles/layout.json: image shape, overlap, the pair's parallax px_per_m
 (as the matcher finds it for the whole image) and, per tile, its core and outer windows;
@@ -7,20 +7,18 @@ the per-tile match / reconstruct jobs are listed from it.
 
 import logging
 import math
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _tile_io import raster_shape, setup_logging  # noqa: E402
+from saropt.io.tile_files import raster_shape
+from saropt.io.logs import setup_logging
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from saropt import tiling  # noqa: E402
-from saropt.io.dem import read_dem, sample_dem  # noqa: E402
-from saropt.matching import epipolar_volume  # noqa: E402
-from saropt.matching.projection_grid import GRID_TOLERANCE_PX, base_height_map, fit_projection_grid  # noqa: E402
-from saropt.io.atomic import write_json  # noqa: E402
-from saropt.io.rpc_readers import read_rpc  # noqa: E402
+from saropt import tiling
+from saropt.io.dem import read_dem, sample_dem
+from saropt.matching import epipolar_volume
+from saropt.matching.projection_grid import GRID_TOLERANCE_PX, base_height_map, fit_projection_grid
+from saropt.io.atomic import write_json
+from saropt.io.rpc_readers import read_rpc
 
 log = logging.getLogger("tile_layout")
 

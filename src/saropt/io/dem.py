@@ -95,7 +95,7 @@ def read_dem(path: str | os.PathLike, *, vertical_datum: str | None = None) -> D
     if wkt is None:
         raise InputError("the DEM has no CRS", path=path, field="crs")
     crs = pyproj.CRS.from_wkt(wkt)
-    datum, horizontal = _vertical_datum(crs, driver, tags, vertical_datum, path)
+    datum, horizontal = file_vertical_datum(crs, driver, tags, vertical_datum, path)
     if driver == "SRTMHGT" or nodata is None and path.suffix.lower() == ".hgt":
         nodata = SRTM_VOID
     heights = raw
@@ -110,7 +110,7 @@ def read_dem(path: str | os.PathLike, *, vertical_datum: str | None = None) -> D
     return DEM(heights, transform, horizontal)
 
 
-def _vertical_datum(crs: pyproj.CRS, driver: str, tags: dict, override, path):
+def file_vertical_datum(crs: pyproj.CRS, driver: str, tags: dict, override, path):
     """(datum, horizontal CRS) from the rules of the module docstring."""
     horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
     if len(horizontal.axis_info) == 3:  # e.g. EPSG:4979 -> EPSG:4326

@@ -3,7 +3,7 @@
 One pass over the cloud (:meth:`DSMBlockBins.add`, chunk by chunk) appends each point's
 grid cell and height to the raw file of its block of ``block_px`` x ``block_px`` DSM cells;
 :meth:`DSMBlockBins.write_geotiff` then reduces one block at a time
-(:func:`saropt.dsm_blocks.block_values`) and writes it as a window of the GeoTIFF, which
+(:func:`saropt.reconstruction.dsm.block_values`) and writes it as a window of the GeoTIFF, which
 has the blocks of :func:`saropt.io.raster.write_raster` (tiled, deflate): written in
 row-major block order, the file is byte for byte the one ``write_raster`` writes for the
 whole array (tests/test_73_chunked_merges.py). Memory: one block's points and cells. The
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from saropt.dsm_blocks import DSMGrid, block_values, block_windows
+from saropt.reconstruction.dsm import DSMGrid, block_values, block_windows
 from saropt.errors import InputError
 from saropt.io.atomic import atomic_path
 from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE
@@ -38,7 +38,7 @@ class DSMBlockBins:
     Parameters
     ----------
     folder : an existing folder owned by the caller.
-    grid : the DSM grid (:meth:`saropt.dsm_blocks.DSMGrid.around` of the whole cloud).
+    grid : the DSM grid (:meth:`saropt.reconstruction.dsm.DSMGrid.around` of the whole cloud).
     block_px : block side [cells]; the GeoTIFF's block size keeps the written file the
         one write_raster writes.
     """

@@ -1,6 +1,6 @@
 """The part of a large LAS / LAZ cloud near given ground points, read in one streamed pass.
 
-A LiDAR surface (:class:`saropt.surface_heights.PointSurface`) that is only queried along a few
+A LiDAR surface (:class:`saropt.adjustment.surface_heights.PointSurface`) that is only queried along a few
 SAR rays needs only the points near those rays: :func:`read_points_near` streams the file
 (:func:`saropt.io.las.read_point_chunks`, same CRS and unit rules as
 :func:`saropt.io.las.read_points`) and keeps the points within a distance of the query
@@ -77,7 +77,7 @@ def read_points_near(
         :func:`saropt.io.las.read_points`. Coordinates are converted to metres.
     footprint : callable (z_min, z_max) [m] -> (lon, lat) [deg, WGS84], arrays of shape
         (n_lines, m): n polylines of m ground points each (e.g. SAR rays over that height
-        range, :func:`saropt.surface_heights.ray_footprint`). Over a wider z range it must cover
+        range, :func:`saropt.adjustment.surface_heights.ray_footprint`). Over a wider z range it must cover
         the points it gives over a narrower one.
     distance_m : a point is kept when it lies within this horizontal distance [m] plus
         half the largest spacing of consecutive points of a polyline of at least one

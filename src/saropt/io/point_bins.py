@@ -1,6 +1,6 @@
 """A large point cloud binned on disk into square ground blocks, read back by the box.
 
-The blockwise evaluation (:mod:`saropt.evaluate_blocks`) never holds the whole reference
+The blockwise evaluation (:mod:`saropt.evaluation.blocks`) never holds the whole reference
 LiDAR: one pass over the file (:func:`saropt.io.las.read_point_chunks`) appends each chunk's
 points to one raw float64 file per block of ``block_size_m`` x ``block_size_m`` (block
 (i, j) holds i * size <= x < (i + 1) * size, j * size <= y < (j + 1) * size), and
@@ -151,7 +151,7 @@ class RawColumn:
 
     ``size`` rows written so far; ``read(start, stop)`` gives rows start..stop-1 as an
     (n,) or (n, width) array. With float64 scalars it is a
-    :class:`saropt.evaluate_stats.ChunkedValues` source.
+    :class:`saropt.evaluation.stats.ChunkedValues` source.
     """
 
     def __init__(self, path: str | os.PathLike, dtype=np.float64, width: int = 1):

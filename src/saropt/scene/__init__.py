@@ -6,7 +6,8 @@ material map), :mod:`~saropt.scene.geometry` (grids, local polynomial mappings, 
 :mod:`~saropt.scene.sar_render` and :mod:`~saropt.scene.optical_render` (the renderers, with
 the shared numba kernels of :mod:`~saropt.scene.raycast`), :mod:`~saropt.scene.reference`
 (LiDAR, SRTM-like DEM, tie / check points), :mod:`~saropt.scene.generate` (one area in
-memory), :mod:`~saropt.scene.preprocess` (paper 3.1 preprocessing, real products too),
-:mod:`~saropt.scene.truth` (the pair co-registered through the truth DSM; correlation, MI)
+memory), :mod:`~saropt.scene.epochs` (the city at each acquisition date),
+:mod:`~saropt.scene.truth` (the pair co-registered through the truth DSM; correlation, MI),
+:mod:`~saropt.scene.realism` (the targets of a pair as hard as real ones)
 and :mod:`~saropt.scene.recipe` (area-file consistency checks).
 """

@@ -8,7 +8,7 @@ intersected with the DSM), used to check the first on a real DSM.
 
 Grid convention: a GDAL geotransform (x_left, res, 0, y_top, 0, -res), cell (i, j) covers
 x_left + [j, j+1) * res, y_top - [i, i+1) * res, its centre at +0.5 (as s2p's plyflatten
-and :func:`saropt.reconstruct.grid_dsm` count cells).
+and :func:`saropt.reconstruction.points.grid_dsm` count cells).
 """
 
 from __future__ import annotations
@@ -135,7 +135,7 @@ def height_map_to_dsm(ref: SensorModel, height: np.ndarray, transform, shape, ep
     near-nadir view); cells that do not converge within ``iterations``, or whose vertical
     misses the valid heights, are NaN.
 
-    Unlike binning points into cells (:func:`saropt.reconstruct.grid_dsm`), every cell the
+    Unlike binning points into cells (:func:`saropt.reconstruction.points.grid_dsm`), every cell the
     matched surface covers gets a value, however the pixel lattice falls on the grid.
 
     Parameters

@@ -12,7 +12,7 @@ UTM DSM) goes through:
    :func:`saropt.stereo.rectified.match_locally_rectified`), and the height map onto the
    peer's grid (:func:`saropt.stereo.grid.height_map_to_dsm`).
 3. :func:`compare_with_target`: median |dz|, NMAD, valid-cell counts
-   (:func:`saropt.reconstruct.compare_dsms`) and the issue's target: median |dz| below
+   (:func:`saropt.reconstruction.points.compare_dsms`) and the issue's target: median |dz| below
    0.5 m over at least as many cells as the peer's DSM has valid.
 """
 
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from saropt.errors import InputError
-from saropt.reconstruct import compare_dsms
+from saropt.reconstruction.points import compare_dsms
 from saropt.sensors.base import SensorModel
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.stereo import sparse
@@ -162,12 +162,12 @@ def point_cloud_check(ref: SensorModel, sec: SensorModel, height: np.ndarray, *,
                       shape, epsg: int) -> tuple[np.ndarray, dict]:
     """The reconstruction path of the SAR-optical pipeline on the same height map.
 
-    Every valid pixel localized at its height (:func:`saropt.reconstruct.points_from_height_map`),
-    the points binned into the grid's cells by their mean (:func:`saropt.reconstruct.grid_dsm`,
+    Every valid pixel localized at its height (:func:`saropt.reconstruction.points.points_from_height_map`),
+    the points binned into the grid's cells by their mean (:func:`saropt.reconstruction.points.grid_dsm`,
     the way s2p's plyflatten grids with radius 0), and the two-ray check against ``sec``
-    (:func:`saropt.reconstruct.two_ray_check`). Returns (binned DSM, two-ray figures).
+    (:func:`saropt.reconstruction.points.two_ray_check`). Returns (binned DSM, two-ray figures).
     """
-    from saropt.reconstruct import grid_dsm, points_from_height_map, two_ray_check
+    from saropt.reconstruction.points import grid_dsm, points_from_height_map, two_ray_check
     from saropt.stereo.grid import _gdal
 
     cloud = points_from_height_map(ref, height, epsg=int(epsg))
@@ -179,7 +179,7 @@ def point_cloud_check(ref: SensorModel, sec: SensorModel, height: np.ndarray, *,
 
 def compare_with_target(dsm: np.ndarray, reference: np.ndarray,
                         target_median_abs_m: float = TARGET_MEDIAN_ABS_M) -> dict:
-    """:func:`saropt.reconstruct.compare_dsms` plus the issue's target.
+    """:func:`saropt.reconstruction.points.compare_dsms` plus the issue's target.
 
     Adds ``target`` = {``median_abs_diff_below_m``, ``met_accuracy`` (median |d| below it),
     ``met_coverage`` (our valid cells >= the reference's), ``met`` (both)}.

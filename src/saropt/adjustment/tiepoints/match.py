@@ -6,23 +6,23 @@ The paper measured its tie points by hand. This module finds them:
    bright, stable structures (double-bounce lines, building corners) a person would pick;
 2. heights: where the SAR "ray" of the candidate (its pixel localized over a height range)
    meets a reference surface (LiDAR points or SRTM),
-   :func:`saropt.surface_heights.ray_surface_heights`; several
+   :func:`saropt.adjustment.surface_heights.ray_surface_heights`; several
    roots (layover) are all tried; without a surface, a grid over the height range;
 3. search: for each height hypothesis the optical image is resampled around the candidate
    into the SAR geometry through the models (SAR localization at that height, optical
    projection), and the SAR template is searched there within +-``search_px`` (the
    uncertainty of the optical RPC);
-4. similarity (:mod:`saropt.similarity`): census (the matcher's cost), a gradient-orientation
+4. similarity (:mod:`saropt.adjustment.tiepoints.similarity`): census (the matcher's cost), a gradient-orientation
    descriptor with normalised correlation, or Mutual Information of the intensities; with
    a LiDAR, census compares only the template pixels that lie on the hypothesis' plane;
 5. consistency: the best score must beat the second-best peak by a ratio, and matching the
    optical patch back into the SAR must land on the candidate within ``consistency_px``.
 
 The tie points then go through the same robust adjustment as manual ones
-(:func:`saropt.adjustment.estimate_bias` with ``robust_start``).
+(:func:`saropt.adjustment.estimate.estimate_bias` with ``robust_start``).
 
-The images may be arrays or readers of windows (:mod:`saropt.tiepoint_windows`): then the
-corners are found by blocks (:mod:`saropt.corners`) and every candidate reads its own SAR
+The images may be arrays or readers of windows (:mod:`saropt.adjustment.tiepoints.windows`): then the
+corners are found by blocks (:mod:`saropt.adjustment.tiepoints.corners`) and every candidate reads its own SAR
 and optical windows, with the same result and memory bounded by the windows.
 """
 
@@ -34,18 +34,18 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from saropt.corners import block_corners
+from saropt.adjustment.tiepoints.corners import block_corners
 from saropt.epipolar import _kwargs
-from saropt.plane_masks import plane_weights, template_ground_points  # noqa: F401 (API)
-from saropt.similarity import (
+from saropt.adjustment.tiepoints.plane_masks import plane_weights, template_ground_points  # noqa: F401 (API)
+from saropt.adjustment.tiepoints.similarity import (
     census_map,
     mi_map,
     ncc_map,
     optical_features,
     smooth_log_amplitude,
 )
-from saropt.surface_heights import ray_surface_heights
-from saropt.tiepoint_windows import is_reader, sources
+from saropt.adjustment.surface_heights import ray_surface_heights
+from saropt.adjustment.tiepoints.windows import is_reader, sources
 
 log = logging.getLogger(__name__)
 
@@ -155,7 +155,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     Parameters
     ----------
     sar_image, opt_image : 2-D arrays (SAR amplitude, optical intensity), or readers
-        (:mod:`saropt.tiepoint_windows`): each candidate then reads its SAR patch and
+        (:mod:`saropt.adjustment.tiepoints.windows`): each candidate then reads its SAR patch and
         optical window alone, with the same result.
     sar_model, opt_model : their SensorModels (the optical one as delivered, biased).
     rows, cols : (n,) integer SAR candidate positions [px].
@@ -297,8 +297,8 @@ def tie_point_candidates(sar_image, n_candidates: int, *, sar_smoothing_px: floa
     Shi-Tomasi corners of the (optionally smoothed) SAR image, far enough from its edge for
     a template of ``template_px`` plus a search of ``search_px``, rounded to whole pixels.
     Known before any surface: the LiDAR near their rays can be read alone.
-    ``sar_image`` may be a reader (:mod:`saropt.tiepoint_windows`): the corners are then
-    found by blocks (:func:`saropt.corners.block_corners`, the same corners).
+    ``sar_image`` may be a reader (:mod:`saropt.adjustment.tiepoints.windows`): the corners are then
+    found by blocks (:func:`saropt.adjustment.tiepoints.corners.block_corners`, the same corners).
     """
     border = 2 * (template_px + search_px) + 1
     if is_reader(sar_image):
@@ -353,7 +353,7 @@ def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates:
         LiDAR read near :func:`template_ground_points`; default ``surface``.
     kwargs : passed to :func:`match_tie_points`.
 
-    ``sar_image`` and ``opt_image`` may be readers (:mod:`saropt.tiepoint_windows`): the
+    ``sar_image`` and ``opt_image`` may be readers (:mod:`saropt.adjustment.tiepoints.windows`): the
     corners are then found by blocks and every candidate reads its own windows, with the
     same result as on the whole images and memory bounded by the windows.
     """

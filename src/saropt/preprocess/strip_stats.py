@@ -1,11 +1,11 @@
 """Whole-image statistics computed from row strips, equal bit for bit to the whole-image ones.
 
-The preprocessing (:mod:`saropt.scene.preprocess`) needs two statistics of the resampled SAR
+The preprocessing (:mod:`saropt.preprocess.resample`) needs two statistics of the resampled SAR
 amplitude that look at the whole image: the speckle coefficient of variation
-(:func:`~saropt.scene.preprocess.speckle_cv`, a 15 x 15 box mean by ``cv2.blur``) and the
+(:func:`~saropt.preprocess.resample.speckle_cv`, a 15 x 15 box mean by ``cv2.blur``) and the
 0.1 / 99.9 % percentiles of the log amplitude that set the 8-bit range of the non-local
 means (``np.percentile``). Both are computed here from rows fed top to bottom, holding a
-strip at a time (:mod:`saropt.scene.preprocess_strips`):
+strip at a time (:mod:`saropt.preprocess.strips`):
 
 * :class:`RunningBoxMean` repeats OpenCV's box filter arithmetic for float64
   (``RowSum`` / ``ColumnSum`` of ``box_filter.simd.hpp``: running sums along each row, then a
@@ -143,7 +143,7 @@ class RunningBoxMean:
 
 
 class SpeckleCV:
-    """:func:`saropt.scene.preprocess.speckle_cv` of an image fed in row strips, bit for bit.
+    """:func:`saropt.preprocess.resample.speckle_cv` of an image fed in row strips, bit for bit.
 
     Parameters
     ----------

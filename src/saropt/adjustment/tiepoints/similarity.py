@@ -1,4 +1,4 @@
-"""Multimodal similarity of SAR and optical patches (automatic tie points, :mod:`saropt.tiepoints`).
+"""Multimodal similarity of SAR and optical patches (automatic tie points, :mod:`saropt.adjustment.tiepoints.match`).
 
 - a gradient-orientation descriptor (absolute projections of the gradient on ``N_ORIENT``
   directions, spatially smoothed, normalised per pixel; insensitive to the contrast

@@ -3,7 +3,7 @@
 A SAR pixel seen from the sensor is a locus: localized at every height it moves across the
 ground (the "ray"). Where it meets a reference surface gives the pixel's height, several
 times in layover. Used for tie and check points (paper 3.4: check-point heights from the
-LiDAR) and for the automatic tie points' height hypotheses (:mod:`saropt.tiepoints`).
+LiDAR) and for the automatic tie points' height hypotheses (:mod:`saropt.adjustment.tiepoints.match`).
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from saropt.dsm_blocks import cell_statistic
+from saropt.reconstruction.dsm import cell_statistic
 from saropt.errors import ConvergenceError, InputError, OutsideValidityError
 from saropt.geodesy import geodetic_to_ecef, lonlat_to_utm, utm_epsg
 from saropt.sensors.base import SensorModel

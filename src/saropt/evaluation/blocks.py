@@ -1,18 +1,18 @@
 """Blockwise accuracy evaluation: memory bounded by a block size, not by the area (issue 8).
 
 :func:`blockwise_accuracy_report` returns the report and arrays of
-:func:`saropt.evaluate.accuracy_report`, bit for bit, without ever holding the whole
+:func:`saropt.evaluation.api.accuracy_report`, bit for bit, without ever holding the whole
 reference LiDAR. The ground is cut into square blocks of ``block_size_m`` (block (i, j):
 i * size <= x < (i + 1) * size, the same for y); for each block that holds reconstructed
 points, the reference points within the block plus a margin (its *halo*) are loaded from a
 :class:`BlockedReference` (on disk: :class:`saropt.io.point_bins.PointBlockStore`), and
 
-* coverage: the occupancy grid of :func:`saropt.evaluate.inside_coverage`, on the same
+* coverage: the occupancy grid of :func:`saropt.evaluation.api.inside_coverage`, on the same
   lattice, in a window around the block's points. Exact, because the margin holds every
   cell within the coverage gap of the block.
 * distances: a kd-tree over the halo. A point's result depends only on the reference points
   within its support radius (``PlaneDistances.support_m``: the k-th neighbour distance),
-  and ties are broken by coordinates (:mod:`saropt.evaluate`), so a halo that holds that
+  and ties are broken by coordinates (:mod:`saropt.evaluation.api`), so a halo that holds that
   disc gives the global tree's bits. A point whose support reaches within EDGE_SAFETY_M of
   the halo's edge (a point high above the LiDAR surface, in a gap of it, on a sparse border)
   is evaluated again, grouped with its neighbours in cells of FALLBACK_CELL_M, against the
@@ -22,7 +22,7 @@ points, the reference points within the block plus a margin (its *halo*) are loa
   by MARGIN_GROWTH, until it holds the whole reference.
 
 Memory: one block's halo and its tree, plus the reconstructed clouds (N points, which the
-outputs hold anyway). The margin: :func:`block_margin_m`. :mod:`saropt.evaluate_stream` runs
+outputs hold anyway). The margin: :func:`block_margin_m`. :mod:`saropt.evaluation.stream` runs
 the same block evaluation on clouds binned on disk, holding none of them whole.
 """
 
@@ -38,7 +38,7 @@ from scipy.ndimage import distance_transform_edt
 from scipy.spatial import cKDTree
 
 from saropt.errors import InputError
-from saropt.evaluate import (
+from saropt.evaluation.api import (
     COVERAGE_CELLS_PER_GAP,
     DEFAULT_COVERAGE_GAP_M,
     DEFAULT_KNN,
@@ -132,7 +132,7 @@ def block_margin_m(count: int, mins: np.ndarray, maxs: np.ndarray, *, k: int = D
 
 
 class _Coverage:
-    """:func:`saropt.evaluate.inside_coverage` of one cloud, evaluated block by block on the
+    """:func:`saropt.evaluation.api.inside_coverage` of one cloud, evaluated block by block on the
     same cell lattice (origin ``lo``), so its answers are the same. ``points_min_xy``: (2,)
     the cloud's least x and y [m]."""
 
@@ -307,12 +307,12 @@ def blockwise_accuracy_report(
     block_size_m: float = DEFAULT_BLOCK_SIZE_M,
     margin_m: float | None = None,
 ) -> tuple[dict, dict[str, np.ndarray]]:
-    """:func:`saropt.evaluate.accuracy_report`, block by block (the same results, bit for bit).
+    """:func:`saropt.evaluation.api.accuracy_report`, block by block (the same results, bit for bit).
 
     Parameters
     ----------
     points, filtered, srtm_z, k, near_threshold_m, coverage_gap_m, workers : as
-        :func:`saropt.evaluate.accuracy_report`.
+        :func:`saropt.evaluation.api.accuracy_report`.
     reference : the LiDAR as a :class:`BlockedReference` (same CRS and datum as ``points``).
     block_size_m : side of the square ground blocks [m].
     margin_m : first halo margin [m]; default :func:`block_margin_m`. Any value gives the
@@ -320,7 +320,7 @@ def blockwise_accuracy_report(
 
     Returns
     -------
-    report, arrays : as :func:`saropt.evaluate.accuracy_report`; ``report["blocks"]`` adds
+    report, arrays : as :func:`saropt.evaluation.api.accuracy_report`; ``report["blocks"]`` adds
         the blocks evaluated, the margin, the points evaluated again in a wider halo, the
         halos widened for want of k points and the largest halo [points].
     """

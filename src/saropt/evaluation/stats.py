@@ -36,7 +36,7 @@ CHUNK_VALUES = 1 << 20
 #: bits per radix-selection pass, and passes to fix all 64 bits of a float64
 RADIX_BITS = 16
 RADIX_PASSES = 64 // RADIX_BITS
-#: quantiles of |d| in Table 6 [-] (saropt.evaluate.QUANTILES)
+#: quantiles of |d| in Table 6 [-] (saropt.evaluation.api.QUANTILES)
 QUANTILES = (0.25, 0.50, 0.75)
 
 
@@ -167,7 +167,7 @@ def _lerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def distance_figures(abs_distance: ChunkedValues, chunk: int = CHUNK_VALUES) -> dict:
-    """:func:`saropt.evaluate.distance_quantiles` of finite |d| values [m], bit for bit."""
+    """:func:`saropt.evaluation.api.distance_quantiles` of finite |d| values [m], bit for bit."""
     if abs_distance.size == 0:
         raise InputError("no finite distance: nothing to summarise", field="distance")
     q25, q50, q75 = quantiles(abs_distance, QUANTILES, chunk)
@@ -177,7 +177,7 @@ def distance_figures(abs_distance: ChunkedValues, chunk: int = CHUNK_VALUES) -> 
 
 def axis_figures(components: tuple[ChunkedValues, ChunkedValues, ChunkedValues],
                  chunk: int = CHUNK_VALUES) -> dict[str, dict[str, float]]:
-    """:func:`saropt.evaluate.axis_statistics` of the X, Y, Z components [m], bit for bit."""
+    """:func:`saropt.evaluation.api.axis_statistics` of the X, Y, Z components [m], bit for bit."""
     if len(components) != 3 or components[0].size == 0:
         raise InputError("expected non-empty X, Y and Z components", field="components")
     return {axis: {"mean": float(mean(c, chunk)), "std": float(std(c, chunk)),

@@ -1,15 +1,15 @@
 """The tiled `reconstruct` merge as a stream (issue 8): per-tile point files
-(_tile_io.write_cloud_npz) joined into one cloud in SAR row-major order, chunk by
+(saropt.io.tile_files.write_cloud_npz) joined into one cloud in SAR row-major order, chunk by
 chunk, without ever holding the whole cloud.
 
 Pass 1 (:class:`TileCloudStream`) reads one tile at a time (one array at a time), keeps the points whose source
-SAR pixel lies in the tile's core (:func:`saropt.tiling.in_core`, so no pixel gives two
+SAR pixel lies in the tile's core (:func:`saropt.tiling.layout.in_core`, so no pixel gives two
 points), sorts them in SAR row-major order and writes them to a raw record file in a
 folder of the caller's; it counts the points of every SAR row and the exact bounds. Pass 2
 (:meth:`TileCloudStream.chunks`) walks bands of SAR rows holding about ``chunk_points``
 points: it reads each tile's records of the band (contiguous, sorted) and orders them by
 ``np.lexsort((col, row))``. Bands follow each other in row order, so the chunks, one after
-the other, are the cloud that :func:`saropt.tiling.merge_point_clouds` followed by a stable
+the other, are the cloud that :func:`saropt.tiling.layout.merge_point_clouds` followed by a stable
 ``np.lexsort((col, row))`` gives, bit for bit (tests/test_73_chunked_merges.py). Memory:
 one tile in pass 1, one band (at least one SAR row) in pass 2.
 """

@@ -1,4 +1,4 @@
-"""Shi-Tomasi corners of a SAR image by blocks: :func:`saropt.tiepoints.sar_corners`' result
+"""Shi-Tomasi corners of a SAR image by blocks: :func:`saropt.adjustment.tiepoints.match.sar_corners`' result
 (same rows and cols, same order) with memory bounded by the block size, not the image.
 
 ``cv2.goodFeaturesToTrack`` (OpenCV 4 / 5, ``imgproc/src/featureselect.cpp``; Shi and
@@ -21,7 +21,7 @@ steps 4 and 5 run on the collected (response, position) pairs, a few bytes per l
 maximum. Windows start at multiples of :data:`ALIGN_PX` columns, so OpenCV's vectorised
 filters see every pixel at the same lane as on the whole image (insurance: on this machine
 unaligned windows gave the same responses too). tests/test_38_windowed_tiepoints.py checks
-the corners against :func:`saropt.tiepoints.sar_corners` on the study areas' SAR images.
+the corners against :func:`saropt.adjustment.tiepoints.match.sar_corners` on the study areas' SAR images.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def gaussian_radius_px(sigma_px: float) -> int:
 
 def positive_floor(read, shape, block_px: int = BLOCK_PX) -> float:
     """The smallest positive pixel of the raster (1.0 when none): the floor
-    :func:`saropt.tiepoints.smooth_log_amplitude` puts under zero and NaN pixels."""
+    :func:`saropt.adjustment.tiepoints.match.smooth_log_amplitude` puts under zero and NaN pixels."""
     floor = math.inf
     for r0, r1, c0, c1 in _cores(shape, block_px):
         a = np.asarray(read(r0, r1, c0, c1), np.float32)
@@ -66,10 +66,10 @@ def positive_floor(read, shape, block_px: int = BLOCK_PX) -> float:
 
 
 def corner_response(raw, *, smoothing_px: float = 0.0, floor: float | None = None):
-    """The min-eigenvalue map (float32, raw's shape) of :func:`saropt.tiepoints.sar_corners`'
+    """The min-eigenvalue map (float32, raw's shape) of :func:`saropt.adjustment.tiepoints.match.sar_corners`'
     input: ``smooth_log_amplitude(raw, smoothing_px, floor=floor)``, its log1p, the corner
     blur, ``cv2.cornerMinEigenVal`` (step 1 above)."""
-    from saropt.tiepoints import CORNER_SIGMA_PX, smooth_log_amplitude
+    from saropt.adjustment.tiepoints.match import CORNER_SIGMA_PX, smooth_log_amplitude
 
     a = smooth_log_amplitude(np.ascontiguousarray(raw), smoothing_px, floor=floor)
     img = np.log1p(np.maximum(np.nan_to_num(np.asarray(a, np.float64)), 0.0))
@@ -100,7 +100,7 @@ def _blocks(read, shape, block_px, smoothing_px, floor):
 def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,
                   quality: float = 0.01, smoothing_px: float = 0.0,
                   block_px: int = BLOCK_PX):
-    """:func:`saropt.tiepoints.sar_corners` of ``smooth_log_amplitude(image, smoothing_px)``
+    """:func:`saropt.adjustment.tiepoints.match.sar_corners` of ``smooth_log_amplitude(image, smoothing_px)``
     by blocks: (rows, cols) [px] of up to ``n`` corners, in goodFeaturesToTrack's order.
 
     Parameters
@@ -109,8 +109,8 @@ def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_
         columns c0:c1 (half-open, zero-based [px]).
     shape : (rows, cols) of the whole image [px].
     n : corners at most (<= 0: no limit, as OpenCV).
-    min_distance_px, border_px, quality : as :func:`saropt.tiepoints.sar_corners`.
-    smoothing_px : the sigma of :func:`saropt.tiepoints.smooth_log_amplitude` [px]
+    min_distance_px, border_px, quality : as :func:`saropt.adjustment.tiepoints.match.sar_corners`.
+    smoothing_px : the sigma of :func:`saropt.adjustment.tiepoints.match.smooth_log_amplitude` [px]
         (its floor, the image's smallest positive pixel, is found by a first pass).
     block_px : core edge of a block [px]; the result does not depend on it.
     """

@@ -1,4 +1,4 @@
-"""k-nearest-neighbour plane distances (paper 3.5): the metric of :mod:`saropt.evaluate`.
+"""k-nearest-neighbour plane distances (paper 3.5): the metric of :mod:`saropt.evaluation.api`.
 
 For each point p, the plane fitted (least squares) to its k = 6 nearest reference points;
 the perpendicular distance d = (p - c) . n from p to that plane (c the neighbours' centroid,
@@ -14,7 +14,7 @@ The k neighbours are a function of the query and of the reference *points* alone
 tree or of the order of the points: ties in distance are broken by the coordinates (x, then
 y, then z) and each set is fitted in that order. So a tree over any subset that holds the k
 nearest points gives bit for bit the same distances as one over the whole reference, which
-is what the blockwise evaluation (:mod:`saropt.evaluate_blocks`) relies on.
+is what the blockwise evaluation (:mod:`saropt.evaluation.blocks`) relies on.
 
 CloudCompare's C2C distance with a local model (``-C2C_DIST -MODEL LS KNN 6``) differs in
 two details, reproduced with ``cloudcompare=True``: the k neighbours are those of the

@@ -1,4 +1,4 @@
-"""Plane masks of the census tie-point similarity (:func:`saropt.tiepoints.match_tie_points`):
+"""Plane masks of the census tie-point similarity (:func:`saropt.adjustment.tiepoints.match.match_tie_points`):
 which template pixels lie, at a height hypothesis, on the reference surface (the LiDAR),
 and where the surface must be known for them.
 
@@ -36,7 +36,7 @@ def plane_weights(sar_model, surface, rows, cols, heights, w, tol_m):
 def template_ground_points(sar_model, rows, cols, hypotheses, template_px: int):
     """Ground points of every template pixel at every height hypothesis: (lon, lat) [deg],
     each (n_lines, 2 * template_px + 1), one line per template row and hypothesis: where the
-    plane masks of :func:`saropt.tiepoints.match_tie_points` query the surface (a LiDAR read for them needs
+    plane masks of :func:`saropt.adjustment.tiepoints.match.match_tie_points` query the surface (a LiDAR read for them needs
     only the points near these, :func:`saropt.io.las_subset.read_points_near`)."""
     t = np.arange(-int(template_px), int(template_px) + 1, dtype=float)
     tr, tc = np.meshgrid(t, t, indexing="ij")

@@ -170,7 +170,7 @@ def sample_rows(image: np.ndarray, grid: ResampleGrid, k0: int, k1: int, row0: i
 def resample(image: np.ndarray, grid: ResampleGrid, *, fill: float = 0.0) -> np.ndarray:
     """Anti-aliased bilinear resampling of ``image`` onto ``grid`` (float32).
 
-    The whole-image path; :func:`saropt.scene.preprocess_strips.resample_rows` gives the
+    The whole-image path; :func:`saropt.preprocess.strips.resample_rows` gives the
     same values, bit for bit, from a window of rows.
     """
     img = antialias(image, antialias_sigmas(grid))

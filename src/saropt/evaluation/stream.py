@@ -1,8 +1,8 @@
 """The evaluation streamed end to end: memory independent of the area (issue 8).
 
 :func:`streamed_accuracy_report` gives the report of
-:func:`saropt.evaluate_blocks.blockwise_accuracy_report` (and so of
-:func:`saropt.evaluate.accuracy_report`), every figure bit for bit, and its per-point arrays,
+:func:`saropt.evaluation.blocks.blockwise_accuracy_report` (and so of
+:func:`saropt.evaluation.api.accuracy_report`), every figure bit for bit, and its per-point arrays,
 without holding any cloud whole: the reconstructed and the SRTM-filtered clouds come binned
 into the same ground blocks as the LiDAR (block stores: one file per block, the points in
 file order, each with its index in the file; the reconstructed ones with their SRTM height);
@@ -10,7 +10,7 @@ each block is evaluated against its halo of LiDAR (``_evaluate`` of evaluate_blo
 kd-tree arithmetic) and its per-point results written to disk (:class:`BlockRows`); a last
 pass puts them back in file order chunk by chunk, appending each output array to a column
 file, and the Table 5 / 6 figures are computed from those columns in chunks
-(:mod:`saropt.evaluate_stats`: numpy's pairwise sums and exact order statistics).
+(:mod:`saropt.evaluation.stats`: numpy's pairwise sums and exact order statistics).
 
 Memory: one block (its points, halo and tree), one file chunk of results and one chunk of
 values, and the stores' tables (an entry per block and per block of each file chunk); no
@@ -25,15 +25,15 @@ from typing import Protocol
 
 import numpy as np
 
-from saropt import evaluate_stats as stats
+from saropt.evaluation import stats as stats
 from saropt.errors import InputError
-from saropt.evaluate import (
+from saropt.evaluation.api import (
     DEFAULT_COVERAGE_GAP_M,
     DEFAULT_KNN,
     DEFAULT_NEAR_THRESHOLD_M,
     reference_origin,
 )
-from saropt.evaluate_blocks import (
+from saropt.evaluation.blocks import (
     BlockedReference,
     _Context,
     _Coverage,
@@ -95,7 +95,7 @@ def streamed_accuracy_report(
     workers: int = 1,
     margin_m: float | None = None,
 ) -> tuple[dict, dict]:
-    """:func:`saropt.evaluate_blocks.blockwise_accuracy_report` of binned clouds.
+    """:func:`saropt.evaluation.blocks.blockwise_accuracy_report` of binned clouds.
 
     Parameters
     ----------
@@ -106,7 +106,7 @@ def streamed_accuracy_report(
     reference : the LiDAR (same CRS and datum), binned or in memory.
     scratch : creates the result files.
     k, near_threshold_m, coverage_gap_m, workers, margin_m : as
-        :func:`saropt.evaluate_blocks.blockwise_accuracy_report`; the block size is the
+        :func:`saropt.evaluation.blocks.blockwise_accuracy_report`; the block size is the
         stores' ``block_size_m``.
 
     Returns

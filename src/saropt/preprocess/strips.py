@@ -1,6 +1,6 @@
 """The preprocessing (paper 3.1) by strips of output rows: memory set by a strip, not the area.
 
-:mod:`saropt.scene.preprocess` resamples, filters and measures whole images. Here the same
+:mod:`saropt.preprocess.resample` resamples, filters and measures whole images. Here the same
 arithmetic runs on strips of whole output rows, and every output pixel comes out bit for bit
 as the whole-image path computes it:
 
@@ -11,11 +11,11 @@ as the whole-image path computes it:
   that holds the neighbourhood gives the same float32 values (measured; the window edges are
   the image edges where the image ends, so the borders are the same too);
 * the non-local means (:func:`filter_sar_strips`) reads up to
-  :func:`~saropt.scene.preprocess.nlmeans_reach_px` rows away and works in integers: a strip
+  :func:`~saropt.preprocess.resample.nlmeans_reach_px` rows away and works in integers: a strip
   with that halo is exact. Its 8-bit range comes from the 0.1 / 99.9 % percentiles of the
   whole image's log amplitude, found in a first pass with
-  :class:`~saropt.scene.strip_stats.TailPercentiles`; the speckle coefficients of variation
-  before and after come from :class:`~saropt.scene.strip_stats.SpeckleCV`.
+  :class:`~saropt.preprocess.strip_stats.TailPercentiles`; the speckle coefficients of variation
+  before and after come from :class:`~saropt.preprocess.strip_stats.SpeckleCV`.
 
 The SAR is therefore resampled twice (pass 1: statistics; pass 2: filter and write), which
 costs one more resampling instead of holding the image. Reading and writing go through
@@ -30,8 +30,8 @@ import math
 
 import numpy as np
 
-from saropt.scene import preprocess as P
-from saropt.scene.strip_stats import SpeckleCV, TailPercentiles
+from saropt.preprocess import resample as P
+from saropt.preprocess.strip_stats import SpeckleCV, TailPercentiles
 
 log = logging.getLogger(__name__)
 
@@ -78,7 +78,7 @@ def source_rows(grid: P.ResampleGrid, k0: int, k1: int, old_rows: int) -> tuple[
 
 def resample_rows(read_rows, old_shape, grid: P.ResampleGrid, k0: int, k1: int, *,
                   fill: float = 0.0, prepare=None) -> np.ndarray:
-    """Rows ``k0:k1`` of :func:`saropt.scene.preprocess.resample` (float32, (k1 - k0, cols)).
+    """Rows ``k0:k1`` of :func:`saropt.preprocess.resample.resample` (float32, (k1 - k0, cols)).
 
     Parameters
     ----------
@@ -139,12 +139,12 @@ def filter_sar_strips(amplitude_rows, shape, write_rows, *, speckle_filter: str,
     shape : (rows, cols) of the resampled image [px].
     write_rows : callable ``(k0, rows)`` receiving the output rows in order.
     speckle_filter : ``"nlmeans"`` or ``"none"``.
-    h, patch_px, search_px : :func:`saropt.scene.preprocess.nlmeans_log_amplitude`'s.
+    h, patch_px, search_px : :func:`saropt.preprocess.resample.nlmeans_log_amplitude`'s.
     rows_per_strip : strip height [px].
 
     Returns
     -------
-    (cv_before, cv_after) : :func:`saropt.scene.preprocess.speckle_cv` of the amplitude
+    (cv_before, cv_after) : :func:`saropt.preprocess.resample.speckle_cv` of the amplitude
         before and after the filter [-].
     """
     rows, cols = int(shape[0]), int(shape[1])

@@ -1,6 +1,6 @@
 """Accuracy of a point cloud against a reference LiDAR cloud (paper 3.5, Tables 5 and 6).
 
-The paper's metric (:mod:`saropt.evaluate_knn`): for each reconstructed point p, the plane
+The paper's metric (:mod:`saropt.evaluation.knn`): for each reconstructed point p, the plane
 fitted (least squares) to its k = 6 nearest reference points; the perpendicular distance
 d = (p - c) . n from p to that plane (c the neighbours' centroid, n the unit normal, oriented
 upwards), and its split into X, Y and Z: d * n = (dx, dy, dz). Table 5 gives mean, STD and
@@ -13,8 +13,8 @@ RMSE of dx, dy, dz; Table 6 the 25 / 50 / 75 % quantiles and the mean of |d|, fo
 
 Also by CloudCompare's C2C definition (``original_cloudcompare``), for comparison with it.
 :func:`accuracy_report` holds the whole reference in memory; its blockwise twin
-:func:`saropt.evaluate_blocks.blockwise_accuracy_report` gives the same bits with the LiDAR
-on disk, and the workflow's :func:`saropt.evaluate_stream.streamed_accuracy_report` the same
+:func:`saropt.evaluation.blocks.blockwise_accuracy_report` gives the same bits with the LiDAR
+on disk, and the workflow's :func:`saropt.evaluation.stream.streamed_accuracy_report` the same
 again with no cloud held whole.
 """
 
@@ -26,7 +26,7 @@ import numpy as np
 import pyproj
 
 from saropt.errors import InputError
-from saropt.evaluate_knn import (  # noqa: F401  (re-exported: the metric's public names)
+from saropt.evaluation.knn import (  # noqa: F401  (re-exported: the metric's public names)
     CHUNK_POINTS,
     DEFAULT_KNN,
     PlaneDistances,

@@ -1,15 +1,15 @@
-"""Where :func:`saropt.tiepoints.match_tie_points` gets its SAR patches and optical
+"""Where :func:`saropt.adjustment.tiepoints.match.match_tie_points` gets its SAR patches and optical
 resamplings: from whole images in memory, or from windows of the rasters read per candidate,
 so that the matching holds a few small windows whatever the image size.
 
 Both kinds give the same arrays, bit for bit:
 
-- SAR features (:func:`saropt.similarity.sar_features`, after
-  :func:`saropt.similarity.smooth_log_amplitude`) depend on the image within
-  :data:`saropt.similarity.FEATURE_REACH_PX` plus the smoothing blur's reach of a pixel, so
+- SAR features (:func:`saropt.adjustment.tiepoints.similarity.sar_features`, after
+  :func:`saropt.adjustment.tiepoints.similarity.smooth_log_amplitude`) depend on the image within
+  :data:`saropt.adjustment.tiepoints.similarity.FEATURE_REACH_PX` plus the smoothing blur's reach of a pixel, so
   a window with that halo (clipped at the image edge, where the whole-image filters see the
   same edge) gives the patch's features exactly; windows start at multiples of
-  :data:`saropt.corners.ALIGN_PX` columns, so OpenCV's vectorised filters see every pixel at
+  :data:`saropt.adjustment.tiepoints.corners.ALIGN_PX` columns, so OpenCV's vectorised filters see every pixel at
   the same lane; the smoothing floor is the whole image's.
 - ``cv2.remap`` (bilinear, constant NaN border) of the optical image at map coordinates
   (x, y) reads pixels floor(x) .. floor(x) + 1 (and rows alike); a window holding them all,
@@ -34,8 +34,8 @@ import math
 import cv2
 import numpy as np
 
-from saropt.corners import ALIGN_PX, gaussian_radius_px, positive_floor
-from saropt.similarity import FEATURE_REACH_PX, sar_features, smooth_log_amplitude
+from saropt.adjustment.tiepoints.corners import ALIGN_PX, gaussian_radius_px, positive_floor
+from saropt.adjustment.tiepoints.similarity import FEATURE_REACH_PX, sar_features, smooth_log_amplitude
 
 log = logging.getLogger(__name__)
 
@@ -98,7 +98,7 @@ class WholeSar:
 class WindowedSar(WholeSar):
     """SAR features of a patch from a window of the raw image read with a halo.
 
-    ``smoothing_px``: :func:`saropt.similarity.smooth_log_amplitude`'s sigma [px], applied
+    ``smoothing_px``: :func:`saropt.adjustment.tiepoints.similarity.smooth_log_amplitude`'s sigma [px], applied
     to the window with the whole image's floor (found by a pass over blocks when not given).
     """
 
@@ -199,7 +199,7 @@ class WindowedOptical(WholeOptical):
 def sources(sar_image, opt_image, similarity: str, *, smoothing_px: float = 0.0):
     """(SAR features, optical resampler) of images or readers: whole-image ones for arrays,
     windowed ones for readers. An array SAR image is taken as already smoothed (as
-    :func:`saropt.tiepoints.find_tie_points` passes it); a reader is smoothed per window."""
+    :func:`saropt.adjustment.tiepoints.match.find_tie_points` passes it); a reader is smoothed per window."""
     sar = (WindowedSar(sar_image, similarity, smoothing_px=smoothing_px)
            if is_reader(sar_image) else WholeSar(sar_image, similarity))
     opt = WindowedOptical(opt_image) if is_reader(opt_image) else WholeOptical(opt_image)

@@ -1,0 +1,91 @@
+"""The matching stage from files to files (paper 2.4, 3.5): the entry point of rule match.
+
+:func:`match_files` reads the preprocessed SAR and optical images and their (fitted /
+adjusted) RPCs, takes the search centre from SRTM (``height_source: srtm``) or the area's
+mean height, runs :func:`~saropt.matching.epipolar_volume.match_epipolar` with one cost, and
+writes, in SAR geometry: ``height`` (float32, m above the ellipsoid, NaN none),
+``disparity`` (float32, optical px along the curve from the search centre), ``valid``
+(uint8), ``summary`` (``{"matching": {cost: {...}}}``, with the height error against
+``truth_dsm`` when given) and, optionally, ``figure``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from saropt.io.atomic import write_json
+from saropt.io.dem import read_dem, sample_dem
+from saropt.io.raster import read_raster, write_raster
+from saropt.io.rpc_readers import read_rpc
+from saropt.matching.epipolar_volume import height_map_summary, match_epipolar, params_from_config
+from saropt.matching.projection_grid import base_height_map
+
+log = logging.getLogger(__name__)
+
+
+def read_image(path):
+    """(pixels, valid mask) of band 1: non-finite and nodata pixels are not valid."""
+    arr, meta = read_raster(path)
+    valid = np.isfinite(arr) if arr.dtype.kind == "f" else np.ones(arr.shape, bool)
+    if meta["nodata"] is not None and np.isfinite(meta["nodata"]):
+        valid &= arr != meta["nodata"]
+    return arr, valid
+
+
+def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str,
+                px_per_m: float | None = None) -> dict:
+    """Match one cost from files to files; returns the summary figures.
+
+    Parameters
+    ----------
+    inputs : paths ``sar``, ``optical``, ``sar_rpc``, ``optical_rpc``; optional ``srtm``
+        (search centre) and ``truth_dsm`` (synthetic areas: height errors).
+    outputs : paths ``height``, ``disparity``, ``valid``, ``summary``; optional ``figure``.
+    cfg : the ``matching`` config; area : the area config (``mean_height_m``, ``name``).
+    cost : ``census``, ``mi`` or ``mi_census``.
+    px_per_m : the height step's parallax when the caller fixes it (tiles share the whole
+        scene's), else the matcher's own.
+    """
+    t0 = time.perf_counter()
+    sar, sar_valid = read_image(inputs["sar"])
+    optical, opt_valid = read_image(inputs["optical"])
+    sar_rpc, opt_rpc = read_rpc(inputs["sar_rpc"]), read_rpc(inputs["optical_rpc"])
+    dem = read_dem(inputs["srtm"]) if inputs.get("srtm") else None
+    mean_h = area.get("mean_height_m")
+    if mean_h is None and dem is not None:
+        mean_h = float(np.nanmean(dem.heights))
+    if cfg["height_source"] == "srtm" and dem is not None:
+        base = base_height_map(sar_rpc, sar.shape, lambda lo, la: sample_dem(dem, lo, la),
+                               float(mean_h))
+    else:
+        base = float(mean_h)
+    params = params_from_config(cfg, cost)
+    log.info("matching %s: SAR %s, optical %s, %s", cost, sar.shape, optical.shape, params)
+    m = match_epipolar(sar, optical, sar_rpc, opt_rpc, base_height=base,
+                       halfrange_m=float(cfg["height_halfrange_m"]), params=params,
+                       ref_valid=sar_valid, other_valid=opt_valid, px_per_m=px_per_m)
+    tags = {"COST": cost, "VERTICAL_DATUM": "WGS84_ELLIPSOID"}
+    write_raster(outputs["height"], m.height, nodata=np.nan, rpc=sar_rpc, tags=dict(tags, UNITS="m"))
+    write_raster(outputs["disparity"], m.disparity, nodata=np.nan, rpc=sar_rpc,
+                 tags=dict(tags, UNITS="optical px along the epipolar curve"))
+    write_raster(outputs["valid"], m.valid.astype(np.uint8), rpc=sar_rpc, tags=tags)
+    truth_at = None
+    if inputs.get("truth_dsm"):
+        truth = read_dem(inputs["truth_dsm"])
+        truth_at = lambda lo, la: sample_dem(truth, lo, la)  # noqa: E731
+    summary = dict(m.info(), **height_map_summary(sar_rpc, m.height, m.valid, truth_at),
+                   height_source="srtm" if np.ndim(base) else "mean",
+                   seconds=round(time.perf_counter() - t0, 2))
+    write_json(outputs["summary"], {"matching": {cost: summary}})
+    if outputs.get("figure"):
+        from saropt.plots.matching import plot_height_map
+
+        truth_sar = None if truth_at is None else base_height_map(
+            sar_rpc, sar.shape, truth_at, float(mean_h), spacing=2)
+        plot_height_map(outputs["figure"], sar, m.height, m.valid, truth=truth_sar,
+                        title=f"{area.get('name', '')} matching, {cost}")
+    log.info("%s: %s", cost, summary)
+    return summary
