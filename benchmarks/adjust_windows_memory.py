@@ -26,9 +26,10 @@ from saropt.io.raster import read_raster
 from saropt.io.raster_windows import WindowReader, raster_info
 from saropt.sensors.rpc import RPCModel
 from saropt.adjustment.tiepoints.match import find_tie_points, height_hypotheses, tie_point_candidates
+from saropt.io.rpc_readers import read_rpc
 
 res, mode, out = sys.argv[1:4]
-sar = RPCModel.from_file(f"{res}/sar_rpc/sar.rpc.json")
+sar = read_rpc(f"{res}/sar_rpc/sar.rpc.json")
 dem = read_dem(f"{res}/scene/srtm.tif")
 z = dem.heights[np.isfinite(dem.heights)]
 h_range = (float(z.min()) - 5.0, float(z.max()) + 5.0)

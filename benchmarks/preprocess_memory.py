@@ -1,6 +1,6 @@
 """Peak memory of the preprocess job on study areas of two sizes (issue 8), before and after.
 
-Runs ``workflow/scripts/preprocess.py``'s ``run()`` in a fresh process under ``/usr/bin/time -v``
+Runs ``saropt.preprocess.files.preprocess_pair`` (older commits: ``workflow/scripts/preprocess.py``'s ``run()``) in a fresh process under ``/usr/bin/time -v``
 (peak resident set: "Maximum resident set size"; user + system CPU time, steadier than the
 wall clock on a shared machine) on each area's scene folder, from this
 checkout and, with ``--baseline-src``, from another source tree (e.g. an older commit
@@ -36,9 +36,14 @@ DRIVER = """
 import importlib.util, json, sys
 src, script, args = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
 sys.path.insert(0, src)
-spec = importlib.util.spec_from_file_location("preprocess_script", script)
-mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod)
-mod.run(args["inp"], args["out"], args["cfg"], args["area"])
+try:  # the library entry point (issue 14), else an older commit's script run()
+    from saropt.preprocess.files import preprocess_pair
+except ImportError:
+    spec = importlib.util.spec_from_file_location("preprocess_script", script)
+    mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod)
+    mod.run(args["inp"], args["out"], args["cfg"], args["area"])
+else:
+    preprocess_pair(args["inp"], args["out"], area=args["area"], cfg=args["cfg"])
 """
 
 

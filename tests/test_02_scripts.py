@@ -32,3 +32,40 @@ def test_script_exists_and_has_no_future_import(name):
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module == "__future__":
             pytest.fail(f"{path}:{node.lineno}: 'from __future__' breaks Snakemake's script: preamble")
+
+
+#: lines of code a rule script may hold (a thin wrapper: read, call one entry point, write)
+MAX_SCRIPT_LINES = 60
+ALL_SCRIPTS = sorted((REPO_ROOT / "workflow" / "scripts").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", ALL_SCRIPTS, ids=lambda p: p.name)
+def test_script_defines_only_main_and_constants(path):
+    """Issue 14: the logic is in the library; a script maps snakemake onto one entry point.
+    At module level: a docstring, imports, UPPER_CASE constants, ``def main(snakemake)``
+    and the ``if "snakemake" in globals(): main(snakemake)`` guard, nothing else; no
+    sys.path tricks, no import of another script."""
+    text = path.read_text()
+    tree = ast.parse(text, filename=str(path))
+    for node in tree.body:
+        if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
+            continue  # docstring
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            assert not any(n.startswith("_") or n in {"sys"} for n in names), \
+                f"{path.name}:{node.lineno} imports {names}"
+            continue
+        if isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            assert all(isinstance(t, ast.Name) and t.id.isupper() for t in targets), \
+                f"{path.name}:{node.lineno}: module-level assignment that is not a constant"
+            continue
+        if isinstance(node, ast.FunctionDef):
+            assert node.name == "main", f"{path.name}:{node.lineno}: def {node.name} belongs in the library"
+            continue
+        if isinstance(node, ast.If) and "snakemake" in ast.unparse(node.test):
+            continue
+        pytest.fail(f"{path.name}:{node.lineno}: {type(node).__name__} at module level")
+    assert "sys.path" not in text
+    code = [ln for ln in text.splitlines() if ln.strip() and not ln.strip().startswith("#")]
+    assert len(code) <= MAX_SCRIPT_LINES, f"{path.name}: {len(code)} lines"

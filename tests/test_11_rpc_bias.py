@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from conftest import shared_file
 from saropt.sensors.bias import AFFINE_EXPORT_MAX_ERR_PX, BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import N_TERMS, RPCModel
+from saropt.io.rpc_readers import read_rpc
 
 #: a shift export only moves LINE_OFF / SAMP_OFF: equal up to float rounding [px]
 SHIFT_EXPORT_PX = 1e-9
@@ -122,7 +123,7 @@ def _offset_image_grid(m: RPCModel, n: int = 20, nh: int = 8):
 @pytest.mark.parametrize("name", EXPORT_FILES)
 def test_affine_export_cost_on_real_rpcs(name):
     """The measured cost stated in BiasCorrectedModel.to_rpc (max 4.6e-5 px, WV1)."""
-    base = RPCModel.from_file(shared_file(*name.split("/")))
+    base = read_rpc(shared_file(*name.split("/")))
     bias = ImageBias.affine(2.5, CROSS_TERM, -CROSS_TERM, -3.0, -CROSS_TERM, CROSS_TERM)
     m = BiasCorrectedModel(base, bias)
     e = m.to_rpc()
@@ -144,7 +145,7 @@ def test_exported_rpc_usable_by_gdal(tmp_path):
     from saropt.io.raster import write_raster
     from saropt.io.rpc_formats import write_rpb
 
-    base = RPCModel.from_file(shared_file("rpc", "rpc_WV2.xml"))
+    base = read_rpc(shared_file("rpc", "rpc_WV2.xml"))
     m = BiasCorrectedModel(base, ImageBias.affine(2.5, 1e-4, -1e-4, -3.0, -1e-4, 1e-4))
     write_rpb(tmp_path / "img.RPB", m)
     write_raster(tmp_path / "img.tif", np.zeros((2, 2), np.uint8))

@@ -145,10 +145,6 @@ def test_geom_polynomial_format_a_reordered(tmp_path):
     assert _grid_project(read_rpc(tmp_path / "a.geom"), b) < 1e-9
 
 
-def test_from_file_is_read_rpc():
-    assert RPCModel.from_file(_f("rpc/md_dg.RPB")).to_gdal() == read_rpc(_f("rpc/md_dg.RPB")).to_gdal()
-
-
 def test_gdal_key_json_top_level_and_nested(tmp_path):
     m = read_rpc(_f("rpc/md_dg.RPB"))
     (tmp_path / "flat.json").write_text(json.dumps(m.to_gdal_metadata()))  # strings

@@ -16,6 +16,7 @@ from conftest import SHARED_DATA, shared_file
 from saropt.errors import LocalizationError, OutsideValidityError, RPCFormatError
 from saropt.geodesy import geodetic_to_ecef
 from saropt.sensors.rpc import N_TERMS, VALIDITY_MARGIN, RPCModel
+from saropt.io.rpc_readers import read_rpc
 
 #: projection agreement with GDAL's RPC transformer [px] (issue 2); both are closed-form
 #: double-precision evaluations of the same rationals, so only rounding differs
@@ -55,7 +56,7 @@ SKYSAT = "rpc/20191015_073816_ssc1d3_0011_basic_l1a_panchromatic_dn_RPC.TXT"
 
 
 def _model(name: str) -> RPCModel:
-    return RPCModel.from_file(shared_file(*name.split("/")))
+    return read_rpc(shared_file(*name.split("/")))
 
 
 def _gdal_rpc(name: str, model: RPCModel, tmp_path):

@@ -10,6 +10,7 @@ from saropt.geodesy import geodetic_to_ecef
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import N_TERMS, RPCModel
 from saropt.triangulate import triangulate
+from saropt.io.rpc_readers import read_rpc
 
 #: VisSat's reported reprojection error of its answer [px] (task.txt line 2)
 VISSAT_REPROJ_PX = 1.4167745503838418
@@ -36,7 +37,7 @@ EXACT_M = 1e-4
 
 def _vissat():
     d = "triangulation/vissat"
-    models = [RPCModel.from_file(shared_file(*d.split("/"), f)) for f in
+    models = [read_rpc(shared_file(*d.split("/"), f)) for f in
               ("000_20141005160138.json", "001_20141005160149.json", "002_20141011155720.json")]  # fmt: skip
     track = np.loadtxt(shared_file(*d.split("/"), "track.txt"))  # col row per view
     return models, track[:, 1], track[:, 0]
@@ -82,8 +83,8 @@ def test_vissat_point_is_the_least_squares_minimum():
 
 
 def test_shareloc_two_views():
-    left = RPCModel.from_file(shared_file("rpc", "RPC_P1BP--2017092838284574CP.XML"))
-    right = RPCModel.from_file(shared_file("rpc", "RPC_P1BP--2017092838319324CP.XML"))
+    left = read_rpc(shared_file("rpc", "RPC_P1BP--2017092838284574CP.XML"))
+    right = read_rpc(shared_file("rpc", "RPC_P1BP--2017092838319324CP.XML"))
     shared_file("triangulation", "shareloc_README")
     # README "3D low" sensor coordinates, printed (col, row); they are what shareloc
     # intersected (for the right view 0.5 px below its "right sensor" line)

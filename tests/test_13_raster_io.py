@@ -12,6 +12,7 @@ from saropt.errors import InputError
 from saropt.io.raster import TILE_SIZE, read_raster, write_raster
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import RPCModel
+from saropt.io.rpc_readers import read_rpc
 
 
 def test_round_trip_georeferenced(tmp_path):
@@ -46,7 +47,7 @@ def test_multiband_dtype_and_bool(tmp_path):
 
 
 def test_rpc_written_in_gdal_metadata(tmp_path):
-    m = RPCModel.from_file(shared_file("rpc", "rpc_WV2.xml"))
+    m = read_rpc(shared_file("rpc", "rpc_WV2.xml"))
     write_raster(tmp_path / "opt.tif", np.zeros((64, 80), np.uint16), rpc=m)
     _, meta = read_raster(tmp_path / "opt.tif")
     r = meta["rpc"]
@@ -104,7 +105,7 @@ def test_gdal_orthorectifies_with_a_written_rpc(tmp_path):
     geometry with an (affine-bias exported) RPC lands where the RPC says on the ground."""
     from rasterio.warp import Resampling, calculate_default_transform, reproject
 
-    m = BiasCorrectedModel(RPCModel.from_file(shared_file("rpc", "md_dg.RPB")),
+    m = BiasCorrectedModel(read_rpc(shared_file("rpc", "md_dg.RPB")),
                            ImageBias.affine(2.0, 1e-4, 0.0, 1.0, 0.0, 1e-4)).to_rpc()  # fmt: skip
     img = np.zeros(m.shape, np.uint8)
     img[800:820, 840:860] = 255  # centre (809.5, 849.5)
@@ -124,7 +125,7 @@ def test_gdal_orthorectifies_with_a_written_rpc(tmp_path):
 
 
 def test_window_read_shifts_transform_and_rpc(tmp_path):
-    m = RPCModel.from_file(shared_file("rpc", "md_dg.RPB"))
+    m = read_rpc(shared_file("rpc", "md_dg.RPB"))
     a = np.arange(40 * 50, dtype=np.uint16).reshape(40, 50)
     t = Affine(0.5, 0.0, 1000.0, 0.0, -0.5, 2000.0)
     write_raster(tmp_path / "w.tif", a, rpc=m, transform=t, crs=32633)

@@ -17,8 +17,8 @@ from saropt.sensors.range_doppler import (
     ROW_TOL,
     Polynomial1D,
     RangeDopplerModel,
-    synthetic_model,
 )
+from saropt.sensors.sar_synthetic import synthetic_model
 from tests.conftest import shared_file
 
 S1 = "sar/sentinel1"

@@ -10,7 +10,8 @@ import pytest
 from saropt.errors import ProductFormatError
 from saropt.geodesy import SPEED_OF_LIGHT
 from saropt.io.terrasarx import read_tsx_annotation, write_tsx_annotation
-from saropt.sensors.range_doppler import COL_TOL, synthetic_model
+from saropt.sensors.range_doppler import COL_TOL
+from saropt.sensors.sar_synthetic import synthetic_model
 from tests.conftest import REPO_ROOT, shared_file
 
 ICEYE_GRD = ("sar", "iceye", "ICEYE_GRD_54549_20210427T215124_hollow_10x10pixels_fake_0.tif")

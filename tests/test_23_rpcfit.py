@@ -9,7 +9,7 @@ from saropt.errors import InputError, OutsideValidityError
 from saropt.geodesy import SPEED_OF_LIGHT, geodetic_to_ecef
 from saropt.rpcfit import fit_rpc, rpc00b_terms
 from saropt.sensors.orbit import circular_orbit_states, to_seconds
-from saropt.sensors.range_doppler import synthetic_model
+from saropt.sensors.sar_synthetic import synthetic_model
 from saropt.sensors.rpc import RPCModel
 from tests.conftest import shared_file
 
@@ -216,24 +216,13 @@ def test_bad_arguments():
         fit_rpc(model, height_range=(0.0, 100.0), grid_size=5, layers=4, regularization=-1.0)
 
 
-def _script(name):
-    import importlib.util
-
-    from tests.conftest import REPO_ROOT
-
-    spec = importlib.util.spec_from_file_location(name, REPO_ROOT / "workflow" / "scripts" /
-                                                  f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_fit_sar_rpc_script(tmp_path):
+def test_fit_sar_rpc_files(tmp_path):
     import csv
     import json
 
     from saropt.io.rpc_readers import read_rpc
     from saropt.io.terrasarx import write_tsx_annotation
+    from saropt.sensors.rpcfit_files import fit_sar_rpc_files
 
     model = tsx_spotlight()
     xml = tmp_path / "sar.xml"
@@ -243,7 +232,7 @@ def test_fit_sar_rpc_script(tmp_path):
                                          ("summary", "summary_part.json"))}
     cfg = {"grid_size": 8, "layers": 5, "height_min_m": -200.0, "height_max_m": 1300.0,
            "regularization": "gcv"}
-    _script("fit_sar_rpc").run(xml, out, cfg, {"mean_height_m": 520.0})
+    fit_sar_rpc_files({"annotation": xml}, out, cfg=cfg, area={"mean_height_m": 520.0})
     part = json.loads(out["summary"].read_text())["sar_rpc"]
     assert part["height_min_m"] == 320.0 and part["height_max_m"] == 1820.0
     assert part["check_max_px"] < PAPER_TABLE2_MIN_STD_PX
@@ -259,16 +248,18 @@ def test_fit_sar_rpc_script(tmp_path):
 
 
 @pytest.mark.realdata
-def test_validate_sar_rpc_script(tmp_path):
+def test_validate_sar_rpc_files(tmp_path):
     import csv
 
+    from saropt.sensors.validation import validate_sar_rpc_files
     from tests.conftest import REPO_ROOT
 
     cfg = {"grid_size": 10, "layers": 5, "regularization": "gcv"}
     cases = ["s1_stripmap", "iceye_grd"]
-    rows = _script("validate_sar_rpc").run(
-        cases, REPO_ROOT / "resources" / "validation", cfg,
-        [tmp_path / c / "sar.rpc.json" for c in cases], tmp_path / "table.csv")
+    rows = validate_sar_rpc_files(
+        REPO_ROOT / "resources" / "validation",
+        {"rpcs": [tmp_path / c / "sar.rpc.json" for c in cases], "table": tmp_path / "table.csv"},
+        cases=cases, cfg=cfg)
     assert [r["case"] for r in rows] == cases
     s1, ice = rows
     assert s1["n_reference_points"] == 945 and ice["n_reference_points"] == 810

@@ -17,7 +17,7 @@ GRID = P.ResampleGrid(row_start=40.25, row_step=1.7, col_start=-3.5, col_step=0.
 
 
 def _rd_model():
-    from saropt.sensors.range_doppler import synthetic_model
+    from saropt.sensors.sar_synthetic import synthetic_model
 
     return synthetic_model(11.56, 48.14, 570.0, off_nadir_deg=22.99, rows=201, cols=181,
                            line_interval=1.2e-4, range_pixel_spacing_m=0.45,

@@ -1,7 +1,8 @@
 """The synthetic scene by strips and blocks (issue 8) equals the whole-array path bit for bit.
 
 - the LiDAR drawn chunk by chunk equals ``sample_lidar``'s one draw, and the chunked LAZ of
-  ``generate_scene`` is the file ``write_points`` writes for the whole cloud;
+  ``generate_scene`` (:func:`saropt.scene.files.write_scene`) is the file ``write_points``
+  writes for the whole cloud;
 - the SAR scatterer maps, the optical reflectance map and the camera noise, formed by row
   strips, equal the former whole-grid formulas (kept below as the references) and do not
   depend on the strip height;
@@ -11,7 +12,6 @@
 
 from __future__ import annotations
 
-import sys
 import types
 
 import cv2
@@ -22,7 +22,6 @@ from conftest import REPO_ROOT
 from saropt.config import load_area
 from saropt.scene import city as C
 
-sys.path.insert(0, str(REPO_ROOT / "workflow" / "scripts"))
 SCHEMA = REPO_ROOT / "workflow" / "schemas" / "area.schema.yaml"
 
 
@@ -182,9 +181,8 @@ def test_scene_lidar_is_sample_lidar(tiny_scene):
 
 
 def test_generate_scene_laz_is_the_whole_cloud_file(tiny_scene, tiny_area, tmp_path):
-    import generate_scene
-
     from saropt.io.las import write_points
+    from saropt.scene.files import write_scene
 
     xyz = tiny_scene.lidar_xyz
     write_points(tmp_path / "whole.laz", xyz, epsg=tiny_scene.city.grid.epsg)
@@ -197,7 +195,7 @@ def test_generate_scene_laz_is_the_whole_cloud_file(tiny_scene, tiny_area, tmp_p
 
     # write_scene consumes its scene (drops the arrays it has written): give it a copy
     scene = dataclasses.replace(tiny_scene, city=dataclasses.replace(tiny_scene.city))
-    generate_scene.write_scene(scene, out, tiny_area)
+    write_scene(scene, out, tiny_area)
     assert scene.city.ground is None and tiny_scene.city.ground is not None
     assert (tmp_path / "scene" / "lidar.laz").read_bytes() == (tmp_path / "whole.laz").read_bytes()
 

@@ -1,18 +1,20 @@
-"""The tiny synthetic area through generate_scene, preprocess and scene_truth (scripts called
-as functions): files, geometric truth of the delivered products, bias convention."""
+"""The tiny synthetic area through generate_scene, preprocess and scene_truth (their library
+entry points, :func:`saropt.scene.files.generate_scene_files`,
+:func:`saropt.preprocess.files.preprocess_pair`,
+:func:`saropt.scene.truth_files.scene_truth_files`): files, geometric truth of the delivered
+products, bias convention; and each rule script's ``main`` hands its ``snakemake`` on to its
+entry point."""
 
 from __future__ import annotations
 
 import json
-import sys
-import types
 
 import numpy as np
 import pytest
 
 from saropt.config import load_area
 
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT, SCRIPTS, load_script, snakemake_like
 
 #: the delivered optical RPC (bias removed) vs the pushbroom model [px] (issue 4: 0.01 px)
 RPC_TOL_PX = 0.01
@@ -21,7 +23,6 @@ POINT_TOL_PX = 0.01
 #: SRTM-like DEM (ellipsoidal) vs the DSM's mean over the same box [m]: bias 1.5 m + noise
 SRTM_MEAN_TOL_M = 4.0
 
-sys.path.insert(0, str(REPO_ROOT / "workflow" / "scripts"))
 SCHEMA = REPO_ROOT / "workflow" / "schemas" / "area.schema.yaml"
 PRE_CFG = {"pixel_spacing_m": 1.0, "speckle_filter": "nlmeans", "nlmeans_h": 0.6,
            "nlmeans_patch_px": 5, "nlmeans_search_px": 15}
@@ -34,33 +35,80 @@ PRE_FILES = {"sar": "sar.tif", "sar_annotation": "sar.xml", "optical": "optical.
              "summary": "summary_part.json"}
 
 
-class _Out(dict):
-    __getattr__ = dict.__getitem__
+#: numba threads of the renderers and the truth blocks (the rules' ``threads: 2``)
+THREADS = 2
 
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    import generate_scene
-    import preprocess
-    import scene_truth
+    from numba import set_num_threads
 
+    from saropt.preprocess.files import preprocess_pair
+    from saropt.scene.files import generate_scene_files
+    from saropt.scene.truth_files import scene_truth_files
+
+    set_num_threads(THREADS)
     d = tmp_path_factory.mktemp("tiny")
     area = load_area(REPO_ROOT / "config" / "areas" / "tiny.yaml", SCHEMA)
     scene = {k: str(d / "scene" / v) for k, v in SCENE_FILES.items()}
     scene["figure"] = str(d / "figures" / "fig07_scene_images.png")
-    sm = types.SimpleNamespace(log=[str(d / "gen.log")], threads=2, output=_Out(scene),
-                               params=types.SimpleNamespace(area=area, cfg={"render_threads": 0},
-                                                            preprocess=PRE_CFG))
-    generate_scene.main(sm)
+    generate_scene_files(area, scene, pixel_spacing_m=PRE_CFG["pixel_spacing_m"])
     pre = {k: str(d / "preprocess" / v) for k, v in PRE_FILES.items()}
-    preprocess.run({k: scene[k] for k in PRE_FILES if k != "summary"}, pre, PRE_CFG, area)
+    preprocess_pair({k: scene[k] for k in PRE_FILES if k != "summary"}, pre, area=area,
+                    cfg=PRE_CFG)
     truth_out = {"coregistered": str(d / "scene" / "truth_optical_in_sar.tif"),
                  "summary": str(d / "scene" / "summary_part.json"),
                  "figure": str(d / "figures" / "fig08_pair_in_sar_geometry.png")}
-    scene_truth.run({"sar": pre["sar"], "sar_annotation": pre["sar_annotation"],
-                     "optical": pre["optical"], "truth_dsm": scene["truth_dsm"],
-                     "truth": scene["truth"]}, truth_out, area)
+    scene_truth_files({"sar": pre["sar"], "sar_annotation": pre["sar_annotation"],
+                       "optical": pre["optical"], "truth_dsm": scene["truth_dsm"],
+                       "truth": scene["truth"]}, truth_out, area=area)
     return d, area, scene, pre, truth_out
+
+
+@pytest.mark.parametrize("script, module, entry", [
+    ("generate_scene", "saropt.scene.files", "generate_scene_files"),
+    ("preprocess", "saropt.preprocess.files", "preprocess_pair"),
+    ("scene_truth", "saropt.scene.truth_files", "scene_truth_files"),
+])
+def test_script_main_calls_its_entry_point(script, module, entry, tmp_path, monkeypatch):
+    """The rule's input / output / params reach the entry point as plain dicts and keywords,
+    the log goes to ``snakemake.log[0]``; numba runs on the rule's threads (generate_scene:
+    the scene config's ``render_threads`` when set)."""
+    import importlib
+    import logging
+
+    import numba
+
+    calls = []
+    monkeypatch.setattr(importlib.import_module(module), entry,
+                        lambda *a, **k: calls.append((a, k)))
+    area, cfg = {"name": "tiny", "mean_height_m": 500.0}, {"render_threads": 1}
+    log_file = tmp_path / "rule.log"
+    sm = snakemake_like(input={"sar": tmp_path / "in.tif"}, output={"sar": tmp_path / "out.tif"},
+                        params={"area": area, "cfg": cfg, "preprocess": {"pixel_spacing_m": 1}},
+                        log=[log_file], wildcards={"area": "tiny"}, threads=THREADS)
+    before = numba.get_num_threads()
+    try:
+        load_script(SCRIPTS / f"{script}.py").main(sm)
+        threads = numba.get_num_threads()
+    finally:
+        numba.set_num_threads(before)
+        for h in [h for h in logging.root.handlers
+                  if getattr(h, "baseFilename", None) == str(log_file)]:
+            logging.root.removeHandler(h)
+            h.close()
+    (args, kwargs), = calls
+    ins, outs = {"sar": str(tmp_path / "in.tif")}, {"sar": str(tmp_path / "out.tif")}
+    if script == "generate_scene":
+        assert args == (area, outs) and kwargs == {"pixel_spacing_m": 1.0} and threads == 1
+        assert type(kwargs["pixel_spacing_m"]) is float
+    elif script == "preprocess":
+        assert args == (ins, outs) and kwargs == {"area": area, "cfg": cfg}
+        assert type(kwargs["area"]) is dict and type(kwargs["cfg"]) is dict
+    else:
+        assert args == (ins, outs) and kwargs == {"area": area} and threads == THREADS
+    assert all(type(a) is dict for a in args)
+    assert log_file.exists()
 
 
 def test_all_files_written(tiny):

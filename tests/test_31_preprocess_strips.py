@@ -2,14 +2,14 @@
 
 Library layer (strip_stats, preprocess_strips) against cv2.blur, np.percentile, and
 saropt.preprocess.resample's whole-image functions; io layer (raster_strips) against
-write_raster / read_raster, byte for byte; the preprocess script on a small written pair
+write_raster / read_raster, byte for byte; rule preprocess's entry point
+(saropt.preprocess.files.preprocess_pair) on a small written pair
 against the whole-image arithmetic it replaced, file bytes and summary figures.
 """
 
 from __future__ import annotations
 
 import filecmp
-import importlib.util
 
 import cv2
 import numpy as np
@@ -20,13 +20,13 @@ from saropt.io.raster import read_raster, write_raster
 from saropt.io.raster_strips import RowReader, RowWriter, raster_info
 from saropt.preprocess import resample as P
 from saropt.preprocess import strips as S
+from saropt.preprocess.files import preprocess_pair
 from saropt.preprocess.strip_stats import (
     RunningBoxMean,
     SpeckleCV,
     TailPercentiles,
     row_running_sums,
 )
-from tests.conftest import REPO_ROOT
 
 NLM = {"h": 0.3, "patch_px": 5, "search_px": 15}
 
@@ -249,19 +249,11 @@ def test_row_writer_leaves_nothing_when_incomplete_or_failed(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-# --------------------------------------------------------------------------- the script
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location(
-        "preprocess_script", REPO_ROOT / "workflow" / "scripts" / "preprocess.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+# --------------------------------------------------------------------------- the entry point
 
 
 def _whole_image_preprocess(inp, out, cfg, area):
-    """The preprocess script's rasters and figures as it computed them before the strips
+    """Rule preprocess's rasters and figures as it computed them before the strips
     (whole images in memory), kept here as the reference."""
     from saropt.io.terrasarx import read_tsx_annotation
 
@@ -323,7 +315,7 @@ def test_script_by_strips_writes_the_whole_image_files(written_pair, monkeypatch
     names = ["sar", "sar_annotation", "optical", "tie_points", "check_points", "summary"]
     files = ["sar.tif", "sar.xml", "optical.tif", "tie.csv", "check.csv", "summary.json"]
     out = {k: str(d / "strips" / f) for k, f in zip(names, files)}
-    summary = _script().run(inp, out, cfg, area)["preprocess"]
+    summary = preprocess_pair(inp, out, area=area, cfg=cfg)["preprocess"]
     ref = {k: str(d / "whole" / f) for k, f in zip(names, files)}
     cv_before, cv_after = _whole_image_preprocess(inp, ref, cfg, area)
     for k in ("sar", "optical"):

@@ -15,6 +15,7 @@ from saropt.epipolar import (
 )
 from saropt.errors import InputError
 from saropt.sensors.rpc import RPCModel
+from saropt.io.rpc_readers import read_rpc
 from tests.conftest import shared_file
 
 #: round-off level of RPC localization (its acceptance is 1e-6 px) and of the fits [px]
@@ -125,8 +126,8 @@ def test_paper_heights():
 def test_real_pleiades_pair_curve_is_nearly_straight():
     """Two real Pleiades views (CNES/shareloc P1BP RPCs): optical-optical curve over the
     validity height range is straight to well below a pixel; quadratic residual tiny."""
-    a = RPCModel.from_file(shared_file("rpc", "RPC_P1BP--2017092838284574CP.XML"))
-    b = RPCModel.from_file(shared_file("rpc", "RPC_P1BP--2017092838319324CP.XML"))
+    a = read_rpc(shared_file("rpc", "RPC_P1BP--2017092838284574CP.XML"))
+    b = read_rpc(shared_file("rpc", "RPC_P1BP--2017092838319324CP.XML"))
     h = np.linspace(*a.height_range, 61)
     r0, _, c0, _ = a.image_box()
     c = trace_epipolar_curve(a, b, r0 + 2000.0, c0 + 2000.0, h)
@@ -147,7 +148,7 @@ EQ32_MAX_PX = 0.01  # Eq. 32 describes the rigorous SAR curve of an optical ray
 def munich_like():
     """A rigorous TerraSAR-X-like SAR (22.99 deg off-nadir, real orbit mechanics) and a
     5.2 deg off-nadir optical RPC over the same ground, 0-1200 m heights (paper 3.3)."""
-    from saropt.sensors.range_doppler import synthetic_model
+    from saropt.sensors.sar_synthetic import synthetic_model
 
     sar = synthetic_model(11.57, 48.14, 570.0, off_nadir_deg=22.99, rows=1000, cols=1500,
                           line_interval=1 / 7000.0, range_pixel_spacing_m=0.9,

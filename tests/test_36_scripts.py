@@ -3,12 +3,13 @@ the injected bias found (manual and automatic tie points), nothing written on fa
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import numpy as np
 import pytest
 
+from saropt.adjustment.pair import adjust_pair
+from saropt.epipolar_files import analyse_epipolar_files
 from saropt.errors import ConvergenceError, InputError
 from saropt.geodesy import lonlat_to_utm, utm_epsg
 from saropt.io.las import write_points as write_las
@@ -16,8 +17,7 @@ from saropt.io.points import PointTable, write_points
 from saropt.io.raster import write_raster
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
-from saropt.sensors.rpc import RPCModel
-from tests.conftest import REPO_ROOT
+from saropt.io.rpc_readers import read_rpc
 from tests.test_36_tiepoints import H0, LAT0, LON0, TRUE_SHIFT, pair  # noqa: F401
 
 #: issue targets [px]: manual shift, automatic shift
@@ -31,14 +31,6 @@ CFG = {"model": "shift", "height_source": "lidar", "outlier_threshold_px": 3.0,
        "auto_candidates": 60, "auto_template_px": 15, "auto_search_px": 8,
        "auto_similarity": "mi", "auto_min_score": 0.3}
 EPI_CFG = {"height_min_m": -50.0, "height_max_m": 150.0, "height_step_m": 10.0}
-
-
-def _script(name):
-    spec = importlib.util.spec_from_file_location(name, REPO_ROOT / "workflow" / "scripts" /
-                                                  f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _points(sar, truth, n, rng, prefix):
@@ -85,7 +77,7 @@ def _outputs(d):
 def test_adjust_script_finds_the_bias(scene):
     d, inputs = scene
     out = _outputs(d)
-    s = _script("adjust_optical_rpc").run(inputs, out, CFG, {"mean_height_m": H0})
+    s = adjust_pair(inputs, out, CFG, {"mean_height_m": H0})
     assert all(p.exists() for p in out.values())
     written = json.loads(out["summary"].read_text())["adjustment"]
     # manual alone, and manual + reliable automatic tie points in one weighted adjustment
@@ -108,13 +100,13 @@ def test_adjust_script_finds_the_bias(scene):
     assert abs(s["auto_bias_row_px"] - TRUE_SHIFT[0]) < AUTO_TARGET_PX
     assert abs(s["auto_bias_col_px"] - TRUE_SHIFT[1]) < AUTO_TARGET_PX
     # the written RPC is the adjusted one, readable, and shifted by the estimate
-    adj = RPCModel.from_file(out["rpc_json"])
-    opt = RPCModel.from_file(inputs["optical"])
+    adj = read_rpc(out["rpc_json"])
+    opt = read_rpc(inputs["optical"])
     r0, c0 = opt.project(LON0, LAT0, H0)
     r1, c1 = adj.project(LON0, LAT0, H0)
     assert abs((r1 - r0) - written["bias_row_px"]) < 1e-9
     assert abs((c1 - c0) - written["bias_col_px"]) < 1e-9
-    assert RPCModel.from_file(out["rpb"]).project(LON0, LAT0, H0)[1] == pytest.approx(c1)
+    assert read_rpc(out["rpb"]).project(LON0, LAT0, H0)[1] == pytest.approx(c1)
     t3 = out["table3"].read_text().splitlines()
     assert t3[0] == "sensor,item,row_px,col_px" and any("STD shift" in x for x in t3)
     t4 = out["table4"].read_text().splitlines()
@@ -125,7 +117,7 @@ def test_adjust_script_finds_the_bias(scene):
     e_out = {"table": d / "epi.csv", "summary": d / "epi_summary.json", "figures": fig_dir}
     e_in = {"sar_rpc": inputs["sar_rpc"], "optical": inputs["optical"],
             "optical_adjusted_rpc": out["rpc_json"], "sar": inputs["sar"]}
-    es = _script("analyse_epipolar").run(e_in, e_out, EPI_CFG, {"mean_height_m": H0})
+    es = analyse_epipolar_files(e_in, e_out, cfg=EPI_CFG, area={"mean_height_m": H0})
     for key in ("linear_max_abs_px", "quadratic_max_abs_px", "conjugacy_max_px",
                 "slope_diff_max", "eq32_residual_max_px"):
         assert np.isfinite(es[key])
@@ -142,23 +134,23 @@ def test_adjust_script_writes_nothing_on_failure(scene, tmp_path):
     one = tmp_path / "one.csv"
     one.write_text("id,sar_row,sar_col,opt_row,opt_col\nt0,100,100,98,97\n")
     with pytest.raises(InputError, match="1 tie point"):
-        _script("adjust_optical_rpc").run(dict(inputs, tie_points=one), out, CFG,
+        adjust_pair(dict(inputs, tie_points=one), out, CFG,
                                           {"mean_height_m": H0})
     with pytest.raises(ConvergenceError, match="did not converge"):
-        _script("adjust_optical_rpc").run(inputs, out, dict(CFG, max_iterations=1),
+        adjust_pair(inputs, out, dict(CFG, max_iterations=1),
                                           {"mean_height_m": H0})
     assert not any(p.exists() for p in out.values())
     # without combination the written estimate is the manual one
     m_out = _outputs(tmp_path / "manual")
     (tmp_path / "manual").mkdir()
-    m = _script("adjust_optical_rpc").run(inputs, m_out, dict(CFG, auto_combine=False),
+    m = adjust_pair(inputs, m_out, dict(CFG, auto_combine=False),
                                           {"mean_height_m": H0})
     assert m["estimate"] == "manual tie points" and m["combined"] is None
     assert m["bias_row_px"] == m["manual"]["bias_row_px"] and m["tie_points_used"] == 8
     bad = tmp_path / "bad.csv"
     bad.write_text("id,sar_row,sar_col,opt_row,opt_col\nt0,100,100,98,9999\n")
     with pytest.raises(InputError, match="outside the optical image"):
-        _script("adjust_optical_rpc").run(dict(inputs, tie_points=bad), out, CFG,
+        adjust_pair(dict(inputs, tie_points=bad), out, CFG,
                                           {"mean_height_m": H0})
 
 
@@ -170,7 +162,7 @@ AFFINE_EXPORT_TOL_PX = 1e-3
 def test_adjust_script_affine_export(scene, tmp_path):
     _, inputs = scene
     out = _outputs(tmp_path)
-    s = _script("adjust_optical_rpc").run(inputs, out, dict(CFG, model="affine",
+    s = adjust_pair(inputs, out, dict(CFG, model="affine",
                                                              auto_tie_points=False),
                                           {"mean_height_m": H0})
     assert s["model"] == "affine" and set(s["parameters"]) == {"m0", "m1", "m2", "n0", "n1", "n2"}
@@ -179,9 +171,9 @@ def test_adjust_script_affine_export(scene, tmp_path):
 
     p = s["parameters"]
     bias = ImageBias.affine(*(p[k]["value"] for k in ("m0", "m1", "m2", "n0", "n1", "n2")))
-    opt = RPCModel.from_file(inputs["optical"])
+    opt = read_rpc(inputs["optical"])
     want = BiasCorrectedModel(opt, bias)
-    got = RPCModel.from_file(out["rpc_json"])
+    got = read_rpc(out["rpc_json"])
     lon = LON0 + np.linspace(-0.001, 0.001, 7)
     r0, c0 = want.project(lon, LAT0, H0)
     r1, c1 = got.project(lon, LAT0, H0)

@@ -1,7 +1,7 @@
 """The LiDAR surface of the adjustment from the points near the searched SAR rays only
 (issue 8: memory bounded by the query pixels, not the area): the streamed subset holds exactly
 the points near the rays, in metres as read_points gives them, and answers every ray search,
-and the whole adjust_optical_rpc script, as the whole cloud does."""
+and the whole adjustment (saropt.adjustment.pair), as the whole cloud does."""
 
 from __future__ import annotations
 
@@ -20,7 +20,6 @@ from saropt.io.points import write_points as write_table
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
-from saropt.sensors.rpc import RPCModel
 from saropt.adjustment.surface_heights import (
     SURFACE_RADIUS_M,
     PointSurface,
@@ -28,7 +27,9 @@ from saropt.adjustment.surface_heights import (
     ray_surface_heights,
 )
 from saropt.adjustment.tiepoints.match import find_tie_points, tie_point_candidates
-from tests.test_36_scripts import CFG, _outputs, _script
+from saropt.adjustment.surfaces import load_surfaces
+from saropt.io.rpc_readers import read_rpc
+from tests.test_36_scripts import CFG, _outputs
 from tests.test_36_similarity import make_census_pair
 from tests.test_36_tiepoints import H0, LAT0, LON0, N_PX, TRUE_SHIFT, _models, pair  # noqa: F401
 
@@ -250,13 +251,13 @@ def _write_relief_scene(pair, d):  # noqa: F811
 
 
 def _same_from_subset(inputs, cfg, tmp_path):
-    adj = _script("adjust_optical_rpc")
+    from saropt.adjustment import pair as adj
     outs = {}
     for whole in (False, True):
         o = tmp_path / ("whole" if whole else "subset")
         o.mkdir()
         outs[whole] = _outputs(o)
-        s = adj.run(inputs, outs[whole], cfg, {"mean_height_m": H0}, whole_lidar=whole)
+        s = adj.adjust_pair(inputs, outs[whole], cfg, {"mean_height_m": H0}, whole_lidar=whole)
         outs[whole]["result"] = s
     sub, ref = outs[False]["result"], outs[True]["result"]
     assert ref["tie_points_used"] >= 5 and ref["auto_status"] == "ok"
@@ -282,10 +283,10 @@ def test_adjust_script_same_result_from_the_subset(relief_scene, tmp_path):
     # and the subset really is a part of the cloud
     tie, chk = (read_table(inputs[k], sar_shape=(N_PX, N_PX), opt_shape=(N_PX, N_PX))
                 for k in ("tie_points", "check_points"))
-    cand = adj.tie_point_candidates(read_raster(inputs["sar"])[0], **adj._candidate_kwargs(CFG))
+    cand = adj.tie_point_candidates(read_raster(inputs["sar"])[0], **adj.candidate_kwargs(CFG))
     rows, cols = adj.query_pixels(tie, chk, cand, CFG)
     assert rows.size == 8 + 20 + cand[0].size
-    part = adj.load_surfaces(inputs["lidar"], None, RPCModel.from_file(inputs["sar_rpc"]),
+    part = load_surfaces(inputs["lidar"], None, read_rpc(inputs["sar_rpc"]),
                              rows, cols)["lidar"][0]
-    full = adj.load_surfaces(inputs["lidar"], None)["lidar"][0]
+    full = load_surfaces(inputs["lidar"], None)["lidar"][0]
     assert part._z.size < 0.8 * full._z.size and part.z_range == full.z_range

@@ -2,11 +2,10 @@
 sar_corners / goodFeaturesToTrack (same rows, cols and order) on the study areas' SAR images
 and on small synthetic ones; SAR patches and optical resamplings read by windows
 (saropt.adjustment.tiepoints.windows) equal the whole-image ones bit for bit; find_tie_points and the
-adjust script give the same result from readers as from whole images."""
+adjustment (saropt.adjustment.pair) gives the same result from readers as from whole images."""
 
 from __future__ import annotations
 
-import importlib.util
 
 import numpy as np
 import pytest
@@ -222,17 +221,15 @@ def test_adjust_script_same_outputs_from_windows(pair, tmp_path):  # noqa: F811
               "optical": tmp_path / "optical.tif", "tie_points": tmp_path / "tie.csv",
               "check_points": tmp_path / "check.csv", "lidar": tmp_path / "lidar.laz",
               "srtm": None, "truth": None}
-    spec = importlib.util.spec_from_file_location(
-        "adjust_optical_rpc", REPO_ROOT / "workflow" / "scripts" / "adjust_optical_rpc.py")
-    adj = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(adj)
+    from saropt.adjustment.pair import adjust_pair
+
     cfg = dict(CFG, auto_candidates=40, auto_sar_smoothing_px=1.0)
     outs = {}
     for whole in (False, True):
         (tmp_path / str(whole)).mkdir()
         outs[whole] = _outputs(tmp_path / str(whole))
-        outs[whole]["result"] = adj.run(inputs, outs[whole], cfg, {"mean_height_m": H0},
-                                        whole_images=whole)
+        outs[whole]["result"] = adjust_pair(inputs, outs[whole], cfg, {"mean_height_m": H0},
+                                            whole_images=whole)
     assert outs[True]["result"]["auto_tie_points_found"] >= 5
     assert outs[False]["result"] == outs[True]["result"]
     for key in ("rpc_json", "rpb", "table3", "table4", "summary", "figure"):

@@ -180,18 +180,18 @@ def test_cloudcompare_agreement_own_cloud(tmp_path):
 
 
 def test_numba_planes_match_lapack():
-    from saropt.evaluation.api import _planes, _planes_fast
+    from saropt.evaluation.api import fit_planes, fit_planes_fast
 
     rng = np.random.default_rng(8)
     nbr = rng.normal(size=(20_000, 6, 3)) * [5.0, 5.0, 0.3] + [300.0, 200.0, 50.0]
-    c1, n1 = _planes_fast(nbr)
-    c2, n2 = _planes(nbr)
+    c1, n1 = fit_planes_fast(nbr)
+    c2, n2 = fit_planes(nbr)
     np.testing.assert_allclose(c1, c2, atol=1e-12)
     np.testing.assert_allclose(n1, n2, atol=1e-8)  # closed form vs LAPACK on well-posed sets
     # collinear neighbours: the normal is orthogonal to the line and points up
     u = np.array([0.6, 0.0, 0.8])
     line = rng.normal(size=(50, 6, 1)) * u
-    _, n = _planes_fast(line)
+    _, n = fit_planes_fast(line)
     assert np.abs(n @ u).max() < 1e-9 and np.all(n[:, 2] >= 0)
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
 

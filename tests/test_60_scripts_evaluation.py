@@ -1,10 +1,11 @@
-"""Workflow scripts reconstruct, filter_srtm, evaluate, plot_evaluation on a small scene with
-a known surface: affine SAR and optical RPCs, a height map with noise and outliers, a LiDAR
-reference of the true surface, and an SRTM-like DEM in EGM96 heights."""
+"""The file-level entry points of rules reconstruct, filter_srtm, evaluate, plot_evaluation
+(saropt.reconstruction.files, saropt.evaluation.filter_files / files,
+saropt.plots.evaluation_files) on a small scene with a known surface: affine SAR and optical
+RPCs, a height map with noise and outliers, a LiDAR reference of the true surface, and an
+SRTM-like DEM in EGM96 heights; and the four rule scripts, which give the same files."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 from types import SimpleNamespace
@@ -12,17 +13,21 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from affine import Affine
+from conftest import SCRIPTS, load_script, snakemake_like
 
 from saropt.errors import InputError
+from saropt.evaluation.files import evaluate_files
+from saropt.evaluation.filter_files import filter_srtm_files
 from saropt.geodesy import lonlat_to_utm
 from saropt.geoid import egm96_undulation
 from saropt.io.dem import write_dem
 from saropt.io.las import read_points, write_points
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_formats import write_rpc_json
+from saropt.plots.evaluation_files import plot_evaluation_files
+from saropt.reconstruction.files import reconstruct_files
 from saropt.sensors.rpc import RPCModel
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
 LON0, LAT0, H0 = 11.57, 48.14, 520.0
 EPSG = 32632
 M_PER_DEG_LAT = 111_200.0
@@ -41,13 +46,6 @@ SRTM_TOL_M = 0.15
 DEFINITIONS_TOL_M = 2e-3
 #: the two-ray intersection reproduces the SAR point to its stopping tolerance [m]
 TWO_RAY_TOL_M = 1e-3
-
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _affine_rpc(tan_e, tan_n, gsd=1.0):
@@ -108,16 +106,34 @@ def _scene(tmp: Path):
     return sar, opt, h, outliers
 
 
-def _smk(tmp, inputs, outputs, cost="census", **params):
-    cfg = {"dsm_resolution_m": 1.0, "intersection_tolerance_m": 0.01, "knn": 6,
-           "srtm_threshold_m": 5.0, "near_threshold_m": 1.0}
-    return SimpleNamespace(
-        input=SimpleNamespace(**{k: str(v) if not isinstance(v, list) else [str(x) for x in v]
-                                 for k, v in inputs.items()}),
-        output=SimpleNamespace(**{k: str(v) for k, v in outputs.items()}),
-        params=SimpleNamespace(cfg=cfg, area=params.get("area", {}), costs=params.get("costs")),
-        wildcards=SimpleNamespace(cost=cost, area="test"),
-        log=[str(tmp / f"{cost}.log")], threads=1)
+#: the reconstruction and evaluation config of the tests (both stages' keys in one dict)
+CFG = {"dsm_resolution_m": 1.0, "intersection_tolerance_m": 0.01, "knn": 6,
+       "srtm_threshold_m": 5.0, "near_threshold_m": 1.0}
+
+
+def _rec_io(tmp, d):
+    """reconstruct_files' inputs (the scene in ``tmp``) and outputs (in ``d``)."""
+    return ({"height": tmp / "height.tif", "valid": tmp / "valid.tif",
+             "sar_rpc": tmp / "sar.rpc.json", "optical_rpc": tmp / "opt.rpc.json"},
+            {"points": d / "points.laz", "dsm": d / "dsm.tif", "summary": d / "rec.json"})
+
+
+def _eval_io(d, lidar, srtm, out):
+    """evaluate_files' inputs (the clouds in ``d``) and outputs (in ``out``)."""
+    return ({"points": d / "points.laz", "filtered": d / "filtered.laz", "lidar": lidar,
+             "srtm": srtm},
+            {"accuracy": out / "accuracy.json", "distances": out / "distances.npz",
+             "summary": out / "summary_part.json"})
+
+
+def _evaluate(d, lidar, srtm, out, cost="census"):
+    inputs, outputs = _eval_io(d, lidar, srtm, out)
+    return evaluate_files(inputs, outputs, cfg=CFG, area={}, cost=cost)
+
+
+def _plot_inputs(root, costs):
+    return {"distances": [root / c / "distances.npz" for c in costs],
+            "accuracy": [root / c / "accuracy.json" for c in costs]}
 
 
 @pytest.fixture(scope="module")
@@ -126,17 +142,11 @@ def evaluated(tmp_path_factory):
     sar, opt, truth, outliers = _scene(tmp)
     for cost in ("census", "mi"):
         d = tmp / cost
-        _load("reconstruct").main(_smk(tmp, {
-            "height": tmp / "height.tif", "valid": tmp / "valid.tif",
-            "sar_rpc": tmp / "sar.rpc.json", "optical_rpc": tmp / "opt.rpc.json"},
-            {"points": d / "points.laz", "dsm": d / "dsm.tif", "summary": d / "rec.json"}, cost))
-        _load("filter_srtm").main(_smk(tmp, {"points": d / "points.laz", "srtm": tmp / "srtm.tif"},
-                                       {"filtered": d / "filtered.laz"}, cost))
-        _load("evaluate").main(_smk(tmp, {
-            "points": d / "points.laz", "filtered": d / "filtered.laz",
-            "lidar": tmp / "lidar.laz", "srtm": tmp / "srtm.tif"},
-            {"accuracy": d / "accuracy.json", "distances": d / "distances.npz",
-             "summary": d / "summary_part.json"}, cost))
+        d.mkdir()
+        reconstruct_files(*_rec_io(tmp, d), cfg=CFG, area={}, cost=cost)
+        filter_srtm_files({"points": d / "points.laz", "srtm": tmp / "srtm.tif"},
+                          {"filtered": d / "filtered.laz"}, threshold_m=CFG["srtm_threshold_m"])
+        _evaluate(d, tmp / "lidar.laz", tmp / "srtm.tif", d, cost)
     return tmp, truth, outliers
 
 
@@ -179,12 +189,10 @@ def test_plot_evaluation(evaluated):
     tmp, _, _ = evaluated
     costs = ["census", "mi"]
     out = tmp / "figures"
-    smk = _smk(tmp, {"points": [tmp / c / "points.laz" for c in costs],
-                     "distances": [tmp / c / "distances.npz" for c in costs],
-                     "accuracy": [tmp / c / "accuracy.json" for c in costs]},
-               {"figures": out}, costs=costs)
-    _load("plot_evaluation").main(smk)
+    pngs = plot_evaluation_files(_plot_inputs(tmp, costs), {"figures": out}, costs=costs,
+                                 near_threshold_m=CFG["near_threshold_m"])
     names = sorted(p.name for p in out.glob("*.png"))
+    assert pngs == [out / n for n in names]
     assert names == ["fig17_point_clouds.png", "fig18_histograms.png",
                      "fig19_histograms_filtered.png", "fig20_within_1m_image.png",
                      "fig21_within_1m_map.png", "fig22_costs_compared.png"]
@@ -198,12 +206,8 @@ def test_lidar_in_another_crs_is_reprojected(evaluated, tmp_path):
 
     write_points(tmp_path / "lidar_etrs.laz", reproject_points(xyz, EPSG, 25832), epsg=25832)
     d = tmp / "census"
-    _load("evaluate").main(_smk(tmp_path, {
-        "points": d / "points.laz", "filtered": d / "filtered.laz",
-        "lidar": tmp_path / "lidar_etrs.laz", "srtm": tmp / "srtm.tif"},
-        {"accuracy": tmp_path / "a.json", "distances": tmp_path / "d.npz",
-         "summary": tmp_path / "s.json"}))
-    a = json.loads((tmp_path / "a.json").read_text())
+    _evaluate(d, tmp_path / "lidar_etrs.laz", tmp / "srtm.tif", tmp_path)
+    a = json.loads((tmp_path / "accuracy.json").read_text())
     b = json.loads((d / "accuracy.json").read_text())
     assert abs(a["original"]["q50"] - b["original"]["q50"]) < 1e-3
 
@@ -211,13 +215,11 @@ def test_lidar_in_another_crs_is_reprojected(evaluated, tmp_path):
 def test_empty_cloud_is_a_clear_error(evaluated, tmp_path):
     tmp, _, _ = evaluated
     write_points(tmp_path / "empty.laz", np.zeros((0, 3)), epsg=EPSG)
+    inputs, outputs = _eval_io(tmp_path, tmp / "lidar.laz", tmp / "srtm.tif", tmp_path)
+    inputs.update(points=tmp_path / "empty.laz", filtered=tmp_path / "empty.laz")
     with pytest.raises(InputError, match="empty"):
-        _load("evaluate").main(_smk(tmp_path, {
-            "points": tmp_path / "empty.laz", "filtered": tmp_path / "empty.laz",
-            "lidar": tmp / "lidar.laz", "srtm": tmp / "srtm.tif"},
-            {"accuracy": tmp_path / "a.json", "distances": tmp_path / "d.npz",
-             "summary": tmp_path / "s.json"}))
-    assert not (tmp_path / "a.json").exists()
+        evaluate_files(inputs, outputs, cfg=CFG, area={}, cost="census")
+    assert not (tmp_path / "accuracy.json").exists()
 
 
 def test_lidar_far_away_is_refused(evaluated, tmp_path):
@@ -227,8 +229,38 @@ def test_lidar_far_away_is_refused(evaluated, tmp_path):
     write_points(tmp_path / "far.laz", xyz, epsg=EPSG)
     d = tmp / "census"
     with pytest.raises(InputError, match="within"):
-        _load("evaluate").main(_smk(tmp_path, {
-            "points": d / "points.laz", "filtered": d / "filtered.laz",
-            "lidar": tmp_path / "far.laz", "srtm": tmp / "srtm.tif"},
-            {"accuracy": tmp_path / "a.json", "distances": tmp_path / "d.npz",
-             "summary": tmp_path / "s.json"}))
+        _evaluate(d, tmp_path / "far.laz", tmp / "srtm.tif", tmp_path)
+
+
+def test_rule_scripts_write_the_library_files(evaluated, tmp_path):
+    """Each rule script maps snakemake's input / output / params onto its entry point: run on
+    the same inputs they write, byte for byte, what the library wrote (and log to log[0])."""
+    tmp, _, _ = evaluated
+    d, out = tmp / "census", tmp_path / "census"
+    out.mkdir()
+
+    def run(name, inputs, outputs, **params):
+        log = tmp_path / f"{name}.log"
+        load_script(SCRIPTS / f"{name}.py").main(snakemake_like(
+            input=inputs, output=outputs, params={"cfg": CFG, "area": {}, **params}, log=[log],
+            wildcards={"cost": "census", "area": "test"}, threads=1,
+            resources=SimpleNamespace(tmpdir=str(tmp_path))))
+        assert log.read_text(), name
+
+    run("reconstruct", *_rec_io(tmp, out))
+    run("filter_srtm", {"points": out / "points.laz", "srtm": tmp / "srtm.tif"},
+        {"filtered": out / "filtered.laz"})
+    run("evaluate", *_eval_io(out, tmp / "lidar.laz", tmp / "srtm.tif", out))
+    costs = ["census", "mi"]
+    inputs = _plot_inputs(tmp, costs)
+    run("plot_evaluation", inputs, {"figures": tmp_path / "figures"}, costs=costs)
+    for name in ("points.laz", "dsm.tif", "rec.json", "filtered.laz", "accuracy.json",
+                 "distances.npz", "summary_part.json"):
+        assert (out / name).read_bytes() == (d / name).read_bytes(), name
+    want = plot_evaluation_files(inputs, {"figures": tmp_path / "want"}, costs=costs,
+                                 near_threshold_m=CFG["near_threshold_m"])
+    names = sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
+    assert names == [p.name for p in want] and len(names) == 6
+    for png in want:
+        assert (tmp_path / "figures" / png.name).read_bytes() == png.read_bytes(), png.name
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith("evaluate_lidar_")] == []

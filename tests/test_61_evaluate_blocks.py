@@ -1,14 +1,13 @@
-"""saropt.evaluation.blocks and the evaluate script's streaming path (issue 8): the blockwise
+"""saropt.evaluation.blocks and the streaming path of saropt.evaluation.files (rule
+evaluate; issue 8): the blockwise
 evaluation equals the whole-cloud kd-tree bit for bit (synthetic and real LiDAR, block-border
 points, empty blocks, halos with fewer than k points), kNN ties broken by coordinates, the
 chunked LAS reader and the on-disk block store."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
-from types import SimpleNamespace
+import logging
 
 import numpy as np
 import pytest
@@ -17,12 +16,12 @@ from affine import Affine
 from saropt.errors import InputError
 from saropt.evaluation.api import accuracy_report, knn_plane_distances
 from saropt.evaluation.blocks import ArrayReference, blockwise_accuracy_report
+from saropt.evaluation.files import evaluate_files
 from saropt.geodesy import lonlat_to_utm, transform_xy
 from saropt.io.las import read_point_chunks, read_points, write_points
 from saropt.io.point_bins import PointBlockStore
 from tests.conftest import shared_file
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
 E0, N0 = 690_000.0, 5_334_000.0
 #: the report's keys the blockwise path adds to the whole-cloud one
 BLOCK_KEYS = ("blocks",)
@@ -209,13 +208,6 @@ def test_real_autzen_blockwise_equals_global(tmp_path):
     assert blocks[0]["blocks"]["blocks"] > 10 and ground.any()
 
 
-def _load_script(name):
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _write_dem(path, pts, epsg):
     """An ellipsoidal DEM at 1" posts over the points: the ground plane of ``_lidar`` + 1 m."""
     from saropt.io.dem import ELLIPSOID, write_dem
@@ -232,8 +224,8 @@ def _write_dem(path, pts, epsg):
     write_dem(path, z, tr, vertical_datum=ELLIPSOID)
 
 
-def test_evaluate_script_streams_and_cleans_up(tmp_path, synthetic):
-    """The script's outputs equal the whole-cloud report on the same files, with the LiDAR
+def test_evaluate_files_streams_and_cleans_up(tmp_path, synthetic, caplog):
+    """evaluate_files' outputs equal the whole-cloud report on the same files, with the LiDAR
     in another CRS (reprojected chunk by chunk); its temporary block folder is removed."""
     from saropt.evaluation.api import reproject_points
     from saropt.io.dem import read_dem, sample_dem
@@ -246,21 +238,17 @@ def test_evaluate_script_streams_and_cleans_up(tmp_path, synthetic):
     scratch = tmp_path / "scratch"
     scratch.mkdir()
     out = tmp_path / "out"
-    smk = SimpleNamespace(
-        input=SimpleNamespace(**{k: str(tmp_path / f"{k}.{e}") for k, e in (
-            ("points", "laz"), ("filtered", "laz"), ("lidar", "laz"), ("srtm", "tif"))}),
-        output=SimpleNamespace(accuracy=str(out / "accuracy.json"),
-                               distances=str(out / "distances.npz"),
-                               summary=str(out / "summary_part.json")),
-        params=SimpleNamespace(cfg={"knn": 6, "near_threshold_m": 1.0, "block_size_m": 40.0},
-                               area={}),
-        wildcards=SimpleNamespace(cost="census", area="test"),
-        resources=SimpleNamespace(tmpdir=str(scratch)), log=[str(tmp_path / "evaluate.log")],
-        threads=1)
+    inputs = {k: str(tmp_path / f"{k}.{e}") for k, e in (
+        ("points", "laz"), ("filtered", "laz"), ("lidar", "laz"), ("srtm", "tif"))}
+    outputs = {"accuracy": str(out / "accuracy.json"), "distances": str(out / "distances.npz"),
+               "summary": str(out / "summary_part.json")}
     out.mkdir()
-    _load_script("evaluate").main(smk)
+    with caplog.at_level(logging.INFO, logger="saropt.evaluation.files"):
+        report = evaluate_files(inputs, outputs, cfg={"knn": 6, "near_threshold_m": 1.0,
+                                                      "block_size_m": 40.0},
+                                area={}, cost="census", workers=1, tmp_root=str(scratch))
     assert list(scratch.iterdir()) == []  # the binned LiDAR is gone
-    assert "binned" in (tmp_path / "evaluate.log").read_text()
+    assert "binned" in caplog.text
     # the whole-cloud path on the same files
     xyz, crs, _ = read_points(tmp_path / "points.laz")
     lidar, lcrs, _ = read_points(tmp_path / "lidar.laz")
@@ -270,6 +258,7 @@ def test_evaluate_script_streams_and_cleans_up(tmp_path, synthetic):
     srtm_z = sample_dem(read_dem(tmp_path / "srtm.tif"), lon, lat)
     want, arrays = accuracy_report(xyz, f, lidar, srtm_z)
     got = json.loads((out / "accuracy.json").read_text())
+    assert got == json.loads(json.dumps(report))  # the report returned is the one written
     assert got["lidar_points"] == len(ref) and got["cost"] == "census"
     for key in ("original", "original_cloudcompare", "filtered", "srtm", "table5", "points",
                 "near_fraction"):

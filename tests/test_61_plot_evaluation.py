@@ -1,18 +1,17 @@
-"""The plot_evaluation script loads each figure's members only (issue 8): its PNGs equal,
-byte for byte, those drawn from every member of every cost loaded at once."""
+"""saropt.plots.evaluation_files (rule plot_evaluation) loads each figure's members only
+(issue 8): its PNGs equal, byte for byte, those drawn from every member of every cost loaded
+at once."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
 from saropt.plots import evaluation as figs
+from saropt.plots.evaluation_files import load_members, plot_evaluation_files
 
-SCRIPT = Path(__file__).resolve().parents[1] / "workflow" / "scripts" / "plot_evaluation.py"
 COSTS = ("census", "mi")
 
 
@@ -42,7 +41,7 @@ def _write_inputs(tmp_path):
 
 
 def _whole_load_figures(out, paths, accs, thr):
-    """The figures as the script drew them before: dict(np.load) of every cost at once."""
+    """The figures as the rule script drew them before: dict(np.load) of every cost at once."""
     dist = {c: dict(np.load(p)) for c, p in zip(COSTS, paths)}
     acc = {c: json.loads(Path(p).read_text()) for c, p in zip(COSTS, accs)}
     out.mkdir()
@@ -65,15 +64,9 @@ def _whole_load_figures(out, paths, accs, thr):
 
 def test_per_figure_loading_draws_the_same_pngs(tmp_path):
     paths, accs = _write_inputs(tmp_path)
-    spec = importlib.util.spec_from_file_location("plot_evaluation", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
     out = tmp_path / "figures"
-    mod.main(SimpleNamespace(
-        input=SimpleNamespace(distances=[str(p) for p in paths], accuracy=[str(p) for p in accs]),
-        output=SimpleNamespace(figures=str(out)),
-        params=SimpleNamespace(cfg={"near_threshold_m": 1.0}, costs=list(COSTS)),
-        log=[str(tmp_path / "plot.log")]))
+    plot_evaluation_files({"distances": [str(p) for p in paths], "accuracy": [str(p) for p in accs]},
+                          {"figures": str(out)}, costs=list(COSTS), near_threshold_m=1.0)
     want = tmp_path / "want"
     _whole_load_figures(want, paths, accs, 1.0)
     names = sorted(p.name for p in want.glob("*.png"))
@@ -81,7 +74,7 @@ def test_per_figure_loading_draws_the_same_pngs(tmp_path):
     for name in names:
         assert (out / name).read_bytes() == (want / name).read_bytes(), name
     # the loader gives only the members asked for, with their values
-    got = mod.load_members(paths, COSTS, ("sar_row", "distance"))
+    got = load_members(paths, COSTS, ("sar_row", "distance"))
     assert list(got["mi"]) == ["sar_row", "distance"]
     with np.load(paths[1]) as npz:
         np.testing.assert_array_equal(got["mi"]["distance"], npz["distance"])

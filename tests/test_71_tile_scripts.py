@@ -102,7 +102,7 @@ def scene(tmp_path_factory):
     return tmp, inputs
 
 
-MATCHING = {"height_halfrange_m": 4.0, "levels": 2, "census_window": [5, 5]}
+MATCHING = {"height_halfrange_m": 4.0, "levels": 2, "census_window": [5, 5], "height_source": "srtm"}
 TILING = {"tile_size_px": 64, "overlap_px": 0, "sgm_context_px": 0, "crop_optical": True}
 RECON = {"dsm_resolution_m": 1.0, "intersection_tolerance_m": 0.01}
 OUTS = ("height", "disparity", "valid", "summary")

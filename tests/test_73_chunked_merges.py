@@ -104,7 +104,7 @@ def test_height_map_summary_without_truth_or_valid_pixels():
 def test_merge_match_strips_equal_merge_rasters(tmp_path):
     from saropt.io.raster_strips import raster_info
 
-    mm = _script_module("merge_match_tiles")
+    from saropt.tiling import merge_match as mm
     shape = (53, 67)
     tiles = tiling.tile_layout(shape, 20, 4)
     rng = np.random.default_rng(5)
@@ -275,17 +275,17 @@ def test_dsm_by_blocks_equals_grid_dsm(tmp_path, block_px):
 
 
 @pytest.mark.parametrize("chunk_points", [97, 2500, 10**6])
-def test_streamed_srtm_filter_writes_the_one_shot_file(tmp_path, monkeypatch, chunk_points):
-    """filter_srtm in two passes over chunks writes, byte for byte, what the one-shot
-    version (read_points, mask, write_points of the kept points) wrote."""
+def test_streamed_srtm_filter_writes_the_one_shot_file(tmp_path, chunk_points):
+    """filter_srtm_files (rule filter_srtm) in two passes over chunks writes, byte for byte,
+    what the one-shot version (read_points, mask, write_points of the kept points) wrote."""
     from affine import Affine
 
     from saropt.evaluation.api import srtm_filter_mask
+    from saropt.evaluation.filter_files import filter_srtm_files
     from saropt.geodesy import transform_xy, utm_to_lonlat
     from saropt.io.dem import read_dem, sample_dem, write_dem
     from saropt.io.las import extra_dimensions, read_points, write_points
 
-    io = _tile_io()
     rng = np.random.default_rng(17)
     n, epsg = 5000, 32632
     e0, n0 = 691_000.0, 5_335_000.0
@@ -306,11 +306,9 @@ def test_streamed_srtm_filter_writes_the_one_shot_file(tmp_path, monkeypatch, ch
     keep = srtm_filter_mask(pts[:, 2], sample_dem(read_dem(srtm), plon, plat), 5.0)
     assert 0.2 * n < keep.sum() < 0.9 * n
     write_points(tmp_path / "one.laz", pts[keep], crs=crs, extra={k: v[keep] for k, v in extra_dimensions(ex).items()})
-    mod = io.load_script(SCRIPTS / "filter_srtm.py")
-    monkeypatch.setattr(mod, "CHUNK_POINTS", chunk_points)
-    mod.main(io.snakemake_like(input={"points": points, "srtm": srtm}, output={"filtered": tmp_path / "f.laz"},
-                               params={"cfg": {"srtm_threshold_m": 5.0}, "area": {}}, log=[tmp_path / "f.log"],
-                               wildcards={"cost": "census"}, threads=1))
+    counts = filter_srtm_files({"points": points, "srtm": srtm}, {"filtered": tmp_path / "f.laz"},
+                               threshold_m=5.0, chunk_points=chunk_points)
+    assert counts == {"points": n, "kept": int(keep.sum())}
     assert (tmp_path / "f.laz").read_bytes() == (tmp_path / "one.laz").read_bytes()
 
 
@@ -342,7 +340,7 @@ def test_height_error_accumulator_by_bands_equals_the_whole_summary(tmp_path, ba
 
 
 def test_merge_match_core_bands_cover_every_row_once():
-    mm = _script_module("merge_match_tiles")
+    from saropt.tiling import merge_match as mm
     shape = (530, 670)
     tiles = tiling.tile_layout(shape, 200, 40)
     bands = mm.core_bands(shape, tiles, strip_rows=64)

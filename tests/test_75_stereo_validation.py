@@ -7,20 +7,19 @@ epipolar directions and grids have closed forms. Real layer: s2p's Pleiades pair
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import types
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO_ROOT, shared_file
+from conftest import REPO_ROOT, SCRIPTS, load_script, shared_file, snakemake_like
 
 from saropt.errors import InputError
 from saropt.geodesy import lonlat_to_utm, utm_to_lonlat
 from saropt.sensors.base import SensorModel
 from saropt.stereo import sparse
 from saropt.stereo.grid import dsm_to_height_map, height_map_to_dsm
+from saropt.stereo.pair_files import pair_files, validate_s2p_pair_files
 from saropt.stereo.validation import compare_with_target, roi_window
 
 EPSG = 32740  # UTM 40S, the s2p pair's zone
@@ -268,14 +267,6 @@ def test_s2p_dsm_round_trip_through_the_reference_view(s2p_pair):
         assert abs(out["median_abs_diff_m"] - lift) < ROUND_TRIP_MEDIAN_M
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location(
-        "validate_s2p_pair", REPO_ROOT / "workflow" / "scripts" / "validate_s2p_pair.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _config():
     from saropt.config import load_yaml, validate_config
 
@@ -286,11 +277,12 @@ def _config():
 def test_script_says_plainly_when_the_data_is_absent(tmp_path):
     cfg = _config()
     out = tmp_path / "comparison.json"
-    sm = types.SimpleNamespace(
-        params=types.SimpleNamespace(data_dir=str(tmp_path / "nowhere"), cfg=cfg["validation"],
-                                     matching=cfg["matching"]),
-        output=types.SimpleNamespace(comparison=str(out)), log=[str(tmp_path / "log")], threads=1)
-    _script().main(sm)
+    # the rule script's own plumbing: params and output onto the library entry point
+    sm = snakemake_like(input={}, output={"comparison": out},
+                        params={"data_dir": tmp_path / "nowhere", "cfg": cfg["validation"],
+                                "matching": cfg["matching"]},
+                        log=[tmp_path / "log"], wildcards={}, threads=1)
+    load_script(SCRIPTS / "validate_s2p_pair.py").main(sm)
     got = json.loads(out.read_text())
     assert got["status"] == "data_absent" and "nowhere" in got["message"]
 
@@ -298,7 +290,7 @@ def test_script_says_plainly_when_the_data_is_absent(tmp_path):
 def test_script_names_a_missing_pair_file(tmp_path):
     (tmp_path / "input_pair").mkdir()
     with pytest.raises(InputError, match="img_01.tif"):
-        _script().pair_files(tmp_path)
+        pair_files(tmp_path)
 
 
 def test_s2p_pair_meets_the_issue_target(shared_data, tmp_path):
@@ -307,12 +299,11 @@ def test_s2p_pair_meets_the_issue_target(shared_data, tmp_path):
     _s2p("input_pair", "img_02.tif")
     cfg = _config()
     out = tmp_path / "comparison.json"
-    sm = types.SimpleNamespace(
-        params=types.SimpleNamespace(data_dir=str(Path(shared_data) / "stereo" / "s2p"),
-                                     cfg=cfg["validation"], matching=cfg["matching"]),
-        output=types.SimpleNamespace(comparison=str(out)), log=[str(tmp_path / "log")], threads=2)
-    _script().main(sm)
+    written = validate_s2p_pair_files(str(Path(shared_data) / "stereo" / "s2p"),
+                                      {"comparison": out}, matching_cfg=cfg["matching"],
+                                      validation_cfg=cfg["validation"])
     got = json.loads(out.read_text())
+    assert got["status"] == written["status"]
     assert got["status"] == "compared"
     cmp_ = got["comparison"]
     assert cmp_["target"]["met"], cmp_

@@ -40,7 +40,7 @@ PAPER_HEIGHTS_M = np.arange(0.0, 1200.0 + 1e-9, 10.0)
 EQ32_LOG_R0_PX_RANGE = (0.0, 9.0)
 
 
-def _kwargs(fn, extrapolate: bool) -> dict:
+def projection_kwargs(fn, extrapolate: bool) -> dict:
     """``check_validity=False`` for models whose method accepts it, when extrapolating."""
     if not extrapolate:
         return {}
@@ -93,8 +93,8 @@ def trace_epipolar_curve(ref_model, other_model, row, col, heights, *, extrapola
     r, c = np.broadcast_arrays(np.asarray(row, dtype=np.float64),
                                np.asarray(col, dtype=np.float64))
     rr, cc, hh = np.broadcast_arrays(r[..., None], c[..., None], h)
-    lon, lat = ref_model.localize(rr, cc, hh, **_kwargs(ref_model.localize, extrapolate))
-    orow, ocol = other_model.project(lon, lat, hh, **_kwargs(other_model.project, extrapolate))
+    lon, lat = ref_model.localize(rr, cc, hh, **projection_kwargs(ref_model.localize, extrapolate))
+    orow, ocol = other_model.project(lon, lat, hh, **projection_kwargs(other_model.project, extrapolate))
     return EpipolarCurve(h, r, c, lon, lat, np.asarray(orow), np.asarray(ocol))
 
 
@@ -219,8 +219,8 @@ def conjugacy(sar_model, opt_model, row, col, heights, pick_heights=None, *,
     fwd = trace_epipolar_curve(sar_model, opt_model, row, col, h, extrapolate=extrapolate)
     # the two optical points: the SAR pixel localized at the two heights
     lon, lat = sar_model.localize(np.full(2, row, float), np.full(2, col, float), ph,
-                                  **_kwargs(sar_model.localize, extrapolate))
-    qr, qc = opt_model.project(lon, lat, ph, **_kwargs(opt_model.project, extrapolate))
+                                  **projection_kwargs(sar_model.localize, extrapolate))
+    qr, qc = opt_model.project(lon, lat, ph, **projection_kwargs(opt_model.project, extrapolate))
     back = trace_epipolar_curve(opt_model, sar_model, qr, qc, h, extrapolate=extrapolate)
     ext = [np.ptp(back.row[0]), np.ptp(back.col[0])]
     axis = "row" if ext[0] >= ext[1] else "col"

@@ -1,122 +1,19 @@
 """Rule evaluate (paper 3.5, Tables 5-6): distances to the LiDAR's local planes for the
-original cloud, the SRTM-filtered cloud and SRTM itself.
-
-No cloud is held whole (issue 8): one pass over each file in chunks bins the LiDAR, the
-reconstructed cloud (with each point's SRTM height and index) and the SRTM-filtered cloud
-into per-block files in a temporary folder (under ``resources.tmpdir``, removed afterwards);
-the evaluation runs block by block and its figures are computed from the results on disk
-(saropt.evaluation.stream), and distances.npz is streamed from them, so the memory is bounded
-by the block and chunk sizes, not by the area."""
-
-import logging
-import tempfile
-from pathlib import Path
-
-import numpy as np
-
-from saropt.evaluation.api import reproject_points
-from saropt.evaluation.blocks import DEFAULT_BLOCK_SIZE_M
-from saropt.evaluation.stream import (
-    FILTERED_COLUMNS,
-    POINT_COLUMNS,
-    streamed_accuracy_report,
-)
-from saropt.geodesy import transform_xy
-from saropt.io.atomic import atomic_path, write_json
-from saropt.io.dem import read_dem, sample_dem
-from saropt.io.las import read_point_chunks
-from saropt.io.point_bins import ScratchFolder, write_npz
-
-log = logging.getLogger("evaluate")
-
-#: points per chunk read from the reconstructed and filtered clouds: bounds the LAS record,
-#: the SRTM sampler's temporaries (~20 float64 arrays of the chunk) and one chunk of results
-#: (12 float64 per point) [-]
-EVAL_CHUNK_POINTS = 250_000
-#: the point cloud's per-point values that distances.npz keeps (the rest is dropped on reading)
-KEPT_FIELDS = ("sar_row", "sar_col")
-
-
-def bin_lidar(scratch, path, crs, lidar_crs, block_size_m):
-    """The LiDAR at ``path`` reprojected to ``crs``, binned into a PointBlockStore."""
-    # a LiDAR file without a CRS needs the area's lidar_crs; feet are converted on reading
-    lcrs, _, chunks = read_point_chunks(path, crs=lidar_crs)
-    store = scratch.store("block", block_size_m)
-    for chunk in chunks:
-        store.add(reproject_points(chunk, lcrs, crs))
-    log.info("binned %d LiDAR points into %d blocks of %.0f m (%.0f MB in %s)", store.count,
-             len(store.counts), block_size_m, store.nbytes() / 1e6, scratch.folder)
-    return store
-
-
-def srtm_heights(dem, xyz, crs):
-    """(N,) SRTM height [m, ellipsoidal] at each point's (x, y)."""
-    lon, lat = transform_xy(xyz[:, 0], xyz[:, 1], crs, 4326)
-    return sample_dem(dem, lon, lat)
-
-
-def bin_points(scratch, path, dem, block_size_m):
-    """The reconstructed cloud binned with its SRTM heights and indices, and its xyz and
-    KEPT_FIELDS as columns in file order: (crs, store, {name: column or empty array})."""
-    crs, _, chunks = read_point_chunks(path, chunk_points=EVAL_CHUNK_POINTS, with_extra=True)
-    store = scratch.store("points", block_size_m, POINT_COLUMNS)
-    kept = {"xyz": scratch.column("xyz", width=3)}
-    for xyz, extra in chunks:
-        for k in KEPT_FIELDS:
-            if k in extra and k not in kept:
-                kept[k] = scratch.column(k, np.asarray(extra[k]).dtype)
-            if k in kept:
-                kept[k].append(extra[k])
-        kept["xyz"].append(xyz)
-        index = np.arange(store.count, store.count + len(xyz), dtype=np.float64)
-        store.add(np.column_stack([xyz, srtm_heights(dem, xyz, crs), index]))
-    return crs, store, {k: kept.get(k, np.zeros(0)) for k in ("xyz", *KEPT_FIELDS)}
-
-
-def bin_filtered(scratch, path, crs, block_size_m):
-    """The SRTM-filtered cloud in ``crs``, binned with its indices."""
-    fcrs, _, chunks = read_point_chunks(path, chunk_points=EVAL_CHUNK_POINTS)
-    store = scratch.store("filtered", block_size_m, FILTERED_COLUMNS)
-    for xyz in chunks:
-        index = np.arange(store.count, store.count + len(xyz), dtype=np.float64)
-        store.add(np.column_stack([reproject_points(xyz, fcrs, crs), index]))
-    return store
+original cloud, the SRTM-filtered cloud and SRTM itself, block by block with the binned
+clouds under ``resources.tmpdir`` (:func:`saropt.evaluation.files.evaluate_files`)."""
 
 
 def main(snakemake):
-    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
-    cfg, area = snakemake.params.cfg, snakemake.params.area
-    cost = snakemake.wildcards.cost
-    block_size_m = float(cfg.get("block_size_m", DEFAULT_BLOCK_SIZE_M))
-    tmp_root = getattr(getattr(snakemake, "resources", None), "tmpdir", None)
-    if not tmp_root:
-        tmp_root = Path(snakemake.output.accuracy).parent
-        tmp_root.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="evaluate_lidar_", dir=tmp_root) as tmp:
-        scratch = ScratchFolder(tmp)
-        crs, points, kept = bin_points(scratch, snakemake.input.points,
-                                       read_dem(snakemake.input.srtm), block_size_m)
-        filtered = bin_filtered(scratch, snakemake.input.filtered, crs, block_size_m)
-        lidar = bin_lidar(scratch, snakemake.input.lidar, crs, area.get("lidar_crs"),
-                          block_size_m)
-        report, arrays = streamed_accuracy_report(
-            points, filtered, lidar, scratch, k=cfg["knn"],
-            near_threshold_m=cfg["near_threshold_m"], workers=snakemake.threads)
-        report = {"cost": cost, "crs_epsg": crs.to_epsg(), "lidar_points": int(lidar.count),
-                  **report}
-        write_json(snakemake.output.accuracy, report)
-        with atomic_path(snakemake.output.distances) as out, open(out, "wb") as fh:
-            write_npz(fh, {**kept, **arrays})
-        log.info("scratch folder: %.0f MB", scratch.nbytes() / 1e6)
-    keys = ("original", "filtered", "srtm", "original_cloudcompare")
-    part = {k: {q: report[k][q] for q in ("q25", "q50", "q75", "mean")} for k in keys}
-    write_json(snakemake.output.summary, {"accuracy": {cost: {
-        "points": report["points"], **part,
-        "filtered_points": report["filtered"]["points"],
-        "rmse_xyz_m": report["rmse_xyz_m"], "table5": report["table5"],
-        "near_fraction": report["near_fraction"],
-    }}})
-    log.info("%s: median |d| %.3f m over %d points", cost, report["original"]["q50"], report["points"])
+    from saropt.evaluation.files import evaluate_files
+    from saropt.io.logs import setup_logging
+
+    setup_logging(snakemake.log[0])
+    inp, out = snakemake.input, snakemake.output
+    inputs = {k: getattr(inp, k) for k in ("points", "filtered", "lidar", "srtm")}
+    outputs = {k: getattr(out, k) for k in ("accuracy", "distances", "summary")}
+    evaluate_files(inputs, outputs, cfg=snakemake.params.cfg, area=snakemake.params.area,
+                   cost=snakemake.wildcards.cost, workers=snakemake.threads,
+                   tmp_root=getattr(getattr(snakemake, "resources", None), "tmpdir", None))
 
 
 if "snakemake" in globals():

@@ -1,51 +1,15 @@
-"""Rule filter_srtm (paper 3.5): drop points more than srtm_threshold_m from SRTM.
-
-Both heights are ellipsoidal: read_dem converts SRTM's EGM96 heights (see saropt.io.dem).
-The cloud is streamed (issue 8): a first pass over its chunks finds which points are kept
-(one bit per point is held) and the exact bounds of the kept ones, which fix the LAZ
-header's offsets; a second pass writes the kept points chunk by chunk
-(saropt.io.las.open_point_writer). The file is byte for byte what the one-shot
-write_points of the kept points wrote (measured on munich and munich_4x).
-"""
-
-import logging
-
-import numpy as np
-
-from saropt.evaluation.api import srtm_filter_mask
-from saropt.geodesy import transform_xy
-from saropt.io.dem import read_dem, sample_dem
-from saropt.io.las import extra_dimensions, open_point_writer, read_point_chunks
-
-log = logging.getLogger("filter_srtm")
-
-#: points per chunk (the LAS record, its coordinates, lon / lat and the DEM samples:
-#: some 0.2 kB per point)
-CHUNK_POINTS = 250_000
+"""Rule filter_srtm (paper 3.5): drop points more than srtm_threshold_m from SRTM, streamed
+in chunks (:func:`saropt.evaluation.filter_files.filter_srtm_files`)."""
 
 
 def main(snakemake):
-    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
-    threshold_m = snakemake.params.cfg["srtm_threshold_m"]
-    path = snakemake.input.points
-    dem = read_dem(snakemake.input.srtm)
-    crs, count, chunks = read_point_chunks(path, chunk_points=CHUNK_POINTS, with_extra=True)
-    masks, lo, hi, types = [], None, None, {}
-    for xyz, extra in chunks:  # pass 1: which points stay, and their bounds
-        lon, lat = transform_xy(xyz[:, 0], xyz[:, 1], crs, 4326)
-        keep = srtm_filter_mask(xyz[:, 2], sample_dem(dem, lon, lat), threshold_m)
-        masks.append(np.packbits(keep))
-        types = {k: v.dtype for k, v in extra_dimensions(extra).items()}
-        if keep.any():
-            k_lo, k_hi = xyz[keep].min(axis=0), xyz[keep].max(axis=0)
-            lo = k_lo if lo is None else np.minimum(lo, k_lo)
-            hi = k_hi if hi is None else np.maximum(hi, k_hi)
-    _, _, chunks = read_point_chunks(path, chunk_points=CHUNK_POINTS, with_extra=True)
-    with open_point_writer(snakemake.output.filtered, mins=lo, maxs=hi, crs=crs, extra_types=types) as out:
-        for (xyz, extra), bits in zip(chunks, masks):  # pass 2: the kept points
-            keep = np.unpackbits(bits, count=len(xyz)).astype(bool)
-            out.write(xyz[keep], {k: v[keep] for k, v in extra_dimensions(extra).items()})
-    log.info("kept %d of %d points within %.1f m of SRTM", out.count, count, threshold_m)
+    from saropt.evaluation.filter_files import filter_srtm_files
+    from saropt.io.logs import setup_logging
+
+    setup_logging(snakemake.log[0])
+    filter_srtm_files({"points": snakemake.input.points, "srtm": snakemake.input.srtm},
+                      {"filtered": snakemake.output.filtered},
+                      threshold_m=snakemake.params.cfg["srtm_threshold_m"])
 
 
 if "snakemake" in globals():

@@ -1,99 +1,15 @@
-"""Rule reconstruct (tiled): join the per-tile point clouds, grid the DSM, summarise.
-
-From each tile only the points whose source SAR pixel lies in its core are kept, so no
-pixel gives two points; they come in SAR row-major order, the order of an untiled run.
-Nothing holds the whole cloud (issue 8): _cloud_merge.TileCloudStream sorts each tile's
-core points to a temporary folder and hands the merged cloud back in chunks; each chunk is
-appended to the LAZ (saropt.io.las.open_point_writer, the header's offsets from the exact
-bounds found in the first pass), binned by DSM block (saropt.io.dsm_bins, the DSM written
-block by block) and searched for the points of the two-ray check (the seeded subset of
-saropt.reconstruction.points.check_sample). The LAZ, the DSM and the summary are byte for byte what
-the one-shot merge wrote (measured on munich and munich_4x).
-"""
-
-import logging
-import tempfile
-from pathlib import Path
-
-import numpy as np
-
-from saropt.tiling.cloud_merge import TileCloudStream
-from saropt.io.dem_windows import WINDOW_CACHE_MB
-from saropt.io.tile_files import raster_shape, read_layout, read_window
-from saropt.io.logs import setup_logging
-
-from saropt.reconstruction.dsm import DSMGrid
-from saropt.errors import InputError
-from saropt.io.atomic import write_json
-from saropt.io.dsm_bins import DSMBlockBins
-from saropt.io.las import open_point_writer
-from saropt.io.rpc_readers import read_rpc
-from saropt.reconstruction.points import DSM_NODATA, check_sample, two_ray_check_points
-
-log = logging.getLogger("merge_reconstruct_tiles")
-
-#: rows per strip when the valid pixels of the merged height map are counted: a multiple
-#: of the GeoTIFF's 256-row blocks, so each block is read once [px]
-COUNT_STRIP_ROWS = 256
-
-
-def count_valid_pixels(height_path, valid_path) -> int:
-    """Pixels valid in ``valid`` with a finite height (nodata counts as none), read in
-    strips of rows with GDAL's block cache bounded (its default keeps every block read)."""
-    import rasterio
-
-    rows, cols = raster_shape(height_path)
-    n = 0
-    with rasterio.Env(GDAL_CACHEMAX=WINDOW_CACHE_MB):
-        for r0 in range(0, rows, COUNT_STRIP_ROWS):
-            win = (r0, min(r0 + COUNT_STRIP_ROWS, rows), 0, cols)
-            height, hmeta = read_window(height_path, win)
-            height = height.astype(np.float64)
-            if hmeta["nodata"] is not None and np.isfinite(hmeta["nodata"]):
-                height[height == hmeta["nodata"]] = np.nan
-            valid, _ = read_window(valid_path, win)
-            n += int(np.count_nonzero((valid != 0) & np.isfinite(height)))
-    return n
+"""Rule reconstruct (tiled): join the per-tile point clouds into the LAZ, grid the DSM,
+summarise (:func:`saropt.tiling.merge_reconstruct.merge_reconstruct_files`)."""
 
 
 def main(snakemake):
+    from saropt.io.logs import setup_logging
+    from saropt.tiling.merge_reconstruct import merge_reconstruct_files
+
     setup_logging(snakemake.log[0])
-    cfg, cost, out = snakemake.params.cfg, snakemake.wildcards.cost, snakemake.output
-    _, tiles, _ = read_layout(snakemake.input.layout)
-    sar, optical = read_rpc(snakemake.input.sar_rpc), read_rpc(snakemake.input.optical_rpc)
-    tmp_root = getattr(getattr(snakemake, "resources", None), "tmpdir", None) or Path(out.points).parent
-    Path(tmp_root).mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".merge_reconstruct_", dir=tmp_root) as tmp:
-        stream = TileCloudStream(tiles, list(snakemake.input.points), Path(tmp))
-        if len(stream.epsgs) != 1:
-            raise InputError(f"tiles in different UTM zones {sorted(stream.epsgs)}",
-                             path=snakemake.input.points[0], field="epsg")
-        epsg = stream.epsgs.pop()
-        grid = DSMGrid.around(stream.mins, stream.maxs, cfg["dsm_resolution_m"])
-        bins = DSMBlockBins(Path(tmp), grid)
-        idx, picked, start = check_sample(stream.count), [], 0
-        with open_point_writer(out.points, mins=stream.mins, maxs=stream.maxs, epsg=epsg,
-                               extra_types={k: stream.dtypes[k] for k in stream.keys}) as laz:
-            for xyz, lonlat, extra in stream.chunks():
-                laz.write(xyz, extra)
-                bins.add(xyz)
-                at = idx[(idx >= start) & (idx < start + len(xyz))] - start
-                picked.append((extra["sar_row"][at], extra["sar_col"][at], lonlat[at], xyz[at, 2]))
-                start += len(xyz)
-        dsm_valid = bins.write_geotiff(out.dsm, crs=epsg, nodata=DSM_NODATA,
-                                       tags={"VERTICAL_DATUM": "WGS84_ELLIPSOID"})
-    check = two_ray_check_points(sar, optical, *(np.concatenate(v) for v in zip(*picked)),
-                                 tolerance_m=cfg["intersection_tolerance_m"])
-    write_json(out.summary, {"reconstruction": {cost: {
-        "points": int(stream.count),
-        "valid_pixels": count_valid_pixels(snakemake.input.height, snakemake.input.valid),
-        "epsg": int(epsg),
-        "two_ray_check": check,
-        "dsm_resolution_m": float(cfg["dsm_resolution_m"]),
-        "dsm_shape": [grid.rows, grid.cols],
-        "dsm_valid_cells": dsm_valid,
-    }}})
-    log.info("%s: %d points from %d tiles, DSM %s", cost, stream.count, len(tiles), [grid.rows, grid.cols])
+    merge_reconstruct_files(dict(snakemake.input.items()), dict(snakemake.output.items()),
+                            cfg=snakemake.params.cfg, cost=snakemake.wildcards.cost,
+                            tmpdir=getattr(getattr(snakemake, "resources", None), "tmpdir", None))
 
 
 if "snakemake" in globals():

@@ -1,65 +1,17 @@
-"""Rule plot_evaluation: Figs 17-22 of one area (paper 3.5), one PNG each, in a folder.
-
-Each figure loads from the distances.npz files only the members it draws and drops them
-before the next one (issue 8): the figures are the same, the peak is that of the largest
-figure's arrays instead of every member of every cost at once."""
-
-import json
-import logging
-from pathlib import Path
-
-import numpy as np
-
-from saropt.plots import evaluation as figs
-
-log = logging.getLogger("plot_evaluation")
-
-
-def load_members(paths, costs, names):
-    """{cost: {name: array}} of the named members of each cost's distances.npz."""
-    out = {}
-    for cost, path in zip(costs, paths):
-        with np.load(path) as npz:
-            out[cost] = {name: npz[name] for name in names}
-    return out
+"""Rule plot_evaluation: Figs 17-22 of one area (paper 3.5), one PNG each, in a folder
+(:func:`saropt.plots.evaluation_files.plot_evaluation_files`)."""
 
 
 def main(snakemake):
-    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
-    cfg = snakemake.params.cfg
-    costs = list(snakemake.params.costs)
-    out = Path(snakemake.output.figures)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = list(snakemake.input.distances)
-    acc = {c: json.loads(Path(p).read_text()) for c, p in zip(costs, snakemake.input.accuracy)}
-    thr = cfg["near_threshold_m"]
+    from saropt.io.logs import setup_logging
+    from saropt.plots.evaluation_files import plot_evaluation_files
 
-    dist = load_members(paths, costs, ("xyz",))
-    figs.plot_point_clouds(out / "fig17_point_clouds.png", {c: d["xyz"] for c, d in dist.items()})
-    del dist
-    dist = load_members(paths, costs, ("distance",))
-    figs.plot_histograms(out / "fig18_histograms.png",
-                         {c: {"original": d["distance"]} for c, d in dist.items()},
-                         "Distance to the LiDAR planes, original clouds")
-    del dist
-    dist = load_members(paths, costs, ("filtered_distance", "srtm_distance"))
-    figs.plot_histograms(out / "fig19_histograms_filtered.png",
-                         {c: {"SRTM-filtered": d["filtered_distance"], "SRTM": d["srtm_distance"]}
-                          for c, d in dist.items()},
-                         "Distance to the LiDAR planes after SRTM filtering, and of SRTM")
-    del dist
-    dist = load_members(paths, costs, ("sar_row", "sar_col", "distance"))
-    figs.plot_near_points(out / "fig20_within_1m_image.png",
-                          {c: {"u": d["sar_col"], "v": d["sar_row"], "distance": d["distance"]}
-                           for c, d in dist.items()}, thr, geometry="image")
-    del dist
-    dist = load_members(paths, costs, ("xyz", "distance"))
-    figs.plot_near_points(out / "fig21_within_1m_map.png",
-                          {c: {"u": d["xyz"][:, 0], "v": d["xyz"][:, 1], "distance": d["distance"]}
-                           for c, d in dist.items()}, thr, geometry="map")
-    del dist
-    figs.plot_costs_compared(out / "fig22_costs_compared.png", acc)
-    log.info("wrote %d figures to %s", len(list(out.glob("*.png"))), out)
+    setup_logging(snakemake.log[0])
+    plot_evaluation_files({"distances": list(snakemake.input.distances),
+                           "accuracy": list(snakemake.input.accuracy)},
+                          {"figures": snakemake.output.figures},
+                          costs=list(snakemake.params.costs),
+                          near_threshold_m=snakemake.params.cfg["near_threshold_m"])
 
 
 if "snakemake" in globals():

@@ -1,146 +1,18 @@
-"""Rule scene_truth: the optical image in the preprocessed SAR geometry through the truth
-DSM (what a perfect matcher would see), the mask of what both sensors see, the truth height
-per SAR pixel; correlation and mutual information of the pair (the scene part of the
-summary) and Fig 8."""
+"""Rule scene_truth (paper 3.1, Fig 8): the optical image in the preprocessed SAR geometry
+through the truth DSM, the pair's correlation and mutual information (the scene part of the
+summary) and Fig 8 (:func:`saropt.scene.truth_files.scene_truth_files`)."""
 
 
-import json
-import logging
-
-log = logging.getLogger(__name__)
-
-#: DSM rows per strip when its height range is read [cells]
-RANGE_STRIP_ROWS = 1024
-
-
-def dsm_reader(path: str):
-    """(read_dsm(i0, i1, j0, j1) -> float32 block, (min, max) of the whole DSM, shape):
-    the truth DSM by windows, its range from one pass over row strips."""
-    import numpy as np
-
-    from saropt.io.raster import read_raster
-
-    def read(i0, i1, j0, j1):
-        return read_raster(path, window=(i0, i1, j0, j1))[0].astype(np.float32, copy=False)
-
-    rows, cols = (int(v) for v in _file_shape(path))
-    lo, hi = np.float32(np.inf), np.float32(-np.inf)
-    for a in range(0, rows, RANGE_STRIP_ROWS):
-        strip = read(a, min(a + RANGE_STRIP_ROWS, rows), 0, cols)
-        lo, hi = min(lo, np.nanmin(strip)), max(hi, np.nanmax(strip))
-    return read, (lo, hi), (rows, cols)
-
-
-def _file_shape(path: str):
-    import rasterio
-
-    with rasterio.open(path) as src:
-        return src.height, src.width
-
-
-#: half size of the Fig 8 panel around a changed building [px]
-CHANGE_PANEL_HALF_PX = 40
-
-
-def change_site_box(sar_model, shape, change):
-    """((row0, row1, col0, col1), label) of the first building absent at one date whose
-    panel lies inside the SAR image, or None."""
-    for site in (change or {}).get("absent_sites", []):
-        r, c = sar_model.project(site["lon"], site["lat"], site["h"])
-        r, c, h = int(round(float(r))), int(round(float(c))), CHANGE_PANEL_HALF_PX
-        if h <= r < shape[0] - h and h <= c < shape[1] - h:
-            return ((r - h, r + h, c - h, c + h),
-                    f"building {site['id']} absent at the {site['epoch_absent']} date")
-    return None
-
-
-def run(inp: dict, out: dict, area: dict) -> dict:
-    import numpy as np
-
-    from saropt.io.atomic import write_json
-    from saropt.io.raster import read_raster, write_raster
-    from saropt.io.terrasarx import read_tsx_annotation
-    from saropt.matchability import summary, window_matchability
-    from saropt.plots.scene import plot_pair_in_sar
-    from saropt.scene.geometry import GridSpec
-    from saropt.preprocess.resample import speckle_cv
-    from saropt.scene.realism import REAL_PAIRS_MEASURED, check_realism
-    from saropt.scene.truth import pair_statistics
-    from saropt.scene.truth_blocks import optical_in_sar_blocks
-    from saropt.sensors.bias import BiasCorrectedModel, ImageBias
-
-    truth = json.loads(open(inp["truth"]).read())
-    sar_model, _ = read_tsx_annotation(inp["sar_annotation"])
-    sar, _ = read_raster(inp["sar"])
-    opt, opt_meta = read_raster(inp["optical"])
-    b = truth["optical_rpc_bias_px"]
-    opt_true = BiasCorrectedModel(opt_meta["rpc"], ImageBias.shift(b["row"], b["col"]))
-    grid = GridSpec(**{k: (tuple(v) if k == "shape" else v) for k, v in truth["grid"].items()})
-    # the DSM by windows: memory follows the SAR blocks, not the DSM (saropt.scene.truth_blocks)
-    read_dsm, dsm_range, shape = dsm_reader(inp["truth_dsm"])
-    if tuple(shape) != tuple(grid.shape):
-        from saropt.errors import InputError
-
-        raise InputError(f"truth DSM is {shape[0]} x {shape[1]}, truth.json's grid "
-                         f"{grid.shape[0]} x {grid.shape[1]}", path=inp["truth_dsm"],
-                         field="grid.shape")
-    img, mask, height, crossings = optical_in_sar_blocks(
-        read_dsm, dsm_range, grid, sar_model, opt_true, opt,
-        np.array(truth["sar"]["to_sensor_enu"]), np.array(truth["optical"]["to_sensor_enu"]))
-    del opt
-    write_raster(out["coregistered"], np.stack([img, mask.astype(np.float32), height,
-                                                crossings.astype(np.float32)]),
-                 nodata=float("nan"), tags={"BAND_1": "optical grey value in SAR geometry",
-                                            "BAND_2": "seen by both sensors (1) or not (0)",
-                                            "BAND_3": "truth height [m ellipsoidal]",
-                                            "BAND_4": "surface crossings of the pixel's "
-                                                      "range-Doppler locus (> 1: layover)"})
-    log.info("coregistered pair written")
-    stats = pair_statistics(sar, img, mask)
-    log.info("pair statistics done")
-    match = summary(window_matchability(sar, img, np.asarray(mask) > 0))
-    stats.update({"census_matchability": match["census_matchability"],
-                  "mi_matchability": match["mi_matchability"],
-                  "matchability_windows": match["windows"],
-                  "matchability_protocol": match["protocol"]})
-    log.info("window matchability done")
-    sar_cv = speckle_cv(sar)
-    log.info("speckle CV done")
-    hit = np.isfinite(height)
-    stats.update({
-        "both_visible_fraction": float(mask.mean()),
-        "imaged_fraction": float(hit.mean()),
-        "layover_fraction": float((crossings > 1).mean()),
-        "sar_cv_preprocessed": sar_cv,
-        "sar_single_look_cv_homogeneous": truth.get("sar_speckle", {}).get("homogeneous_cv"),
-        "real_urban_pairs": {"correlation": [0.09, 0.25], "mutual_information_bits": [0.05, 0.16],
-                             **REAL_PAIRS_MEASURED},
-        "generation_seconds": truth.get("timings_s", {}).get("total_s"),
-        "generation_peak_memory_mb": truth.get("peak_memory_mb"),
-        "optical_rpc_fit_check_max_px": truth.get("optical_rpc_fit", {}).get("check_max_px"),
-        "optical_rpc_bias_px": b,
-        "sar_incidence_deg": truth["sar"].get("incidence_deg"),
-        "optical_off_nadir_deg": truth["optical"].get("off_nadir_deg"),
-    })
-    stats["realism"] = check_realism(stats)
-    stats["change"] = truth.get("change")
-    write_json(out["summary"], {"scene": stats})
-    plot_pair_in_sar(out["figure"], sar, img, mask, height,
-                     change_box=change_site_box(sar_model, sar.shape, truth.get("change")),
-                     title=f"{area.get('name', '')}: pair in SAR geometry, correlation "
-                           f"{stats['correlation'] or float('nan'):.3f}, MI "
-                           f"{stats['mutual_information_bits'] or float('nan'):.3f} bits")
-    log.info("scene truth: %s", stats)
-    return stats
-
-
-def main(snakemake) -> None:
-    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True,
-                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+def main(snakemake):
     from numba import set_num_threads
 
+    from saropt.io.logs import setup_logging
+    from saropt.scene.truth_files import scene_truth_files
+
+    setup_logging(snakemake.log[0])
     set_num_threads(max(int(snakemake.threads), 1))
-    run(dict(snakemake.input), dict(snakemake.output), dict(snakemake.params.area))
+    scene_truth_files(dict(snakemake.input), dict(snakemake.output),
+                      area=dict(snakemake.params.area))
 
 
 if "snakemake" in globals():

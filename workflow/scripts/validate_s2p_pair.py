@@ -1,107 +1,17 @@
-"""Rule validate_s2p_pair (target ``validation``): RPC stereo on s2p's real Pleiades pair.
-
-Reads, in place (the files are never copied into the project: AGPL repository),
-``{data_dir}/input_pair/{img_01.tif, img_02.tif, config.json}`` and
-``{data_dir}/expected_output/pair/dsm.tif``; crops s2p's ROI of img_01 (RPC shifted
-exactly), matches it against img_02 along epipolar curves, grids the height map onto s2p's
-DSM grid (same transform, CRS, shape) and writes the comparison
-(`saropt.stereo.validation`) to ``comparison.json``; beside it, for information, the same
-heights through the reconstruction path (points localized at their heights, binned by cell
-mean as s2p does) and the two-ray check. When the data is absent the JSON says
-so (``"status": "data_absent"``) and nothing is compared.
-"""
-
-import json
-import logging
-import time
-from pathlib import Path
-
-from saropt.errors import InputError
-from saropt.io.atomic import write_json
-from saropt.io.raster import read_raster
-from saropt.matching.epipolar_volume import params_from_config
-from saropt.stereo.validation import (
-    compare_with_target,
-    dsm_of_pair,
-    point_cloud_check,
-    roi_window,
-)
-
-log = logging.getLogger("validate_s2p_pair")
-
-#: the files of the pair, relative to data_dir
-PAIR_FILES = {"reference": "input_pair/img_01.tif", "secondary": "input_pair/img_02.tif",
-              "config": "input_pair/config.json", "dsm": "expected_output/pair/dsm.tif"}
-
-
-def pair_files(data_dir) -> dict:
-    """Paths of the pair's files; InputError naming the first one missing."""
-    paths = {k: Path(data_dir) / v for k, v in PAIR_FILES.items()}
-    for p in paths.values():
-        if not p.is_file():
-            raise InputError("s2p pair file not found", path=p)
-    return paths
-
-
-def matching_params(matching_cfg: dict, pair_cfg: dict):
-    """SGM parameters: the workflow's ``matching`` section with the pair's overrides."""
-    cfg = {**matching_cfg, **pair_cfg}
-    return params_from_config(cfg, cfg.get("cost", "census"))
-
-
-def run(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict:
-    """The comparison dict (see module docstring); InputError when a file is missing."""
-    t0 = time.perf_counter()
-    paths = pair_files(data_dir)
-    s2p_cfg = json.loads(paths["config"].read_text())
-    _, full = read_raster(paths["reference"])
-    window = roi_window(s2p_cfg.get("roi", {}), full["shape"])
-    ref_img, ref_meta = read_raster(paths["reference"], window=window)
-    sec_img, sec_meta = read_raster(paths["secondary"])
-    dsm_ref, dsm_meta = read_raster(paths["dsm"])
-    epsg = dsm_meta["crs"].to_epsg() if dsm_meta["crs"] is not None else None
-    if epsg is None or not (32601 <= epsg <= 32660 or 32701 <= epsg <= 32760):
-        raise InputError(f"expected a WGS84 / UTM DSM, got CRS {dsm_meta['crs']}",
-                         path=paths["dsm"], field="crs")
-    pair_cfg = dict(validation_cfg.get("s2p_pair_matching", {}))
-    method = pair_cfg.pop("method", "epipolar")
-    correct = bool(pair_cfg.pop("correct_pointing", True))
-    grid = {"transform": dsm_meta["transform"], "shape": dsm_ref.shape, "epsg": epsg}
-    pair = dsm_of_pair(ref_img, sec_img, ref_meta["rpc"], sec_meta["rpc"], **grid,
-                       params=matching_params(matching_cfg, pair_cfg), method=method,
-                       correct_pointing=correct)
-    metrics = compare_with_target(pair.dsm, dsm_ref)
-    binned, two_ray = point_cloud_check(ref_meta["rpc"], pair.secondary, pair.height, **grid)
-    log.info("ours vs s2p: median |dz| %.3f m, NMAD %.3f m, %d cells valid (s2p %d), target %s",
-             metrics["median_abs_diff_m"], metrics["nmad_m"], metrics["cells_valid"],
-             metrics["cells_valid_reference"], "met" if metrics["target"]["met"] else "NOT met")
-    return {
-        "status": "compared",
-        "data_dir": str(data_dir),
-        "roi_window_rows_cols": list(window),
-        "grid": {"epsg": epsg, "shape": list(dsm_ref.shape),
-                 "transform_gdal": list(dsm_meta["transform"].to_gdal())},
-        "comparison": metrics,
-        "point_binning_comparison": compare_with_target(binned, dsm_ref),
-        "two_ray_check": two_ray,
-        "pipeline": pair.report,
-        "matching_overrides": pair_cfg,
-        "runtime_s": time.perf_counter() - t0,
-    }
+"""Rule validate_s2p_pair (target ``validation``): RPC stereo on s2p's real Pleiades pair
+against s2p's DSM, read in place (:func:`saropt.stereo.pair_files.validate_s2p_pair_files`;
+``"status": "data_absent"`` when the data is not there)."""
 
 
 def main(snakemake) -> None:
-    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    data_dir = Path(snakemake.params.data_dir)
-    if not data_dir.is_dir():
-        message = (f"s2p pair data not found at {data_dir.resolve()} (config "
-                   "validation.s2p_pair_dir); nothing was compared")
-        log.warning(message)
-        write_json(snakemake.output.comparison, {"status": "data_absent", "message": message})
-        return
-    out = run(data_dir, dict(snakemake.params.matching), dict(snakemake.params.cfg))
-    write_json(snakemake.output.comparison, out)
+    from saropt.io.logs import setup_logging
+    from saropt.stereo.pair_files import validate_s2p_pair_files
+
+    setup_logging(snakemake.log[0])
+    validate_s2p_pair_files(snakemake.params.data_dir,
+                            {"comparison": snakemake.output.comparison},
+                            matching_cfg=dict(snakemake.params.matching),
+                            validation_cfg=dict(snakemake.params.cfg))
 
 
 if "snakemake" in globals():

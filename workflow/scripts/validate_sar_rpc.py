@@ -1,102 +1,16 @@
-"""Rule validate_sar_rpc (target ``validation``): the SAR model and RPC fit on real orbits.
-
-Cases (files in resources/validation, see its README):
-
-- ``s1_stripmap``: Sentinel-1A StripMap S3 SLC annotation; the rigorous model against the
-  945-point ESA geolocation grid (line / range sample), then an RPC fitted over the grid's
-  full height range (0 .. 1642 m), checked on its own check points and on the grid.
-- ``iceye_grd``: ICEYE-X9 spotlight GRD metadata; the rigorous model against the 810 GCPs
-  (line / GRD pixel), then an RPC over the GCPs' height range.
-
-Writes ``results/validation/{case}/sar.rpc.json`` and one CSV row per case.
-"""
-
-import csv
-import io
-import logging
-from pathlib import Path
-
-import numpy as np
-
-from saropt.io.atomic import write_text
-from saropt.io.iceye import read_iceye_geotiff
-from saropt.io.rpc_writers import write_rpc_json
-from saropt.io.sentinel1 import grid_image_coordinates, read_s1_annotation
-from saropt.rpcfit import fit_rpc
-
-log = logging.getLogger("validate_sar_rpc")
-
-CASE_FILES = {
-    "s1_stripmap": "s1a-s3-slc-vh-20210401t152855-20210401t152914-037258-04638e-001.xml",
-    "iceye_grd": "ICEYE_GRD_54549_20210427T215124_hollow_10x10pixels_fake_0.tif",
-}
-
-
-def load_case(case: str, resource_dir):
-    """(model, lon, lat, h, row_ref, col_ref) of a validation case."""
-    path = Path(resource_dir) / CASE_FILES[case]
-    if case == "s1_stripmap":
-        model, meta = read_s1_annotation(path)
-        g = meta["geolocation_grid"]
-        row_ref, col_ref = grid_image_coordinates(model, g)
-        return model, g["longitude"], g["latitude"], g["height"], row_ref, col_ref
-    model, meta = read_iceye_geotiff(path)
-    g = meta["gcps"]
-    return model, g["lon"], g["lat"], g["height"], g["row"], g["col"]
-
-
-def _abs_max(a):
-    return float(np.abs(a).max())
-
-
-def validate_case(case: str, resource_dir, cfg: dict, rpc_json) -> dict:
-    model, lon, lat, h, row_ref, col_ref = load_case(case, resource_dir)
-    row, col = model.project(lon, lat, h)
-    rpc, report = fit_rpc(model, height_range=(float(h.min()), float(h.max())),
-                          grid_size=int(cfg["grid_size"]), layers=int(cfg["layers"]),
-                          regularization=cfg["regularization"])
-    write_rpc_json(rpc_json, rpc)
-    r_rpc, c_rpc = rpc.project(lon, lat, h)
-    s = report.summary()
-    out = {
-        "case": case, "n_reference_points": int(lon.size),
-        "height_min_m": float(h.min()), "height_max_m": float(h.max()),
-        "model_line_mean": float(np.mean(row - row_ref)),
-        "model_line_max_abs": _abs_max(row - row_ref),
-        "model_sample_mean": float(np.mean(col - col_ref)),
-        "model_sample_max_abs": _abs_max(col - col_ref),
-        "rpc_vs_reference_line_max_abs": _abs_max(r_rpc - row_ref),
-        "rpc_vs_reference_sample_max_abs": _abs_max(c_rpc - col_ref),
-    }
-    out.update({k: s[k] for k in (
-        "vgcp_row_std_px", "vgcp_col_std_px", "check_row_std_px", "check_col_std_px",
-        "check_row_rmse_px", "check_col_rmse_px", "check_max_px", "n_vgcp", "n_check",
-        "regularization")})
-    log.info("%s: %s", case, out)
-    return out
-
-
-def to_csv(rows: list[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.6e}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buf.getvalue()
-
-
-def run(cases, resource_dir, cfg: dict, rpc_paths, table) -> list[dict]:
-    rows = [validate_case(c, resource_dir, cfg, p) for c, p in zip(cases, rpc_paths)]
-    write_text(table, to_csv(rows))
-    return rows
+"""Rule validate_sar_rpc (target ``validation``): the SAR model and RPC fit on real orbits
+(:func:`saropt.sensors.validation.validate_sar_rpc_files`)."""
 
 
 def main(snakemake):
-    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
-    cases = list(snakemake.params.cases)
+    from saropt.io.logs import setup_logging
+    from saropt.sensors.validation import validate_sar_rpc_files
+
+    setup_logging(snakemake.log[0])
     # outputs are expanded in the order of params.cases
-    run(cases, snakemake.params.resource_dir, snakemake.params.cfg,
-        list(snakemake.output.rpcs), snakemake.output.table)
+    validate_sar_rpc_files(snakemake.params.resource_dir,
+                           {"rpcs": list(snakemake.output.rpcs), "table": snakemake.output.table},
+                           cases=list(snakemake.params.cases), cfg=snakemake.params.cfg)
 
 
 if "snakemake" in globals():

@@ -280,12 +280,12 @@ def predict_in_optical(sar_model, opt_model, sar_row, sar_col, heights, *, extra
 
     Returns (opt_row, opt_col, lon, lat), arrays of the broadcast shape.
     """
-    from saropt.epipolar import _kwargs
+    from saropt.epipolar import projection_kwargs
 
     r, c, h = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64)
                                     for a in (sar_row, sar_col, heights)))
-    lon, lat = sar_model.localize(r, c, h, **_kwargs(sar_model.localize, extrapolate))
-    orow, ocol = opt_model.project(lon, lat, h, **_kwargs(opt_model.project, extrapolate))
+    lon, lat = sar_model.localize(r, c, h, **projection_kwargs(sar_model.localize, extrapolate))
+    orow, ocol = opt_model.project(lon, lat, h, **projection_kwargs(opt_model.project, extrapolate))
     return np.asarray(orow), np.asarray(ocol), lon, lat
 
 
@@ -346,12 +346,12 @@ def check_point_residuals(sar_model, opt_model, sar_row, sar_col, opt_row, opt_c
     Both image points are localized at the check point's height (from the LiDAR) with
     their own model; the distance is measured in the local east-north plane.
     """
-    from saropt.epipolar import _kwargs
+    from saropt.epipolar import projection_kwargs
 
     r, c, orow, ocol, h = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in
                                                (sar_row, sar_col, opt_row, opt_col, heights)))
-    lon_s, lat_s = sar_model.localize(r, c, h, **_kwargs(sar_model.localize, True))
-    lon_o, lat_o = opt_model.localize(orow, ocol, h, **_kwargs(opt_model.localize, True))
+    lon_s, lat_s = sar_model.localize(r, c, h, **projection_kwargs(sar_model.localize, True))
+    lon_o, lat_o = opt_model.localize(orow, ocol, h, **projection_kwargs(opt_model.localize, True))
     xs = np.stack(geodetic_to_ecef(lon_s, lat_s, h), -1)
     xo = np.stack(geodetic_to_ecef(lon_o, lat_o, h), -1)
     lo, la = np.radians(lon_s), np.radians(lat_s)
@@ -359,7 +359,7 @@ def check_point_residuals(sar_model, opt_model, sar_row, sar_col, opt_row, opt_c
     nn = np.stack([-np.sin(la) * np.cos(lo), -np.sin(la) * np.sin(lo), np.cos(la)], -1)
     d = xo - xs
     de, dn = np.sum(d * e, -1), np.sum(d * nn, -1)
-    pr, pc = opt_model.project(lon_s, lat_s, h, **_kwargs(opt_model.project, True))
+    pr, pc = opt_model.project(lon_s, lat_s, h, **projection_kwargs(opt_model.project, True))
     return CheckResiduals(de, dn, np.hypot(de, dn), orow - pr, ocol - pc)
 
 

@@ -12,7 +12,7 @@ import logging
 
 import numpy as np
 
-from saropt.epipolar import _kwargs
+from saropt.epipolar import projection_kwargs
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +95,7 @@ def ray_footprint(sar_model, rows, cols, h_range, *, step_m=RAY_STEP_M):
     rows, cols = np.ravel(rows).astype(float), np.ravel(cols).astype(float)
     grid = np.arange(h_range[0], h_range[1] + 0.5 * step_m, step_m)
     rr, cc, hh = np.broadcast_arrays(rows[:, None], cols[:, None], grid[None, :])
-    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
+    lon, lat = sar_model.localize(rr, cc, hh, **projection_kwargs(sar_model.localize, True))
     return np.asarray(lon, float).reshape(rr.shape), np.asarray(lat, float).reshape(rr.shape)
 
 
@@ -124,7 +124,7 @@ def ray_surface_heights(sar_model, rows, cols, surface, h_range, *, step_m=RAY_S
     rows, cols = np.ravel(rows).astype(float), np.ravel(cols).astype(float)
     grid = np.arange(h_range[0], h_range[1] + 0.5 * step_m, step_m)
     rr, cc, hh = np.broadcast_arrays(rows[:, None], cols[:, None], grid[None, :])
-    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
+    lon, lat = sar_model.localize(rr, cc, hh, **projection_kwargs(sar_model.localize, True))
     f = hh - surface(lon, lat)
     roots = []
     for i in range(rows.size):

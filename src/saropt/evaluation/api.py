@@ -30,9 +30,9 @@ from saropt.evaluation.knn import (  # noqa: F401  (re-exported: the metric's pu
     CHUNK_POINTS,
     DEFAULT_KNN,
     PlaneDistances,
-    _check_xyz,
-    _planes,
-    _planes_fast,
+    check_xyz,
+    fit_planes,
+    fit_planes_fast,
     build_reference_tree,
     knn_plane_distances,
     knn_plane_distances_loop,
@@ -200,7 +200,7 @@ def accuracy_report(
     arrays : ``distance``, ``components``, ``inside`` (original, over all N points, NaN
         outside coverage), ``filtered_distance``, ``srtm_distance`` for figures.
     """
-    pts = _check_xyz(points, "points")
+    pts = check_xyz(points, "points")
     srtm_z = np.asarray(srtm_z, dtype=np.float64)
     if srtm_z.shape != (len(pts),):
         raise InputError(f"srtm_z must have shape ({len(pts)},), got {srtm_z.shape}",
@@ -211,7 +211,7 @@ def accuracy_report(
     pd = knn_plane_distances(pts[inside], tree=tree, k=k, workers=workers)
     # the same points by CloudCompare's C2C local-model definition, for comparison with it
     cc = knn_plane_distances(pts[inside], tree=tree, k=k, cloudcompare=True, workers=workers)
-    filt_pts = _check_xyz(filtered, "filtered")
+    filt_pts = check_xyz(filtered, "filtered")
     filt_in = filt_pts[inside_coverage(filt_pts, reference, coverage_gap_m, workers)]
     pdf = knn_plane_distances(filt_in, tree=tree, k=k, workers=workers)
     has_srtm = inside & np.isfinite(srtm_z)

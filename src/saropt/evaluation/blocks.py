@@ -44,7 +44,7 @@ from saropt.evaluation.api import (
     DEFAULT_KNN,
     DEFAULT_NEAR_THRESHOLD_M,
     PlaneDistances,
-    _check_xyz,
+    check_xyz,
     assemble_report,
     check_coverage,
     knn_plane_distances,
@@ -112,7 +112,7 @@ def _crop(xyz: np.ndarray, box: Box) -> np.ndarray:
     return xyz[keep]
 
 
-def _grow(box: Box, m: float) -> Box:
+def grow_box(box: Box, m: float) -> Box:
     return (box[0] - m, box[1] - m, box[2] + m, box[3] + m)
 
 
@@ -125,13 +125,13 @@ def block_margin_m(count: int, mins: np.ndarray, maxs: np.ndarray, *, k: int = D
                    coverage_gap_m: float = DEFAULT_COVERAGE_GAP_M) -> float:
     """First halo margin [m]: the largest of MIN_MARGIN_M, MARGIN_SPACINGS mean neighbour
     spacings sqrt(k / (pi rho)) at the reference's mean density rho [1/m^2] over its box,
-    and the coverage window's reach (see :class:`_Coverage`)."""
+    and the coverage window's reach (see :class:`BlockCoverage`)."""
     area = max(float((maxs[0] - mins[0]) * (maxs[1] - mins[1])), 1.0)
     spacing = np.sqrt(k / (np.pi * max(count, 1) / area))
-    return float(max(MIN_MARGIN_M, MARGIN_SPACINGS * spacing, _Coverage.reach_m(coverage_gap_m)))
+    return float(max(MIN_MARGIN_M, MARGIN_SPACINGS * spacing, BlockCoverage.reach_m(coverage_gap_m)))
 
 
-class _Coverage:
+class BlockCoverage:
     """:func:`saropt.evaluation.api.inside_coverage` of one cloud, evaluated block by block on the
     same cell lattice (origin ``lo``), so its answers are the same. ``points_min_xy``: (2,)
     the cloud's least x and y [m]."""
@@ -165,7 +165,7 @@ class _Coverage:
         return dist_cells[pij[:, 0] - lo_ij[0], pij[:, 1] - lo_ij[1]] * self.cell <= self.gap
 
 
-class _Results:
+class BlockResults:
     """Per-point distances (N,) of one cloud and, if ``components``, their X, Y, Z parts
     (N, 3) [m], NaN until filled block by block at the points' indices."""
 
@@ -190,7 +190,7 @@ class _Results:
 
 
 @dataclass
-class _Query:
+class BlockQuery:
     """One cloud's points of a block: coordinates (n, 3), their indices, the distance kind."""
 
     name: str
@@ -200,29 +200,29 @@ class _Query:
 
 
 @dataclass
-class _Context:
+class BlockContext:
     origin: np.ndarray
     whole: Box  # the reference's ground box
     k: int
     workers: int
-    results: dict[str, _Results]
+    results: dict[str, BlockResults]
     reevaluated: int = 0
     widened: int = 0
     largest_halo: int = 0
 
 
-def _evaluate(queries: list[_Query], box: Box, margin: float,
-              load: Callable[[Box], np.ndarray], ctx: _Context) -> None:
+def evaluate_queries(queries: list[BlockQuery], box: Box, margin: float,
+              load: Callable[[Box], np.ndarray], ctx: BlockContext) -> None:
     """Distances of ``queries`` (points inside ``box``) against the reference within ``box``
     grown by ``margin``, with the fallback rounds for the points whose support leaves it."""
     queries = [q for q in queries if len(q.xyz)]
     if not queries:
         return
-    halo = _grow(box, margin)
+    halo = grow_box(box, margin)
     ref = load(halo)
     ctx.largest_halo = max(ctx.largest_halo, len(ref))
     complete = _contains(halo, ctx.whole)  # every reference point is in ref
-    failed: list[tuple[_Query, np.ndarray]] = []
+    failed: list[tuple[BlockQuery, np.ndarray]] = []
     if len(ref) >= ctx.k:
         tree = (cKDTree(ref - ctx.origin, balanced_tree=False, compact_nodes=False), ctx.origin)
         for q in queries:
@@ -234,14 +234,14 @@ def _evaluate(queries: list[_Query], box: Box, margin: float,
             ok = complete | (pd.support_m <= edge - EDGE_SAFETY_M)
             ctx.results[q.name].put(q.idx, pd, ok)
             if not ok.all():
-                failed.append((_Query(q.name, q.xyz[~ok], q.idx[~ok], q.cloudcompare),
+                failed.append((BlockQuery(q.name, q.xyz[~ok], q.idx[~ok], q.cloudcompare),
                                pd.support_m[~ok]))
     elif complete:  # cannot happen: the caller checked the reference's size
         raise InputError(f"reference has {len(ref)} points, need at least {ctx.k}",
                          field="reference")
     else:  # too few points in the halo: widen it
         ctx.widened += 1
-        _evaluate(queries, box, margin * MARGIN_GROWTH, load, ctx)
+        evaluate_queries(queries, box, margin * MARGIN_GROWTH, load, ctx)
         return
     if not failed:
         return
@@ -257,7 +257,7 @@ def _evaluate(queries: list[_Query], box: Box, margin: float,
     need = np.zeros(len(keys))
     np.maximum.at(need, inverse, support)
     margins = np.maximum(need + 2 * EDGE_SAFETY_M, margin * MARGIN_GROWTH)
-    wide_box = _grow(box, float(margins.max()))
+    wide_box = grow_box(box, float(margins.max()))
     wide = load(wide_box)
     ctx.largest_halo = max(ctx.largest_halo, len(wide))
 
@@ -272,8 +272,8 @@ def _evaluate(queries: list[_Query], box: Box, margin: float,
         sub = []
         for i, (q, _) in enumerate(failed):
             r = row[members & (which == i)]
-            sub.append(_Query(q.name, q.xyz[r], q.idx[r], q.cloudcompare))
-        _evaluate(sub, cell_box, float(margins[g]), load_sub, ctx)
+            sub.append(BlockQuery(q.name, q.xyz[r], q.idx[r], q.cloudcompare))
+        evaluate_queries(sub, cell_box, float(margins[g]), load_sub, ctx)
 
 
 def _block_groups(*clouds: np.ndarray, size: float):
@@ -324,7 +324,7 @@ def blockwise_accuracy_report(
         the blocks evaluated, the margin, the points evaluated again in a wider halo, the
         halos widened for want of k points and the largest halo [points].
     """
-    pts = _check_xyz(points, "points")
+    pts = check_xyz(points, "points")
     srtm_z = np.asarray(srtm_z, dtype=np.float64)
     if srtm_z.shape != (len(pts),):
         raise InputError(f"srtm_z must have shape ({len(pts)},), got {srtm_z.shape}",
@@ -334,40 +334,40 @@ def blockwise_accuracy_report(
     if reference.count < max(k, 3):
         raise InputError(f"reference has {reference.count} points, need at least {max(k, 3)}",
                          field="reference")
-    filt = _check_xyz(filtered, "filtered")
+    filt = check_xyz(filtered, "filtered")
     mins, maxs = np.asarray(reference.mins), np.asarray(reference.maxs)
     margin = block_margin_m(reference.count, mins, maxs, k=k, coverage_gap_m=coverage_gap_m) \
-        if margin_m is None else max(float(margin_m), _Coverage.reach_m(coverage_gap_m))
-    ctx = _Context(origin=reference_origin(mins, maxs),
+        if margin_m is None else max(float(margin_m), BlockCoverage.reach_m(coverage_gap_m))
+    ctx = BlockContext(origin=reference_origin(mins, maxs),
                    whole=(mins[0], mins[1], maxs[0], maxs[1]), k=k, workers=workers,
-                   results={"original": _Results(len(pts)),
-                            "cloudcompare": _Results(len(pts), components=False),
-                            "filtered": _Results(len(filt)), "srtm": _Results(len(pts))})
-    cov_p = _Coverage(mins[:2], pts[:, :2].min(axis=0), coverage_gap_m)
-    cov_f = _Coverage(mins[:2], filt[:, :2].min(axis=0), coverage_gap_m)
+                   results={"original": BlockResults(len(pts)),
+                            "cloudcompare": BlockResults(len(pts), components=False),
+                            "filtered": BlockResults(len(filt)), "srtm": BlockResults(len(pts))})
+    cov_p = BlockCoverage(mins[:2], pts[:, :2].min(axis=0), coverage_gap_m)
+    cov_f = BlockCoverage(mins[:2], filt[:, :2].min(axis=0), coverage_gap_m)
     inside = np.zeros(len(pts), bool)
     filt_inside = np.zeros(len(filt), bool)
     blocks = 0
     for (i, j), (ip, jf) in _block_groups(pts, filt, size=block_size_m):
         box = (i * block_size_m, j * block_size_m, (i + 1) * block_size_m,
                (j + 1) * block_size_m)
-        halo = reference.load_box(*_grow(box, margin))
+        halo = reference.load_box(*grow_box(box, margin))
         inside[ip] = cov_p.inside(pts[ip, :2], halo[:, :2])
         filt_inside[jf] = cov_f.inside(filt[jf, :2], halo[:, :2])
         ip, jf = ip[inside[ip]], jf[filt_inside[jf]]
         hs = ip[np.isfinite(srtm_z[ip])]
-        queries = [_Query("original", pts[ip], ip), _Query("cloudcompare", pts[ip], ip, True),
-                   _Query("filtered", filt[jf], jf),
-                   _Query("srtm", np.column_stack([pts[hs, :2], srtm_z[hs]]), hs)]
+        queries = [BlockQuery("original", pts[ip], ip), BlockQuery("cloudcompare", pts[ip], ip, True),
+                   BlockQuery("filtered", filt[jf], jf),
+                   BlockQuery("srtm", np.column_stack([pts[hs, :2], srtm_z[hs]]), hs)]
         first = [halo]  # the halo just loaded serves the first round
 
         def load(b: Box, first=first) -> np.ndarray:
             return first.pop() if first else reference.load_box(*b)
 
-        _evaluate(queries, box, margin, load, ctx)
+        evaluate_queries(queries, box, margin, load, ctx)
         blocks += 1
     check_coverage(inside, coverage_gap_m)
-    if not filt_inside.any():  # the whole-cloud path's error (_check_xyz)
+    if not filt_inside.any():  # the whole-cloud path's error (check_xyz)
         raise InputError("the point cloud is empty: nothing to evaluate", field="points")
     has_srtm = inside & np.isfinite(srtm_z)
     if not has_srtm.any():

@@ -62,7 +62,7 @@ class PlaneDistances:
     support_m: np.ndarray | None = None
 
 
-def _check_xyz(xyz, name: str) -> np.ndarray:
+def check_xyz(xyz, name: str) -> np.ndarray:
     a = np.asarray(xyz, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != 3:
         raise InputError(f"expected an (N, 3) array of x, y, z, got shape {a.shape}", field=name)
@@ -90,7 +90,7 @@ def build_reference_tree(reference: np.ndarray, k: int = DEFAULT_KNN, *,
     Shifting by the reference's box centre (:func:`reference_origin`, the default) keeps
     UTM-sized numbers (5e6 m) out of the covariance sums, where they would cost digits.
     """
-    ref = _check_xyz(reference, "reference")
+    ref = check_xyz(reference, "reference")
     if len(ref) < max(k, 3):
         raise InputError(f"reference has {len(ref)} points, need at least {max(k, 3)}",
                          field="reference")
@@ -101,7 +101,7 @@ def build_reference_tree(reference: np.ndarray, k: int = DEFAULT_KNN, *,
     return cKDTree(ref - origin, balanced_tree=False, compact_nodes=False), origin
 
 
-def _planes(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def fit_planes(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centroids (n, 3) and upward unit normals (n, 3) of neighbour sets (n, k, 3)."""
     centroid = nbr.mean(axis=1)
     q = nbr - centroid[:, None, :]
@@ -134,7 +134,7 @@ def _null_vector(a00, a11, a22, a01, a02, a12, lam):
 
 @njit(cache=True, parallel=True)
 def _planes_kernel(nbr: np.ndarray, centroid: np.ndarray, normal: np.ndarray) -> None:
-    """Numba version of :func:`_planes`: closed-form symmetric 3x3 eigen-decomposition.
+    """Numba version of :func:`fit_planes`: closed-form symmetric 3x3 eigen-decomposition.
 
     Eigenvalues by Smith's trigonometric formula (Smith 1961, CACM 4(4) p. 168); the
     eigenvector of the smallest one as the longest cross product of two rows of
@@ -195,7 +195,7 @@ def _planes_kernel(nbr: np.ndarray, centroid: np.ndarray, normal: np.ndarray) ->
         normal[i, 0], normal[i, 1], normal[i, 2] = nx, ny, nz
 
 
-def _planes_fast(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def fit_planes_fast(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centroids and upward normals of neighbour sets (n, k, 3), by :func:`_planes_kernel`."""
     nbr = np.ascontiguousarray(nbr, dtype=np.float64)
     centroid = np.empty((nbr.shape[0], 3))
@@ -226,13 +226,13 @@ def knn_plane_distances(
         then ``distance`` is unsigned and ``components`` is |d| * n.
     workers : threads for the kd-tree queries (-1: all).
     use_numba : planes by the compiled kernel (default) or the numpy reference
-        :func:`_planes` (LAPACK eigh).
+        :func:`fit_planes` (LAPACK eigh).
 
     Returns
     -------
     PlaneDistances
     """
-    pts = _check_xyz(points, "points")
+    pts = check_xyz(points, "points")
     if tree is None:
         if reference is None:
             raise InputError("give reference or tree", field="reference")
@@ -255,7 +255,7 @@ def knn_plane_distances(
             dk, nbr = _nearest_canonical(kd, p, k, workers)
             nn[sl] = dk[:, 0]
             support[sl] = dk[:, -1]
-        centroid, normal = (_planes_fast if use_numba else _planes)(nbr)
+        centroid, normal = (fit_planes_fast if use_numba else fit_planes)(nbr)
         d = np.einsum("ni,ni->n", p - centroid, normal)
         if cloudcompare:
             d = np.minimum(np.abs(d), nn[sl])
@@ -308,8 +308,8 @@ def _tied_neighbours(kd, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]
 
 def knn_plane_distances_loop(points: np.ndarray, reference: np.ndarray, k: int = DEFAULT_KNN):
     """Plain per-point reference of :func:`knn_plane_distances` (brute force, SVD): (N,) d."""
-    pts = _check_xyz(points, "points")
-    ref = _check_xyz(reference, "reference")
+    pts = check_xyz(points, "points")
+    ref = check_xyz(reference, "reference")
     origin = ref.mean(axis=0)
     out = np.empty(len(pts))
     for i, p in enumerate(pts):

@@ -6,7 +6,7 @@
 without holding any cloud whole: the reconstructed and the SRTM-filtered clouds come binned
 into the same ground blocks as the LiDAR (block stores: one file per block, the points in
 file order, each with its index in the file; the reconstructed ones with their SRTM height);
-each block is evaluated against its halo of LiDAR (``_evaluate`` of evaluate_blocks, the same
+each block is evaluated against its halo of LiDAR (``evaluate_queries`` of evaluate_blocks, the same
 kd-tree arithmetic) and its per-point results written to disk (:class:`BlockRows`); a last
 pass puts them back in file order chunk by chunk, appending each output array to a column
 file, and the Table 5 / 6 figures are computed from those columns in chunks
@@ -35,12 +35,12 @@ from saropt.evaluation.api import (
 )
 from saropt.evaluation.blocks import (
     BlockedReference,
-    _Context,
-    _Coverage,
-    _evaluate,
-    _grow,
-    _Query,
-    _Results,
+    BlockContext,
+    BlockCoverage,
+    evaluate_queries,
+    grow_box,
+    BlockQuery,
+    BlockResults,
     block_margin_m,
 )
 from saropt.io.point_bins import rows_in_input_order
@@ -131,12 +131,12 @@ def streamed_accuracy_report(
                          field="reference")
     mins, maxs = np.asarray(reference.mins), np.asarray(reference.maxs)
     margin = block_margin_m(reference.count, mins, maxs, k=k, coverage_gap_m=coverage_gap_m) \
-        if margin_m is None else max(float(margin_m), _Coverage.reach_m(coverage_gap_m))
-    ctx = _Context(origin=reference_origin(mins, maxs),
+        if margin_m is None else max(float(margin_m), BlockCoverage.reach_m(coverage_gap_m))
+    ctx = BlockContext(origin=reference_origin(mins, maxs),
                    whole=(mins[0], mins[1], maxs[0], maxs[1]), k=k, workers=workers,
                    results={})
-    cov_p = _Coverage(mins[:2], points.mins[:2], coverage_gap_m)
-    cov_f = _Coverage(mins[:2], filtered.mins[:2], coverage_gap_m)
+    cov_p = BlockCoverage(mins[:2], points.mins[:2], coverage_gap_m)
+    cov_f = BlockCoverage(mins[:2], filtered.mins[:2], coverage_gap_m)
     prow, frow = scratch.rows("result_points", len(POINT_ROW)), \
         scratch.rows("result_filtered", len(FILTERED_ROW))
     keys = sorted(set(points.counts) | set(filtered.counts))
@@ -163,24 +163,24 @@ def streamed_accuracy_report(
 def _evaluate_block(key, size, p, f, reference, margin, cov_p, cov_f, ctx):
     """(point rows, filtered rows) of one block: the blockwise loop's body on its points."""
     box = (key[0] * size, key[1] * size, (key[0] + 1) * size, (key[1] + 1) * size)
-    halo = reference.load_box(*_grow(box, margin))
+    halo = reference.load_box(*grow_box(box, margin))
     pin = cov_p.inside(p[:, :2], halo[:, :2])
     fin = cov_f.inside(f[:, :2], halo[:, :2])
     ip, jf = np.flatnonzero(pin), np.flatnonzero(fin)
     has = pin & np.isfinite(p[:, SRTM_COLUMN])
     hs = np.flatnonzero(has)
-    res = ctx.results = {"original": _Results(len(p)),
-                         "cloudcompare": _Results(len(p), components=False),
-                         "filtered": _Results(len(f)), "srtm": _Results(len(p))}
-    queries = [_Query("original", p[ip, :3], ip), _Query("cloudcompare", p[ip, :3], ip, True),
-               _Query("filtered", f[jf, :3], jf),
-               _Query("srtm", np.column_stack([p[hs, :2], p[hs, SRTM_COLUMN]]), hs)]
+    res = ctx.results = {"original": BlockResults(len(p)),
+                         "cloudcompare": BlockResults(len(p), components=False),
+                         "filtered": BlockResults(len(f)), "srtm": BlockResults(len(p))}
+    queries = [BlockQuery("original", p[ip, :3], ip), BlockQuery("cloudcompare", p[ip, :3], ip, True),
+               BlockQuery("filtered", f[jf, :3], jf),
+               BlockQuery("srtm", np.column_stack([p[hs, :2], p[hs, SRTM_COLUMN]]), hs)]
     first = [halo]  # the halo just loaded serves the first round
 
     def load(b, first=first):
         return first.pop() if first else reference.load_box(*b)
 
-    _evaluate(queries, box, margin, load, ctx)
+    evaluate_queries(queries, box, margin, load, ctx)
     for name, mask in (("original", pin), ("cloudcompare", pin), ("filtered", fin),
                        ("srtm", has)):
         res[name].take(mask)  # raises if a point was left without a result
@@ -236,7 +236,7 @@ def _assemble(points, filtered, prow, frow, scratch, *, k, near_threshold_m, cov
     if inside_n == 0:  # check_coverage's error
         raise InputError(f"none of the {points.count} points lies within {coverage_gap_m} m "
                          "of the reference LiDAR: wrong CRS or no overlap?", field="points")
-    if figures_in["filtered"][1][0].size == 0:  # the whole-cloud path's error (_check_xyz)
+    if figures_in["filtered"][1][0].size == 0:  # the whole-cloud path's error (check_xyz)
         raise InputError("the point cloud is empty: nothing to evaluate", field="points")
     if figures_in["srtm"][1][0].size == 0:  # srtm_points' error
         raise InputError("SRTM is void at every evaluated point", field="srtm")

@@ -33,7 +33,7 @@ from saropt.io.las_write import (  # noqa: F401  (re-exported: the writers' home
     LAS_VERSION,
     POINT_FORMAT,
     PointChunkWriter,
-    _resolve_crs,
+    resolve_crs,
     open_point_writer,
     write_points,
 )
@@ -82,7 +82,7 @@ def read_points(
         las = laspy.read(path)
     except Exception as exc:  # laspy raises several unrelated types
         raise InputError(f"not a readable LAS/LAZ file ({exc})", path=path) from exc
-    the_crs = _header_crs(las.header, crs, path)
+    the_crs = header_crs(las.header, crs, path)
     xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)])
     extra: dict[str, np.ndarray] = {}
     for name in las.point_format.extra_dimension_names:
@@ -137,7 +137,7 @@ def read_point_chunks(
             header = reader.header
     except Exception as exc:  # laspy raises several unrelated types
         raise InputError(f"not a readable LAS/LAZ file ({exc})", path=path) from exc
-    file_crs = _header_crs(header, crs, path)
+    file_crs = header_crs(header, crs, path)
     h = v = 1.0
     out_crs = file_crs
     if to_metres:
@@ -165,10 +165,10 @@ def read_point_chunks(
     return out_crs, int(header.point_count), chunks()
 
 
-def _header_crs(header, crs, path: Path) -> pyproj.CRS:
+def header_crs(header, crs, path: Path) -> pyproj.CRS:
     """The CRS of a LAS header, or the override ``crs`` (the rules of :func:`read_points`)."""
     if crs is not None:
-        return _resolve_crs(crs if isinstance(crs, int) else None,
+        return resolve_crs(crs if isinstance(crs, int) else None,
                             None if isinstance(crs, int) else crs, path)
     try:
         the_crs = header.parse_crs()

@@ -29,7 +29,7 @@ import pyproj
 from saropt.errors import InputError
 from saropt.io.las import (
     DEFAULT_CHUNK_POINTS,
-    _header_crs,
+    header_crs,
     linear_units_m,
     read_point_chunks,
 )
@@ -116,7 +116,7 @@ def _header_z_range(path: Path, crs) -> tuple[float, float]:
     """The z range the header declares, in metres (unit rules of read_points)."""
     with laspy.open(path) as reader:
         header = reader.header
-    _, v = linear_units_m(_header_crs(header, crs, path))
+    _, v = linear_units_m(header_crs(header, crs, path))
     z = sorted((float(header.mins[2]) * v, float(header.maxs[2]) * v))
     return z[0], z[1]
 

@@ -90,7 +90,7 @@ def write_points(
         )
     if not scale > 0:
         raise InputError(f"scale must be > 0, got {scale}", path=path, field="scale")
-    the_crs = _resolve_crs(epsg, crs, path)
+    the_crs = resolve_crs(epsg, crs, path)
     columns = _check_extra(extra or {}, len(xyz), path)
     lo, hi = (xyz.min(axis=0), xyz.max(axis=0)) if len(xyz) else (None, None)
     header = _new_header(the_crs, {n: a.dtype for n, a in columns.items()}, lo, hi, scale, path)
@@ -216,7 +216,7 @@ def open_point_writer(
         raise InputError("expected a .las or .laz extension", path=path)
     if not scale > 0:
         raise InputError(f"scale must be > 0, got {scale}", path=path, field="scale")
-    the_crs = _resolve_crs(epsg, crs, path)
+    the_crs = resolve_crs(epsg, crs, path)
     types = {n: np.zeros(0, np.dtype(t)) for n, t in (extra_types or {}).items()}
     types = {n: a.dtype for n, a in _check_extra(types, 0, path).items()}
     lo = None if mins is None else np.asarray(mins, dtype=np.float64)
@@ -229,7 +229,7 @@ def open_point_writer(
     log.info("wrote %d points to %s in chunks (EPSG %s)", chunks.count, path, the_crs.to_epsg())
 
 
-def _resolve_crs(epsg, crs, path) -> pyproj.CRS:
+def resolve_crs(epsg, crs, path) -> pyproj.CRS:
     if (epsg is None) == (crs is None):
         raise InputError("give exactly one of epsg= or crs=", path=path, field="crs")
     try:

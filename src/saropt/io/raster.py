@@ -28,7 +28,7 @@ GTIFF_OPTIONS = {"tiled": True, "blockxsize": TILE_SIZE, "blockysize": TILE_SIZE
                  "compress": "deflate", "BIGTIFF": "IF_SAFER"}  # fmt: skip
 
 
-def _rasterio():
+def rasterio_module():
     import rasterio  # local import: rasterio (GDAL) is slow to import
 
     return rasterio
@@ -54,7 +54,7 @@ def read_raster(path: str | os.PathLike, band: int | None = 1, *, window=None):
         (default-domain metadata, dict of str), ``shape`` (rows, cols), ``count``,
         ``dtype``, ``path``.
     """
-    rasterio = _rasterio()
+    rasterio = rasterio_module()
     path = Path(path)
     if not path.exists():
         raise InputError("raster file not found", path=path)
@@ -140,7 +140,7 @@ def write_raster(
     -------
     The destination path.
     """
-    rasterio = _rasterio()
+    rasterio = rasterio_module()
     from affine import Affine
 
     path = Path(path)

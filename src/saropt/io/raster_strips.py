@@ -26,7 +26,7 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.io.atomic import atomic_path
-from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE, _rasterio
+from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE, rasterio_module
 from saropt.io.raster_windows import WindowReader, raster_info
 
 log = logging.getLogger(__name__)
@@ -85,7 +85,7 @@ class RowWriter:
         self._buf: np.ndarray | None = None  # the tile row being filled
 
     def __enter__(self):  # -> Self (typing.Self needs Python 3.11)
-        rasterio = _rasterio()
+        rasterio = rasterio_module()
         from affine import Affine
 
         profile = {"driver": "GTiff", "height": self.shape[0], "width": self.shape[1],

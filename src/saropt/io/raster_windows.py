@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from saropt.errors import InputError
-from saropt.io.raster import _rasterio, read_raster
+from saropt.io.raster import rasterio_module, read_raster
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +33,7 @@ def raster_info(path: str | os.PathLike) -> dict:
     """The ``meta`` dict of :func:`saropt.io.raster.read_raster` without reading the pixels
     (one pixel is read; ``shape`` and ``rpc`` describe the whole raster)."""
     _, meta = read_raster(path, window=(0, 1, 0, 1))
-    rasterio = _rasterio()
+    rasterio = rasterio_module()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
         with rasterio.open(path) as src:
@@ -61,7 +61,7 @@ class WindowReader:
         self.windows = self.pixels = 0
 
     def __enter__(self):  # -> Self (typing.Self needs Python 3.11)
-        rasterio = _rasterio()
+        rasterio = rasterio_module()
         if not self.path.exists():
             raise InputError("raster file not found", path=self.path)
         try:

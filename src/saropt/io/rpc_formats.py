@@ -1,7 +1,7 @@
 """RPC file formats: one entry point for reading, three writers.
 
 Readers live in :mod:`saropt.io.rpc_readers`, writers in :mod:`saropt.io.rpc_writers`;
-``RPCModel.from_file(path)`` is :func:`read_rpc`.
+Read any RPC file with :func:`read_rpc`.
 """
 
 from saropt.io.rpc_readers import read_rpc, read_rpc_dict

@@ -222,10 +222,10 @@ def _read_isd(path: Path, root: ET.Element):
 
 def _a_to_b(d: dict[str, Any], path: Path) -> dict[str, Any]:
     """Reorder RPC00A coefficients into RPC00B order."""
-    from saropt.sensors.rpc import _parse_coeffs
+    from saropt.sensors.rpc import parse_coeffs
 
     for k in COEFF_KEYS:
-        a = _parse_coeffs(d[k], k, path)
+        a = parse_coeffs(d[k], k, path)
         d[k] = [float(a[j]) for j in RPC00A_TO_B]
     return d
 
@@ -278,10 +278,10 @@ def _read_dimap(path: Path, root: ET.Element):
         d[k] = vitems[k]
     profile = (root.findtext(".//Metadata_Identification/METADATA_PROFILE") or "").upper()
     if "PNEO" not in profile:  # PHR and SPOT6/7 count from 1; Pleiades Neo from 0
-        from saropt.sensors.rpc import _parse_number
+        from saropt.sensors.rpc import parse_number
 
         for k in ("LINE_OFF", "SAMP_OFF"):
-            d[k] = _parse_number(d[k], k, path) - DIMAP_ORIGIN
+            d[k] = parse_number(d[k], k, path) - DIMAP_ORIGIN
     return d, {}
 
 
@@ -389,11 +389,11 @@ def _read_json(path: Path, text: str):
     if "row_num" in rpc or "row_offset" in rpc:
         d = _require(rpc, _SATNERF_KEYS, path)
         if "min_alt" in doc and "max_alt" in doc:
-            from saropt.sensors.rpc import _parse_number
+            from saropt.sensors.rpc import parse_number
 
             meta["height_range"] = (
-                _parse_number(doc["min_alt"], "min_alt", path),
-                _parse_number(doc["max_alt"], "max_alt", path),
+                parse_number(doc["min_alt"], "min_alt", path),
+                parse_number(doc["max_alt"], "max_alt", path),
             )
         return d, meta
     raise RPCFormatError(

@@ -124,7 +124,7 @@ def epipolar_cost_volume(coef, h0, step, h_mid, h_half, other, other_valid, cref
 
 
 @njit(cache=True)
-def _other_view_heights(total, coef, h0, step, h_mid, h_half, ho, wo):
+def other_view_heights(total, coef, h0, step, h_mid, h_half, ho, wo):
     """For every other-image pixel, the height of the (p, k) with the lowest S landing on
     it (nearest pixel); NaN where none lands."""
     h, w, nd = total.shape
@@ -147,7 +147,7 @@ def _other_view_heights(total, coef, h0, step, h_mid, h_half, ho, wo):
 
 
 @njit(parallel=True, cache=True)
-def _consistent(index, coef, h0, step, h_mid, h_half, other_height, threshold):
+def consistent_heights(index, coef, h0, step, h_mid, h_half, other_height, threshold):
     h, w = index.shape
     ho, wo = other_height.shape
     ok = np.zeros((h, w), np.bool_)

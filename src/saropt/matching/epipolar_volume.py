@@ -38,8 +38,8 @@ from saropt.matching import mi
 from saropt.matching.census import census_transform, check_census_window, hamming_lut
 from saropt.matching.costs import COST_SCALE
 from saropt.matching.epipolar_kernels import (
-    _consistent,
-    _other_view_heights,
+    consistent_heights,
+    other_view_heights,
     epipolar_cost_volume,
     warp_slice,
 )
@@ -134,9 +134,9 @@ class EpipolarLevel(LevelProblem):
 
     def consistency(self, total, index, threshold_px):
         ho, wo = self.other.shape
-        other_h = _other_view_heights(total, self.coef, self.h0, self.step, self.h_mid,
+        other_h = other_view_heights(total, self.coef, self.h0, self.step, self.h_mid,
                                       self.h_half, ho, wo)
-        return _consistent(index, self.coef, self.h0, self.step, self.h_mid, self.h_half,
+        return consistent_heights(index, self.coef, self.h0, self.step, self.h_mid, self.h_half,
                            other_h, float(threshold_px))
 
 
@@ -192,6 +192,22 @@ def height_sensitivity(grid: ProjectionGrid, base: np.ndarray) -> float:
     return float(np.median(speed))
 
 
+def search_grid(ref_model: SensorModel, other_model: SensorModel, shape, base,
+                halfrange_m: float, *, grid_tolerance_px: float = GRID_TOLERANCE_PX):
+    """The projection grid over the search range: base heights +- halfrange_m, 1 m beyond."""
+    lo, hi = float(np.min(base)) - halfrange_m, float(np.max(base)) + halfrange_m
+    return fit_projection_grid(ref_model, other_model, shape, lo - 1.0, hi + 1.0,
+                               tolerance_px=grid_tolerance_px)
+
+
+def hypotheses(halfrange_m: float, px_per_m: float, step_px: float = DEFAULT_STEP_PX):
+    """(height step [m], hypotheses either side of the centre, hypotheses in all) of a
+    search range when the match moves ``px_per_m`` along the curve per metre of height."""
+    step = step_px / float(px_per_m)
+    half_n = int(math.ceil(halfrange_m / step - 1e-9))
+    return step, half_n, 2 * half_n + 1
+
+
 def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: SensorModel,
                    *, base_height, halfrange_m: float = DEFAULT_HALFRANGE_M,
                    params: SGMParams = SGMParams(), ref_valid=None, other_valid=None,
@@ -237,17 +253,14 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
     base = np.broadcast_to(np.asarray(base_height, np.float64), ref.shape).copy()
     if not np.isfinite(base).all():
         raise InputError("base height map must be finite everywhere", field="base_height")
-    lo, hi = float(base.min()) - halfrange_m, float(base.max()) + halfrange_m
-    grid = fit_projection_grid(ref_model, other_model, ref.shape, lo - 1.0, hi + 1.0,
-                               tolerance_px=grid_tolerance_px)
+    grid = search_grid(ref_model, other_model, ref.shape, base, halfrange_m,
+                       grid_tolerance_px=grid_tolerance_px)
     if px_per_m is None:
         px_per_m = height_sensitivity(grid, base)
     elif not (np.isfinite(px_per_m) and px_per_m > 0):
         raise InputError(f"px_per_m must be a positive number, got {px_per_m}", field="px_per_m")
     px_per_m = float(px_per_m)
-    step = step_px / px_per_m
-    half_n = int(math.ceil(halfrange_m / step - 1e-9))
-    n_hyp = 2 * half_n + 1
+    step, half_n, n_hyp = hypotheses(halfrange_m, px_per_m, step_px)
     h0 = base - half_n * step
     log.info("height step %.3f m (%.2f px/m), %d hypotheses, grid %d px, max error %.4f px",
              step, px_per_m, n_hyp, grid.spacing, grid.max_error_px)

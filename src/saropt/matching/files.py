@@ -35,6 +35,18 @@ def read_image(path):
     return arr, valid
 
 
+def search_centre(sar_rpc, shape, dem, mean_height_m, height_source: str):
+    """(search centre, mean height) [m]: per pixel from the DEM where ``height_source`` is
+    ``srtm`` and a DEM is given, else the mean height (the area's, else the DEM's mean)."""
+    mean_h = mean_height_m
+    if mean_h is None and dem is not None:
+        mean_h = float(np.nanmean(dem.heights))
+    if height_source == "srtm" and dem is not None:
+        return base_height_map(sar_rpc, shape, lambda lo, la: sample_dem(dem, lo, la),
+                               float(mean_h)), mean_h
+    return float(mean_h), mean_h
+
+
 def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str,
                 px_per_m: float | None = None) -> dict:
     """Match one cost from files to files; returns the summary figures.
@@ -54,14 +66,8 @@ def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str
     optical, opt_valid = read_image(inputs["optical"])
     sar_rpc, opt_rpc = read_rpc(inputs["sar_rpc"]), read_rpc(inputs["optical_rpc"])
     dem = read_dem(inputs["srtm"]) if inputs.get("srtm") else None
-    mean_h = area.get("mean_height_m")
-    if mean_h is None and dem is not None:
-        mean_h = float(np.nanmean(dem.heights))
-    if cfg["height_source"] == "srtm" and dem is not None:
-        base = base_height_map(sar_rpc, sar.shape, lambda lo, la: sample_dem(dem, lo, la),
-                               float(mean_h))
-    else:
-        base = float(mean_h)
+    base, mean_h = search_centre(sar_rpc, sar.shape, dem, area.get("mean_height_m"),
+                                 cfg["height_source"])
     params = params_from_config(cfg, cost)
     log.info("matching %s: SAR %s, optical %s, %s", cost, sar.shape, optical.shape, params)
     m = match_epipolar(sar, optical, sar_rpc, opt_rpc, base_height=base,

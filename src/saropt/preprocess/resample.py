@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from saropt.errors import InputError  # also used by the scripts as P.InputError
+from saropt.errors import InputError
 from saropt.geodesy import lonlat_to_utm, utm_epsg
 
 log = logging.getLogger(__name__)

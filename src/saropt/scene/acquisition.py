@@ -59,7 +59,7 @@ def build_sar_model(lon: float, lat: float, h: float, sar: dict, shape, h_range)
     shape : (rows, cols) of the image; its centre pixel sees the aim point.
     h_range : (h_min, h_max) [m] of the scene.
     """
-    from saropt.sensors.range_doppler import synthetic_model
+    from saropt.sensors.sar_synthetic import synthetic_model
 
     alon, alat = offset_lonlat(lon, lat, *sar["aim_offset_m"])
     kw = dict(off_nadir_deg=float(sar["off_nadir_deg"]),

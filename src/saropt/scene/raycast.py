@@ -71,7 +71,7 @@ def wbilinear(a, oi, oj, rows, cols, i, j):
 
 
 @njit(cache=True, inline="always")
-def _wnear(a, oi, oj, rows, cols, i, j):
+def wnear(a, oi, oj, rows, cols, i, j):
     ii = min(max(int(i + 0.5), 0), rows - 1)
     jj = min(max(int(j + 0.5), 0), cols - 1)
     return a[ii - oi, jj - oj]
@@ -86,11 +86,11 @@ def woccluded(dsm, zmax_map, oi, oj, rows, cols, i, j, z, di, dj, rise, z_max, e
     near_map = zmax_map[0]
     far_map = zmax_map[1]
     while True:
-        if z > _wnear(far_map, oi, oj, rows, cols, i, j) + eps and rise >= 0.0:
+        if z > wnear(far_map, oi, oj, rows, cols, i, j) + eps and rise >= 0.0:
             i += jump_far * di
             j += jump_far * dj
             z += jump_far * rise
-        elif z > _wnear(near_map, oi, oj, rows, cols, i, j) + eps and rise >= 0.0:
+        elif z > wnear(near_map, oi, oj, rows, cols, i, j) + eps and rise >= 0.0:
             i += jump * di
             j += jump * dj
             z += jump * rise
@@ -119,11 +119,11 @@ def wfirst_hit(dsm, zmax_map, oi, oj, rows, cols, i_top, j_top, z_top, i_bot, j_
         i = i_top + prev_f * (i_bot - i_top)
         j = j_top + prev_f * (j_bot - j_top)
         z = z_top + prev_f * (z_bot - z_top)
-        room = z - _wnear(zmax_map[0], oi, oj, rows, cols, i, j)
+        room = z - wnear(zmax_map[0], oi, oj, rows, cols, i, j)
         step = 1
         if room > 0.0:
             step = min(max(int(room / dz_step), 1), max_jump // 2)
-        room_far = z - _wnear(zmax_map[1], oi, oj, rows, cols, i, j)
+        room_far = z - wnear(zmax_map[1], oi, oj, rows, cols, i, j)
         if room_far > 0.0:
             step = max(step, min(max(int(room_far / dz_step), 1),
                                  int(2 * SKIP_RADIUS_FAR_CELLS / MARCH_STEP_CELLS) // 2))

@@ -15,7 +15,7 @@ import numpy as np
 
 from saropt.scene.raycast import (  # noqa: F401  (the block kernels, re-exported)
     SKIP_RADIUS_FAR_CELLS,
-    _wnear,
+    wnear,
     wbilinear,
     wfirst_hit,
     woccluded,

@@ -21,40 +21,14 @@ import logging
 
 import numpy as np
 
+from saropt.scene.truth_geometry import truth_maps
+
 log = logging.getLogger(__name__)
 
 #: bins of the mutual information histogram (per image) [-]
 MI_BINS = 32
 #: percentiles clipping each image before binning [%]
 MI_CLIP_PERCENT = (0.5, 99.5)
-#: occlusion tolerance of the visibility tests [m]
-VIS_EPS_M = 0.3
-
-
-def _truth_maps(grid, sar_model, optical_model, h_range):
-    """The SAR (row, col, h) -> DSM (i, j) and DSM (i, j, h) -> optical (row, col) cubic
-    fits of :func:`optical_in_sar` (they depend on the grid, not on the DSM's values)."""
-    from saropt.scene.geometry import LocalPolynomial, inverse_poly
-
-    rows, cols = sar_model.shape
-    inv = inverse_poly(sar_model, grid, ((-0.5, rows - 0.5), (-0.5, cols - 0.5)), h_range,
-                       "SAR (row, col, h) -> (i, j)")
-    # the part of the DSM the SAR sub-scene sees, where the optical model must be valid
-    rr = np.array([0, 0, rows - 1, rows - 1] * 2, float)
-    cc = np.array([0, cols - 1, 0, cols - 1] * 2, float)
-    hh = np.repeat(h_range, 4)
-    ii, jj = inv(rr, cc, hh)
-    i0, i1 = max(float(ii.min()) - 20, 0.0), min(float(ii.max()) + 20, grid.shape[0] - 1.0)
-    j0, j1 = max(float(jj.min()) - 20, 0.0), min(float(jj.max()) + 20, grid.shape[1] - 1.0)
-
-    def func(i, j, h):
-        lon, lat = grid.ij_to_lonlat(i, j)
-        return optical_model.project(lon, lat, h, check_validity=False)
-
-    fwd = LocalPolynomial.fit(func, ((i0, i1), (j0, j1), h_range), what="optical forward")
-    return inv, fwd
-
-
 def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_enu,
                    opt_to_sensor_enu):
     """Optical image in SAR geometry, mask of what both see, truth height per SAR pixel.
@@ -77,18 +51,18 @@ def optical_in_sar(dsm, grid, sar_model, optical_model, optical, sar_to_sensor_e
     pixel's locus; > 1 is layover).
     """
     from saropt.scene.raycast import local_max_map, march_direction
-    from saropt.scene.truth_blocks import _coregister_block  # (it imports this module)
+    from saropt.scene.truth_blocks import coregister_block
 
     rows, cols = sar_model.shape
     h_range = (float(np.nanmin(dsm)) - 1.0, float(np.nanmax(dsm)) + 1.0)
-    inv, fwd = _truth_maps(grid, sar_model, optical_model, h_range)
+    inv, fwd = truth_maps(grid, sar_model, optical_model, h_range)
     out_opt = np.empty((rows, cols), np.float32)
     out_mask = np.empty((rows, cols), np.uint8)
     out_h = np.empty((rows, cols), np.float32)
     out_n = np.empty((rows, cols), np.uint8)
     d = np.ascontiguousarray(dsm, np.float32)
     # the block kernel on one block: the whole DSM at offset (0, 0), every SAR pixel
-    _coregister_block(d, local_max_map(d), 0, 0, d.shape[0], d.shape[1], 0, 0, inv.coeffs,
+    coregister_block(d, local_max_map(d), 0, 0, d.shape[0], d.shape[1], 0, 0, inv.coeffs,
                       inv.offset, inv.scale, h_range[1], h_range[0], h_range[1],
                       np.array(march_direction(sar_to_sensor_enu, grid.posting_m)),
                       np.array(march_direction(opt_to_sensor_enu, grid.posting_m)),

@@ -30,7 +30,7 @@ from saropt.scene.raycast_window import (
     wfirst_hit,
     woccluded,
 )
-from saropt.scene.truth import VIS_EPS_M, _truth_maps
+from saropt.scene.truth_geometry import VIS_EPS_M, truth_maps
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +57,7 @@ def _exit_fraction_w(dsm, oi, oj, rows, cols, f0, it, jt, zt, ib, jb, zb, df):
 
 
 @njit(cache=True, parallel=True)
-def _coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc, z_top, z_bot,
+def coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc, z_top, z_bot,
                       z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt, out_mask, out_h,
                       out_n):
     """The truth of the SAR pixels r0.., c0.. of the block outputs, on the DSM block
@@ -165,7 +165,7 @@ def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, o
 
     rows, cols = sar_model.shape
     h_range = (float(dsm_range[0]) - 1.0, float(dsm_range[1]) + 1.0)
-    inv, fwd = _truth_maps(grid, sar_model, optical_model, h_range)
+    inv, fwd = truth_maps(grid, sar_model, optical_model, h_range)
     sar_dir = np.array(march_direction(sar_to_sensor_enu, grid.posting_m))
     opt_dir = np.array(march_direction(opt_to_sensor_enu, grid.posting_m))
     span = h_range[1] - h_range[0]
@@ -185,7 +185,7 @@ def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, o
             largest = max(largest, d.size)
             blocks = [np.empty((r1 - r0, c1 - c0), t)
                       for t in (np.float32, np.uint8, np.float32, np.uint8)]
-            _coregister_block(d, local_max_map(d), i0, j0, grid.shape[0], grid.shape[1], r0,
+            coregister_block(d, local_max_map(d), i0, j0, grid.shape[0], grid.shape[1], r0,
                               c0, inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
                               h_range[1], sar_dir, opt_dir, fwd.coeffs, fwd.offset, fwd.scale,
                               opt, *blocks)

@@ -175,9 +175,9 @@ class BiasCorrectedModel(SensorModel):
             return rpc.copy(LINE_OFF=rpc.line_off + b.n[0], SAMP_OFF=rpc.samp_off + b.m[0])
         new_lo, new_so = (float(x) for x in b.apply(rpc.line_off, rpc.samp_off))
         L, P, H = _export_grid(rpc)
-        from saropt.sensors.rpc_kernels import _monomials, _poly
+        from saropt.sensors.rpc_kernels import monomials, rpc_poly
 
-        mons = _monomials(L, P, H)
+        mons = monomials(L, P, H)
         rn, cn = rpc._project_normalised(L, P, H)
         row = rpc.line_off + rpc.line_scale * rn
         col = rpc.samp_off + rpc.samp_scale * cn
@@ -188,7 +188,7 @@ class BiasCorrectedModel(SensorModel):
             ("LINE_NUM_COEFF", "LINE_DEN_COEFF", (row2 - new_lo) / rpc.line_scale, rpc.line_den),
             ("SAMP_NUM_COEFF", "SAMP_DEN_COEFF", (col2 - new_so) / rpc.samp_scale, rpc.samp_den),
         ):
-            num, *_ = np.linalg.lstsq(M, target * _poly(den, mons), rcond=None)
+            num, *_ = np.linalg.lstsq(M, target * rpc_poly(den, mons), rcond=None)
             out[key] = num.tolist()
             out[den_key] = den.tolist()
         return rpc.copy(LINE_OFF=new_lo, SAMP_OFF=new_so, **out)

@@ -382,13 +382,3 @@ class RangeDopplerModel(SensorModel):
         kind = "ground-range" if self.ground_range is not None else "slant-range"
         return (f"RangeDopplerModel({self.rows}x{self.cols} {kind}, {self.look_side}-looking, "
                 f"lambda={self.wavelength_m:.4f} m, {self.orbit!r})")
-
-
-
-def __getattr__(name):
-    # synthetic_model lives in saropt.sensors.sar_synthetic (kept importable from here)
-    if name == "synthetic_model":
-        from saropt.sensors.sar_synthetic import synthetic_model
-
-        return synthetic_model
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -32,7 +32,7 @@ import numpy as np
 
 from saropt.errors import LocalizationError, OutsideValidityError, RPCFormatError
 from saropt.sensors.base import SensorModel
-from saropt.sensors.rpc_kernels import _monomial_derivatives, _monomials, _newton_kernel, _poly
+from saropt.sensors.rpc_kernels import monomial_derivatives, monomials, newton_kernel, rpc_poly
 
 logger = logging.getLogger(__name__)
 
@@ -68,7 +68,7 @@ _SAMPLE_GRID_N = 15
 _RESTART_CHUNK = 4096
 
 
-def _parse_number(value: Any, key: str, path: Any) -> float:
+def parse_number(value: Any, key: str, path: Any) -> float:
     """A float from a number or a GDAL-style string (unit words such as 'pixels' ignored)."""
     if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
         out = float(value)
@@ -85,7 +85,7 @@ def _parse_number(value: Any, key: str, path: Any) -> float:
     return out
 
 
-def _parse_coeffs(value: Any, key: str, path: Any) -> np.ndarray:
+def parse_coeffs(value: Any, key: str, path: Any) -> np.ndarray:
     """20 floats from a list of numbers / numeric strings or a space-separated string."""
     if isinstance(value, str):
         items: list[Any] = value.replace(",", " ").split()
@@ -101,7 +101,7 @@ def _parse_coeffs(value: Any, key: str, path: Any) -> np.ndarray:
             f"expected {N_TERMS} coefficients in RPC00B order, got {len(items)}",
             path=path, field=key,
         )
-    return np.array([_parse_number(v, f"{key}[{i}]", path) for i, v in enumerate(items)])
+    return np.array([parse_number(v, f"{key}[{i}]", path) for i, v in enumerate(items)])
 
 
 def _fmt(x: float) -> str:
@@ -138,7 +138,7 @@ class RPCModel(SensorModel):
                 f"{list(OFFSET_SCALE_KEYS + COEFF_KEYS)}",
                 path=path, field=missing[0],
             )
-        v = {k: _parse_number(rpc[k], k, path) for k in OFFSET_SCALE_KEYS}
+        v = {k: parse_number(rpc[k], k, path) for k in OFFSET_SCALE_KEYS}
         for k in OFFSET_SCALE_KEYS[5:]:
             if v[k] == 0.0:
                 raise RPCFormatError("scale must be non-zero", path=path, field=k)
@@ -147,15 +147,15 @@ class RPCModel(SensorModel):
         self.line_scale, self.samp_scale = v["LINE_SCALE"], v["SAMP_SCALE"]
         self.lat_scale, self.lon_scale = v["LAT_SCALE"], v["LONG_SCALE"]
         self.height_scale = v["HEIGHT_SCALE"]
-        self.line_num = _parse_coeffs(rpc["LINE_NUM_COEFF"], "LINE_NUM_COEFF", path)
-        self.line_den = _parse_coeffs(rpc["LINE_DEN_COEFF"], "LINE_DEN_COEFF", path)
-        self.samp_num = _parse_coeffs(rpc["SAMP_NUM_COEFF"], "SAMP_NUM_COEFF", path)
-        self.samp_den = _parse_coeffs(rpc["SAMP_DEN_COEFF"], "SAMP_DEN_COEFF", path)
+        self.line_num = parse_coeffs(rpc["LINE_NUM_COEFF"], "LINE_NUM_COEFF", path)
+        self.line_den = parse_coeffs(rpc["LINE_DEN_COEFF"], "LINE_DEN_COEFF", path)
+        self.samp_num = parse_coeffs(rpc["SAMP_NUM_COEFF"], "SAMP_NUM_COEFF", path)
+        self.samp_den = parse_coeffs(rpc["SAMP_DEN_COEFF"], "SAMP_DEN_COEFF", path)
         for k, c in (("LINE_DEN_COEFF", self.line_den), ("SAMP_DEN_COEFF", self.samp_den)):
             if not np.any(c):
                 raise RPCFormatError("denominator coefficients are all zero", path=path, field=k)
         self.extra = {
-            k: _parse_number(rpc[k], k, path)
+            k: parse_number(rpc[k], k, path)
             for k in OPTIONAL_KEYS
             if k in rpc and rpc[k] is not None and str(rpc[k]).strip() != ""
         }
@@ -185,13 +185,6 @@ class RPCModel(SensorModel):
         """
         upper = {str(k).upper(): val for k, val in d.items()}
         return cls(upper, shape=shape, height_range=height_range, path=path)
-
-    @classmethod
-    def from_file(cls, path, **kwargs) -> "RPCModel":
-        """Read an RPC from any supported file; see :func:`saropt.io.rpc_formats.read_rpc`."""
-        from saropt.io.rpc_formats import read_rpc
-
-        return read_rpc(path, **kwargs)
 
     def to_gdal(self) -> dict[str, Any]:
         """GDAL metadata keys with float and list-of-float values (JSON-ready)."""
@@ -269,9 +262,9 @@ class RPCModel(SensorModel):
 
     # ------------------------------------------------------------------ projection
     def _project_normalised(self, L, P, H):
-        m = _monomials(L, P, H)
-        rn = _poly(self.line_num, m) / _poly(self.line_den, m)
-        cn = _poly(self.samp_num, m) / _poly(self.samp_den, m)
+        m = monomials(L, P, H)
+        rn = rpc_poly(self.line_num, m) / rpc_poly(self.line_den, m)
+        cn = rpc_poly(self.samp_num, m) / rpc_poly(self.samp_den, m)
         return rn, cn
 
     def project(self, lon, lat, h, *, check_validity: bool = True):
@@ -401,7 +394,7 @@ class RPCModel(SensorModel):
         """Newton from (L, P); returns (L, P, reprojection error [px]) of the results."""
         if use_numba:
             coef = np.stack([self.line_num, self.line_den, self.samp_num, self.samp_den])
-            L, P, _ = _newton_kernel(
+            L, P, _ = newton_kernel(
                 coef, r, c, H, L, P, abs(self.line_scale), abs(self.samp_scale),
                 LOCALIZE_STOP_PX, LOCALIZE_MAX_ITER,
             )
@@ -419,16 +412,16 @@ class RPCModel(SensorModel):
             if idx.size == 0:
                 break
             Li, Pi, Hi = L[idx], P[idx], H[idx]
-            m = _monomials(Li, Pi, Hi)
-            dL, dP = _monomial_derivatives(Li, Pi, Hi)
-            nl, dl = _poly(self.line_num, m), _poly(self.line_den, m)
-            ns, ds = _poly(self.samp_num, m), _poly(self.samp_den, m)
+            m = monomials(Li, Pi, Hi)
+            dL, dP = monomial_derivatives(Li, Pi, Hi)
+            nl, dl = rpc_poly(self.line_num, m), rpc_poly(self.line_den, m)
+            ns, ds = rpc_poly(self.samp_num, m), rpc_poly(self.samp_den, m)
             fr, fc = nl / dl - r[idx], ns / ds - c[idx]
             # Jacobian of (Num/Den) by the quotient rule
-            j11 = (_poly(self.line_num, dL) * dl - nl * _poly(self.line_den, dL)) / dl**2
-            j12 = (_poly(self.line_num, dP) * dl - nl * _poly(self.line_den, dP)) / dl**2
-            j21 = (_poly(self.samp_num, dL) * ds - ns * _poly(self.samp_den, dL)) / ds**2
-            j22 = (_poly(self.samp_num, dP) * ds - ns * _poly(self.samp_den, dP)) / ds**2
+            j11 = (rpc_poly(self.line_num, dL) * dl - nl * rpc_poly(self.line_den, dL)) / dl**2
+            j12 = (rpc_poly(self.line_num, dP) * dl - nl * rpc_poly(self.line_den, dP)) / dl**2
+            j21 = (rpc_poly(self.samp_num, dL) * ds - ns * rpc_poly(self.samp_den, dL)) / ds**2
+            j22 = (rpc_poly(self.samp_num, dP) * ds - ns * rpc_poly(self.samp_den, dP)) / ds**2
             det = j11 * j22 - j12 * j21
             dLs = (j22 * fr - j12 * fc) / det
             dPs = (-j21 * fr + j11 * fc) / det

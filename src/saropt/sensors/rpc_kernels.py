@@ -5,7 +5,7 @@ Term order (normalised L = lon, P = lat, H = height), NIMA STDI-0002 RPC00B as G
     1, L, P, H, LP, LH, PH, L^2, P^2, H^2, PLH, L^3, LP^2, LH^2, L^2P, P^3, PH^2,
     L^2H, P^2H, H^3
 
-The numpy functions work on arrays of any shape; :func:`_newton_kernel` is the compiled
+The numpy functions work on arrays of any shape; :func:`newton_kernel` is the compiled
 per-point twin of :meth:`saropt.sensors.rpc.RPCModel._newton` (tests compare the two).
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 
-def _monomials(L, P, H):
+def monomials(L, P, H):
     """The 20 RPC00B monomials of normalised (L=lon, P=lat, H=height), in term order."""
     LP, LH, PH = L * P, L * H, P * H
     L2, P2, H2 = L * L, P * P, H * H
@@ -26,7 +26,7 @@ def _monomials(L, P, H):
     )  # fmt: skip
 
 
-def _monomial_derivatives(L, P, H):
+def monomial_derivatives(L, P, H):
     """d(monomials)/dL and d(monomials)/dP, each a tuple of 20 arrays in term order."""
     z = np.zeros_like(L)
     o = np.ones_like(L)
@@ -41,7 +41,7 @@ def _monomial_derivatives(L, P, H):
     return dL, dP
 
 
-def _poly(coeffs: np.ndarray, mons) -> np.ndarray:
+def rpc_poly(coeffs: np.ndarray, mons) -> np.ndarray:
     """Sum of coefficient * monomial over the 20 terms (no stacking: memory stays O(N))."""
     out = coeffs[0] * mons[0]
     for c, m in zip(coeffs[1:], mons[1:]):
@@ -68,7 +68,7 @@ def _poly_and_grad(c, L, P, H):
 
 
 @njit(cache=True, parallel=True)
-def _newton_kernel(coef, r, c, H, L0, P0, line_scale, samp_scale, stop_px, max_iter):
+def newton_kernel(coef, r, c, H, L0, P0, line_scale, samp_scale, stop_px, max_iter):
     """Per-point Newton localization (the numba twin of :meth:`RPCModel._newton`).
 
     coef : (4, 20) line num, line den, samp num, samp den. Returns (L, P, err_px) where

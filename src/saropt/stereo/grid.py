@@ -32,7 +32,7 @@ DSM_CONVERGED_M = 0.01
 POLISH_ITERATIONS = 4
 
 
-def _gdal(transform) -> tuple[float, ...]:
+def gdal_geotransform(transform) -> tuple[float, ...]:
     t = transform.to_gdal() if hasattr(transform, "to_gdal") else tuple(transform)[:6]
     return tuple(float(v) for v in t)
 
@@ -72,7 +72,7 @@ def _project_unchecked(model: SensorModel, lon, lat, h):
 
 def _pixel_centres(transform, shape, epsg: int):
     """(lon, lat) [deg], flattened, of the cell centres of a UTM grid."""
-    x_left, res_x, _, y_top, _, res_y = _gdal(transform)
+    x_left, res_x, _, y_top, _, res_y = gdal_geotransform(transform)
     rr, cc = np.mgrid[0:int(shape[0]), 0:int(shape[1])]
     lon, lat = utm_to_lonlat(x_left + (cc + 0.5) * res_x, y_top + (rr + 0.5) * res_y, int(epsg))
     return np.asarray(lon, dtype=np.float64).ravel(), np.asarray(lat, dtype=np.float64).ravel()
@@ -195,7 +195,7 @@ def dsm_to_height_map(ref: SensorModel, dsm: np.ndarray, transform, epsg: int, r
     d = np.asarray(dsm, dtype=np.float64)
     if d.ndim != 2 or not np.isfinite(d).any():
         raise InputError(f"DSM must be 2-D with valid heights, got shape {d.shape}", field="dsm")
-    x_left, res_x, _, y_top, _, res_y = _gdal(transform)
+    x_left, res_x, _, y_top, _, res_y = gdal_geotransform(transform)
     r, c = np.broadcast_arrays(np.asarray(rows, np.float64), np.asarray(cols, np.float64))
     shape = r.shape
     r, c = r.ravel(), c.ravel()

@@ -168,10 +168,10 @@ def point_cloud_check(ref: SensorModel, sec: SensorModel, height: np.ndarray, *,
     (:func:`saropt.reconstruction.points.two_ray_check`). Returns (binned DSM, two-ray figures).
     """
     from saropt.reconstruction.points import grid_dsm, points_from_height_map, two_ray_check
-    from saropt.stereo.grid import _gdal
+    from saropt.stereo.grid import gdal_geotransform
 
     cloud = points_from_height_map(ref, height, epsg=int(epsg))
-    x_left, res, _, y_top, _, _ = _gdal(transform)
+    x_left, res, _, y_top, _, _ = gdal_geotransform(transform)
     binned, _ = grid_dsm(cloud.xyz, res, origin=(x_left, y_top), shape=tuple(shape),
                          statistic="mean")
     return binned, two_ray_check(ref, sec, cloud)

@@ -34,6 +34,9 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
+#: smoothing of the SAR log amplitude before corner detection [px] (speckle)
+CORNER_SIGMA_PX = 1.5
+
 #: core edge of a block [px] (a 1152 x 1152 px window with the halo: ~11 MB of float64)
 BLOCK_PX = 1024
 #: reach of the steps after the smoothing blur [px]: corner blur (CORNER_SIGMA_PX 1.5 ->
@@ -69,7 +72,7 @@ def corner_response(raw, *, smoothing_px: float = 0.0, floor: float | None = Non
     """The min-eigenvalue map (float32, raw's shape) of :func:`saropt.adjustment.tiepoints.match.sar_corners`'
     input: ``smooth_log_amplitude(raw, smoothing_px, floor=floor)``, its log1p, the corner
     blur, ``cv2.cornerMinEigenVal`` (step 1 above)."""
-    from saropt.adjustment.tiepoints.match import CORNER_SIGMA_PX, smooth_log_amplitude
+    from saropt.adjustment.tiepoints.similarity import smooth_log_amplitude
 
     a = smooth_log_amplitude(np.ascontiguousarray(raw), smoothing_px, floor=floor)
     img = np.log1p(np.maximum(np.nan_to_num(np.asarray(a, np.float64)), 0.0))

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from saropt.adjustment.tiepoints.corners import block_corners
-from saropt.epipolar import _kwargs
+from saropt.adjustment.tiepoints.corners import CORNER_SIGMA_PX, block_corners
+from saropt.epipolar import projection_kwargs
 from saropt.adjustment.tiepoints.plane_masks import plane_weights, template_ground_points  # noqa: F401 (API)
 from saropt.adjustment.tiepoints.similarity import (
     census_map,
@@ -49,8 +49,6 @@ from saropt.adjustment.tiepoints.windows import is_reader, sources
 
 log = logging.getLogger(__name__)
 
-#: smoothing of the SAR log amplitude before corner detection [px] (speckle)
-CORNER_SIGMA_PX = 1.5
 #: nodes per side of the coarse grid where the SAR -> optical patch mapping is exact [-]
 PATCH_MAP_NODES = 5
 #: sub-pixel refinement: resample-and-remeasure iterations, and their stop [px]
@@ -210,8 +208,8 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
                                          hflat, w, plane_tol_m)
         hflat = np.where(np.isfinite(hplane), hplane, hflat)
     lon, lat = sar_model.localize(rows_i[cand, None] + cr.ravel(), cols_i[cand, None] +
-                                  cc.ravel(), hflat[:, None], **_kwargs(sar_model.localize, True))
-    er, ec = opt_model.project(lon, lat, hflat[:, None], **_kwargs(opt_model.project, True))
+                                  cc.ravel(), hflat[:, None], **projection_kwargs(sar_model.localize, True))
+    er, ec = opt_model.project(lon, lat, hflat[:, None], **projection_kwargs(opt_model.project, True))
     pinv = np.linalg.pinv(coarse_basis)
     coefs = np.einsum("kn,mnj->mkj", pinv, np.stack([er, ec], -1))  # (M, 6, 2)
     first = np.concatenate([[0], np.cumsum([hh.size for hh in hyps])])
@@ -284,8 +282,8 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
         out.append((r0, c0, r0 + di, c0 + dj, hflat[m], sc))
     a = np.array(out, dtype=float).reshape(-1, 6)
     # the optical point: the matched SAR-grid position through the exact models
-    lon, lat = sar_model.localize(a[:, 2], a[:, 3], a[:, 4], **_kwargs(sar_model.localize, True))
-    a[:, 2], a[:, 3] = opt_model.project(lon, lat, a[:, 4], **_kwargs(opt_model.project, True))
+    lon, lat = sar_model.localize(a[:, 2], a[:, 3], a[:, 4], **projection_kwargs(sar_model.localize, True))
+    a[:, 2], a[:, 3] = opt_model.project(lon, lat, a[:, 4], **projection_kwargs(opt_model.project, True))
     log.info("automatic tie points: %d of %d candidates matched", a.shape[0], len(rows))
     return AutoTiePoints(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5], len(rows))
 

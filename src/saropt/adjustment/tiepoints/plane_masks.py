@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.epipolar import _kwargs
+from saropt.epipolar import projection_kwargs
 
 
 def plane_weights(sar_model, surface, rows, cols, heights, w, tol_m):
@@ -24,7 +24,7 @@ def plane_weights(sar_model, surface, rows, cols, heights, w, tol_m):
     masks, plane = [], np.full(len(heights), np.nan)
     for i, (r0, c0, h) in enumerate(zip(rows, cols, heights)):
         lon, lat = sar_model.localize(r0 + tr, c0 + tc, np.full(tr.size, h),
-                                      **_kwargs(sar_model.localize, True))
+                                      **projection_kwargs(sar_model.localize, True))
         z = surface(np.asarray(lon), np.asarray(lat))
         on = np.abs(z - h) <= tol_m
         masks.append(on.astype(np.float64).reshape(t.size, t.size))
@@ -49,5 +49,5 @@ def template_ground_points(sar_model, rows, cols, hypotheses, template_px: int):
     if not rr:
         return np.zeros((0, t.size)), np.zeros((0, t.size))
     rr, cc, hh = (np.concatenate(a) for a in (rr, cc, hh))
-    lon, lat = sar_model.localize(rr, cc, hh, **_kwargs(sar_model.localize, True))
+    lon, lat = sar_model.localize(rr, cc, hh, **projection_kwargs(sar_model.localize, True))
     return np.asarray(lon, float).reshape(rr.shape), np.asarray(lat, float).reshape(rr.shape)

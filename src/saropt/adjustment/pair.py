@@ -1,0 +1,214 @@
+"""The adjustment stage from files to files (paper 2.3, 3.4; Tables 3-4, Fig 15): the entry
+point of rule adjust_optical_rpc.
+
+The SAR RPC is fixed. Tie points (manual, from the CSV) get heights (``height_source``:
+``mean`` the area's mean; ``lidar`` / ``srtm`` where their SAR ray meets that surface, the
+root nearest to the SAR-optical triangulation, the mean where it meets none; ``column``
+the CSV's ``height_m``), and the optical bias (shift or affine) is estimated by iterative least
+squares with outlier removal. Check points with LiDAR heights give Table 4 (Eq. 44) before
+and after. Optionally, automatic tie points are found and adjusted the same way (robustly)
+and reported beside the manual result; when they are reliable (and ``auto_combine``) the
+written RPC comes from one adjustment of both groups, each weighted by its own sigma0.
+Nothing is written when the adjustment fails (too few tie points, no convergence).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+
+import numpy as np
+
+from saropt.adjustment.automatic import automatic, candidate_kwargs
+from saropt.adjustment.estimate import (
+    adjust_optical_rpc,
+    check_point_residuals,
+    combine_groups,
+    table3_rows,
+    table4_rows,
+)
+from saropt.adjustment.surface_heights import point_heights
+from saropt.adjustment.surfaces import load_surfaces, mean_height, query_pixels
+from saropt.adjustment.tiepoints.match import tie_point_candidates
+from saropt.errors import InputError
+from saropt.io.atomic import write_json, write_text
+from saropt.io.points import read_points
+from saropt.io.raster import read_raster
+from saropt.io.raster_windows import WindowReader, raster_info
+from saropt.io.rpc_writers import write_rpb, write_rpc_json
+from saropt.plots.adjustment import plot_tie_point_residuals
+from saropt.io.rpc_readers import read_rpc
+
+log = logging.getLogger(__name__)
+
+#: rounds of (tie-point heights from the surface, adjustment) at most, and their stop [m]
+HEIGHT_ITERATIONS = 4
+HEIGHT_TOL_M = 0.01
+#: a check point's LiDAR height must lie this close to the height where the SAR and the
+#: adjusted optical rays intersect [m] (2 m: a gross-error bound, 5 px of SAR parallax;
+#: the triangulation itself is good to a few decimetres)
+CHECK_HEIGHT_TOL_M = 2.0
+
+def rows_csv(rows) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def adjust_pair(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
+        whole_lidar: bool = False, whole_images: bool = False) -> dict:
+    """The adjustment from files to files; returns the summary figures.
+
+    inputs : paths ``sar_rpc``, ``sar``, ``optical``, ``tie_points``, ``check_points``;
+    optional ``lidar``, ``srtm``, ``truth`` (synthetic areas: the bias error). outputs : paths
+    ``rpc_json``, ``rpb``, ``table3``, ``table4``, ``summary``, ``figure``. cfg : the
+    ``adjustment`` config; area : the area config (``mean_height_m``, ``name``).
+    The adjustment on files; ``whole_lidar`` builds the LiDAR surface from the whole cloud,
+    ``whole_images`` reads the whole SAR and optical images (the references the
+    bounded-memory default is tested against: by default the automatic tie points read the
+    images by windows, :mod:`saropt.adjustment.tiepoints.windows`)."""
+    if whole_images:
+        sar_img, sar_meta = read_raster(inputs["sar"])
+        opt_img, opt_meta = read_raster(inputs["optical"])
+        return _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img,
+                    opt_meta)
+    sar_meta, opt_meta = raster_info(inputs["sar"]), raster_info(inputs["optical"])
+    with WindowReader(inputs["sar"]) as sar_img, WindowReader(inputs["optical"]) as opt_img:
+        return _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img,
+                    opt_meta)
+
+
+def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, opt_meta):
+    """:func:`run` with the images (arrays or window readers) and their ``meta`` dicts."""
+    sar = read_rpc(inputs["sar_rpc"])
+    opt = opt_meta["rpc"]
+    if opt is None:
+        raise InputError("the optical image carries no RPC metadata", path=inputs["optical"],
+                         field="RPC")
+    shapes = {"sar_shape": sar_meta["shape"], "opt_shape": opt_meta["shape"]}
+    tie = read_points(inputs["tie_points"], **shapes)
+    chk = read_points(inputs["check_points"], **shapes)
+    cand = (tie_point_candidates(sar_img, **candidate_kwargs(cfg))
+            if cfg.get("auto_tie_points", False) else None)
+    rows, cols = (None, None) if whole_lidar else query_pixels(tie, chk, cand, cfg)
+    surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"), sar, rows, cols)
+    h0 = mean_height(area or {}, surfaces)
+    src = cfg.get("height_source", "lidar")
+    if src in ("lidar", "srtm") and src not in surfaces:
+        raise InputError(f"height_source {src!r} but no {src} input", field="height_source")
+    surf, h_range = surfaces.get(src, (None, None))
+    given = None
+    if src == "column":
+        if "height_m" not in tie.extra:
+            raise InputError("height_source 'column' needs a height_m column",
+                             path=inputs["tie_points"], field="height_m")
+        given = tie.extra["height_m"]
+    ls = {"model": cfg.get("model", "shift"),
+          "threshold_px": float(cfg["outlier_threshold_px"]),
+          "max_iter": int(cfg["max_iterations"]), "tol_px": float(cfg["tolerance_px"])}
+    # surface heights pick the ray-surface root nearest to the SAR-optical triangulation,
+    # which the optical bias shifts: adjust, re-triangulate with the adjusted model, re-pick
+    adjusted, h_prev = opt, None
+    for _ in range(HEIGHT_ITERATIONS):
+        h_tie, _ = point_heights(sar, adjusted, *tie.sar, *tie.opt, mean_height_m=h0,
+                                 surface=surf, h_range=h_range, given=given)
+        if h_prev is not None and np.max(np.abs(h_tie - h_prev)) < HEIGHT_TOL_M:
+            break
+        adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
+        h_prev = h_tie
+    # check points: LiDAR heights (paper 3.4), roots picked with the adjusted optical model;
+    # a height_m column only without a LiDAR
+    # a LiDAR root far from the (adjusted) SAR-optical intersection leaves the point out
+    lsurf, lrange = surfaces.get("lidar", (None, None))
+    h_chk, h_src = point_heights(sar, adjusted, *chk.sar, *chk.opt, mean_height_m=h0,
+                                 surface=lsurf, h_range=lrange, max_hint_diff_m=CHECK_HEIGHT_TOL_M,
+                                 given=None if lsurf is not None else chk.extra.get("height_m"))
+    n_unresolved = int(np.sum(h_src == "unresolved"))
+    if n_unresolved:
+        log.warning("%d check point(s) without a trustworthy LiDAR height left out: %s",
+                    n_unresolved, list(chk.ids[h_src == "unresolved"]))
+        chk, h_chk = chk.subset(h_src != "unresolved"), h_chk[h_src != "unresolved"]
+    if len(chk) == 0:
+        raise InputError("no check point with a LiDAR height", path=inputs["check_points"])
+    summary = {
+        "model": res.model, "height_source": src, "mean_height_m": h0,
+        "tie_points_total": len(tie), "check_points": len(chk),
+        "check_points_without_height": n_unresolved,
+        "manual": _result_entry(res),
+    }
+    final, auto_plot, combined = res, None, None
+    if cfg.get("auto_tie_points", False):
+        # plane masks need the LiDAR around the templates (a second streamed read), or the
+        # whole LiDAR when the surface already holds it
+        plane_lidar = None
+        if src == "lidar" and "lidar" in surfaces:
+            plane_lidar = surfaces["lidar"][0] if whole_lidar else inputs["lidar"]
+        auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
+                                              h0, ls, cand, plane_lidar=plane_lidar)
+        summary.update(auto)
+        if cfg.get("auto_combine", True) and auto_res is not None and auto["auto_status"] == "ok":
+            # manual and reliable automatic tie points in one adjustment, each group weighted
+            # by its own a-posteriori sigma0
+            mr, mc = tie.opt
+            groups = [(mr - res.before_row_px, mc - res.before_col_px, mr, mc, res), auto_res]
+            final, _ = combine_groups(groups, **ls)
+            adjusted = final.adjusted(opt)
+            combined = {"manual_sigma0_px": res.sigma0_px,
+                        "auto_sigma0_px": auto_res[-1].sigma0_px,
+                        "manual_used": res.n_used, "auto_used": auto_res[-1].n_used}
+    before = check_point_residuals(sar, opt, *chk.sar, *chk.opt, h_chk)
+    after = check_point_residuals(sar, adjusted, *chk.sar, *chk.opt, h_chk)
+    summary.update({
+        "estimate": "manual + automatic tie points" if combined else "manual tie points",
+        "combined": combined,
+        "bias_row_px": final.shift_row_px, "bias_col_px": final.shift_col_px,
+        "bias_row_std_px": final.param("n0")[1], "bias_col_std_px": final.param("m0")[1],
+        "sigma0_px": final.sigma0_px if combined is None else res.sigma0_px,
+        "tie_points_used": final.n_used,
+        "check_rmse_before_m": before.stats()["rmse_m"],
+        "check_rmse_after_m": after.stats()["rmse_m"],
+        "parameters": {n: {"value": float(v), "std": float(s)}
+                       for n, v, s in zip(final.names, final.params, final.std)},
+    })
+    if inputs.get("truth"):
+        with open(inputs["truth"]) as f:
+            truth = json.load(f).get("optical_rpc_bias_px")
+        if truth:
+            summary["truth_bias_row_px"] = float(truth["row"])
+            summary["truth_bias_col_px"] = float(truth["col"])
+            summary["bias_error_row_px"] = final.shift_row_px - float(truth["row"])
+            summary["bias_error_col_px"] = final.shift_col_px - float(truth["col"])
+            summary["manual"]["bias_error_row_px"] = res.shift_row_px - float(truth["row"])
+            summary["manual"]["bias_error_col_px"] = res.shift_col_px - float(truth["col"])
+    # everything computed: now write
+    write_rpc_json(outputs["rpc_json"], adjusted)
+    write_rpb(outputs["rpb"], adjusted)
+    write_text(outputs["table3"], rows_csv(table3_rows(final)))
+    write_text(outputs["table4"], rows_csv(table4_rows(before, after)))
+    plot_tie_point_residuals(outputs["figure"], opt_meta["shape"], tie.opt_row, tie.opt_col,
+                             res.before_row_px, res.before_col_px,
+                             *_manual_residuals(res, final, *tie.opt), res.used, auto=auto_plot,
+                             title=f"{(area or {}).get('name', '')} {res.model} adjustment")
+    write_json(outputs["summary"], {"adjustment": summary})
+    log.info("adjustment summary: %s", summary)
+    return summary
+
+
+def _result_entry(res) -> dict:
+    """Summary entries of one adjustment result."""
+    return {"bias_row_px": res.shift_row_px, "bias_col_px": res.shift_col_px,
+            "bias_row_std_px": res.param("n0")[1], "bias_col_std_px": res.param("m0")[1],
+            "sigma0_px": res.sigma0_px, "tie_points_used": res.n_used}
+
+
+def _manual_residuals(manual, final, meas_row, meas_col):
+    """Residuals of the manual tie points after the final (maybe combined) estimate [px]."""
+    if final is manual:
+        return manual.residual_row_px, manual.residual_col_px
+    cr, cc = final.bias.apply(meas_row - manual.before_row_px, meas_col - manual.before_col_px)
+    return meas_row - cr, meas_col - cc

@@ -1,0 +1,156 @@
+"""The evaluation from files to files (paper 3.5, Tables 5-6): the entry point of rule
+evaluate, the distances to the LiDAR's local planes of the original cloud, the
+SRTM-filtered cloud and SRTM itself.
+
+No cloud is held whole (issue 8): one pass over each file in chunks bins the LiDAR, the
+reconstructed cloud (with each point's SRTM height and index) and the SRTM-filtered cloud
+into per-block files in a temporary folder (removed afterwards); the evaluation runs block
+by block and its figures are computed from the results on disk
+(:mod:`saropt.evaluation.stream`), and distances.npz is streamed from them, so the memory is
+bounded by the block and chunk sizes, not by the area.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from saropt.evaluation.api import reproject_points
+from saropt.evaluation.blocks import DEFAULT_BLOCK_SIZE_M
+from saropt.evaluation.stream import (
+    FILTERED_COLUMNS,
+    POINT_COLUMNS,
+    streamed_accuracy_report,
+)
+from saropt.geodesy import transform_xy
+from saropt.io.atomic import atomic_path, write_json
+from saropt.io.dem import read_dem, sample_dem
+from saropt.io.las import read_point_chunks
+from saropt.io.point_bins import ScratchFolder, write_npz
+
+log = logging.getLogger(__name__)
+
+#: points per chunk read from the reconstructed and filtered clouds: bounds the LAS record,
+#: the SRTM sampler's temporaries (~20 float64 arrays of the chunk) and one chunk of results
+#: (12 float64 per point) [-]
+EVAL_CHUNK_POINTS = 250_000
+#: the point cloud's per-point values that distances.npz keeps (the rest is dropped on reading)
+KEPT_FIELDS = ("sar_row", "sar_col")
+#: the report's statistics copied into the summary, and their quantiles
+SUMMARY_SETS = ("original", "filtered", "srtm", "original_cloudcompare")
+SUMMARY_QUANTILES = ("q25", "q50", "q75", "mean")
+
+
+def bin_lidar(scratch, path, crs, lidar_crs, block_size_m):
+    """The LiDAR at ``path`` reprojected to ``crs``, binned into a PointBlockStore."""
+    # a LiDAR file without a CRS needs the area's lidar_crs; feet are converted on reading
+    lcrs, _, chunks = read_point_chunks(path, crs=lidar_crs)
+    store = scratch.store("block", block_size_m)
+    for chunk in chunks:
+        store.add(reproject_points(chunk, lcrs, crs))
+    log.info("binned %d LiDAR points into %d blocks of %.0f m (%.0f MB in %s)", store.count,
+             len(store.counts), block_size_m, store.nbytes() / 1e6, scratch.folder)
+    return store
+
+
+def srtm_heights(dem, xyz, crs):
+    """(N,) SRTM height [m, ellipsoidal] at each point's (x, y)."""
+    lon, lat = transform_xy(xyz[:, 0], xyz[:, 1], crs, 4326)
+    return sample_dem(dem, lon, lat)
+
+
+def bin_points(scratch, path, dem, block_size_m):
+    """The reconstructed cloud binned with its SRTM heights and indices, and its xyz and
+    KEPT_FIELDS as columns in file order: (crs, store, {name: column or empty array})."""
+    crs, _, chunks = read_point_chunks(path, chunk_points=EVAL_CHUNK_POINTS, with_extra=True)
+    store = scratch.store("points", block_size_m, POINT_COLUMNS)
+    kept = {"xyz": scratch.column("xyz", width=3)}
+    for xyz, extra in chunks:
+        for k in KEPT_FIELDS:
+            if k in extra and k not in kept:
+                kept[k] = scratch.column(k, np.asarray(extra[k]).dtype)
+            if k in kept:
+                kept[k].append(extra[k])
+        kept["xyz"].append(xyz)
+        index = np.arange(store.count, store.count + len(xyz), dtype=np.float64)
+        store.add(np.column_stack([xyz, srtm_heights(dem, xyz, crs), index]))
+    return crs, store, {k: kept.get(k, np.zeros(0)) for k in ("xyz", *KEPT_FIELDS)}
+
+
+def bin_filtered(scratch, path, crs, block_size_m):
+    """The SRTM-filtered cloud in ``crs``, binned with its indices."""
+    fcrs, _, chunks = read_point_chunks(path, chunk_points=EVAL_CHUNK_POINTS)
+    store = scratch.store("filtered", block_size_m, FILTERED_COLUMNS)
+    for xyz in chunks:
+        index = np.arange(store.count, store.count + len(xyz), dtype=np.float64)
+        store.add(np.column_stack([reproject_points(xyz, fcrs, crs), index]))
+    return store
+
+
+def evaluate_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str,
+                   workers: int = 1, tmp_root: str | os.PathLike | None = None) -> dict:
+    """Evaluate one cost's clouds against the LiDAR from files to files; returns the report.
+
+    Parameters
+    ----------
+    inputs : paths ``points`` (the reconstructed cloud, LAS / LAZ with a projected CRS in
+        metres, ellipsoidal heights, optional ``sar_row`` / ``sar_col``), ``filtered`` (the
+        SRTM-filtered cloud), ``lidar`` (the reference; reprojected to the cloud's CRS) and
+        ``srtm`` (the DEM, read by :func:`saropt.io.dem.read_dem`).
+    outputs : paths ``accuracy`` (the report, JSON), ``distances`` (npz: ``xyz`` (N, 3) and
+        ``sar_row`` / ``sar_col`` (N,) of the cloud in file order, empty when absent, and the
+        arrays of :func:`saropt.evaluation.stream.streamed_accuracy_report`) and ``summary``
+        (``{"accuracy": {cost: {...}}}``).
+    cfg : the ``evaluation`` config: ``knn`` (neighbours of a plane), ``near_threshold_m``
+        [m] and, optional, ``block_size_m`` (ground block [m], default
+        ``DEFAULT_BLOCK_SIZE_M``).
+    area : the area config; ``lidar_crs`` (optional) for a LiDAR file without a CRS.
+    cost : the matching cost of the clouds, written into the report.
+    workers : threads of the kd-tree queries.
+    tmp_root : folder of the temporary block files; default the folder of
+        ``outputs["accuracy"]`` (created when missing).
+
+    Returns
+    -------
+    dict
+        The report written to ``accuracy``: ``cost``, ``crs_epsg``, ``lidar_points`` and the
+        streamed report's figures (``points``, ``original``, ``filtered``, ``srtm``,
+        ``original_cloudcompare``, ``rmse_xyz_m``, ``table5``, ``near_fraction``, ...).
+
+    Raises
+    ------
+    saropt.errors.InputError
+        An empty cloud, a LiDAR that does not cover the cloud, a missing CRS.
+    """
+    block_size_m = float(cfg.get("block_size_m", DEFAULT_BLOCK_SIZE_M))
+    if not tmp_root:
+        tmp_root = Path(outputs["accuracy"]).parent
+        tmp_root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="evaluate_lidar_", dir=tmp_root) as tmp:
+        scratch = ScratchFolder(tmp)
+        crs, points, kept = bin_points(scratch, inputs["points"], read_dem(inputs["srtm"]),
+                                       block_size_m)
+        filtered = bin_filtered(scratch, inputs["filtered"], crs, block_size_m)
+        lidar = bin_lidar(scratch, inputs["lidar"], crs, area.get("lidar_crs"), block_size_m)
+        report, arrays = streamed_accuracy_report(
+            points, filtered, lidar, scratch, k=cfg["knn"],
+            near_threshold_m=cfg["near_threshold_m"], workers=workers)
+        report = {"cost": cost, "crs_epsg": crs.to_epsg(), "lidar_points": int(lidar.count),
+                  **report}
+        write_json(outputs["accuracy"], report)
+        with atomic_path(outputs["distances"]) as out, open(out, "wb") as fh:
+            write_npz(fh, {**kept, **arrays})
+        log.info("scratch folder: %.0f MB", scratch.nbytes() / 1e6)
+    part = {k: {q: report[k][q] for q in SUMMARY_QUANTILES} for k in SUMMARY_SETS}
+    write_json(outputs["summary"], {"accuracy": {cost: {
+        "points": report["points"], **part,
+        "filtered_points": report["filtered"]["points"],
+        "rmse_xyz_m": report["rmse_xyz_m"], "table5": report["table5"],
+        "near_fraction": report["near_fraction"],
+    }}})
+    log.info("%s: median |d| %.3f m over %d points", cost, report["original"]["q50"], report["points"])
+    return report

@@ -1,0 +1,111 @@
+"""The preprocessing from files to files (paper 3.1): the entry point of rule preprocess.
+
+:func:`preprocess_pair` resamples both images to ``pixel_spacing_m`` on the ground, filters
+the SAR speckle (non-local means on the log amplitude), crops the study sub-scenes centred on
+the area's centre, and carries the sensor models and the points along exactly
+(:mod:`saropt.preprocess.resample`). Both images go by strips of whole output rows
+(:mod:`saropt.preprocess.strips`): the job holds a strip, not the area. Works on real
+products as on synthetic ones.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from saropt.errors import InputError
+from saropt.io.atomic import write_json
+from saropt.io.points import read_points, write_points
+from saropt.io.raster_strips import RowReader, RowWriter, raster_info
+from saropt.io.terrasarx import read_tsx_annotation, write_tsx_annotation
+from saropt.preprocess import resample as P
+from saropt.preprocess import strips as S
+
+log = logging.getLogger(__name__)
+
+
+def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> dict:
+    """Preprocess one SAR-optical pair from files to files; returns the summary.
+
+    Parameters
+    ----------
+    inputs : paths ``sar`` (amplitude or complex GeoTIFF), ``sar_annotation`` (TerraSAR-X
+        XML), ``optical`` (GeoTIFF with RPC metadata), ``tie_points``, ``check_points`` (CSV,
+        pixel coordinates of the raw images).
+    outputs : paths ``sar`` (filtered amplitude, float32), ``sar_annotation`` (the model of
+        the resampled image), ``optical`` (the raw dtype when integer, else float32, with the
+        resampled RPC), ``tie_points``, ``check_points`` (in the new images' pixels),
+        ``summary`` (JSON ``{"preprocess": {...}}``).
+    area : the area config: ``study.rows`` / ``study.cols`` (output shape [px]),
+        ``centre.lon`` / ``centre.lat`` [deg] and ``mean_height_m`` (the crop centre).
+    cfg : the ``preprocess`` config: ``pixel_spacing_m`` [m], ``speckle_filter``,
+        ``nlmeans_h``, ``nlmeans_patch_px``, ``nlmeans_search_px``.
+
+    Returns
+    -------
+    dict
+        ``{"preprocess": {...}}`` as written to ``outputs["summary"]``: spacing, shape, both
+        grids, the SAR speckle CV before / after the filter, point counts, seconds.
+
+    Raises
+    ------
+    saropt.errors.InputError
+        the SAR image disagrees with its annotation, the optical image has no RPC, or a
+        sub-scene reaches outside its raw image.
+    """
+    t0 = time.perf_counter()
+    spacing = float(cfg["pixel_spacing_m"])
+    shape = (int(area["study"]["rows"]), int(area["study"]["cols"]))
+    lon, lat = float(area["centre"]["lon"]), float(area["centre"]["lat"])
+    h0 = float(area["mean_height_m"])
+    sar_model, meta = read_tsx_annotation(inputs["sar_annotation"])
+    sar_meta = raster_info(inputs["sar"])
+    if tuple(sar_meta["shape"]) != tuple(sar_model.shape):
+        raise InputError(f"image is {sar_meta['shape']} px, its annotation says "
+                         f"{sar_model.shape}", path=inputs["sar"], field="shape")
+    opt_meta = raster_info(inputs["optical"])
+    rpc = opt_meta["rpc"]
+    if rpc is None:
+        raise InputError("the optical image carries no RPC metadata", path=inputs["optical"],
+                         field="RPC")
+    sar_c = sar_model.project(lon, lat, h0)
+    sar_grid = P.centred_grid(sar_c, P.sar_steps(sar_model, sar_c, spacing, h0), shape)
+    P.check_inside(sar_grid, sar_model.shape, "SAR", inputs["sar"])
+    opt_c = rpc.project(lon, lat, h0)
+    opt_grid = P.centred_grid(opt_c, P.optical_steps(rpc, opt_c, spacing, h0), shape)
+    P.check_inside(opt_grid, opt_meta["shape"], "optical", inputs["optical"])
+    sar_new = P.resampled_sar_model(sar_model, sar_grid)
+    rpc_new = P.resampled_rpc(rpc, opt_grid)
+    tie = P.transform_points(read_points(inputs["tie_points"]), sar_grid, opt_grid)
+    chk = P.transform_points(read_points(inputs["check_points"]), sar_grid, opt_grid)
+
+    # both images by strips of whole output rows: the job holds a strip, not the area
+    strip = S.strip_rows(shape[1])
+    with RowReader(inputs["sar"]) as sar_rows, \
+            RowWriter(outputs["sar"], shape, "float32", tags={"UNITS": "amplitude DN"}) as sar_out:
+        def amplitude_rows(k0, k1):
+            return S.sar_amplitude_rows(sar_rows, sar_rows.shape, sar_grid, k0, k1)
+
+        cv_before, cv_after = S.filter_sar_strips(
+            amplitude_rows, shape, sar_out, speckle_filter=cfg["speckle_filter"],
+            h=cfg["nlmeans_h"], patch_px=cfg["nlmeans_patch_px"],
+            search_px=cfg["nlmeans_search_px"], rows_per_strip=strip)
+    meta = {k: v for k, v in meta.items() if isinstance(v, (str, int, float))}
+    meta["image_file"] = "sar.tif"
+    write_tsx_annotation(outputs["sar_annotation"], sar_new, meta)
+    dtype = opt_meta["dtype"] if opt_meta["dtype"][0] in "ui" else "float32"
+    with RowReader(inputs["optical"]) as opt_rows, \
+            RowWriter(outputs["optical"], shape, dtype, rpc=rpc_new) as opt_out:
+        S.resample_strips(opt_rows, opt_rows.shape, opt_grid, opt_out, dtype=dtype,
+                          rows_per_strip=strip)
+    write_points(outputs["tie_points"], tie)
+    write_points(outputs["check_points"], chk)
+    summary = {"preprocess": {
+        "pixel_spacing_m": spacing, "shape": list(shape), "sar_grid": sar_grid.to_dict(),
+        "optical_grid": opt_grid.to_dict(), "speckle_filter": cfg["speckle_filter"],
+        "sar_cv_before_filter": cv_before, "sar_cv_after_filter": cv_after,
+        "tie_points": len(tie), "check_points": len(chk),
+        "seconds": time.perf_counter() - t0}}
+    write_json(outputs["summary"], summary)
+    log.info("preprocess: %s rows per strip, %s", strip, summary)
+    return summary
