@@ -106,8 +106,10 @@ matching:
   height_source: srtm
   # Half-width of the height search range [m] (paper: 20 m).
   height_halfrange_m: 20.0
-  # Census window (width, height) [px], up to 9 x 7.
-  census_window: [9, 7]
+  # Census window (rows, cols) [px], odd, up to 7 x 9 (7 rows x 9 columns, 62 bits); the
+  # order of the library (SGMParams, census_transform). Before issue 14 this key was
+  # (width, height), [9, 7]: the same window.
+  census_window: [7, 9]
   # SGM aggregation paths: 8 or 16 (paper: 16).
   paths: 16
   # Hierarchy levels of hierarchical matching (paper: 4).

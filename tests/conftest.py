@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import functools
 import importlib.util
 import os
 from pathlib import Path
@@ -28,6 +30,30 @@ def shared_file(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"real validation file not found: {path}")
     return path
+
+
+# ----------------------------------------------------------------------------- config
+#: the workflow's config schema; its defaults are the shipped config/config.yaml values
+CONFIG_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+
+
+@functools.lru_cache(maxsize=1)
+def _schema_config() -> dict:
+    from saropt.config import validate_config
+
+    return validate_config({"areas": ["x"]}, CONFIG_SCHEMA)
+
+
+def config_section(section: str, **overrides) -> dict:
+    """A config section as the workflow passes it to the library: validated, every key present
+    (the schema's defaults, i.e. the shipped run's values), with ``overrides`` on top."""
+    return {**copy.deepcopy(_schema_config()[section]), **overrides}
+
+
+#: SGM parameters the matching tests on small synthetic images were written for (8 paths, one
+#: level, a 5 x 5 census window, their penalties and seed: the library's defaults before
+#: those became the shipped run's, issue 14); pass them to keep a test's expected values
+SMALL_SGM = dict(paths=8, levels=1, census_window=(5, 5), p1=0.35, p2=1.4, seed=0)
 
 
 # ----------------------------------------------------------------------------- rule scripts

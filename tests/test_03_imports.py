@@ -106,3 +106,18 @@ def test_no_import_cycles():
 def test_no_private_imports_across_modules():
     _, private = _graph()
     assert not private, "private names imported from other modules:\n" + "\n".join(private)
+
+
+def test_public_api_names_resolve_and_import_lazily():
+    """``saropt.__all__`` (about a dozen and a half names: sensor models, RPC files, the RPC
+    fit, adjustment, matcher, reconstruction, evaluation) all resolve; ``import saropt``
+    itself imports none of the heavy modules (numba, matplotlib)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, saropt; assert 'numba' not in sys.modules and 'matplotlib' not in "
+            "sys.modules, sorted(m for m in sys.modules if m.startswith(('numba', 'matplotlib')))"
+            "; [getattr(saropt, n) for n in saropt.__all__]; print(len(saropt.__all__))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert int(out.stdout) >= 12

@@ -18,6 +18,7 @@ from saropt.io.raster import write_raster
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.io.rpc_readers import read_rpc
+from tests.conftest import config_section
 from tests.test_36_tiepoints import H0, LAT0, LON0, TRUE_SHIFT, pair  # noqa: F401
 
 #: issue targets [px]: manual shift, automatic shift
@@ -26,10 +27,9 @@ AUTO_TARGET_PX = 0.2
 #: measurement noise of the written tie / check points [px]; with 8 tie points the mean's
 #: STD is 0.018 px, so the 0.1 px target tests the plumbing, not the luck of the draw
 NOISE_PX = 0.05
-CFG = {"model": "shift", "height_source": "lidar", "outlier_threshold_px": 3.0,
-       "max_iterations": 20, "tolerance_px": 1e-6, "auto_tie_points": True,
-       "auto_candidates": 60, "auto_template_px": 15, "auto_search_px": 8,
-       "auto_similarity": "mi", "auto_min_score": 0.3}
+#: the validated adjustment section (the shipped values) with this small scene's tie-point search
+CFG = config_section("adjustment", auto_candidates=60, auto_template_px=15, auto_search_px=8,
+                     auto_similarity="mi", auto_min_score=0.3)
 EPI_CFG = {"height_min_m": -50.0, "height_max_m": 150.0, "height_step_m": 10.0}
 
 

@@ -79,7 +79,7 @@ def test_auto_census_recovers_bias(pair):
     flat = lambda lon, lat: np.full(np.shape(lon), H0)
     tp = find_tie_points(sar_img, opt_img, sar, opt, n_candidates=60, h_range=(H0 - 10, H0 + 30),
                          surface=flat, template_px=15, search_px=8, similarity="census",
-                         min_score=0.2)
+                         min_score=0.2, plane_tol_m=None)
     assert len(tp) >= 10, f"only {len(tp)} of {tp.n_candidates} matched"
     pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
     res = estimate_bias(pr, pc, tp.opt_row, tp.opt_col, threshold_px=1.0, robust_start=True)
@@ -93,7 +93,7 @@ def test_plane_masks_refine_the_height_and_skip_off_plane_hypotheses(pair):
     kw = {"n_candidates": 30, "h_range": (H0 - 10, H0 + 30), "template_px": 15,
           "search_px": 8, "similarity": "census", "min_score": 0.2}
     flat = lambda lon, lat: np.full(np.shape(lon), H0)
-    plain = find_tie_points(sar_img, opt_img, sar, opt, surface=flat, **kw)
+    plain = find_tie_points(sar_img, opt_img, sar, opt, surface=flat, plane_tol_m=None, **kw)
     # hypotheses from the flat surface, a plane 0.4 m higher: every pixel is on the plane
     # within 2 m, and the plane's height replaces the hypothesis
     higher = lambda lon, lat: np.full(np.shape(lon), H0 + 0.4)

@@ -136,7 +136,8 @@ def test_auto_tie_points_recover_bias(pair, similarity, tol):
     sar, opt, sar_img, opt_img = pair
     flat = lambda lon, lat: np.full(np.shape(lon), H0)
     tp = find_tie_points(sar_img, opt_img, sar, opt, n_candidates=60, h_range=(H0 - 10, H0 + 30),
-                         surface=flat, template_px=15, search_px=8, similarity=similarity)
+                         surface=flat, template_px=15, search_px=8, similarity=similarity,
+                         min_score=0.3)
     assert len(tp) >= 10, f"only {len(tp)} of {tp.n_candidates} matched"
     pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
     res = estimate_bias(pr, pc, tp.opt_row, tp.opt_col, threshold_px=1.0, robust_start=True)

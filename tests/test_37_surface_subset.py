@@ -202,6 +202,7 @@ def test_find_tie_points_with_its_candidates_given(pair):  # noqa: F811
     flat = lambda lon, lat: np.full(np.shape(lon), H0)
     kw = {"template_px": 15, "search_px": 8, "sar_smoothing_px": 1.0}
     cand = tie_point_candidates(sar_img, 30, **kw)
+    kw.update(similarity="mi", min_score=0.3)
     assert cand[0].size > 10 and np.all(cand[0] == np.round(cand[0]))
     a = find_tie_points(sar_img, opt_img, sar, opt, n_candidates=30, h_range=(H0 - 5, H0 + 5),
                         surface=flat, **kw)

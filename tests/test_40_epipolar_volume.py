@@ -12,6 +12,7 @@ from saropt.errors import InputError
 from saropt.matching.epipolar_volume import (match_epipolar, params_from_config,
                                              warp_slice, _level_coef)
 from saropt.matching.hierarchy import SGMParams
+from conftest import SMALL_SGM, config_section
 from saropt.matching.projection_grid import (GRID_TOLERANCE_PX, base_height_map,
                                              exact_positions, fit_projection_grid)
 from saropt.sensors.base import SensorModel
@@ -89,8 +90,8 @@ def test_projection_grid_error_is_measured_and_small():
 @pytest.mark.parametrize("cost", ["census", "mi", "mi_census"])
 def test_recovers_known_heights(scene, cost):
     ref, other, truth, ref_img, other_img = scene
-    params = SGMParams(cost=cost, paths=8, levels=2 if cost != "census" else 1,
-                       census_window=(5, 5), mi_bins=32)
+    params = SGMParams(**{**SMALL_SGM, "cost": cost, "levels": 2 if cost != "census" else 1,
+                          "mi_bins": 32})
     m = match_epipolar(ref_img, other_img, ref, other, base_height=24.0, halfrange_m=8.0,
                        params=params)
     assert m.height.shape == ref.shape and m.height.dtype == np.float32
@@ -111,7 +112,7 @@ def test_per_pixel_base_heights(scene):
     base = np.full(ref.shape, 21.0)
     base[:, 40:] = 25.0                     # a coarse "SRTM" map, 16 steps narrower search
     m = match_epipolar(ref_img, other_img, ref, other, base_height=base, halfrange_m=5.0,
-                       params=SGMParams(paths=8, census_window=(5, 5)))
+                       params=SGMParams(**SMALL_SGM))
     err = np.abs(m.height - truth)[m.valid]
     assert m.valid.mean() > 0.7 and np.median(err) < HEIGHT_TOL_M
     lo = base - 5.0 - m.step_m
@@ -135,7 +136,7 @@ def test_lr_check_rejects_unseen_pixels(scene):
     img = ref_img.copy()
     img[5:15, 5:25] = _texture((10, 20), 7).astype(np.float32)
     kw = dict(base_height=24.0, halfrange_m=8.0)
-    p = dict(paths=8, census_window=(5, 5))
+    p = dict(SMALL_SGM)
     on = match_epipolar(img, other_img, ref, other, params=SGMParams(lr_check=True, **p), **kw)
     off = match_epipolar(img, other_img, ref, other, params=SGMParams(lr_check=False, **p),
                          **kw)
@@ -159,9 +160,10 @@ def test_bad_inputs(scene):
 
 
 def test_params_from_config():
-    cfg = {"alpha": 0.3, "census_window": [9, 7], "paths": 16, "levels": 4, "p1": 0.05,
-           "p2": 0.4, "p2_adaptive": True, "lr_check": True, "lr_threshold": 1.5,
-           "subpixel": True, "min_region_px": 0, "seed": 2018}
+    """The validated matching section, census_window (rows, cols) as SGMParams'."""
+    cfg = config_section("matching", alpha=0.3, census_window=[5, 7], p2_adaptive=True,
+                         lr_threshold=1.5)
     p = params_from_config(cfg, "mi_census")
-    assert p.census_window == (7, 9) and p.alpha == 0.3 and p.paths == 16
+    assert p.cost == "mi_census" and p.census_window == (5, 7) and p.alpha == 0.3
+    assert p.paths == 16 and p.levels == 4 and (p.p1, p.p2) == (0.3, 2.0)
     assert p.adaptive_p2 and p.lr_threshold_px == 1.5 and p.seed == 2018

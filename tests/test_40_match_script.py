@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from affine import Affine
 
+from conftest import config_section
 from tests.test_40_epipolar_volume import DEG_PER_M, TiltedCamera, _texture
 
 SCRIPT = Path(__file__).resolve().parents[1] / "workflow" / "scripts" / "match.py"
@@ -94,10 +95,8 @@ def test_match_script_writes_contract_outputs(files):
     out["summary"] = str(tmp / "census" / "summary_part.json")
     out["figure"] = str(tmp / "census" / "fig.png")
     (tmp / "census").mkdir(exist_ok=True)
-    cfg = {"alpha": 0.5, "height_source": "srtm", "height_halfrange_m": 6.0,
-           "census_window": [5, 5], "paths": 8, "levels": 1, "p1": 0.35, "p2": 1.4,
-           "p2_adaptive": False, "lr_check": True, "lr_threshold": 1.0, "subpixel": True,
-           "min_region_px": 0, "seed": 1}
+    cfg = config_section("matching", height_halfrange_m=6.0, census_window=[5, 5], paths=8,
+                         levels=1, p1=0.35, p2=1.4, seed=1)
     snake = SimpleNamespace(input=inputs, output=out, log=[str(tmp / "match.log")],
                             params=SimpleNamespace(cfg=cfg, area={"mean_height_m": 32.0,
                                                                    "name": "unit"}),

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from saropt.matching import match_rectified
-from tests.conftest import shared_file
+from tests.conftest import SMALL_SGM, shared_file
 
 pytestmark = pytest.mark.realdata
 
@@ -79,8 +79,8 @@ def cones():
 @pytest.mark.parametrize("cost", ["census", "mi", "mi_census"])
 def test_cones_bad_pixel_rates(cones, cost):
     left, right, gt, sel = cones
-    disp = match_rectified(left, right, DMIN, DMAX, cost=cost, paths=8,
-                           levels=1 if cost == "census" else 4)
+    disp = match_rectified(left, right, DMIN, DMAX,
+                           **{**SMALL_SGM, "cost": cost, "levels": 1 if cost == "census" else 4})
     rates = bad_rates(disp, gt, sel)
     print(f"Cones {cost}: {rates}")
     assert rates["bad1"] < BAD1_MAX[cost]
@@ -89,7 +89,7 @@ def test_cones_bad_pixel_rates(cones, cost):
 
 def test_census_at_least_as_good_as_opencv_hh(cones):
     left, right, gt, sel = cones
-    ours = bad_rates(match_rectified(left, right, DMIN, DMAX, cost="census", paths=8),
+    ours = bad_rates(match_rectified(left, right, DMIN, DMAX, cost="census", **SMALL_SGM),
                      gt, sel)
     cv = opencv_best(left, right, gt, sel)
     print(f"Cones census 8 paths: {ours}; OpenCV MODE_HH best: {cv}")

@@ -8,6 +8,7 @@ from scipy.ndimage import gaussian_filter
 
 from saropt.errors import InputError
 from saropt.matching import match_rectified
+from conftest import SMALL_SGM
 
 #: share of valid pixels that may miss the true disparity by more than 1 px (borders,
 #: the occlusion strip at the disparity step)
@@ -18,6 +19,11 @@ BAD_SHARE_MI = 0.05
 SUBPIXEL_TOL_PX = 0.2
 #: MI bins for these 2400-pixel images (256 bins would leave the histogram too sparse)
 MI_BINS_SMALL = 32
+
+
+def _match(left, right, min_disp, max_disp, **kw):
+    """match_rectified with the small-image SGM parameters these tests were written for."""
+    return match_rectified(left, right, min_disp, max_disp, **{**SMALL_SGM, **kw})
 
 
 def _texture(shape, seed=0, sigma=1.2):
@@ -58,7 +64,7 @@ def test_recovers_known_disparity(step_pair, cost):
     truth, left, right = step_pair
     img_l = np.rint(left * 255).astype(np.uint8)
     img_r = np.rint(right * 255).astype(np.uint8)
-    disp = match_rectified(img_l, img_r, 0, 15, cost=cost, levels=2 if cost != "census" else 1,
+    disp = _match(img_l, img_r, 0, 15, cost=cost, levels=2 if cost != "census" else 1,
                            mi_bins=MI_BINS_SMALL)
     valid = np.isfinite(disp)
     assert disp.dtype == np.float32 and disp.shape == truth.shape
@@ -71,7 +77,7 @@ def test_recovers_known_disparity(step_pair, cost):
                                          (np.float64, 1e-3)])
 def test_16_bit_and_float_input(step_pair, dtype, scale):
     truth, left, right = step_pair
-    disp = match_rectified((left * scale).astype(dtype), (right * scale).astype(dtype), 0, 15,
+    disp = _match((left * scale).astype(dtype), (right * scale).astype(dtype), 0, 15,
                            cost="mi_census", levels=2, paths=16, mi_bins=MI_BINS_SMALL)
     valid = np.isfinite(disp)
     assert valid.mean() > 0.8
@@ -81,7 +87,7 @@ def test_16_bit_and_float_input(step_pair, dtype, scale):
 def test_negative_disparity_range():
     d = np.full((30, 50), -4, np.int64)
     left, right = _pair(d, seed=2)
-    disp = match_rectified(left, right, -8, 2)
+    disp = _match(left, right, -8, 2)
     valid = np.isfinite(disp)
     assert valid.mean() > 0.8
     assert np.median(np.abs(disp[valid] + 4)) < SUBPIXEL_TOL_PX
@@ -93,10 +99,10 @@ def test_subpixel_fractional_shift():
     xs = np.arange(w)
     right = base[:, 20:20 + w]
     left = np.stack([np.interp(20 + xs - shift, np.arange(w + 40), row) for row in base])
-    disp = match_rectified(left, right, 0, 10, subpixel=True)
+    disp = _match(left, right, 0, 10, subpixel=True)
     valid = np.isfinite(disp)
     assert abs(np.median(disp[valid]) - shift) < SUBPIXEL_TOL_PX
-    no_sub = match_rectified(left, right, 0, 10, subpixel=False)
+    no_sub = _match(left, right, 0, 10, subpixel=False)
     assert np.all(np.mod(no_sub[np.isfinite(no_sub)], 1) == 0)
 
 
@@ -106,7 +112,7 @@ def test_nodata_masks_and_nan(step_pair):
     left[:, :8] = np.nan
     mask = np.ones(right.shape, bool)
     mask[30:, :] = False
-    disp = match_rectified(left, right, 0, 15, right_valid=mask)
+    disp = _match(left, right, 0, 15, right_valid=mask)
     assert np.isnan(disp[:, :8]).all()
     # right rows 30.. are nodata: those left rows have no match
     assert np.isnan(disp[30:]).all()
@@ -118,8 +124,8 @@ def test_lr_check_removes_occlusions(step_pair):
     """The 6 background columns left of the raised square (disparity 9 over 3) are hidden
     in the right image; the left-right check rejects most of them."""
     truth, left, right = step_pair
-    with_lr = match_rectified(left, right, 0, 15, lr_check=True)
-    without = match_rectified(left, right, 0, 15, lr_check=False)
+    with_lr = _match(left, right, 0, 15, lr_check=True)
+    without = _match(left, right, 0, 15, lr_check=False)
     strip = (slice(13, 29), slice(14, 20))
     assert np.isnan(with_lr[strip]).mean() > 0.7
     assert np.isfinite(without[strip]).mean() > 0.9
@@ -129,7 +135,7 @@ def test_lr_check_removes_occlusions(step_pair):
 def test_nodata_value():
     img = np.arange(400, dtype=np.uint16).reshape(20, 20) % 37
     img[0, :] = 65535
-    disp = match_rectified(img, img, 0, 3, nodata=65535)
+    disp = _match(img, img, 0, 3, nodata=65535)
     assert np.isnan(disp[0]).all()
 
 
@@ -150,11 +156,11 @@ def test_bad_input(kwargs, match):
     args = dict(left=left, right=left.copy(), min_disp=0, max_disp=4)
     args.update(kwargs)
     with pytest.raises(InputError, match=match):
-        match_rectified(args.pop("left"), args.pop("right"), args.pop("min_disp"),
+        _match(args.pop("left"), args.pop("right"), args.pop("min_disp"),
                         args.pop("max_disp"), **args)
 
 
 def test_all_nodata_tile():
     left = np.full((10, 20), np.nan)
     with pytest.raises(InputError, match="no valid pixel"):
-        match_rectified(left, np.ones((10, 20)), 0, 4)
+        _match(left, np.ones((10, 20)), 0, 4)

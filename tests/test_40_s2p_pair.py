@@ -15,7 +15,7 @@ import pytest
 from saropt.matching.epipolar_volume import height_map_summary, match_epipolar
 from saropt.matching.hierarchy import SGMParams
 from saropt.tiling.layout import crop_rpc
-from tests.conftest import shared_file
+from tests.conftest import SMALL_SGM, shared_file
 
 pytestmark = pytest.mark.realdata
 
@@ -52,8 +52,7 @@ def test_pleiades_pair_against_s2p_dsm(pair, cost, levels):
     ref, ref_rpc, other, other_rpc, dsm = pair
     m = match_epipolar(ref, other, ref_rpc, other_rpc, base_height=BASE_HEIGHT_M,
                        halfrange_m=HALFRANGE_M,
-                       params=SGMParams(cost=cost, levels=levels, paths=8,
-                                        census_window=(5, 5)))
+                       params=SGMParams(**{**SMALL_SGM, "cost": cost, "levels": levels}))
     s = height_map_summary(ref_rpc, m.height, m.valid, lambda lo, la: sample_dem(dsm, lo, la))
     print(f"s2p pair {cost}: {m.info()} {s}")
     assert m.grid.max_error_px < 0.05

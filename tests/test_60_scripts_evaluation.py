@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from affine import Affine
-from conftest import SCRIPTS, load_script, snakemake_like
+from conftest import SCRIPTS, config_section, load_script, snakemake_like
 
 from saropt.errors import InputError
 from saropt.evaluation.files import evaluate_files
@@ -106,9 +106,10 @@ def _scene(tmp: Path):
     return sar, opt, h, outliers
 
 
-#: the reconstruction and evaluation config of the tests (both stages' keys in one dict)
-CFG = {"dsm_resolution_m": 1.0, "intersection_tolerance_m": 0.01, "knn": 6,
-       "srtm_threshold_m": 5.0, "near_threshold_m": 1.0}
+#: the reconstruction and evaluation config of the tests (both validated sections' keys in
+#: one dict, the shipped values but a tight two-ray tolerance)
+CFG = {**config_section("reconstruction", intersection_tolerance_m=0.01),
+       **config_section("evaluation")}
 
 
 def _rec_io(tmp, d):

@@ -66,9 +66,9 @@ def test_layout_record_that_does_not_partition_is_refused():
 
 
 def test_overlap_from_search_range_and_context():
-    # 41 hypotheses (+-20 m at 1 m), census 9x7 -> half 4, context 32: 77 -> aligned to 8: 80
-    assert tiling.overlap_px(41, window=(9, 7), levels=4, sgm_context_px=32) == 80
-    assert tiling.overlap_px(41, window=(9, 7), levels=1, sgm_context_px=32) == 41 + 4 + 32
+    # 41 hypotheses (+-20 m at 1 m), census 7 x 9 -> half 4, context 32: 77 -> aligned to 8: 80
+    assert tiling.overlap_px(41, window=(7, 9), levels=4, sgm_context_px=32) == 80
+    assert tiling.overlap_px(41, window=(7, 9), levels=1, sgm_context_px=32) == 41 + 4 + 32
     assert tiling.overlap_px(1, window=(1, 1), levels=1, sgm_context_px=0) == 1
     with pytest.raises(InputError):
         tiling.overlap_px(0)

@@ -8,3 +8,43 @@ triangulation and evaluation against LiDAR.
 """
 
 __version__ = "0.1.0"
+
+#: the public API: name -> module (imported on first use, so ``import saropt`` stays light)
+_API = {
+    "SensorModel": "saropt.sensors.base",
+    "RPCModel": "saropt.sensors.rpc",
+    "RangeDopplerModel": "saropt.sensors.range_doppler",
+    "BiasCorrectedModel": "saropt.sensors.bias",
+    "ImageBias": "saropt.sensors.bias",
+    "read_rpc": "saropt.io.rpc_readers",
+    "write_rpc_json": "saropt.io.rpc_writers",
+    "write_rpb": "saropt.io.rpc_writers",
+    "read_tsx_annotation": "saropt.io.terrasarx",
+    "fit_rpc": "saropt.rpcfit",
+    "triangulate": "saropt.triangulate",
+    "trace_epipolar_curve": "saropt.epipolar",
+    "estimate_bias": "saropt.adjustment.estimate",
+    "adjust_optical_rpc": "saropt.adjustment.estimate",
+    "SGMParams": "saropt.matching.hierarchy",
+    "match_epipolar": "saropt.matching.epipolar_volume",
+    "points_from_height_map": "saropt.reconstruction.points",
+    "grid_dsm": "saropt.reconstruction.points",
+    "accuracy_report": "saropt.evaluation.api",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str):
+    """``saropt.<name>`` for the names of :data:`__all__` (PEP 562 lazy import)."""
+    if name in _API:
+        import importlib
+
+        value = getattr(importlib.import_module(_API[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'saropt' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

@@ -318,7 +318,7 @@ def fit_eq32(x, y, r0_px: float | None = None) -> Eq32Fit:
     x0 = float(x.mean())
     u = x - x0
     known = r0_px is not None
-    if known:
+    if r0_px is not None:
         d = float(r0_px)
     else:
         # y + d must stay positive: d beyond -min(y)

@@ -14,8 +14,6 @@ height range asks for it (``extrapolate``).
 
 from __future__ import annotations
 
-import csv
-import io
 import logging
 from pathlib import Path
 
@@ -27,6 +25,7 @@ from saropt.io.raster import read_raster
 from saropt.io.terrasarx import read_tsx_annotation
 from saropt.plots import epipolar as plots
 from saropt.io.rpc_readers import read_rpc
+from saropt.io.tables import rows_csv as table_csv
 
 log = logging.getLogger(__name__)
 
@@ -64,11 +63,13 @@ def analyse_epipolar_files(inputs: dict, outputs: dict, *, cfg: dict,
     adjusted = read_rpc(inputs["optical_adjusted_rpc"])
     sar_img = read_raster(inputs["sar"])[0] if inputs.get("sar") else None
     shape = sar.shape or (sar_img.shape if sar_img is not None else None)
+    # area is optional here (a library caller may have none): then the RPC's mid height
     h0 = float((area or {}).get("mean_height_m", 0.5 * sum(sar.height_range)))
     heights = h0 + np.arange(float(cfg["height_min_m"]),
                              float(cfg["height_max_m"]) + 1e-9, float(cfg["height_step_m"]))
     fr = np.array(GRID_FRACTIONS)
-    rr, cc = np.meshgrid(fr * (shape[0] - 1), fr * (shape[1] - 1), indexing="ij")
+    # shape is None only for an RPC without image shape and no SAR image (a TypeError here)
+    rr, cc = np.meshgrid(fr * (shape[0] - 1), fr * (shape[1] - 1), indexing="ij")  # type: ignore[index, call-overload]
     rr, cc = np.round(rr.ravel()), np.round(cc.ravel())
     before = trace_epipolar_curve(sar, opt, rr, cc, heights, extrapolate=True)
     after = trace_epipolar_curve(sar, adjusted, rr, cc, heights, extrapolate=True)
@@ -204,9 +205,4 @@ def figures(folder, sar_img, opt_img, before, after, lin, quad, cj, cj_fig, sar_
 
 def rows_csv(rows) -> str:
     """The analysis table as CSV text: the first row's keys as header, floats as ``%.6g``."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    return buf.getvalue()
+    return table_csv(rows, ".6g")

@@ -1,7 +1,7 @@
 """EGM96 geoid undulation N: ellipsoidal height h = geoid (orthometric) height H + N.
 
 SRTM and most national DEMs give heights above the EGM96 geoid; saropt works in heights
-above the WGS84 ellipsoid (DESIGN.md, "Conventions"). :func:`egm96_undulation` converts
+above the WGS84 ellipsoid (docs/design.md, "Height datum"). :func:`egm96_undulation` converts
 at the file boundary (``saropt.io.dem``).
 
 Data: the NGA EGM96 15-arc-minute undulation grid (the grid behind NGA's INTPT.F and

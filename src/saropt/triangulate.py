@@ -40,7 +40,8 @@ def _projector(model: SensorModel):
     point is what the caller judges.
     """
     if _accepts_check(model):
-        return lambda lon, lat, h: model.project(lon, lat, h, check_validity=False)
+        # RPC-like models take check_validity (the SensorModel interface does not)
+        return lambda lon, lat, h: model.project(lon, lat, h, check_validity=False)  # type: ignore[call-arg]
     return model.project
 
 

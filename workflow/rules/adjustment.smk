@@ -43,7 +43,7 @@ rule adjust_optical_rpc:
     resources:
         # the LiDAR is streamed and only the points near the searched SAR rays are kept
         # (tie, check and candidate pixels), so the peak does not grow with the area:
-        # measured 0.49 GB peak RSS on Munich and on a 4x LiDAR (1.2 / 4.0 GB before)
+        # measured 0.49 GB peak RSS on Munich and on a 4x LiDAR
         mem_mb=1000,
     script:
         "../scripts/adjust_optical_rpc.py"

@@ -17,7 +17,7 @@ rule filter_srtm:
     threads: 1
     resources:
         # max RSS of filter_srtm.py, two streamed passes over 250 k-point chunks: 260-261 MB
-        # at 1.5 Mpx, 263-267 MB at 6 Mpx (was 358 / 832 MB): flat, 267 MB + 25 %
+        # at 1.5 Mpx, 263-267 MB at 6 Mpx: flat, 267 MB + 25 %
         mem_mb=340,
     script:
         "../scripts/filter_srtm.py"
@@ -42,8 +42,8 @@ rule evaluate:
         "benchmarks/{area}/evaluation/{cost}/evaluate.tsv"
     threads: 1
     # blockwise: the LiDAR and both clouds binned into 250 m blocks, results reassembled from
-    # disk (saropt.evaluation.stream): peak RSS 366-369 MB on Munich, 371-373 MB on a 4x area
-    # (was 552 / 1099 MB): flat, 373 MB + 25 %
+    # disk (saropt.evaluation.stream): peak RSS 366-369 MB on Munich, 371-373 MB on a 4x
+    # area: flat, 373 MB + 25 %
     resources:
         mem_mb=470,
     script:

@@ -29,7 +29,7 @@ rule generate_scene:
         "benchmarks/{area}/scene/generate_scene.tsv"
     threads: 2
     resources:
-        # max RSS (benchmarks/scale_4x.py): 844 MB for a 1000 x 1500 px study area, 1919 MB
+        # max RSS (tools/benchmarks/scale_4x.py): 844 MB for a 1000 x 1500 px study area, 1919 MB
         # for 2000 x 3000 px: the city grid is held whole (about 240 MB per Mpx of the SAR
         # study area), 490 MB + 240 MB per Mpx, +50 % (Berlin's grid is denser per pixel)
         mem_mb=lambda wc, attempt: int((490 + 240e-6 * AREA_CFG[wc.area]["study"]["rows"] *
@@ -63,8 +63,8 @@ rule preprocess:
         "benchmarks/{area}/preprocess/preprocess.tsv"
     threads: 2
     resources:
-        # max RSS of preprocess.py by row strips: 276-282 MB at 1.5 Mpx, 286-292 MB at 6 Mpx
-        # (was 352 / 678 MB whole-image): flat, 292 MB + 25 %
+        # max RSS of the preprocessing by row strips: 276-282 MB at 1.5 Mpx, 286-292 MB at
+        # 6 Mpx: flat, 292 MB + 25 %
         mem_mb=370,
     script:
         "../scripts/preprocess.py"

@@ -144,8 +144,8 @@ if TILED:
         threads: 1
         resources:
             # max RSS of merge_match_tiles.py in strips of 256 rows (errors against the truth to a
-            # temporary file): 303 MB at 1.5 Mpx, 321 MB at 6 Mpx (was 300 / 376 holding the
-            # merged rasters; it grows with the image width only): 321 MB + 25 %
+            # temporary file): 303 MB at 1.5 Mpx, 321 MB at 6 Mpx (it grows with the image
+            # width only): 321 MB + 25 %
             mem_mb=lambda wc, attempt: int(400 * (1 + 0.5 * (attempt - 1))),
         script:
             "../scripts/merge_match_tiles.py"
@@ -196,7 +196,7 @@ if TILED:
         resources:
             # max RSS of merge_reconstruct_tiles.py, streamed (tiles to a temporary folder, then
             # bands of SAR rows; DSM binned by blocks): 247-253 MB at 1.5 Mpx, 251-256 MB at
-            # 6 Mpx (was 276-284 / 578-585 before streaming): flat, 256 MB + 25 %
+            # 6 Mpx: flat, 256 MB + 25 %
             mem_mb=lambda wc, attempt: int(320 * (1 + 0.5 * (attempt - 1))),
         script:
             "../scripts/merge_reconstruct_tiles.py"

@@ -31,7 +31,7 @@ properties:
     properties:
       pixel_spacing_m: {type: number, exclusiveMinimum: 0, maximum: 10, default: 1.0, description: "output pixel spacing of both images [m]"}
       speckle_filter: {type: string, enum: [nlmeans, none], default: nlmeans, description: "SAR speckle filter"}
-      nlmeans_h: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.6, description: "non-local means strength on log amplitude"}
+      nlmeans_h: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.3, description: "non-local means strength on log amplitude"}
       nlmeans_patch_px: {type: integer, minimum: 3, maximum: 15, default: 5, description: "non-local means patch size [px]"}
       nlmeans_search_px: {type: integer, minimum: 5, maximum: 41, default: 15, description: "non-local means search window [px]"}
 
@@ -102,15 +102,15 @@ properties:
       height_halfrange_m: {type: number, exclusiveMinimum: 0, maximum: 2000, default: 20.0, description: "half-width of the height search range [m]"}
       census_window:
         type: array
-        default: [9, 7]
-        items: [{type: integer, minimum: 1, maximum: 9}, {type: integer, minimum: 1, maximum: 7}]
+        default: [7, 9]
+        items: [{type: integer, minimum: 1, maximum: 7}, {type: integer, minimum: 1, maximum: 9}]
         minItems: 2
         maxItems: 2
-        description: census window (width, height) [px], odd, up to 9 x 7
+        description: census window (rows, cols) [px], odd, up to 7 rows x 9 cols
       paths: {type: integer, enum: [8, 16], default: 16, description: "SGM aggregation paths"}
       levels: {type: integer, minimum: 1, maximum: 4, default: 4, description: "hierarchy levels"}
-      p1: {type: number, minimum: 0, default: 0.05, description: "SGM small-jump penalty (normalised cost)"}
-      p2: {type: number, minimum: 0, default: 0.4, description: "SGM large-jump penalty (normalised cost)"}
+      p1: {type: number, minimum: 0, default: 0.3, description: "SGM small-jump penalty (normalised cost)"}
+      p2: {type: number, minimum: 0, default: 2.0, description: "SGM large-jump penalty (normalised cost)"}
       p2_adaptive: {type: boolean, default: false, description: "adapt P2 to the intensity gradient"}
       lr_check: {type: boolean, default: true, description: "left-right consistency check"}
       lr_threshold: {type: number, minimum: 0, maximum: 10, default: 1.0, description: "left-right threshold [steps]"}
@@ -161,20 +161,20 @@ properties:
         type: object
         additionalProperties: false
         default: {method: epipolar, correct_pointing: true, cost: census, paths: 8, levels: 1, p1: 0.5, p2: 3.0, lr_threshold: 1.5}
-        description: "dense matching of the s2p pair: keys of `matching` that differ for this optical pair, plus the method"
+        description: "dense matching of the s2p pair: keys of `matching` that differ for this optical pair, plus the method; a key left out takes its default here, census_window and alpha (no default) the matching section's"
         properties:
           method: {type: string, enum: [epipolar, rectified], default: epipolar, description: "epipolar curves in the reference geometry (the paper) or a local rectification (cross-check)"}
           correct_pointing: {type: boolean, default: true, description: "remove the relative pointing error across the epipolar curves (median of SIFT matches) before matching"}
           cost: {type: string, enum: [mi, census, mi_census], default: census, description: "cost function"}
           census_window:
             type: array
-            items: [{type: integer, minimum: 1, maximum: 9}, {type: integer, minimum: 1, maximum: 7}]
+            items: [{type: integer, minimum: 1, maximum: 7}, {type: integer, minimum: 1, maximum: 9}]
             minItems: 2
             maxItems: 2
-            description: census window (width, height) [px]
-          paths: {type: integer, enum: [8, 16], description: "SGM aggregation paths"}
-          levels: {type: integer, minimum: 1, maximum: 4, description: "hierarchy levels"}
-          p1: {type: number, minimum: 0, description: "SGM small-jump penalty (normalised cost)"}
-          p2: {type: number, minimum: 0, description: "SGM large-jump penalty (normalised cost)"}
-          lr_threshold: {type: number, minimum: 0, maximum: 10, description: "left-right threshold [steps]"}
-          alpha: {type: number, minimum: 0, maximum: 1, description: "weight of MI in mi_census"}
+            description: "census window (rows, cols) [px]; absent: matching.census_window"
+          paths: {type: integer, enum: [8, 16], default: 8, description: "SGM aggregation paths"}
+          levels: {type: integer, minimum: 1, maximum: 4, default: 1, description: "hierarchy levels"}
+          p1: {type: number, minimum: 0, default: 0.5, description: "SGM small-jump penalty (normalised cost)"}
+          p2: {type: number, minimum: 0, default: 3.0, description: "SGM large-jump penalty (normalised cost)"}
+          lr_threshold: {type: number, minimum: 0, maximum: 10, default: 1.5, description: "left-right threshold [steps]"}
+          alpha: {type: number, minimum: 0, maximum: 1, description: "weight of MI in mi_census; absent: matching.alpha"}

@@ -10,7 +10,7 @@ def main(snakemake):
     from saropt.scene.files import generate_scene_files
 
     setup_logging(snakemake.log[0])
-    set_num_threads(max(int(snakemake.params.cfg.get("render_threads") or snakemake.threads), 1))
+    set_num_threads(max(int(snakemake.params.cfg["render_threads"] or snakemake.threads), 1))
     generate_scene_files(dict(snakemake.params.area), dict(snakemake.output),
                          pixel_spacing_m=float(snakemake.params.preprocess["pixel_spacing_m"]))
 

@@ -27,11 +27,13 @@ AUTO_MIN_POINTS = 6
 AUTO_MIN_FRACTION = 0.2
 
 def candidate_kwargs(cfg):
-    """Arguments of the automatic tie-point candidates, shared by query_pixels and automatic."""
+    """Arguments of the automatic tie-point candidates, shared by query_pixels and automatic.
+
+    ``cfg``: the validated ``adjustment`` config section (every key present)."""
     return {"n_candidates": int(cfg["auto_candidates"]),
-            "sar_smoothing_px": float(cfg.get("auto_sar_smoothing_px", 0.0)),
-            "template_px": int(cfg.get("auto_template_px", 20)),
-            "search_px": int(cfg.get("auto_search_px", 12))}
+            "sar_smoothing_px": float(cfg["auto_sar_smoothing_px"]),
+            "template_px": int(cfg["auto_template_px"]),
+            "search_px": int(cfg["auto_search_px"])}
 
 
 def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None, *,
@@ -44,8 +46,8 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None,
     """
     surf, h_range = surface if surface else (None, (h0 - 30.0, h0 + 80.0))
     kw = candidate_kwargs(cfg)
-    similarity = cfg.get("auto_similarity", "census")
-    tol = cfg.get("auto_plane_tol_m")
+    similarity = cfg["auto_similarity"]
+    tol = cfg["auto_plane_tol_m"]
     hyps = plane = None
     if similarity == "census" and tol and plane_lidar is not None:
         hyps = height_hypotheses(sar, *candidates, surf, h_range)
@@ -58,13 +60,13 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None,
     tp = find_tie_points(sar_img, opt_img, sar, opt, h_range=h_range, surface=surf,
                          similarity=similarity, candidates=candidates, hypotheses=hyps,
                          plane_surface=plane, plane_tol_m=float(tol) if plane else None,
-                         min_score=float(cfg.get("auto_min_score", 0.2)), **kw)
+                         min_score=float(cfg["auto_min_score"]), **kw)
     out = {"auto_candidates": tp.n_candidates, "auto_tie_points_found": len(tp),
            "auto_similarity": similarity, "auto_plane_masks": plane is not None}
     try:
         pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
         r = estimate_bias(pr, pc, tp.opt_row, tp.opt_col, robust_start=True,
-                          **dict(ls, threshold_px=float(cfg.get("auto_threshold_px", 1.0))))
+                          **dict(ls, threshold_px=float(cfg["auto_threshold_px"])))
     except (InputError, ConvergenceError) as exc:
         log.warning("automatic tie points: no adjustment (%s)", exc)
         out["auto_status"] = f"failed: {exc}"

@@ -128,7 +128,7 @@ def _solve(model, pred_row, pred_col, meas_row, meas_col, w, x0, max_iter, tol_p
     """Gauss-Newton (Eqs. 38-39) to convergence; returns x, N^-1, iterations."""
     a_row, a_col = _design(model, pred_row, pred_col)
     A = np.vstack([a_row, a_col])
-    l = np.concatenate([meas_row - pred_row, meas_col - pred_col])
+    l = np.concatenate([meas_row - pred_row, meas_col - pred_col])  # noqa: E741 (paper notation)
     P = np.concatenate([w, w])
     N = A.T @ (A * P[:, None])
     if 1.0 / np.linalg.cond(N) < SINGULAR_RCOND:
@@ -258,6 +258,7 @@ def combine_groups(groups, *, model: str = "shift", threshold_px: float = DEFAUL
     a-priori weights (near 1 when the groups' noise estimates hold), list with each group's
     indices into its own arrays of the points that entered).
     """
+    cols: list[list[np.ndarray]]
     cols, sig, kept = [[], [], [], []], [], []
     for pr, pc, mr, mc, res in groups:
         s0 = float(res.sigma0_px)

@@ -14,8 +14,6 @@ Nothing is written when the adjustment fails (too few tie points, no convergence
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import logging
 
@@ -40,6 +38,7 @@ from saropt.io.raster_windows import WindowReader, raster_info
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.plots.adjustment import plot_tie_point_residuals
 from saropt.io.rpc_readers import read_rpc
+from saropt.io.tables import rows_csv
 
 log = logging.getLogger(__name__)
 
@@ -51,14 +50,6 @@ HEIGHT_TOL_M = 0.01
 #: the triangulation itself is good to a few decimetres)
 CHECK_HEIGHT_TOL_M = 2.0
 
-def rows_csv(rows) -> str:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
-    return buf.getvalue()
-
 
 def adjust_pair(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
         whole_lidar: bool = False, whole_images: bool = False) -> dict:
@@ -67,7 +58,8 @@ def adjust_pair(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None
     inputs : paths ``sar_rpc``, ``sar``, ``optical``, ``tie_points``, ``check_points``;
     optional ``lidar``, ``srtm``, ``truth`` (synthetic areas: the bias error). outputs : paths
     ``rpc_json``, ``rpb``, ``table3``, ``table4``, ``summary``, ``figure``. cfg : the
-    ``adjustment`` config; area : the area config (``mean_height_m``, ``name``).
+    validated ``adjustment`` config (every key present, the schema's defaults filled);
+    area : the area config (``mean_height_m``, ``name``).
     The adjustment on files; ``whole_lidar`` builds the LiDAR surface from the whole cloud,
     ``whole_images`` reads the whole SAR and optical images (the references the
     bounded-memory default is tested against: by default the automatic tie points read the
@@ -94,11 +86,11 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
     tie = read_points(inputs["tie_points"], **shapes)
     chk = read_points(inputs["check_points"], **shapes)
     cand = (tie_point_candidates(sar_img, **candidate_kwargs(cfg))
-            if cfg.get("auto_tie_points", False) else None)
+            if cfg["auto_tie_points"] else None)
     rows, cols = (None, None) if whole_lidar else query_pixels(tie, chk, cand, cfg)
     surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"), sar, rows, cols)
     h0 = mean_height(area or {}, surfaces)
-    src = cfg.get("height_source", "lidar")
+    src = cfg["height_source"]
     if src in ("lidar", "srtm") and src not in surfaces:
         raise InputError(f"height_source {src!r} but no {src} input", field="height_source")
     surf, h_range = surfaces.get(src, (None, None))
@@ -108,7 +100,7 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
             raise InputError("height_source 'column' needs a height_m column",
                              path=inputs["tie_points"], field="height_m")
         given = tie.extra["height_m"]
-    ls = {"model": cfg.get("model", "shift"),
+    ls = {"model": cfg["model"],
           "threshold_px": float(cfg["outlier_threshold_px"]),
           "max_iter": int(cfg["max_iterations"]), "tol_px": float(cfg["tolerance_px"])}
     # surface heights pick the ray-surface root nearest to the SAR-optical triangulation,
@@ -142,7 +134,7 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
         "manual": _result_entry(res),
     }
     final, auto_plot, combined = res, None, None
-    if cfg.get("auto_tie_points", False):
+    if cfg["auto_tie_points"]:
         # plane masks need the LiDAR around the templates (a second streamed read), or the
         # whole LiDAR when the surface already holds it
         plane_lidar = None
@@ -151,7 +143,7 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
         auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
                                               h0, ls, cand, plane_lidar=plane_lidar)
         summary.update(auto)
-        if cfg.get("auto_combine", True) and auto_res is not None and auto["auto_status"] == "ok":
+        if cfg["auto_combine"] and auto_res is not None and auto["auto_status"] == "ok":
             # manual and reliable automatic tie points in one adjustment, each group weighted
             # by its own a-posteriori sigma0
             mr, mc = tie.opt

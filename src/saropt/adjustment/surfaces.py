@@ -53,10 +53,11 @@ def query_pixels(tie, chk, candidates, cfg):
     """SAR pixels whose rays the LiDAR surface is searched along: (rows, cols) [px].
 
     Check points always (LiDAR heights); tie points and the automatic candidates
-    ((rows, cols) or None) when the height source is the LiDAR.
+    ((rows, cols) or None) when the height source is the LiDAR. ``cfg``: the validated
+    ``adjustment`` config section.
     """
     rows, cols = [chk.sar[0]], [chk.sar[1]]
-    if cfg.get("height_source", "lidar") == "lidar":
+    if cfg["height_source"] == "lidar":
         rows.append(tie.sar[0])
         cols.append(tie.sar[1])
         if candidates is not None:
@@ -68,6 +69,7 @@ def query_pixels(tie, chk, candidates, cfg):
 
 def mean_height(area: dict, surfaces: dict) -> float:
     """The area's mean height [m]: the area file's ``mean_height_m``, else the surface's."""
+    # mean_height_m is an optional key of the area file (absent: from the surfaces)
     if area and area.get("mean_height_m") is not None:
         return float(area["mean_height_m"])
     for key in ("lidar", "srtm"):

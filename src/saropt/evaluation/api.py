@@ -125,7 +125,7 @@ def evaluate_cloud(points: np.ndarray, tree, *, k: int = DEFAULT_KNN,
 def cloud_figures(distance: np.ndarray, components: np.ndarray) -> dict:
     """Table 6 (quantiles, mean, count) and, under ``axes``, Table 5 of one cloud's distances
     (N,) and their components (N, 3) [m]."""
-    figures = distance_quantiles(distance)
+    figures: dict = distance_quantiles(distance)
     figures["axes"] = axis_statistics(components)
     return figures
 

@@ -1,4 +1,4 @@
-"""Blockwise accuracy evaluation: memory bounded by a block size, not by the area (issue 8).
+"""Blockwise accuracy evaluation: memory bounded by a block size, not by the area.
 
 :func:`blockwise_accuracy_report` returns the report and arrays of
 :func:`saropt.evaluation.api.accuracy_report`, bit for bit, without ever holding the whole
@@ -235,7 +235,7 @@ def evaluate_queries(queries: list[BlockQuery], box: Box, margin: float,
             ctx.results[q.name].put(q.idx, pd, ok)
             if not ok.all():
                 failed.append((BlockQuery(q.name, q.xyz[~ok], q.idx[~ok], q.cloudcompare),
-                               pd.support_m[~ok]))
+                               pd.support_m[~ok]))  # type: ignore[index]  # knn_plane_distances sets it
     elif complete:  # cannot happen: the caller checked the reference's size
         raise InputError(f"reference has {len(ref)} points, need at least {ctx.k}",
                          field="reference")
@@ -378,10 +378,11 @@ def blockwise_accuracy_report(
     filtered_pair = res.pop("filtered").take(filt_inside)
     srtm_pair = res.pop("srtm").take(has_srtm)
     whole = res.pop("original")
-    report, arrays = assemble_report(inside, whole.take(inside), cc_distance, filtered_pair,
-                                     srtm_pair, k=k, near_threshold_m=near_threshold_m,
+    # these three BlockResults hold components (only cloudcompare's has none)
+    report, arrays = assemble_report(inside, whole.take(inside), cc_distance, filtered_pair,  # type: ignore[arg-type]
+                                     srtm_pair, k=k, near_threshold_m=near_threshold_m,  # type: ignore[arg-type]
                                      coverage_gap_m=coverage_gap_m,
-                                     full=(whole.distance, whole.components))
+                                     full=(whole.distance, whole.components))  # type: ignore[arg-type]
     report["blocks"] = {"block_size_m": float(block_size_m), "margin_m": margin,
                         "blocks": blocks, "reevaluated_points": ctx.reevaluated,
                         "widened_halos": ctx.widened, "largest_halo_points": ctx.largest_halo}

@@ -2,7 +2,7 @@
 evaluate, the distances to the LiDAR's local planes of the original cloud, the
 SRTM-filtered cloud and SRTM itself.
 
-No cloud is held whole (issue 8): one pass over each file in chunks bins the LiDAR, the
+No cloud is held whole: one pass over each file in chunks bins the LiDAR, the
 reconstructed cloud (with each point's SRTM height and index) and the SRTM-filtered cloud
 into per-block files in a temporary folder (removed afterwards); the evaluation runs block
 by block and its figures are computed from the results on disk
@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from saropt.evaluation.api import reproject_points
-from saropt.evaluation.blocks import DEFAULT_BLOCK_SIZE_M
 from saropt.evaluation.stream import (
     FILTERED_COLUMNS,
     POINT_COLUMNS,
@@ -105,9 +104,8 @@ def evaluate_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: 
         ``sar_row`` / ``sar_col`` (N,) of the cloud in file order, empty when absent, and the
         arrays of :func:`saropt.evaluation.stream.streamed_accuracy_report`) and ``summary``
         (``{"accuracy": {cost: {...}}}``).
-    cfg : the ``evaluation`` config: ``knn`` (neighbours of a plane), ``near_threshold_m``
-        [m] and, optional, ``block_size_m`` (ground block [m], default
-        ``DEFAULT_BLOCK_SIZE_M``).
+    cfg : the validated ``evaluation`` config: ``knn`` (neighbours of a plane),
+        ``near_threshold_m`` [m] and ``block_size_m`` (ground block [m]).
     area : the area config; ``lidar_crs`` (optional) for a LiDAR file without a CRS.
     cost : the matching cost of the clouds, written into the report.
     workers : threads of the kd-tree queries.
@@ -126,7 +124,7 @@ def evaluate_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: 
     saropt.errors.InputError
         An empty cloud, a LiDAR that does not cover the cloud, a missing CRS.
     """
-    block_size_m = float(cfg.get("block_size_m", DEFAULT_BLOCK_SIZE_M))
+    block_size_m = float(cfg["block_size_m"])
     if not tmp_root:
         tmp_root = Path(outputs["accuracy"]).parent
         tmp_root.mkdir(parents=True, exist_ok=True)

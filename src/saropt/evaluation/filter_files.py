@@ -2,7 +2,7 @@
 filter_srtm, which drops the points more than ``srtm_threshold_m`` from SRTM.
 
 Both heights are ellipsoidal: :func:`saropt.io.dem.read_dem` converts SRTM's EGM96 heights.
-The cloud is streamed (issue 8): a first pass over its chunks finds which points are kept
+The cloud is streamed: a first pass over its chunks finds which points are kept
 (one bit per point is held) and the exact bounds of the kept ones, which fix the LAZ
 header's offsets; a second pass writes the kept points chunk by chunk
 (:func:`saropt.io.las.open_point_writer`). The file is byte for byte what the one-shot

@@ -1,5 +1,5 @@
 """Tables 5 and 6 figures from values read in chunks, equal bit for bit to numpy's whole-array
-``mean``, ``std``, ``sqrt(mean(v * v))`` and ``quantile`` (issue 8).
+``mean``, ``std``, ``sqrt(mean(v * v))`` and ``quantile``.
 
 The evaluation's per-point results stay on disk; its figures are computed here from a
 :class:`ChunkedValues` source (``size`` values, ``read(start, stop)``) holding at most one

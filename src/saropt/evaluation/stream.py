@@ -1,4 +1,4 @@
-"""The evaluation streamed end to end: memory independent of the area (issue 8).
+"""The evaluation streamed end to end: memory independent of the area.
 
 :func:`streamed_accuracy_report` gives the report of
 :func:`saropt.evaluation.blocks.blockwise_accuracy_report` (and so of
@@ -14,8 +14,7 @@ file, and the Table 5 / 6 figures are computed from those columns in chunks
 
 Memory: one block (its points, halo and tree), one file chunk of results and one chunk of
 values, and the stores' tables (an entry per block and per block of each file chunk); no
-per-point array. Measured peak RSS of the evaluate script: 369 MB on Munich (0.92 M points,
-10 M LiDAR), 371 MB on a 4x area (3.66 M, 39 M LiDAR); before, 552 / 1099 MB.
+per-point array (measured: docs/studies/memory.md).
 """
 
 from __future__ import annotations

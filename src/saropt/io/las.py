@@ -149,7 +149,7 @@ def read_point_chunks(
             log.info("%s: converting coordinates to metres (x, y x %.6g, z x %.6g)", path, h, v)
             out_crs = metre_crs(file_crs)
 
-    def chunks() -> Iterator[np.ndarray]:
+    def chunks() -> Iterator[np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]]:
         with laspy.open(path) as reader:
             for rec in reader.chunk_iterator(chunk_points):
                 xyz = np.column_stack([np.asarray(rec.x), np.asarray(rec.y), np.asarray(rec.z)])

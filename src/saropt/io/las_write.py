@@ -145,7 +145,7 @@ class PointChunkWriter:
         self._writer, self._header, self._path = writer, header, path
         self._types = dict(extra_types)
         self._lo, self._hi = lo, hi
-        self._stats = None  # ExtraBytes min / max after the first chunk
+        self._stats: list | None = None  # ExtraBytes min / max after the first chunk
         self.count = 0
 
     def write(self, xyz: np.ndarray, extra: Mapping[str, np.ndarray] | None = None) -> None:
@@ -199,7 +199,7 @@ def open_point_writer(
     scale: float = DEFAULT_SCALE_M,
 ) -> Iterator[PointChunkWriter]:
     """Write a LAS / LAZ file chunk by chunk, atomically: the file :func:`write_points`
-    writes for the concatenated chunks, byte for byte (tests/test_74_las_writer.py).
+    writes for the concatenated chunks, byte for byte (tests/test_51_las_chunked_writer.py).
 
     The header's offsets (and the extent check) need the cloud's bounds before the first
     chunk: give the exact minimum and maximum of x, y, z over all points to be written

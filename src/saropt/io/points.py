@@ -180,9 +180,10 @@ def read_points(
     dup = {i for i in ids if ids.count(i) > 1}
     if dup:
         raise InputError(f"repeated id(s) {sorted(dup)}", path=path, field="id")
-    table = PointTable(
+    # the four float columns by position: mypy cannot count a starred generator
+    table = PointTable(  # type: ignore[misc]
         np.asarray(ids, dtype=str),
-        *(np.asarray(values[n], dtype=np.float64) for n in REQUIRED_COLUMNS[1:]),
+        *(np.asarray(values[n], dtype=np.float64) for n in REQUIRED_COLUMNS[1:]),  # type: ignore[arg-type]
         extra={n: (np.asarray(values[n], dtype=np.float64) if _column_kind(n) == "number"
                    else np.asarray(values[n], dtype=str))
                for n in header if n not in REQUIRED_COLUMNS},

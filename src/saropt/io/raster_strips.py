@@ -21,6 +21,7 @@ import os
 import sys
 import warnings
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -45,7 +46,7 @@ class RowReader(WindowReader):
     def __init__(self, path: str | os.PathLike, band: int = 1):
         super().__init__(path, band, cache_mb=STRIP_CACHE_MB)
 
-    def __call__(self, r0: int, r1: int) -> np.ndarray:
+    def __call__(self, r0: int, r1: int) -> np.ndarray:  # type: ignore[override]  # rows only, by design
         r0, r1 = int(r0), int(r1)
         if self._src is not None and not 0 <= r0 < r1 <= self.shape[0]:
             raise InputError(f"rows {r0}:{r1} are not inside the {self.shape[0]} rows of the raster",
@@ -140,7 +141,7 @@ class RowWriter:
             raise InputError(f"cannot write rows {r0}:{r0 + rows.shape[0]}: {exc}",
                              path=self.path) from exc
 
-    def __exit__(self, exc_type, exc, tb) -> bool:
+    def __exit__(self, exc_type, exc, tb) -> Literal[False]:
         try:
             if exc_type is None:
                 if self._rows_written < self.shape[0]:

@@ -173,7 +173,7 @@ def _read_rpb(path: Path, text: str) -> dict[str, Any]:
         raise RPCFormatError("not an RPB file (no BEGIN_GROUP = IMAGE)", path=path, field="BEGIN_GROUP")
     if not re.search(r"END_GROUP\s*=\s*IMAGE", text):
         raise RPCFormatError("truncated RPB file (no END_GROUP = IMAGE)", path=path, field="END_GROUP")
-    items = {}
+    items: dict[str, Any] = {}
     for key, val in _RPB_ITEM.findall(text):
         val = val.strip()
         if val.startswith("("):

@@ -162,7 +162,8 @@ def read_tsx_annotation(path):
 
 def _optional(doc: XmlAnnotation, rel: str, default: str) -> str:
     node = doc.root.find(rel)
-    return default if node is None or not (node.text or "").strip() else node.text.strip()
+    text = "" if node is None else (node.text or "").strip()
+    return text or default
 
 
 def _time_text(seconds: float, epoch) -> str:
@@ -181,12 +182,14 @@ def tsx_annotation_tree(model: RangeDopplerModel, meta: dict | None = None) -> E
     if model.ground_range is not None or model.doppler_centroid is not None:
         raise InputError("only zero-Doppler slant-range models can be written as TerraSAR-X "
                          "SSC annotation", field="model")
-    m = dict(DEFAULT_META)
+    m: dict = dict(DEFAULT_META)
     m.update({k: v for k, v in (meta or {}).items() if v is not None})
     orbit, epoch = model.orbit, model.orbit.epoch
     rows, cols = model.shape
-    tau0 = 2.0 * model.near_range_m / SPEED_OF_LIGHT
-    dtau = 2.0 * model.range_pixel_spacing_m / SPEED_OF_LIGHT
+    near_m, spacing_m = model.near_range_m, model.range_pixel_spacing_m
+    assert near_m is not None and spacing_m is not None  # slant range: the model has both
+    tau0 = 2.0 * near_m / SPEED_OF_LIGHT
+    dtau = 2.0 * spacing_m / SPEED_OF_LIGHT
     root = ET.Element(ROOT)
     gh = _sub(root, "generalHeader")
     _sub(gh, "mission", m["mission"])
@@ -221,7 +224,7 @@ def tsx_annotation_tree(model: RangeDopplerModel, meta: dict | None = None) -> E
     _sub(loc, "filename", m["image_file"])
     ps = _sub(_sub(root, "productSpecific"), "complexImageInfo")
     _sub(ps, "imageCoordinateType", "ZERODOPPLER")
-    _sub(_sub(ps, "projectedSpacingRange"), "slantRange", float(model.range_pixel_spacing_m))
+    _sub(_sub(ps, "projectedSpacingRange"), "slantRange", float(spacing_m))
     setup = _sub(_sub(root, "setup"), "orderInfo")
     _sub(setup, "projection", "SLANTRANGE")
     orb = _sub(_sub(root, "platform"), "orbit")
@@ -236,9 +239,8 @@ def tsx_annotation_tree(model: RangeDopplerModel, meta: dict | None = None) -> E
             _sub(sv, f"pos{c}", float(orbit.positions[i, j]))
         for j, c in enumerate("XYZ"):
             _sub(sv, f"vel{c}", float(orbit.velocities[i, j]))
-    _sub(_sub(root, "instrument"), "radarParameters")
-    _sub(root.find("instrument/radarParameters"), "centerFrequency",
-         float(SPEED_OF_LIGHT / model.wavelength_m))
+    radar = _sub(_sub(root, "instrument"), "radarParameters")
+    _sub(radar, "centerFrequency", float(SPEED_OF_LIGHT / model.wavelength_m))
     if model.height_range is not None:
         ext = _sub(root, "saroptExtension")
         hr = _sub(ext, "heightRange", units="m")

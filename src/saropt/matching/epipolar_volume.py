@@ -24,7 +24,6 @@ pairs go through the same code.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from dataclasses import dataclass
@@ -184,7 +183,7 @@ def height_sensitivity(grid: ProjectionGrid, base: np.ndarray) -> float:
     t = (np.nanmedian(base) - grid.h_mid) / grid.h_half
     m = grid.coef.shape[2]
     deriv = sum(a * grid.coef[:, :, a, :] * t ** (a - 1) for a in range(1, m)) / grid.h_half
-    speed = np.hypot(deriv[..., 0], deriv[..., 1])
+    speed = np.hypot(deriv[..., 0], deriv[..., 1])  # type: ignore[index]  # sum() of arrays
     speed = speed[np.isfinite(speed)]
     if speed.size == 0 or not np.median(speed) > MIN_PX_PER_M:
         raise InputError("the epipolar curves do not move with height (same viewing "
@@ -288,21 +287,18 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
 
 
 def params_from_config(cfg: dict, cost: str) -> SGMParams:
-    """`SGMParams` from the workflow's ``matching`` config section and a cost name.
+    """`SGMParams` from the workflow's validated ``matching`` config section and a cost name.
 
-    census_window in the config is (width, height) [px]; SGMParams wants (rows, cols).
+    Every key is read from ``cfg`` (the schema fills the missing ones with the shipped
+    values at start-up; pass a validated section, e.g. ``validate_config(...)["matching"]``).
+    census_window is (rows, cols) [px] in the config as in SGMParams. mi_bins,
+    coarse_iterations and band_margin are no config keys: SGMParams' defaults.
     """
-    width, height = cfg.get("census_window", (9, 7))
-    fields = {f.name for f in dataclasses.fields(SGMParams)}
-    kw = dict(cost=cost, alpha=cfg.get("alpha", 0.5), paths=cfg.get("paths", 16),
-              levels=cfg.get("levels", 4), census_window=(int(height), int(width)),
-              adaptive_p2=bool(cfg.get("p2_adaptive", False)),
-              lr_check=bool(cfg.get("lr_check", True)),
-              lr_threshold_px=float(cfg.get("lr_threshold", 1.0)),
-              subpixel=bool(cfg.get("subpixel", True)),
-              min_region=int(cfg.get("min_region_px", 0)), seed=int(cfg.get("seed", 0)))
-    for key in ("p1", "p2", "mi_bins", "coarse_iterations"):
-        if key in cfg and key in fields:
-            kw[key] = cfg[key]
-    return SGMParams(**kw)
+    rows, cols = cfg["census_window"]
+    return SGMParams(cost=cost, alpha=cfg["alpha"], p1=cfg["p1"], p2=cfg["p2"],
+                     paths=cfg["paths"], levels=cfg["levels"],
+                     census_window=(int(rows), int(cols)),
+                     adaptive_p2=bool(cfg["p2_adaptive"]), lr_check=bool(cfg["lr_check"]),
+                     lr_threshold_px=float(cfg["lr_threshold"]), subpixel=bool(cfg["subpixel"]),
+                     min_region=int(cfg["min_region_px"]), seed=int(cfg["seed"]))
 

@@ -66,6 +66,8 @@ def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str
     optical, opt_valid = read_image(inputs["optical"])
     sar_rpc, opt_rpc = read_rpc(inputs["sar_rpc"]), read_rpc(inputs["optical_rpc"])
     dem = read_dem(inputs["srtm"]) if inputs.get("srtm") else None
+    # area: an area file (mean_height_m required there) or a library caller's partial dict;
+    # without it the search centre takes the DEM's mean
     base, mean_h = search_centre(sar_rpc, sar.shape, dem, area.get("mean_height_m"),
                                  cfg["height_source"])
     params = params_from_config(cfg, cost)

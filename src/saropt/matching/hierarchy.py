@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,16 +51,21 @@ class SGMParams:
     band_margin : hypotheses added around the coarser result (None: no narrowing).
     subpixel : quadratic refinement; lr_check : consistency check with lr_threshold_px.
     min_region : minimum region size [px] (0: off, as in the paper); seed : random start.
+
+    The defaults of the fields that are ``matching`` config keys are the shipped run's
+    (config/config.yaml; tests/test_01_config.py checks they agree): a library caller
+    matches as the workflow does. mi_bins, coarse_iterations and band_margin are no config
+    keys.
     """
 
     cost: str = "census"
     alpha: float = 0.5
-    p1: float = 0.35
-    p2: float = 1.4
-    paths: int = 8
-    levels: int = 1
+    p1: float = 0.3
+    p2: float = 2.0
+    paths: int = 16
+    levels: int = 4
     adaptive_p2: bool = False
-    census_window: tuple[int, int] = (5, 5)
+    census_window: tuple[int, int] = (7, 9)
     mi_bins: int = mi.DEFAULT_BINS
     coarse_iterations: int = 3
     band_margin: int | None = None
@@ -67,7 +73,7 @@ class SGMParams:
     lr_check: bool = True
     lr_threshold_px: float = 1.0
     min_region: int = 0
-    seed: int = 0
+    seed: int = 2018
 
     def validate(self) -> None:
         check_cost(self.cost, self.alpha)
@@ -197,7 +203,7 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
     return index
 
 
-def match_pyramid(levels: list[LevelProblem], params: SGMParams, workspace=None) -> np.ndarray:
+def match_pyramid(levels: Sequence[LevelProblem], params: SGMParams, workspace=None) -> np.ndarray:
     """Coarse-to-fine matching over a pyramid (finest first, as many levels as given).
 
     workspace : optional `saropt.matching.sgm.Workspace` (volumes reused across calls).
@@ -223,12 +229,13 @@ def match_pyramid(levels: list[LevelProblem], params: SGMParams, workspace=None)
             start = prior
         for it in range(iterations):
             if w_mi > 0:
-                table = _mi_table(level, prior, params.mi_bins)
+                table = _mi_table(level, prior, params.mi_bins)  # type: ignore[arg-type]  # set above
             band_prior = None if (li == len(levels) - 1) else prior
             index = match_level(level, params, table, band_prior, workspace)
             log.debug("level %d iteration %d: %.1f%% valid", li, it,
                       100.0 * np.isfinite(index).mean())
             prior = index
-        if w_mi > 0 and li == len(levels) - 1 and not np.isfinite(prior).any():
+        # prior is set: every level runs at least one iteration
+        if w_mi > 0 and li == len(levels) - 1 and not np.isfinite(prior).any():  # type: ignore[arg-type]
             prior = start
-    return prior
+    return prior  # type: ignore[return-value]

@@ -31,7 +31,7 @@ from saropt.sensors.base import SensorModel
 
 log = logging.getLogger(__name__)
 
-#: largest interpolation error allowed [px of the other image] (issue: < 0.05 px)
+#: largest interpolation error allowed [px of the other image] (target: < 0.05 px)
 GRID_TOLERANCE_PX = 0.05
 #: first grid spacing tried [px of the reference image]
 GRID_START_SPACING_PX = 64

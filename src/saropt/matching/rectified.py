@@ -156,9 +156,10 @@ def _check_inputs(left, right, min_disp, max_disp):
     return left, right
 
 
-def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "census",
-                    paths: int = 8, levels: int = 1, alpha: float = 0.5,
-                    lr_check: bool = True, subpixel: bool = True,
+def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = SGMParams.cost,
+                    paths: int = SGMParams.paths, levels: int = SGMParams.levels,
+                    alpha: float = SGMParams.alpha, lr_check: bool = SGMParams.lr_check,
+                    subpixel: bool = SGMParams.subpixel,
                     left_valid=None, right_valid=None, nodata=None, workspace=None,
                     **params) -> np.ndarray:
     """Semi-global matching of a rectified pair.
@@ -178,6 +179,7 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = "c
         calls on same-sized pairs (saves their page faults).
     **params : any other `SGMParams` field (p1, p2, census_window, adaptive_p2,
         lr_threshold_px, min_region, mi_bins, coarse_iterations, band_margin, seed).
+        Every default is SGMParams' (the shipped run's matching config).
 
     Returns
     -------

@@ -74,7 +74,7 @@ def aggregate_path_ref(cost: np.ndarray, direction, p1: float, p2: float,
 
 def aggregate_ref(cost, p1, p2, directions, p2_of=None) -> np.ndarray:
     """S = sum over directions of L_r (Eq. 14), float64."""
-    return sum(aggregate_path_ref(cost, d, p1, p2, p2_of) for d in directions)
+    return sum(aggregate_path_ref(cost, d, p1, p2, p2_of) for d in directions)  # type: ignore[return-value]  # arrays: 0 + array is one
 
 
 def wta_ref(total: np.ndarray) -> np.ndarray:

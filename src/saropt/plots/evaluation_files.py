@@ -2,7 +2,7 @@
 one PNG each (:mod:`saropt.plots.evaluation`), in a folder.
 
 Each figure loads from the distances.npz files only the members it draws and drops them
-before the next one (issue 8): the figures are the same, the peak is that of the largest
+before the next one: the figures are the same, the peak is that of the largest
 figure's arrays instead of every member of every cost at once.
 """
 

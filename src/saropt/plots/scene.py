@@ -70,7 +70,7 @@ def plot_pair_in_sar(path, sar, optical_in_sar, mask, height, *, title: str = ""
     """The preprocessed SAR, the optical image resampled into it through the truth DSM, the
     mask of what both sensors see and the truth height per SAR pixel; with ``change_box``
     ((row0, row1, col0, col1), label), a third row shows both images at a place that
-    changed between the dates (issue 13)."""
+    changed between the dates."""
     rows = 3 if change_box is not None else 2
     fig, ax = plt.subplots(rows, 2, figsize=(14, 5 * rows))
     if change_box is not None:

@@ -36,7 +36,7 @@ from saropt.preprocess.strip_stats import SpeckleCV, TailPercentiles
 log = logging.getLogger(__name__)
 
 #: output pixels per strip (the optical window of a 2x downsampling is 4 times that). Measured
-#: (benchmarks/preprocess_memory.py, max RSS / CPU s, munich 1.5 Mpx | munich_4x 6 Mpx):
+#: (tools/benchmarks/preprocess_memory.py, max RSS / CPU s, munich 1.5 Mpx | munich_4x 6 Mpx):
 #: 256 k: 266 / 2.6 | 276 / 7.6; 512 k: 289 / 2.8 | 292 / 6.6; 1 M: 325 / 2.8 | 338 / 6.5
 #: (whole images: 352 / 2.9 | 678 / 6.7). About 225 MB of it is imports (cv2, rasterio,
 #: numba) and the compiled sensor models, whatever the strip [px]

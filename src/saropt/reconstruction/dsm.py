@@ -1,4 +1,4 @@
-"""The DSM of :func:`saropt.reconstruction.points.grid_dsm`, made block by block (issue 8).
+"""The DSM of :func:`saropt.reconstruction.points.grid_dsm`, made block by block.
 
 ``grid_dsm`` needs all points at once: its origin and shape come from the points' extent,
 and each cell's median from the points that fall in it. For clouds too large to hold, the

@@ -142,7 +142,7 @@ def points_from_height_map(
     extra = {
         "sar_row": (rows + r_off).astype(np.int32),
         "sar_col": (cols + c_off).astype(np.int32),
-        "cost_id": np.full(rows.size, COST_IDS.get(cost, 0), dtype=np.uint8),
+        "cost_id": np.full(rows.size, 0 if cost is None else COST_IDS[cost], dtype=np.uint8),
         "quality": q,
     }
     xyz = np.column_stack([np.asarray(e), np.asarray(n), hh])
@@ -181,7 +181,7 @@ def _localize_dropping_failures(model: SensorModel, rows, cols, h, attempts: int
 def _project_unchecked(model: SensorModel, lon, lat, h):
     """``model.project`` without the validity-box check where the model has that switch."""
     try:
-        return model.project(lon, lat, h, check_validity=False)
+        return model.project(lon, lat, h, check_validity=False)  # type: ignore[call-arg]  # RPC-like
     except TypeError:
         return model.project(lon, lat, h)
 
@@ -319,7 +319,7 @@ NMAD_SCALE = 1.4826
 
 
 def compare_dsms(dsm: np.ndarray, reference: np.ndarray) -> dict:
-    """Compare two DSMs on the same grid (e.g. ours against s2p's, issue 7 validation).
+    """Compare two DSMs on the same grid (e.g. ours against s2p's in the validation).
 
     Parameters
     ----------

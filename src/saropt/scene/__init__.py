@@ -1,4 +1,4 @@
-"""Synthetic study areas (issue 4): a procedural city seen through rigorous sensor models.
+"""Synthetic study areas: a procedural city seen through rigorous sensor models.
 
 Modules: :mod:`~saropt.scene.city` and :mod:`~saropt.scene.terrain` (the seeded DSM and its
 material map), :mod:`~saropt.scene.geometry` (grids, local polynomial mappings, sun),

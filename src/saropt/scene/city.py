@@ -1,4 +1,4 @@
-"""Procedural city: a seeded DSM with a material map, in UTM (issue 4).
+"""Procedural city: a seeded DSM with a material map, in UTM.
 
 A street grid, rotated by a random angle, divides the scene into blocks; each block becomes
 a perimeter block (buildings along its edges around an inner courtyard, facade segments of

@@ -1,4 +1,4 @@
-"""What stands in the city at each acquisition date (issue 13).
+"""What stands in the city at each acquisition date.
 
 Real SAR-optical pairs are years apart (the paper's: about 3 and 5 years): parked cars do
 not survive, roof objects and street furniture come and go, trees are in leaf or not, and

@@ -87,15 +87,16 @@ def write_scene(scene: Scene, out: dict, area: dict) -> None:
     write_points(out["check_points"], scene.check)
     # from here on only the images (Fig 7) and the DSM (Fig 7, truth DSM, LiDAR heights)
     city = scene.city
-    city.ground = city.material = city.building = None
-    scene.srtm_geoid = None
+    # written: dropped to free their memory (the scene is consumed, see above)
+    city.ground = city.material = city.building = None  # type: ignore[assignment]
+    scene.srtm_geoid = None  # type: ignore[assignment]
     e0, n0 = g.east0, g.north0
     extent = (e0, e0 + g.shape[1] * g.posting_m, n0 - g.shape[0] * g.posting_m, n0)
     plot_scene_images(out["figure"], scene.sar_amplitude, scene.optical_dn, scene.city.dsm,
                       title=f"{area.get('name', '')}: synthetic scene (cf. paper Figs 7-8)",
                       dsm_extent=extent)
     log.info("images, points and Fig 7 written")
-    scene.sar_amplitude = scene.optical_dn = None
+    scene.sar_amplitude = scene.optical_dn = None  # type: ignore[assignment]  # dropped, as above
     write_dem(out["truth_dsm"], city.dsm, g.transform, vertical_datum="ellipsoid", crs=g.epsg)
     log.info("truth DSM written")
     lo, hi, count = lidar_bounds(scene.lidar_chunks())

@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +37,12 @@ from saropt.scene.geometry import (
     sun_position,
 )
 from saropt.scene.raycast import local_max_map, march_direction
+
+if TYPE_CHECKING:
+    from affine import Affine
+
+    from saropt.io.points import PointTable
+    from saropt.sensors.range_doppler import RangeDopplerModel
 
 log = logging.getLogger(__name__)
 
@@ -72,16 +79,16 @@ class Scene:
     """
 
     city: City
-    sar_model: object
+    sar_model: RangeDopplerModel
     sar_amplitude: np.ndarray
     optical_model: object
     optical_dn: np.ndarray
     optical_rpc: object
     lidar: LidarSurvey
     srtm_geoid: np.ndarray
-    srtm_transform: object
-    tie: object
-    check: object
+    srtm_transform: Affine
+    tie: PointTable
+    check: PointTable
     truth: dict = field(default_factory=dict)
 
     def lidar_chunks(self, chunk_points: int | None = None):

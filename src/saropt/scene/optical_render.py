@@ -52,8 +52,8 @@ OBJECT_REFLECTANCE = {ROOF_OBJECT: (0.03, 0.6), CAR: (0.03, 0.6), FURNITURE: (0.
 #: the ground below, brighter and more mottled than a crown in leaf) [-]
 BARE_TREE_REFLECTANCE = (0.11, 0.02)
 BARE_TREE_TEXTURE = 0.45
-#: issue 13 removed the part of each factor that was shared with the SAR and kept the
-#: optical's own part as it was (its former std times sqrt(1 - rho^2) of its former
+#: no factor is shared with the SAR: each keeps the optical's own part of the former
+#: shared model (its former std times sqrt(1 - rho^2) of its former
 #: correlation rho): the own part of the fine texture (rho 0.6), of the per-building
 #: spread and of the ground patches (rho 0.85) [-]
 OWN_FINE_SHARE = 0.8
@@ -79,7 +79,7 @@ def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
     """Per-cell pan reflectance (float32, DSM shape) and per-building facade reflectance of
     ``city`` at the optical's date (:func:`saropt.scene.epochs.city_at`).
 
-    Every draw is the optical's own (issue 13): material means with a per-building spread,
+    Every draw is the optical's own: material means with a per-building spread,
     the material texture, ground patches, object brightness from the
     object's identity key; leaf-off crowns (``city.epoch``) get :data:`BARE_TREE_REFLECTANCE`.
     The random fields are drawn whole, in their order; the element-wise formulas run by
@@ -216,7 +216,7 @@ def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *
     hit = np.zeros((rows, cols, 3) if hit_map else (1, 1, 3), np.float64)
     if zmax_map is None:
         zmax_map = local_max_map(city.dsm)
-    _render(city.dsm, zmax_map, city.ground, reflect, city.building, facade, inv_poly.coeffs,
+    _render(city.dsm, zmax_map, city.ground, reflect, city.building, facade, inv_poly.coeffs,  # type: ignore[call-arg]  # numba
             inv_poly.offset, inv_poly.scale, z_top, z_bot, rows, cols, r0, c0, *sun_march,
             *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit, hit_map)
     rng = np.random.default_rng([seed, 12])

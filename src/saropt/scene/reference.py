@@ -82,7 +82,7 @@ def _advanced(rng: np.random.Generator, draws: int) -> np.random.Generator:
     """A copy of ``rng`` moved on by ``draws`` 64-bit words (PCG64 ``advance``)."""
     bits = type(rng.bit_generator)()
     bits.state = rng.bit_generator.state
-    bits.advance(int(draws))
+    bits.advance(int(draws))  # type: ignore[attr-defined]  # PCG64 (default_rng's) has advance
     return np.random.Generator(bits)
 
 
@@ -111,7 +111,7 @@ def lidar_chunks(city, box_en, density_per_m2: float, noise_m: float, seed: int,
         yield np.column_stack([e, no, z])
 
 
-def lidar_bounds(chunks) -> tuple[np.ndarray, np.ndarray, int]:
+def lidar_bounds(chunks) -> tuple[np.ndarray | None, np.ndarray | None, int]:
     """Exact (3,) minimum and maximum and the count over an iterable of (k, 3) blocks
     (None, None, 0 without any point): what a chunked LAS writer needs up front."""
     lo = hi = None

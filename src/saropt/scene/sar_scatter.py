@@ -4,7 +4,7 @@
 reads besides the city: the sigma0 texture of every DSM cell (an SAR-only fine texture per
 material, a per-building factor, a ground-cover field on the ground), the facade factor of
 each building, and the point scatterers of the clutter objects of the city at the SAR's date
-(:mod:`saropt.scene.epochs`). Nothing here is shared with the optical renderer (issue 13):
+(:mod:`saropt.scene.epochs`). Nothing here is shared with the optical renderer:
 the two images have the scene's geometry, materials and objects in common, never a texture
 or a brightness draw. The random fields are drawn whole and in a fixed order; the
 element-wise formulas run by row strips (the temporaries are a strip's), and the objects
@@ -26,9 +26,8 @@ OBJECT_POINT_RCS = 5.0
 OBJECT_LOG_STD = 0.69
 #: std of the SAR's own fine log texture per material code [-] (asphalt, pavement, roof
 #: tile, gravel roof, metal roof, grass, tree, water, bitumen roof, green roof, soil): roofs
-#: rough and cluttered at X band, lawns and water homogeneous. Issue 13 removed the part
-#: of each factor that was shared with the optical image and kept the SAR's own part as it
-#: was (the former std times sqrt(1 - rho^2) of its former correlation rho): the variation
+#: rough and cluttered at X band, lawns and water homogeneous. No factor is shared
+#: with the optical image: each keeps the SAR's own part of the former shared model (the former std times sqrt(1 - rho^2) of its former correlation rho): the variation
 #: the two sensors had in common is now carried by explicit materials (flat-roof finishes,
 #: soil), not by a common random field
 SAR_TEXTURE_STD = np.array([0.2, 0.24, 0.48, 0.48, 0.48, 0.08, 0.32, 0.04, 0.24, 0.24, 0.32],

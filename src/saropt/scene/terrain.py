@@ -20,7 +20,7 @@ def smooth_noise(rng: np.random.Generator, shape, wavelength_px: float) -> np.nd
     ny = max(int(np.ceil(rows / wavelength_px)) + 1, 2)
     nx = max(int(np.ceil(cols / wavelength_px)) + 1, 2)
     coarse = rng.standard_normal((ny, nx)).astype(np.float32)
-    out = cv2.resize(coarse, (int(cols), int(rows)), interpolation=cv2.INTER_CUBIC)
+    out: np.ndarray = cv2.resize(coarse, (int(cols), int(rows)), interpolation=cv2.INTER_CUBIC)
     out -= out.mean()  # in place: the same float32 values, one field less in memory
     sd = out.std()
     if sd > 0:

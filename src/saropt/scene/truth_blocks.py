@@ -1,5 +1,5 @@
 """:func:`~saropt.scene.truth.optical_in_sar` block by block: the truth DSM read a window
-at a time, so that memory follows the block size, not the DSM's (issue 8).
+at a time, so that memory follows the block size, not the DSM's.
 
 The SAR image is cut into square blocks of ``block_px`` pixels. For a block, the DSM cells
 any of its rays can read are bounded: the range-Doppler loci of its pixels (the inverse
@@ -9,7 +9,7 @@ march_reach_cells`: a march stops once above the scene's top). That box, widened
 local-maximum map's radius, is read, its local-maximum map made, and the kernels of
 :mod:`~saropt.scene.raycast_window` run on it in the full grid's coordinates: every
 arithmetic operation is the whole-DSM kernel's, so the outputs equal
-:func:`~saropt.scene.truth.optical_in_sar`'s bit for bit (tests/test_30_truth_blocks.py).
+:func:`~saropt.scene.truth.optical_in_sar`'s bit for bit (tests/test_30_scene_strips.py).
 The scene's height range (the marches' top, the loci's ends) is the whole DSM's, given by
 the caller.
 """

@@ -125,7 +125,7 @@ def scene_truth_files(inputs: dict, outputs: dict, *, area: dict) -> dict:
     opt, opt_meta = read_raster(inputs["optical"])
     b = truth["optical_rpc_bias_px"]
     opt_true = BiasCorrectedModel(opt_meta["rpc"], ImageBias.shift(b["row"], b["col"]))
-    grid = GridSpec(**{k: (tuple(v) if k == "shape" else v) for k, v in truth["grid"].items()})
+    grid = GridSpec(**{k: (tuple(v) if k == "shape" else v) for k, v in truth["grid"].items()})  # type: ignore[arg-type]  # JSON
     # the DSM by windows: memory follows the SAR blocks, not the DSM (saropt.scene.truth_blocks)
     read_dsm, dsm_range, shape = dsm_reader(inputs["truth_dsm"])
     if tuple(shape) != tuple(grid.shape):

@@ -122,6 +122,9 @@ class BiasCorrectedModel(SensorModel):
     are passed on to the base. Nested corrections flatten into one composed bias.
     """
 
+    base: SensorModel
+    bias: ImageBias
+
     def __init__(self, base: SensorModel, bias: ImageBias):
         if isinstance(base, BiasCorrectedModel):
             bias = base.bias.compose(bias)

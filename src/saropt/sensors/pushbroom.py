@@ -84,6 +84,8 @@ class PushbroomModel(SensorModel):
     height_range : (h_min, h_max) [m] the model is meant for, or None.
     """
 
+    shape: tuple[int, int]  # always known (SensorModel allows None)
+
     def __init__(self, *, position_coeffs, attitude_coeffs, r0, line_interval_s: float,
                  row0: float, col0: float, ifov_rad: float, shape, height_range=None):
         self.position_coeffs = np.atleast_2d(np.asarray(position_coeffs, dtype=np.float64))
@@ -102,7 +104,8 @@ class PushbroomModel(SensorModel):
         self.row0, self.col0 = float(row0), float(col0)
         self.ifov_rad = float(ifov_rad)
         self.shape = (int(shape[0]), int(shape[1]))
-        self.height_range = None if height_range is None else tuple(map(float, height_range))
+        self.height_range = (None if height_range is None  # type: ignore[assignment]  # a (min, max) pair
+                             else tuple(map(float, height_range)))
 
     # ------------------------------------------------------------------ exterior orientation
     def time_of_row(self, row) -> np.ndarray:

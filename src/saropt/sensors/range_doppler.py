@@ -43,9 +43,9 @@ from saropt.sensors.sar_polynomials import GroundRangeConversion, Polynomial1D
 
 log = logging.getLogger(__name__)
 
-#: convergence of project / localize in rows [px] (issue 3)
+#: convergence of project / localize in rows [px]
 ROW_TOL = 1e-6
-#: convergence of project / localize in columns [px] (issue 3)
+#: convergence of project / localize in columns [px]
 COL_TOL = 1e-5
 #: Newton iterations before giving up [-]
 MAX_ITER = 30
@@ -86,6 +86,8 @@ class RangeDopplerModel(SensorModel):
     height_range : (h_min, h_max) [m] the model is meant for, or None.
     """
 
+    shape: tuple[int, int]  # always known (SensorModel allows None)
+
     def __init__(self, orbit: Orbit, *, first_line_time: float, line_interval: float,
                  rows: int, cols: int, wavelength_m: float, near_range_m: float | None = None,
                  range_pixel_spacing_m: float | None = None,
@@ -122,7 +124,8 @@ class RangeDopplerModel(SensorModel):
         self.look_side = look_side
         self.doppler_centroid = doppler_centroid
         self.ground_range = ground_range
-        self.height_range = None if height_range is None else tuple(map(float, height_range))
+        self.height_range = (None if height_range is None  # type: ignore[assignment]  # a (min, max) pair
+                             else tuple(map(float, height_range)))
         t_last = self.azimuth_time(self.shape[0] - 1)
         orbit.check_times(np.array([self.first_line_time, t_last]), "image line time")
 

@@ -130,6 +130,8 @@ class RPCModel(SensorModel):
     extra : dict of the optional keys present (MIN_LONG ... ERR_RAND).
     """
 
+    height_range: tuple[float, float]  # always set (SensorModel allows None)
+
     def __init__(self, rpc: Mapping[str, Any], *, shape=None, height_range=None, path=None):
         missing = [k for k in OFFSET_SCALE_KEYS + COEFF_KEYS if k not in rpc]
         if missing:

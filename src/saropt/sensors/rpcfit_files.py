@@ -10,14 +10,13 @@ part.
 
 from __future__ import annotations
 
-import csv
-import io
 import logging
 
 from saropt.io.atomic import write_json, write_text
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.io.terrasarx import read_tsx_annotation
 from saropt.rpcfit import fit_rpc
+from saropt.io.tables import rows_csv
 
 log = logging.getLogger(__name__)
 
@@ -34,13 +33,7 @@ def table2_csv(report) -> str:
     str
         Header and one line per row, ``\\n``-terminated; floats as ``%.6e``.
     """
-    rows = report.table_rows()
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.6e}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buf.getvalue()
+    return rows_csv(report.table_rows(), ".6e")
 
 
 def mean_height(area: dict, meta: dict) -> float:

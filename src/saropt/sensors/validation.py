@@ -15,8 +15,6 @@ case.
 
 from __future__ import annotations
 
-import csv
-import io
 import logging
 from pathlib import Path
 
@@ -27,6 +25,7 @@ from saropt.io.iceye import read_iceye_geotiff
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.io.sentinel1 import grid_image_coordinates, read_s1_annotation
 from saropt.rpcfit import fit_rpc
+from saropt.io.tables import rows_csv
 
 log = logging.getLogger(__name__)
 
@@ -110,12 +109,7 @@ def validate_case(case: str, resource_dir, cfg: dict, rpc_json) -> dict:
 
 def to_csv(rows: list[dict]) -> str:
     """The validation table as CSV text: the first row's keys as header, floats as ``%.6e``."""
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.6e}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buf.getvalue()
+    return rows_csv(rows, ".6e")
 
 
 def validate_sar_rpc_files(resource_dir, outputs: dict, *, cases, cfg: dict) -> list[dict]:

@@ -64,7 +64,7 @@ def _bilinear_valid(height: np.ndarray, row: np.ndarray, col: np.ndarray) -> np.
 def _project_unchecked(model: SensorModel, lon, lat, h):
     """``model.project`` without the validity-box check where the model has that switch."""
     try:
-        r, c = model.project(lon, lat, h, check_validity=False)
+        r, c = model.project(lon, lat, h, check_validity=False)  # type: ignore[call-arg]  # RPC-like
     except TypeError:
         r, c = model.project(lon, lat, h)
     return np.asarray(r, dtype=np.float64), np.asarray(c, dtype=np.float64)

@@ -61,12 +61,12 @@ def matching_params(matching_cfg: dict, pair_cfg: dict):
 
     Parameters
     ----------
-    matching_cfg : the ``matching`` config.
-    pair_cfg : ``validation.s2p_pair_matching`` less ``method`` / ``correct_pointing``;
-        its keys win; ``cost`` defaults to ``census``.
+    matching_cfg : the validated ``matching`` config.
+    pair_cfg : the validated ``validation.s2p_pair_matching`` less ``method`` /
+        ``correct_pointing``; its keys win (``cost`` is always among them).
     """
     cfg = {**matching_cfg, **pair_cfg}
-    return params_from_config(cfg, cfg.get("cost", "census"))
+    return params_from_config(cfg, cfg["cost"])
 
 
 def compare_s2p_pair(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict:
@@ -75,9 +75,10 @@ def compare_s2p_pair(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict
     Parameters
     ----------
     data_dir : the s2p test-data folder (:func:`pair_files`).
-    matching_cfg : the ``matching`` config.
-    validation_cfg : the ``validation`` config; its ``s2p_pair_matching`` overrides the
-        matching (``method``: ``epipolar`` or ``rectified``; ``correct_pointing``).
+    matching_cfg : the validated ``matching`` config.
+    validation_cfg : the validated ``validation`` config; its ``s2p_pair_matching``
+        overrides the matching (``method``: ``epipolar`` or ``rectified``;
+        ``correct_pointing``).
 
     Returns
     -------
@@ -90,6 +91,7 @@ def compare_s2p_pair(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict
     paths = pair_files(data_dir)
     s2p_cfg = json.loads(paths["config"].read_text())
     _, full = read_raster(paths["reference"])
+    # s2p's own config.json, not ours: its roi is optional there
     window = roi_window(s2p_cfg.get("roi", {}), full["shape"])
     ref_img, ref_meta = read_raster(paths["reference"], window=window)
     sec_img, sec_meta = read_raster(paths["secondary"])
@@ -98,9 +100,9 @@ def compare_s2p_pair(data_dir, matching_cfg: dict, validation_cfg: dict) -> dict
     if epsg is None or not (32601 <= epsg <= 32660 or 32701 <= epsg <= 32760):
         raise InputError(f"expected a WGS84 / UTM DSM, got CRS {dsm_meta['crs']}",
                          path=paths["dsm"], field="crs")
-    pair_cfg = dict(validation_cfg.get("s2p_pair_matching", {}))
-    method = pair_cfg.pop("method", "epipolar")
-    correct = bool(pair_cfg.pop("correct_pointing", True))
+    pair_cfg = dict(validation_cfg["s2p_pair_matching"])
+    method = pair_cfg.pop("method")
+    correct = bool(pair_cfg.pop("correct_pointing"))
     grid = {"transform": dsm_meta["transform"], "shape": dsm_ref.shape, "epsg": epsg}
     pair = dsm_of_pair(ref_img, sec_img, ref_meta["rpc"], sec_meta["rpc"], **grid,
                        params=matching_params(matching_cfg, pair_cfg), method=method,

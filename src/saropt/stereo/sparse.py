@@ -61,7 +61,7 @@ def sparse_matches(ref_image, sec_image, *, ratio: float = SIFT_RATIO, max_featu
     """
     import cv2
 
-    sift = cv2.SIFT_create(nfeatures=int(max_features))
+    sift = cv2.SIFT_create(nfeatures=int(max_features))  # type: ignore[attr-defined]  # in cv2 >= 4.4, not in its stubs
     ka, da = sift.detectAndCompute(to_uint8(ref_image), None)
     kb, db = sift.detectAndCompute(to_uint8(sec_image), None)
     if da is None or db is None or len(ka) < 2 or len(kb) < 2:

@@ -1,4 +1,4 @@
-"""RPC stereo of a real optical pair against a peer's DSM (issue 7, target ``validation``).
+"""RPC stereo of a real optical pair against a peer's DSM (target ``validation``).
 
 The s2p test pair (two Pleiades crops with RPCs, s2p's ROI in the first image, s2p's 0.5 m
 UTM DSM) goes through:

@@ -1,4 +1,4 @@
-"""The tiled `reconstruct` merge as a stream (issue 8): per-tile point files
+"""The tiled `reconstruct` merge as a stream: per-tile point files
 (saropt.io.tile_files.write_cloud_npz) joined into one cloud in SAR row-major order, chunk by
 chunk, without ever holding the whole cloud.
 
@@ -56,9 +56,11 @@ class TileCloudStream:
         if len(tiles) != len(paths):
             raise InputError(f"{len(tiles)} tiles but {len(paths)} point clouds", field="clouds")
         self.folder, self.row_key, self.col_key = Path(folder), row_key, col_key
+        self.epsgs: set[int]
         self.tiles, self.epsgs, self.count = list(tiles), set(), 0
         self.mins = self.maxs = None
         self._files, self._types, self._row_counts = [], [], []
+        dtypes: dict[str, list[np.dtype]]
         keys, dtypes = None, {}
         for i, (tile, p) in enumerate(zip(tiles, paths)):
             rec, tile_keys = self._core_records(tile, p, dtypes)

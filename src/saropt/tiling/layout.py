@@ -1,7 +1,7 @@
 """Tiles in SAR geometry: layout with overlap, seamless raster merge, point-cloud merge.
 
 A study area is matched and reconstructed tile by tile so that a large scene becomes many
-independent jobs whose memory does not grow with the scene (DESIGN.md, "Scale"). The image
+independent jobs whose memory does not grow with the scene (docs/design.md, "Tiles and clusters"). The image
 (rows, cols) is cut into a grid of **cores** that partition it exactly; each tile is
 processed on its **outer** window, the core grown by an overlap on every side (clipped to
 the image). Merging takes every output pixel from the one tile whose core contains it, so
@@ -107,8 +107,9 @@ class Tile:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "Tile":
         try:
-            tile = cls(int(d["row"]), int(d["col"]), tuple(int(v) for v in d["core"]),
-                       tuple(int(v) for v in d["outer"]))  # fmt: skip
+            # four ints each: _check_window below says so
+            tile = cls(int(d["row"]), int(d["col"]), tuple(int(v) for v in d["core"]),  # type: ignore[arg-type]
+                       tuple(int(v) for v in d["outer"]))  # type: ignore[arg-type]  # fmt: skip
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"not a tile record: {exc}", field="tiles") from exc
         _check_window(tile.core, "core")
@@ -155,8 +156,8 @@ def hierarchy_alignment(levels: int) -> int:
 def overlap_px(
     n_hypotheses: int,
     *,
-    window: Sequence[int] = (9, 7),
-    levels: int = 1,
+    window: Sequence[int] = (7, 9),
+    levels: int = 4,
     sgm_context_px: int = DEFAULT_SGM_CONTEXT_PX,
     align: int | None = None,
 ) -> int:
@@ -170,8 +171,11 @@ def overlap_px(
     ----------
     n_hypotheses : number of height hypotheses of the search range at full resolution
         (e.g. ``2 * height_halfrange_m / height_step_m + 1``) [-].
-    window : matching window (width, height) [px] (census window; MI is pixel-wise).
+    window : matching window (rows, cols) [px] (census window; MI is pixel-wise).
     levels : hierarchy levels of hierarchical matching [-].
+
+    The defaults are the shipped run's (``matching.census_window``, ``matching.levels``,
+    ``tiling.sgm_context_px`` in config/config.yaml).
     sgm_context_px : SGM path context beyond the search range [px].
     """
     if n_hypotheses < 1:
@@ -221,7 +225,8 @@ def tile_layout(
     rows, cols = (int(shape[0]), int(shape[1]))
     if rows < 1 or cols < 1:
         raise InputError(f"image shape must be positive, got {tuple(shape)}", field="shape")
-    ts = (tile_size, tile_size) if np.isscalar(tile_size) else tuple(tile_size)
+    # np.isscalar narrows to numpy's scalar types, and not at all in the else branch
+    ts: tuple[Any, ...] = (tile_size, tile_size) if np.isscalar(tile_size) else tuple(tile_size)  # type: ignore[arg-type]
     if len(ts) != 2 or min(int(t) for t in ts) < MIN_CORE_PX:
         raise InputError(f"tile_size must be >= {MIN_CORE_PX} px, got {tile_size!r}", field="tile_size_px")
     if overlap < 0:
@@ -360,6 +365,7 @@ def merge_point_clouds(
     for needed in (row_key, col_key):
         if needed not in keys:
             raise InputError(f"point clouds lack the source SAR pixel column {needed!r}", field=needed)
+    extra_parts: dict[str, list[np.ndarray]]
     xyz_parts, extra_parts = [], {k: [] for k in keys}
     for tile, (xyz, extra) in zip(tiles, clouds):
         xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)

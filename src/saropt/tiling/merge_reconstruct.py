@@ -2,7 +2,7 @@
 
 From each tile only the points whose source SAR pixel lies in its core are kept, so no
 pixel gives two points; they come in SAR row-major order, the order of an untiled run.
-Nothing holds the whole cloud (issue 8): :class:`saropt.tiling.cloud_merge.TileCloudStream` sorts each tile's
+Nothing holds the whole cloud: :class:`saropt.tiling.cloud_merge.TileCloudStream` sorts each tile's
 core points to a temporary folder and hands the merged cloud back in chunks; each chunk is
 appended to the LAZ (saropt.io.las.open_point_writer, the header's offsets from the exact
 bounds found in the first pass), binned by DSM block (saropt.io.dsm_bins, the DSM written

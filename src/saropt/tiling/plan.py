@@ -46,6 +46,7 @@ def layout(shape, cfg: dict, matching: dict, n_hyp: int):
 def area_parallax(sar, optical, shape, dem, matching: dict, area: dict) -> float:
     """The pair's parallax [px/m] as :func:`saropt.matching.files.match_files` finds it for
     the whole image (median over its projection grid at its search centre)."""
+    # as match_files: an area dict without mean_height_m takes the DEM's mean
     base, _ = search_centre(sar, shape, dem, area.get("mean_height_m"),
                             matching["height_source"])
     base = np.broadcast_to(np.asarray(base, np.float64), shape)

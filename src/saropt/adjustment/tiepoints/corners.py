@@ -134,7 +134,7 @@ def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_
     vals, flat = [], []
     for (r0, r1, c0, c1), eig, (wr0, wc0) in _blocks(read, shape, block_px, smoothing_px, floor):
         _, eig = cv2.threshold(eig, max_val * quality, 0, cv2.THRESH_TOZERO)
-        dil = cv2.dilate(eig, None)
+        dil = cv2.dilate(eig, None)  # type: ignore[call-overload]  # None: the 3 x 3 default kernel
         y0, y1 = max(r0, m0, 1), min(r1, m1, h - 1)
         x0, x1 = max(c0, n0, 1), min(c1, n1, w - 1)
         if y1 <= y0 or x1 <= x0:

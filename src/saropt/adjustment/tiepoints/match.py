@@ -56,6 +56,10 @@ REFINE_ITER = 4
 REFINE_TOL_PX = 0.01
 #: a height hypothesis whose template has fewer pixels on its plane than this share is skipped [-]
 MIN_PLANE_FRACTION = 0.25
+#: defaults of the shipped run (config/config.yaml ``adjustment.auto_*``; tests/test_01_config.py
+#: checks they agree): half size of the SAR template, half size of the search [px]
+TEMPLATE_PX = 20
+SEARCH_PX = 12
 
 
 # ------------------------------------------------------------------------- candidates
@@ -143,10 +147,10 @@ def _score_map(sar_patch, opt_patch, similarity: str, w: int, s: int, weight=Non
 
 
 def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hypotheses, *,
-                     similarity: str = "mi", template_px: int = 20,
-                     search_px: int = 12, min_score: float = 0.3, min_gap: float = 0.02,
+                     similarity: str = "census", template_px: int = TEMPLATE_PX,
+                     search_px: int = SEARCH_PX, min_score: float = 0.2, min_gap: float = 0.02,
                      consistency_px: float = 1.0, surface=None,
-                     plane_tol_m: float | None = None,
+                     plane_tol_m: float | None = 2.0,
                      sar_smoothing_px: float = 0.0) -> AutoTiePoints:
     """Match SAR points into the optical image through the models (steps 3-5 above).
 
@@ -168,13 +172,17 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
         in the SAR geometry [px]; min_score, min_gap : acceptance of the peak (score and
         its lead over the second peak); consistency_px : tolerance of the reverse match.
     surface, plane_tol_m : census only: a surface (lon, lat) -> h [m] (the LiDAR) and a
-        tolerance [m]. A template is then compared only on its pixels whose ground point at
-        the hypothesis lies on the surface within the tolerance (the pixels the one-height
-        mapping is right for: not a roof above, nor a wall), and the hypothesis becomes the
-        median surface height of those pixels. Hypotheses with fewer than
-        :data:`MIN_PLANE_FRACTION` of the template on their plane are skipped.
+        tolerance [m] (None: no plane masks). A template is then compared only on its
+        pixels whose ground point at the hypothesis lies on the surface within the
+        tolerance (the pixels the one-height mapping is right for: not a roof above, nor a
+        wall), and the hypothesis becomes the median surface height of those pixels.
+        Hypotheses with fewer than :data:`MIN_PLANE_FRACTION` of the template on their
+        plane are skipped.
     sar_smoothing_px : with a SAR reader, :func:`smooth_log_amplitude`'s sigma applied to
         its windows [px] (an array is taken as smoothed already).
+
+    The defaults of similarity, template_px, search_px, min_score, plane_tol_m and
+    sar_smoothing_px are the shipped run's (``adjustment.auto_*`` in config/config.yaml).
     """
     if similarity not in SIMILARITIES:
         raise ValueError(f"similarity {similarity!r}; expected one of {SIMILARITIES}")
@@ -244,7 +252,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
             opt_patch = optical_patch(coefs[m])
             if opt_patch is None:
                 continue
-            if weights[m] is not None and weights[m].mean() < MIN_PLANE_FRACTION:
+            if weights[m] is not None and weights[m].mean() < MIN_PLANE_FRACTION:  # type: ignore[union-attr]
                 continue
             pk = _peak(_score_map(sar_patch, opt_patch, similarity, w, s, weights[m]))
             if pk is None:
@@ -289,7 +297,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
 
 
 def tie_point_candidates(sar_image, n_candidates: int, *, sar_smoothing_px: float = 0.0,
-                         template_px: int = 20, search_px: int = 12):
+                         template_px: int = TEMPLATE_PX, search_px: int = SEARCH_PX):
     """SAR pixels that :func:`find_tie_points` tries: (rows, cols), integer-valued [px].
 
     Shi-Tomasi corners of the (optionally smoothed) SAR image, far enough from its edge for
@@ -355,7 +363,9 @@ def find_tie_points(sar_image, opt_image, sar_model, opt_model, *, n_candidates:
     corners are then found by blocks and every candidate reads its own windows, with the
     same result as on the whole images and memory bounded by the windows.
     """
-    tw = {"template_px": kwargs.get("template_px", 20), "search_px": kwargs.get("search_px", 12)}
+    # kwargs are match_tie_points' keywords: its defaults where they are not given
+    tw = {"template_px": kwargs.get("template_px", TEMPLATE_PX),
+          "search_px": kwargs.get("search_px", SEARCH_PX)}
     if is_reader(sar_image):
         kwargs["sar_smoothing_px"] = sar_smoothing_px
         if candidates is None:

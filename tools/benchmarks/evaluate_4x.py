@@ -8,7 +8,7 @@ positions). Then runs ``workflow/scripts/evaluate.py`` outside Snakemake under
 ``/usr/bin/time -v`` on both inputs and reports wall time and peak RSS; with ``--before REV``
 also the script and library of that git revision, for a before/after comparison.
 
-    python benchmarks/evaluate_4x.py --inputs /tmp/ev8 --workdir /tmp/ev8/scale --before 4bf16e9
+    python tools/benchmarks/evaluate_4x.py --inputs /tmp/ev8 --workdir /tmp/ev8/scale --before 4bf16e9
 
 ``--inputs`` holds points.laz, filtered.laz, lidar.laz and srtm.tif (e.g. copies of
 results/munich/reconstruction/census/points.laz, results/munich/evaluation/census/filtered.laz,
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: tiles per side of the larger input (2: 4 times the area)
 FACTOR = 2
 #: LiDAR points per chunk while tiling

@@ -1,6 +1,6 @@
 """Window matchability (saropt.matchability) of the real co-registered SAR-optical pairs.
 
-    python benchmarks/real_pair_matchability.py [--data ../shared/data] [--json out.json]
+    python tools/benchmarks/real_pair_matchability.py [--data ../shared/data] [--json out.json]
 
 Pairs (../shared/data/sar_optical, see ../shared/data/README.md):
 
@@ -35,7 +35,7 @@ from saropt.io.raster import read_raster
 from saropt.matchability import hit_share, summary, window_matchability
 
 #: default location of the shared validation data, relative to the project root
-DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DEFAULT_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 #: the s1s2_volkov pairs (file stems)
 S1S2_PAIRS = ("048", "088", "176", "177", "271", "282")
 #: side of the s1s2 crops [px]

@@ -9,8 +9,8 @@ workflow for each from scratch, one after the other on the same machine, and rep
   benchmark files, i.e. the resident set of the job's process tree), for both areas, so
   that per-job memory can be compared (the per-tile jobs should not grow with the area).
 
-    python benchmarks/scale_4x.py --workdir /tmp/scale --cores 2 --costs census
-    python benchmarks/scale_4x.py --base tiny --workdir /tmp/scale_tiny   # a quick try
+    python tools/benchmarks/scale_4x.py --workdir /tmp/scale --cores 2 --costs census
+    python tools/benchmarks/scale_4x.py --base tiny --workdir /tmp/scale_tiny   # a quick try
 
 Every snakemake call runs under `timeout -k 30` (snakemake traps SIGTERM). The report is
 printed and written to WORKDIR/scale_4x.json.
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import yaml
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def area_files(base: str, factor: int, out: Path) -> tuple[str, str]:

@@ -6,7 +6,7 @@ Each run is a fresh process (peak resident set from ``getrusage``) on an area's
 SAR rays meet the SRTM (no LiDAR: the LiDAR reads are bounded by the candidates, not the
 images), census similarity. Both modes must give the same tie points bit for bit.
 
-    python benchmarks/adjust_windows_memory.py /tmp/scale/munich/results/munich \\
+    python tools/benchmarks/adjust_windows_memory.py /tmp/scale/munich/results/munich \\
         /tmp/scale/munich_4x/results/munich_4x
 """
 

@@ -7,7 +7,7 @@ checkout and, with ``--baseline-src``, from another source tree (e.g. an older c
 unpacked by ``git archive <commit> src workflow/scripts | tar -x -C DIR``), and checks that
 both write the same files byte for byte (summary figures compared without ``seconds``).
 
-    python benchmarks/preprocess_memory.py --workdir /tmp/pp_bench \\
+    python tools/benchmarks/preprocess_memory.py --workdir /tmp/pp_bench \\
         --area munich=/tmp/scale/munich/results/munich/scene \\
         --area munich_4x=/tmp/scale/munich_4x/results/munich_4x/scene \\
         --area-dir /tmp/scale/areas --baseline-src /tmp/pp_bench/orig
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import yaml
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 INPUTS = {"sar": "sar.tif", "sar_annotation": "sar.xml", "optical": "optical.tif",
           "tie_points": "tie_points.csv", "check_points": "check_points.csv"}
 OUTPUTS = {**INPUTS, "summary": "summary_part.json"}

@@ -1,6 +1,6 @@
 """Speed of saropt's SGM against OpenCV StereoSGBM (MODE_HH, 8 paths), one process.
 
-    python benchmarks/sgm_vs_opencv.py [--rows 1000 --cols 1500 --ndisp 64 --repeat 5]
+    python tools/benchmarks/sgm_vs_opencv.py [--rows 1000 --cols 1500 --ndisp 64 --repeat 5]
 
 Both match the same synthetic rectified pair (seeded texture, a slanted plane plus boxes).
 Prints the median and the minimum wall time of each over ``--repeat`` interleaved runs
@@ -24,11 +24,21 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
+#: this script's folder (the child process imports make_pair from it)
+HERE = Path(__file__).resolve().parent
+
+
+
+#: the matcher's settings of the published comparison (one level, census 5 x 5, the
+#: Middlebury penalties): the workflow's SAR-optical defaults are not a rectified-stereo
+#: benchmark
+RECTIFIED = {"levels": 1, "census_window": (5, 5), "p1": 0.35, "p2": 1.4, "seed": 0}
 
 def make_pair(rows: int, cols: int, ndisp: int, seed: int = 0):
     """uint8 left/right pair with left(r, x) = right(r, x - d); d up to ndisp - 4."""
@@ -47,11 +57,11 @@ def make_pair(rows: int, cols: int, ndisp: int, seed: int = 0):
 
 def peak_memory_child(rows: int, cols: int, ndisp: int, paths: int) -> float:
     code = (
-        "import resource, numpy as np, sys; sys.path.insert(0, 'benchmarks');"
+        f"import resource, numpy as np, sys; sys.path.insert(0, {str(HERE)!r});"
         "from sgm_vs_opencv import make_pair; from saropt.matching import match_rectified;"
         f"l, r, _ = make_pair({rows}, {cols}, {ndisp});"
         "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss;"
-        f"match_rectified(l, r, 0, {ndisp - 1}, paths={paths});"
+        f"match_rectified(l, r, 0, {ndisp - 1}, paths={paths}, **{RECTIFIED!r});"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, base)")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True).stdout.split()
@@ -87,8 +97,9 @@ def main(argv=None) -> dict:
     for paths in (8, 16):
         runs[f"ours_census_{paths}"] = (
             lambda paths=paths: match_rectified(left, right, 0, nd - 1, paths=paths,
-                                                workspace=spaces[paths]))
-    runs["ours_census_8_fresh_volumes"] = lambda: match_rectified(left, right, 0, nd - 1)
+                                                workspace=spaces[paths], **RECTIFIED))
+    runs["ours_census_8_fresh_volumes"] = lambda: match_rectified(left, right, 0, nd - 1, paths=8,
+                                                                  **RECTIFIED)
     times = {k: [] for k in runs}
     cpu = {k: [] for k in runs}
     for k, fn in runs.items():
@@ -110,7 +121,7 @@ def main(argv=None) -> dict:
         res[f"ratio_16_paths_{stat}"] = res[f"ours_census_16_{stat}_s"] / cv
     res["cpu_ratio_8_paths"] = res["ours_census_8_cpu_median_s"] / res["opencv_hh_cpu_median_s"]
     res["cpu_ratio_16_paths"] = res["ours_census_16_cpu_median_s"] / res["opencv_hh_cpu_median_s"]
-    d_ours = match_rectified(left, right, 0, nd - 1, paths=8)
+    d_ours = match_rectified(left, right, 0, nd - 1, paths=8, **RECTIFIED)
     d_cv = sgbm.compute(left, right).astype(np.float32) / 16.0
     d_cv[d_cv < 0] = np.nan
     for name, d in (("ours", d_ours), ("opencv", d_cv)):
