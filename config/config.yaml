@@ -23,7 +23,7 @@ preprocess:
   # SAR speckle filter: nlmeans (non-local means on log amplitude) or none.
   speckle_filter: nlmeans
   # Non-local means filtering strength on log-amplitude (larger = smoother) [-]. Measured
-  # (README "Speckle filter and SGM penalties"): h 0.6 smooths away the structure census
+  # (docs/studies/speckle-filter-and-sgm-penalties.md): h 0.6 smooths away the structure census
   # matches on; 0.3 keeps it (Berlin crops: median height error 1.06-1.21 m at 0.6, 0.81-0.94 m at 0.3).
   nlmeans_h: 0.3
   # Non-local means patch size [px, odd].
@@ -64,7 +64,7 @@ adjustment:
   auto_candidates: 200
   # Similarity of automatic tie points: census (Hamming distance of census codes, the
   # matcher's cost), mi (Mutual Information) or orientation (gradient-orientation
-  # descriptor with NCC). Only census recovers the bias on both study areas (README).
+  # descriptor with NCC). Only census recovers the bias on both study areas (docs/studies/automatic-tie-points.md).
   auto_similarity: census
   # Half size of the SAR template of an automatic tie point [px].
   auto_template_px: 20
@@ -107,15 +107,15 @@ matching:
   # Half-width of the height search range [m] (paper: 20 m).
   height_halfrange_m: 20.0
   # Census window (rows, cols) [px], odd, up to 7 x 9 (7 rows x 9 columns, 62 bits); the
-  # order of the library (SGMParams, census_transform). Before issue 14 this key was
-  # (width, height), [9, 7]: the same window.
+  # order of the library (SGMParams, census_transform); an old [9, 7] (width, height) is
+  # this window and is refused, naming the key.
   census_window: [7, 9]
   # SGM aggregation paths: 8 or 16 (paper: 16).
   paths: 16
   # Hierarchy levels of hierarchical matching (paper: 4).
   levels: 4
-  # SGM penalty for a one-step jump, on the normalised cost scale [-] (measured on both
-  # areas, README "Speckle filter and SGM penalties": 0.05 -> 0.3 halves the height error).
+  # SGM penalty for a one-step jump, on the normalised cost scale [-] (chosen by
+  # measurement: docs/studies/speckle-filter-and-sgm-penalties.md).
   p1: 0.3
   # SGM penalty for larger jumps, on the normalised cost scale [-] (16 paths allow < 3).
   p2: 2.0
@@ -132,12 +132,12 @@ matching:
   # Random seed of the coarsest-level MI initialisation [-].
   seed: 2018
 
-# --- tiling: matching and reconstruction per tile (DESIGN.md "Scale"), merged seamlessly ------
+# --- tiling: matching and reconstruction per tile (docs/design.md "Tiles and clusters"), merged seamlessly ------
 tiling:
   # Run match and reconstruct as one job per tile (false: one job per area and cost).
   enabled: true
-  # Largest tile core (rows and cols) in SAR geometry [px]; chosen by measurement (README,
-  # "Scale"): peak memory per match job grows with its square. Lower it for small nodes.
+  # Largest tile core (rows and cols) in SAR geometry [px]; chosen by measurement
+  # (docs/studies/tiling.md): peak memory per match job grows with its square. Lower it for small nodes.
   tile_size_px: 1024
   # Overlap on every side of a tile [px]; 0 = automatic: search-range hypotheses + census
   # half-window + sgm_context_px, rounded up to the hierarchy alignment 2**(levels-1).
@@ -165,8 +165,8 @@ evaluation:
   # Points within this distance of the reference count as "good" in Figs 20-21 [m].
   near_threshold_m: 1.0
   # Evaluation runs through square ground blocks of this side, one at a time, so its memory
-  # does not grow with the LiDAR's area; results do not depend on it (measured on Munich:
-  # peak 0.45 / 0.49 / 0.68 / 0.94 GB at 125 / 250 / 500 / 1000 m, times alike) [m].
+  # does not grow with the LiDAR's area; results do not depend on it; peak memory grows with
+  # it (docs/studies/memory.md) [m].
   block_size_m: 250.0
 
 # --- validation: real-data target `snakemake validation` -----------------------------------------
@@ -175,7 +175,7 @@ validation:
   s2p_pair_dir: ../shared/data/stereo/s2p
   # Dense matching of that pair: only the keys of `matching` that differ (optical-optical at
   # 0.5 m with 1.9 m per height step wants stiffer penalties than SAR-optical; measured on the
-  # pair, see README "Real-data validation: the s2p Pleiades pair").
+  # pair, see docs/results.md, "Real-data validation").
   s2p_pair_matching:
     # epipolar (curves in the reference geometry, as the paper) or rectified (local affine
     # rectification with match_rectified, a cross-check).
