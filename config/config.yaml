@@ -64,7 +64,9 @@ adjustment:
   auto_candidates: 200
   # Similarity of automatic tie points: census (Hamming distance of census codes, the
   # matcher's cost), mi (Mutual Information) or orientation (gradient-orientation
-  # descriptor with NCC). Only census recovers the bias on both study areas (docs/studies/automatic-tie-points.md).
+  # descriptor with NCC) or structural (the matcher's CFOG descriptor, mean correlation).
+  # Only census recovered the bias on both study areas before issue 13
+  # (docs/studies/automatic-tie-points.md).
   auto_similarity: census
   # Half size of the SAR template of an automatic tie point [px].
   auto_template_px: 20
@@ -98,10 +100,14 @@ epipolar:
 
 # --- matching: paper 2.4, 3.5 --------------------------------------------------------------------
 matching:
-  # Cost functions to run, one match job each: mi, census, mi_census (alpha*MI + (1-alpha)*Census).
+  # Cost functions to run, one match job each: mi, census, mi_census (alpha*MI + (1-alpha)*Census),
+  # structural (dense oriented-gradient descriptor, CFOG with a ROEWA SAR gradient:
+  # saropt.matching.structural), structural_census (w*structural + (1-w)*Census).
   costs: [census, mi, mi_census]
   # Weight of MI in mi_census (Eq. 43) [-].
   alpha: 0.5
+  # Weight w of the structural cost in structural_census [-].
+  structural_weight: 0.5
   # Height search range: mean (area mean height +- height_halfrange_m) or srtm (per pixel).
   height_source: srtm
   # Half-width of the height search range [m] (paper: 20 m).

@@ -9,15 +9,20 @@ import pytest
 
 from saropt.errors import InputError
 from saropt.io.raster import read_raster
+from saropt.matchability_reference import (
+    census_reference,
+    structural_costs_reference,
+    window_costs_reference,
+)
 from saropt.matchability import (
     MatchabilityParams,
     best_offsets,
-    census_reference,
     cost_volumes,
     stretch_to_uint8,
+    structural_descriptors,
+    structural_volume,
     summary,
     window_corners,
-    window_costs_reference,
     window_matchability,
 )
 from saropt.matching.census import census_transform
@@ -27,6 +32,9 @@ SEED = 36
 #: kernel MI (k log2 k table) against the reference (p log2(p / p_a p_b)) [bits]: summation
 #: order only, about 1e-14 measured
 MI_ATOL_BITS = 1e-10
+#: structural kernel against its reference (both float64 sums of the float32 descriptors'
+#: products): summation order only, measured 2e-15 [-] (costs in [0, 1])
+STRUCTURAL_ATOL = 1e-12
 #: chance share of hits: 3 x 3 hit offsets among 17 x 17 searched [-]
 CHANCE = 9 / 289
 #: largest share of hits of independent images [-]: 121 windows, binomial mean 3.8 hits
@@ -73,6 +81,26 @@ def test_kernel_equals_numpy_reference_on_random_images():
     assert np.array_equal(best_offsets(mi, 8, maximum=True), best_offsets(ref, 8, maximum=True))
 
 
+def test_structural_kernel_equals_numpy_reference():
+    rng = np.random.default_rng(SEED)
+    sar = _texture((112, 118), SEED)
+    opt = np.exp(2.0 * np.roll(sar, (1, -2), axis=(0, 1))) + 0.3 * rng.random(sar.shape)
+    mask = np.ones(sar.shape, bool)
+    mask[20:50, 30:70] = False
+    sar8, opt8 = stretch_to_uint8(sar, mask), stretch_to_uint8(opt, mask)
+    dsar, dopt = structural_descriptors(sar8, opt8)
+    assert dsar.shape == (112, 118, 9) and dopt.dtype == np.float32
+    corners = window_corners(mask)
+    vol = structural_volume(dsar, dopt, mask, corners)
+    assert vol.shape == (len(corners), 17, 17)
+    ref = np.stack([structural_costs_reference(dsar, dopt, mask, c) for c in corners])
+    np.testing.assert_allclose(vol, ref, rtol=0, atol=STRUCTURAL_ATOL)
+    assert 0.0 <= vol.min() and vol.max() <= 1.0
+    assert np.array_equal(best_offsets(vol, 8, maximum=False), best_offsets(ref, 8, maximum=False))
+    # the true shift (1, -2) is every window's best
+    assert np.all(best_offsets(vol, 8, maximum=False) == [1, -2])
+
+
 def test_best_offsets_hand_made_volume():
     vol = np.full((2, 3, 3), 5.0)
     vol[0, 2, 0] = 1.0  # dr = +1, dc = -1
@@ -82,16 +110,24 @@ def test_best_offsets_hand_made_volume():
 
 def test_identical_images_are_fully_matchable():
     img = _texture((160, 160), SEED + 1)
-    res = window_matchability(img, img)
+    res = window_matchability(img, img, structural=True)
     assert res.windows == 25  # corners 8, 32, ..., 104 on both axes
-    assert res.census == 1.0 and res.mi == 1.0
+    assert res.census == 1.0 and res.mi == 1.0 and res.structural == 1.0
     assert np.all(res.census_offset == 0) and np.all(res.mi_offset == 0)
+    # ROEWA on one side, DoG on the other: the same edges, the best at (0, 0) exactly
+    assert np.all(res.structural_offset == 0)
+    assert summary(res)["structural_matchability"] == 1.0
+    plain = window_matchability(img, img)  # the structural cost only on request
+    assert plain.structural is None and summary(plain)["structural_matchability"] is None
+    assert "structural" not in summary(plain)["protocol"]
 
 
 def test_independent_noise_is_near_chance():
-    res = window_matchability(_texture((320, 320), SEED + 2), _texture((320, 320), SEED + 3))
+    res = window_matchability(_texture((320, 320), SEED + 2), _texture((320, 320), SEED + 3),
+                              structural=True)
     assert res.windows == 121
     assert res.census <= NOISE_SHARE_MAX and res.mi <= NOISE_SHARE_MAX
+    assert res.structural <= NOISE_SHARE_MAX
     out = summary(res)
     json.dumps(out)  # JSON-ready
     assert out["protocol"]["chance_level"] == pytest.approx(CHANCE)
@@ -102,9 +138,9 @@ def test_known_shift_is_recognised():
     sar = _texture((200, 200), SEED + 4)
     # optical (r + 3, c - 2) shows SAR (r, c); another radiometry and a little noise
     opt = np.exp(2.0 * np.roll(sar, (3, -2), axis=(0, 1))) + 0.05 * rng.random(sar.shape)
-    res = window_matchability(sar, opt, true_offset=(3, -2))
+    res = window_matchability(sar, opt, true_offset=(3, -2), structural=True)
     assert res.true_offset == (3, -2)
-    assert res.census >= 0.9 and res.mi >= 0.9
+    assert res.census >= 0.9 and res.mi >= 0.9 and res.structural >= 0.9
     at_zero = window_matchability(sar, opt)
     assert at_zero.census == 0.0 and at_zero.mi <= 1.0 - res.mi
 

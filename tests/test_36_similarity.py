@@ -117,3 +117,37 @@ def test_template_ground_points_are_the_template_at_each_hypothesis(pair):
     assert lon.shape == (2 * 7, 7)
     l0, b0 = sar.localize(np.array([97.0]), np.array([87.0]), np.array([hyps[0][0]]))
     assert lon[0, 0] == pytest.approx(l0[0]) and lat[0, 0] == pytest.approx(b0[0])
+
+
+def test_structural_map_peaks_at_the_shift_under_contrast_reversal():
+    """The structural similarity (the matcher's CFOG descriptor, mean correlation) finds a
+    template cut from a speckled SAR-like image in its contrast-reversed, noisy optical-like
+    counterpart at the true offset; census, comparing orders, does not."""
+    from saropt.adjustment.tiepoints.similarity import optical_features, sar_features, structural_map
+
+    rng = np.random.default_rng(3)
+    scene = np.zeros((120, 120), np.float32)
+    for _ in range(25):  # blocks of different brightness: edges both images share
+        r, c = rng.integers(0, 100, 2)
+        scene[r:r + rng.integers(8, 25), c:c + rng.integers(8, 25)] = rng.uniform(0.2, 1.0)
+    sar = (0.05 + scene) * rng.exponential(1.0, scene.shape).astype(np.float32)  # speckle
+    sar = cv2.blur(sar, (3, 3))
+    w, shift = 20, (4, -3)
+    opt = np.roll((1.0 - scene) + 0.05 * rng.standard_normal(scene.shape).astype(np.float32),
+                  shift, axis=(0, 1))  # reversed contrast, the scene moved by ``shift``
+    fs, fo = sar_features(sar, "structural"), optical_features(opt, "structural")
+    r0, c0 = 50, 50
+    templ = fs[r0 - w:r0 + w + 1, c0 - w:c0 + w + 1]
+    s = 10
+    win = fo[r0 + shift[0] - w - s:r0 + shift[0] + w + s + 1,
+             c0 + shift[1] - w - s:c0 + shift[1] + w + s + 1]
+    score = structural_map(win, templ)
+    peak = np.unravel_index(np.argmax(score), score.shape)
+    assert (peak[0] - s, peak[1] - s) == (0, 0)
+    assert score.max() > 0.3
+    # census on the same pair (log amplitude vs optical): orders reversed, no peak at the truth
+    cs = census_map(census_codes(opt)[r0 + shift[0] - w - s:r0 + shift[0] + w + s + 1,
+                                      c0 + shift[1] - w - s:c0 + shift[1] + w + s + 1],
+                    census_codes(np.log(sar))[r0 - w:r0 + w + 1, c0 - w:c0 + w + 1])
+    cpeak = np.unravel_index(np.argmax(cs), cs.shape)
+    assert (cpeak[0] - s, cpeak[1] - s) != (0, 0)

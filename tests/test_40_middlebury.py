@@ -1,6 +1,7 @@
 """Middlebury 2003 Cones (../shared/data/middlebury/cones, Scharstein & Szeliski CVPR 2003):
-bad-pixel rates of census, MI and their mixture in non-occluded areas, and census with 8
-paths against OpenCV's StereoSGBM MODE_HH with its documented parameter ranges.
+bad-pixel rates of census, MI, their mixture and the structural cost mixed with census in
+non-occluded areas, and census with 8 paths against OpenCV's StereoSGBM MODE_HH with its
+documented parameter ranges.
 
 Ground truth is in pixels with quarter-pixel steps, 0 = unknown; Occlusion_LEFT.png is 255
 where the left pixel is visible in the right image. A pixel counts as bad when its error
@@ -24,8 +25,10 @@ pytestmark = pytest.mark.realdata
 
 #: upper bounds on the bad-pixel share (> 1 px, invalid = bad) on Cones: regression
 #: bounds about 1.4 x the rates measured when written (census 5.9 %, MI 8.8 %, mixture
-#: 5.6 %); pixel-wise MI has no window and is the weakest on this small 450 x 375 pair
-BAD1_MAX = {"census": 0.08, "mi": 0.13, "mi_census": 0.08}
+#: 5.6 %, structural_census 7.5 %); pixel-wise MI has no window and is the weakest on this
+#: small 450 x 375 pair. The structural cost alone (ROEWA left, DoG right, the SAR-optical
+#: defaults) is no stereo cost here: 48.9 % bad > 1 px, 36.1 % > 2 px, density 71.8 %
+BAD1_MAX = {"census": 0.08, "mi": 0.13, "mi_census": 0.08, "structural_census": 0.105}
 #: Cones search range: 64 disparities 0..63 for both matchers (truth reaches 55 px)
 DMIN, NDISP = 0, 64
 DMAX = DMIN + NDISP - 1
@@ -76,11 +79,12 @@ def cones():
     return _load()
 
 
-@pytest.mark.parametrize("cost", ["census", "mi", "mi_census"])
+@pytest.mark.parametrize("cost", ["census", "mi", "mi_census", "structural_census"])
 def test_cones_bad_pixel_rates(cones, cost):
     left, right, gt, sel = cones
+    levels = 4 if cost in ("mi", "mi_census") else 1   # the hierarchy serves MI's table
     disp = match_rectified(left, right, DMIN, DMAX,
-                           **{**SMALL_SGM, "cost": cost, "levels": 1 if cost == "census" else 4})
+                           **{**SMALL_SGM, "cost": cost, "levels": levels})
     rates = bad_rates(disp, gt, sel)
     print(f"Cones {cost}: {rates}")
     assert rates["bad1"] < BAD1_MAX[cost]

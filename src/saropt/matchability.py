@@ -16,7 +16,13 @@ the defaults of :class:`MatchabilityParams` are that protocol):
    - census: 7 x 7 census of each whole 8-bit image (48 bits, ``neighbour < centre``,
      :func:`saropt.matching.census.census_transform`), mean Hamming distance; best = minimum;
    - Mutual Information: 16 bins (``value // 16``), joint histogram of the window's masked
-     pixels, MI in bits; best = maximum.
+     pixels, MI in bits; best = maximum;
+   - structural (on request, ``structural=True``): the CFOG descriptor of
+     :mod:`saropt.matching.structural` of each whole 8-bit image, once (SAR with the ROEWA
+     gradient, optical with the derivative of Gaussian, default
+     :class:`~saropt.matching.structural.StructuralParams`), mean over the window's masked
+     pixels of (1 - r) / 2, r the dot product (correlation) of the SAR pixel's descriptor
+     and the shifted optical pixel's; best = minimum.
 
 4. A window is a hit when its best offset is within ``hit_tolerance_px`` (1 px) of the true
    offset in both axes; matchability = hits / windows used. Chance level (a uniform best
@@ -37,6 +43,7 @@ from numba import njit, prange
 
 from saropt.errors import InputError
 from saropt.matching.census import census_transform, popcount64
+from saropt.matching.structural import StructuralParams, structural_descriptor
 
 logger = logging.getLogger(__name__)
 
@@ -60,6 +67,8 @@ SEARCH_PX = 8
 MIN_MASK_FRACTION = 0.5
 #: a best offset within this many px of the truth on both axes is a hit [px]
 HIT_TOLERANCE_PX = 1
+#: the structural descriptor's parameters: SAR gradient ROEWA, optical DoG (the matcher's)
+STRUCTURAL = StructuralParams()
 
 
 @dataclass(frozen=True)
@@ -97,11 +106,13 @@ class Matchability:
     Attributes
     ----------
     census, mi : share of windows whose census / MI best offset is a hit [-], in [0, 1].
+    structural : the same for the structural cost, or None when not measured.
     windows : number of windows used.
     true_offset : (dr, dc) the hits were counted against [px].
     params : the grid and hit rule.
     corners : (windows, 2) int, top-left (row, col) of each SAR window [px].
     census_offset, mi_offset : (windows, 2) int, best (dr, dc) of each window [px].
+    structural_offset : the same for the structural cost, or None when not measured.
     """
 
     census: float
@@ -112,6 +123,8 @@ class Matchability:
     corners: np.ndarray = field(repr=False)
     census_offset: np.ndarray = field(repr=False)
     mi_offset: np.ndarray = field(repr=False)
+    structural: float | None = None
+    structural_offset: np.ndarray | None = field(default=None, repr=False)
 
 
 # ------------------------------------------------------------------------- inputs
@@ -271,7 +284,7 @@ def cost_volumes(sar8: np.ndarray, opt8: np.ndarray, mask: np.ndarray, corners: 
     """
     corners = np.ascontiguousarray(corners, np.int64).reshape(-1, 2)
     win, s = int(params.window_px), int(params.search_px)
-    _check_corners(corners, sar8.shape, win, s)
+    check_corners(corners, sar8.shape, win, s)
     sar_code = census_transform(sar8, CENSUS_WINDOW)
     opt_code = census_transform(opt8, CENSUS_WINDOW)
     sar_bin = (sar8 // MI_BIN_WIDTH).astype(np.int64)
@@ -281,62 +294,84 @@ def cost_volumes(sar8: np.ndarray, opt8: np.ndarray, mask: np.ndarray, corners: 
                                 _nlog2n(win * win))
 
 
-def _check_corners(corners, shape, win, s):
+def check_corners(corners, shape, win, s):
     if corners.size and (corners.min() < s or np.any(corners + win + s > np.asarray(shape))):
         raise InputError(f"window corners must lie in [{s}, shape - {win + s}] for the "
                          f"{shape} image, got rows {corners[:, 0].min()}..{corners[:, 0].max()}"
                          f", cols {corners[:, 1].min()}..{corners[:, 1].max()}", field="corners")
 
 
-# ------------------------------------------------------------------------- reference
-_POPCOUNT8 = np.array([bin(v).count("1") for v in range(256)], np.int64)
+@njit(parallel=True, cache=True)
+def _structural_volume_kernel(dsar, dopt, mask, corners, window, search):
+    """Mean (1 - r) / 2 of every window at every offset: dsar, dopt (H, W, n) float32
+    descriptors, mask (H, W) bool, corners (n, 2) int64; (n, S, S) float64 like
+    :func:`_cost_volumes_kernel`'s."""
+    n = corners.shape[0]
+    side = 2 * search + 1
+    nc = dsar.shape[2]
+    out = np.empty((n, side, side), np.float64)
+    for k in prange(n):
+        r0 = corners[k, 0]
+        c0 = corners[k, 1]
+        ii = np.empty(window * window, np.int64)
+        jj = np.empty(window * window, np.int64)
+        m = 0
+        for i in range(window):
+            for j in range(window):
+                if mask[r0 + i, c0 + j]:
+                    ii[m] = r0 + i
+                    jj[m] = c0 + j
+                    m += 1
+        if m == 0:
+            out[k] = np.nan
+            continue
+        for a in range(side):
+            dr = a - search
+            for b in range(side):
+                dc = b - search
+                s = 0.0
+                for t in range(m):
+                    dot = 0.0
+                    for q in range(nc):
+                        dot += np.float64(dsar[ii[t], jj[t], q]) * dopt[ii[t] + dr, jj[t] + dc, q]
+                    s += 0.5 * (1.0 - dot)
+                out[k, a, b] = s / m
+    return out
 
 
-def census_reference(img8: np.ndarray) -> np.ndarray:
-    """Plain numpy 7 x 7 census (edge-replicated, ``neighbour < centre``), (H, W) uint64."""
-    hr, hc = CENSUS_WINDOW[0] // 2, CENSUS_WINDOW[1] // 2
-    h, w = img8.shape
-    pad = np.pad(img8, ((hr, hr), (hc, hc)), mode="edge")
-    code = np.zeros((h, w), np.uint64)
-    for i in range(-hr, hr + 1):
-        for j in range(-hc, hc + 1):
-            if i or j:
-                bit = pad[hr + i:hr + i + h, hc + j:hc + j + w] < img8
-                code = (code << np.uint64(1)) | bit.astype(np.uint64)
-    return code
+def structural_descriptors(sar8: np.ndarray, opt8: np.ndarray,
+                           structural: StructuralParams = STRUCTURAL):
+    """The structural descriptors of the whole 8-bit images, (H, W, n_orient) float32 each:
+    SAR with ``structural.ref_gradient`` (ROEWA), optical with ``other_gradient`` (DoG)."""
+    return (structural_descriptor(sar8, gradient=structural.ref_gradient, params=structural),
+            structural_descriptor(opt8, gradient=structural.other_gradient, params=structural))
 
 
-def window_costs_reference(sar8, opt8, mask, corner, params: MatchabilityParams = PROTOCOL):
-    """Plain numpy census and MI of one window at every offset (the kernel's test oracle).
+def structural_volume(dsar: np.ndarray, dopt: np.ndarray, mask: np.ndarray,
+                      corners: np.ndarray, params: MatchabilityParams = PROTOCOL):
+    """Structural cost volume of the windows (numba kernel).
 
-    Same inputs as :func:`cost_volumes` for one ``corner`` (row, col); returns two (S, S)
-    float64 arrays: mean Hamming distance [bits] and MI [bits] by its definition
-    sum p_ab log2(p_ab / (p_a p_b)).
+    Parameters
+    ----------
+    dsar, dopt : (H, W, n) float32 descriptors (:func:`structural_descriptors`);
+    mask : (H, W) bool; corners : (n, 2) int top-left (row, col) [px].
+
+    Returns
+    -------
+    (n, S, S) float64 mean (1 - r) / 2 over the window's masked pixels [-], in [0, 1],
+    axes as :func:`cost_volumes`'.
     """
+    corners = np.ascontiguousarray(corners, np.int64).reshape(-1, 2)
     win, s = int(params.window_px), int(params.search_px)
-    r0, c0 = (int(v) for v in corner)
-    _check_corners(np.array([[r0, c0]]), sar8.shape, win, s)
-    sc, oc = census_reference(sar8), census_reference(opt8)
-    m = mask[r0:r0 + win, c0:c0 + win]
-    a_code = sc[r0:r0 + win, c0:c0 + win][m]
-    a_bin = (sar8[r0:r0 + win, c0:c0 + win][m] // MI_BIN_WIDTH).astype(np.int64)
-    side = 2 * s + 1
-    census, mi = np.empty((side, side)), np.empty((side, side))
-    for a, dr in enumerate(range(-s, s + 1)):
-        for b, dc in enumerate(range(-s, s + 1)):
-            sl = (slice(r0 + dr, r0 + dr + win), slice(c0 + dc, c0 + dc + win))
-            x = a_code ^ oc[sl][m]
-            census[a, b] = _POPCOUNT8[x.view(np.uint8)].sum() / a_code.size
-            b_bin = (opt8[sl][m] // MI_BIN_WIDTH).astype(np.int64)
-            p = np.bincount(a_bin * MI_BINS + b_bin, minlength=MI_BINS * MI_BINS).reshape(
-                MI_BINS, MI_BINS) / a_bin.size
-            pab = p.sum(1, keepdims=True) * p.sum(0, keepdims=True)
-            nz = p > 0
-            mi[a, b] = np.sum(p[nz] * np.log2(p[nz] / pab[nz]))
-    return census, mi
+    check_corners(corners, dsar.shape[:2], win, s)
+    return _structural_volume_kernel(np.ascontiguousarray(dsar, np.float32),
+                                     np.ascontiguousarray(dopt, np.float32),
+                                     np.ascontiguousarray(mask, np.bool_), corners, win, s)
 
 
-# ------------------------------------------------------------------------- results
+# ------------------------------------------------------------------------- reference
+
+
 def best_offsets(volume: np.ndarray, search_px: int, *, maximum: bool) -> np.ndarray:
     """Best (dr, dc) [px] of each (n, S, S) volume, (n, 2) int64; ties: first in scan order."""
     flat = volume.reshape(volume.shape[0], -1)
@@ -358,7 +393,8 @@ def hit_share(offsets: np.ndarray, true_offset=(0, 0),
 
 def window_matchability(sar: np.ndarray, optical: np.ndarray, mask: np.ndarray | None = None, *,
                         true_offset: tuple[int, int] = (0, 0),
-                        params: MatchabilityParams = PROTOCOL) -> Matchability:
+                        params: MatchabilityParams = PROTOCOL,
+                        structural: bool = False) -> Matchability:
     """Window matchability of a co-registered SAR-optical pair (protocol: module docstring).
 
     Parameters
@@ -369,6 +405,8 @@ def window_matchability(sar: np.ndarray, optical: np.ndarray, mask: np.ndarray |
         pixels of either image are removed from it.
     true_offset : (dr, dc) [px], the truth hits are counted against.
     params : grid and hit rule (defaults: the protocol).
+    structural : also measure the structural cost (the CFOG descriptor; a 1024 x 1024 px
+        pair on 2 cores: 7.5 s more than census and MI's 2.9 s).
 
     Returns
     -------
@@ -392,21 +430,34 @@ def window_matchability(sar: np.ndarray, optical: np.ndarray, mask: np.ndarray |
     m_off = best_offsets(mi_vol, params.search_px, maximum=True)
     truth = (int(true_offset[0]), int(true_offset[1]))
     tol = params.hit_tolerance_px
+    s_off = s_share = None
+    if structural:
+        dsar, dopt = structural_descriptors(sar8, opt8)
+        struct_vol = structural_volume(dsar, dopt, mask, corners, params)
+        s_off = best_offsets(struct_vol, params.search_px, maximum=False)
+        s_share = hit_share(s_off, truth, tol)
     res = Matchability(census=hit_share(c_off, truth, tol), mi=hit_share(m_off, truth, tol),
                        windows=int(corners.shape[0]), true_offset=truth, params=params,
-                       corners=corners, census_offset=c_off, mi_offset=m_off)
-    logger.info("matchability census %.3f, MI %.3f over %d windows", res.census, res.mi,
-                res.windows)
+                       corners=corners, census_offset=c_off, mi_offset=m_off,
+                       structural=s_share, structural_offset=s_off)
+    logger.info("matchability census %.3f, MI %.3f, structural %s over %d windows", res.census,
+                res.mi, "-" if s_share is None else f"{s_share:.3f}", res.windows)
     return res
 
 
 def summary(result: Matchability) -> dict:
-    """JSON-ready figures and protocol of a :class:`Matchability`."""
+    """JSON-ready figures and protocol of a :class:`Matchability` (structural_matchability
+    None, and no structural protocol, when it was not measured)."""
     p = result.params
     side = 2 * p.search_px + 1
+    sp = {k: v for k, v in asdict(STRUCTURAL).items() if not k.endswith("_gradient")}
+    extra = {} if result.structural is None else {"structural": {
+        "sar_gradient": STRUCTURAL.ref_gradient, "optical_gradient": STRUCTURAL.other_gradient,
+        **sp, "cost": "mean over the window of (1 - r) / 2"}}
     return {
         "census_matchability": result.census,
         "mi_matchability": result.mi,
+        "structural_matchability": result.structural,
         "windows": result.windows,
         "protocol": {
             **asdict(p),
@@ -419,5 +470,6 @@ def summary(result: Matchability) -> dict:
             "mi_bins": MI_BINS,
             "mi_bin_width_dn": MI_BIN_WIDTH,
             "chance_level": (2 * p.hit_tolerance_px + 1) ** 2 / side**2,
+            **extra,
         },
     }

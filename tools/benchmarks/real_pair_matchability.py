@@ -12,11 +12,12 @@ Pairs (../shared/data/sar_optical, see ../shared/data/README.md):
   first PNG channel, the three are equal; optical grey = mean of RGB); the full image and
   two 600 x 600 crops (north-west and south-east corners). Mask: all pixels.
 
-Columns: census and MI matchability against the truth (0, 0) as the protocol says, windows
-used, then the median best census offset (dr, dc) of the windows (the pair's residual
-misregistration, by census) and both shares against that offset, rounded (a diagnostic
-only: the figures of the issue are against (0, 0)). Wall time per row is the whole call
-(stretch, census, search), numba compiled beforehand. Threads: NUMBA_NUM_THREADS.
+Columns: census, MI and structural (CFOG descriptor, ROEWA SAR / DoG optical gradient)
+matchability against the truth (0, 0) as the protocol says, windows used, then the median
+best census offset (dr, dc) of the windows (the pair's residual misregistration, by census)
+and the three shares against that offset, rounded (a diagnostic only: the figures of the
+issue are against (0, 0)). Wall time per row is the whole call (stretch, census, MI,
+descriptors, search), numba compiled beforehand. Threads: NUMBA_NUM_THREADS.
 
 Exits 0 with a message when the data folder is absent.
 """
@@ -81,7 +82,7 @@ def measure(data: Path) -> list[dict]:
     rows = []
     for label, sar, opt, mask in cases(data):
         t0 = time.perf_counter()
-        res = window_matchability(sar, opt, mask)
+        res = window_matchability(sar, opt, mask, structural=True)
         wall = time.perf_counter() - t0
         med = np.median(res.census_offset, axis=0)
         at = tuple(int(v) for v in np.rint(med))
@@ -89,18 +90,20 @@ def measure(data: Path) -> list[dict]:
         rows.append({"case": label, **summary(res), "wall_s": wall,
                      "median_census_offset": [float(v) for v in med],
                      "census_at_median": hit_share(res.census_offset, at, tol),
-                     "mi_at_median": hit_share(res.mi_offset, at, tol)})
+                     "mi_at_median": hit_share(res.mi_offset, at, tol),
+                     "structural_at_median": hit_share(res.structural_offset, at, tol)})
     return rows
 
 
 def print_table(rows: list[dict]) -> None:
-    print(f"{'case':40s} {'census':>7s} {'MI':>7s} {'windows':>7s} {'wall s':>7s} "
-          f"{'med off':>11s} {'census@':>7s} {'MI@':>7s}")
+    print(f"{'case':40s} {'census':>7s} {'MI':>7s} {'struct':>7s} {'windows':>7s} "
+          f"{'wall s':>7s} {'med off':>11s} {'census@':>7s} {'MI@':>7s} {'struct@':>7s}")
     for r in rows:
         dr, dc = r["median_census_offset"]
         print(f"{r['case']:40s} {r['census_matchability']:7.3f} {r['mi_matchability']:7.3f} "
-              f"{r['windows']:7d} {r['wall_s']:7.2f} {f'({dr:+.1f},{dc:+.1f})':>11s} "
-              f"{r['census_at_median']:7.3f} {r['mi_at_median']:7.3f}")
+              f"{r['structural_matchability']:7.3f} {r['windows']:7d} {r['wall_s']:7.2f} "
+              f"{f'({dr:+.1f},{dc:+.1f})':>11s} {r['census_at_median']:7.3f} "
+              f"{r['mi_at_median']:7.3f} {r['structural_at_median']:7.3f}")
 
 
 def main(argv=None) -> int:
@@ -113,7 +116,7 @@ def main(argv=None) -> int:
         return 0
     # compile the numba kernels outside the timings
     rng = np.random.default_rng(0)
-    window_matchability(rng.random((64, 64)), rng.random((64, 64)))
+    window_matchability(rng.random((64, 64)), rng.random((64, 64)), structural=True)
     rows = measure(args.data)
     print_table(rows)
     if args.json is not None:

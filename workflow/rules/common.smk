@@ -25,7 +25,7 @@ COSTS = list(config["matching"]["costs"])
 
 wildcard_constraints:
     area="|".join(AREAS) if AREAS else "[A-Za-z0-9_]+",
-    cost="mi|census|mi_census",
+    cost="mi|census|mi_census|structural|structural_census",
 
 
 def area_cfg(wildcards):

@@ -65,7 +65,7 @@ properties:
       tolerance_px: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0e-6, description: "convergence threshold on the update [px]"}
       auto_tie_points: {type: boolean, default: true, description: "also find tie points automatically"}
       auto_candidates: {type: integer, minimum: 1, maximum: 100000, default: 200, description: "SAR corner candidates for automatic tie points"}
-      auto_similarity: {type: string, enum: [census, mi, orientation], default: census, description: "similarity of automatic tie points"}
+      auto_similarity: {type: string, enum: [census, mi, orientation, structural], default: census, description: "similarity of automatic tie points (structural: the CFOG descriptor of saropt.matching.structural)"}
       auto_template_px: {type: integer, minimum: 3, maximum: 200, default: 20, description: "half size of the SAR template [px]"}
       auto_search_px: {type: integer, minimum: 1, maximum: 500, default: 12, description: "half size of the search around the RPC prediction [px]"}
       auto_threshold_px: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1.0, description: "rejection threshold of automatic tie points [px]"}
@@ -95,9 +95,10 @@ properties:
         default: [census, mi, mi_census]
         minItems: 1
         uniqueItems: true
-        items: {type: string, enum: [mi, census, mi_census]}
+        items: {type: string, enum: [mi, census, mi_census, structural, structural_census]}
         description: cost functions, one match job each
       alpha: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "weight of MI in mi_census (Eq. 43)"}
+      structural_weight: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "weight of the structural (CFOG) cost in structural_census (Eq. 43 extended)"}
       height_source: {type: string, enum: [mean, srtm], default: srtm, description: "centre of the height search range"}
       height_halfrange_m: {type: number, exclusiveMinimum: 0, maximum: 2000, default: 20.0, description: "half-width of the height search range [m]"}
       census_window:

@@ -18,23 +18,30 @@ from saropt.matching.census import popcount64
 
 #: normalised cost of the worst match [cost units]; 16 paths x (COST_SCALE + P2) < 65536
 COST_SCALE = 1024
-#: the cost functions by name
-COSTS = ("census", "mi", "mi_census")
+#: the cost functions by name: the paper's (census, mi and their Eq. 43 mix) and the
+#: structural descriptor's (:mod:`saropt.matching.structural`) alone and mixed with census
+COSTS = ("census", "mi", "mi_census", "structural", "structural_census")
 
 
-def check_cost(cost: str, alpha: float) -> tuple[float, float]:
-    """(weight of MI, weight of Census) for a cost name and the alpha of Eq. 43."""
+def cost_weights(cost: str, alpha: float, beta: float = 0.5) -> tuple[float, float, float]:
+    """(weight of MI, of Census, of the structural cost) for a cost name, the alpha of
+    Eq. 43 (MI in mi_census) and beta (the structural cost in structural_census: Eq. 43
+    extended, ``beta * structural + (1 - beta) * census``)."""
     if cost not in COSTS:
         raise InputError(f"cost must be one of {COSTS}, got {cost!r}", field="cost")
-    alpha = float(alpha)
-    if not (0.0 <= alpha <= 1.0):
-        raise InputError(f"alpha (weight of MI in Eq. 43) must lie in [0, 1], got {alpha}",
-                         field="alpha")
-    if cost == "census":
-        return 0.0, 1.0
-    if cost == "mi":
-        return 1.0, 0.0
-    return alpha, 1.0 - alpha
+    for name, v in (("alpha (weight of MI in Eq. 43)", alpha),
+                    ("structural_weight (beta)", beta)):
+        if not (0.0 <= float(v) <= 1.0):
+            raise InputError(f"{name} must lie in [0, 1], got {v}", field=name.split()[0])
+    alpha, beta = float(alpha), float(beta)
+    return {"census": (0.0, 1.0, 0.0), "mi": (1.0, 0.0, 0.0),
+            "mi_census": (alpha, 1.0 - alpha, 0.0), "structural": (0.0, 0.0, 1.0),
+            "structural_census": (0.0, 1.0 - beta, beta)}[cost]
+
+
+def check_cost(cost: str, alpha: float, beta: float = 0.5) -> tuple[float, float]:
+    """(weight of MI, weight of Census) for a cost name (see :func:`cost_weights`)."""
+    return cost_weights(cost, alpha, beta)[:2]
 
 
 #: fixed-point shift of the Hamming-to-cost multiplier (lut[h] = (h * mul + 2^15) >> 16)

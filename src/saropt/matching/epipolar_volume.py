@@ -54,6 +54,11 @@ from saropt.matching.projection_grid import (
 )
 from saropt.matching.rectified import downsample, valid_mask
 from saropt.matching.sgm import guide_image
+from saropt.matching.structural import (
+    StructuralParams,
+    add_structural_cost_of_image,
+    structural_descriptor,
+)
 from saropt.sensors.base import SensorModel
 
 log = logging.getLogger(__name__)
@@ -82,6 +87,7 @@ class EpipolarLevel(LevelProblem):
         self.nbins = nbins
         self.quant_ref, self.quant_other = quant_ref, quant_other
         self._census_ref = {}
+        self._descriptor = {}
 
     @cached_property
     def guide(self):
@@ -104,7 +110,15 @@ class EpipolarLevel(LevelProblem):
                    self.other, self.other_valid, out, ok)
         return out, ok
 
-    def cost_volume(self, w_mi, w_census, table, census_window, out=None):
+    def ref_descriptor(self, structural: StructuralParams):
+        """The reference's structural descriptor at this level (cached per parameters)."""
+        if structural not in self._descriptor:
+            self._descriptor[structural] = structural_descriptor(
+                self.ref, self.ref_valid, gradient=structural.ref_gradient, params=structural)
+        return self._descriptor[structural]
+
+    def cost_volume(self, w_mi, w_census, table, census_window, out=None, *, w_struct=0.0,
+                    structural=None):
         rows, cols = check_census_window(census_window)
         h, w = self.shape
         cost = np.empty((h, w, self.n_hyp), np.uint16) if out is None else out
@@ -119,6 +133,16 @@ class EpipolarLevel(LevelProblem):
                              rows, cols, lut, table, float(w_mi), float(w_census),
                              float(self.quant_other[0]), float(self.quant_other[1]),
                              int(self.nbins), cost)
+        if w_struct > 0:
+            # the other image resampled into the reference geometry at each hypothesis, so
+            # that both descriptors' orientations are the reference's axes
+            sp = StructuralParams() if structural is None else structural
+            dref = self.ref_descriptor(sp)
+            for k in range(self.n_hyp):
+                img, ok = self.warped(k)
+                add_structural_cost_of_image(cost, k, dref, img, ok, self.ref_valid,
+                                             float(w_struct), sp, sp.other_gradient,
+                                             float(COST_SCALE))
         return cost
 
     def mi_pairs(self, index):
@@ -300,5 +324,6 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
                      census_window=(int(rows), int(cols)),
                      adaptive_p2=bool(cfg["p2_adaptive"]), lr_check=bool(cfg["lr_check"]),
                      lr_threshold_px=float(cfg["lr_threshold"]), subpixel=bool(cfg["subpixel"]),
-                     min_region=int(cfg["min_region_px"]), seed=int(cfg["seed"]))
+                     min_region=int(cfg["min_region_px"]), seed=int(cfg["seed"]),
+                     structural_weight=float(cfg["structural_weight"]))
 

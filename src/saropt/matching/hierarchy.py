@@ -28,9 +28,10 @@ from scipy.ndimage import maximum_filter, minimum_filter
 
 from saropt.errors import InputError
 from saropt.matching import mi
-from saropt.matching.costs import COST_SCALE, apply_band, check_cost
+from saropt.matching.costs import COST_SCALE, apply_band, check_cost, cost_weights
 from saropt.matching.postprocess import min_region_filter, subpixel_quadratic, wta
 from saropt.matching.sgm import aggregate_paths
+from saropt.matching.structural import StructuralParams
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +43,9 @@ MAX_LEVELS = 4
 class SGMParams:
     """Parameters of the hierarchical matcher.
 
-    cost : "census", "mi" or "mi_census"; alpha : weight of MI in Eq. 43, in [0, 1].
+    cost : one of :data:`saropt.matching.costs.COSTS`; alpha : weight of MI in Eq. 43, in
+    [0, 1]; structural_weight : weight of the structural cost in structural_census;
+    structural : the descriptor's :class:`~saropt.matching.structural.StructuralParams`.
     p1, p2 : SGM penalties as fractions of the cost scale (1.0 = worst match cost).
     paths : 8 or 16; levels : 1..4 pyramid levels.
     adaptive_p2 : divide P2 by the guide-image intensity step (Eq. 13).
@@ -74,9 +77,12 @@ class SGMParams:
     lr_threshold_px: float = 1.0
     min_region: int = 0
     seed: int = 2018
+    structural_weight: float = 0.5
+    structural: StructuralParams = StructuralParams()
 
     def validate(self) -> None:
-        check_cost(self.cost, self.alpha)
+        cost_weights(self.cost, self.alpha, self.structural_weight)
+        self.structural.validate()
         if self.paths not in (8, 16):
             raise InputError(f"paths must be 8 or 16, got {self.paths!r}", field="paths")
         if not (1 <= int(self.levels) <= MAX_LEVELS):
@@ -90,7 +96,13 @@ class SGMParams:
 
     @property
     def weights(self) -> tuple[float, float]:
-        return check_cost(self.cost, self.alpha)
+        """(weight of MI, weight of Census)."""
+        return check_cost(self.cost, self.alpha, self.structural_weight)
+
+    @property
+    def w_struct(self) -> float:
+        """Weight of the structural cost."""
+        return cost_weights(self.cost, self.alpha, self.structural_weight)[2]
 
 
 class LevelProblem(ABC):
@@ -110,9 +122,11 @@ class LevelProblem(ABC):
 
     @abstractmethod
     def cost_volume(self, w_mi: float, w_census: float, table: np.ndarray | None,
-                    census_window, out: np.ndarray | None = None) -> np.ndarray:
+                    census_window, out: np.ndarray | None = None, *, w_struct: float = 0.0,
+                    structural: StructuralParams | None = None) -> np.ndarray:
         """(H, W, D) uint16 cost volume (written into ``out`` when given); table the
-        uint16 MI table when w_mi > 0."""
+        uint16 MI table when w_mi > 0; w_struct the weight of the structural cost with
+        the descriptor's ``structural`` parameters."""
 
     @abstractmethod
     def mi_pairs(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +189,8 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
     vshape = level.shape + (level.n_hyp,)
     cost = level.cost_volume(w_mi, w_cen, table, params.census_window,
                              out=None if workspace is None else
-                             workspace.array("cost", vshape, np.uint16))
+                             workspace.array("cost", vshape, np.uint16),
+                             w_struct=params.w_struct, structural=params.structural)
     if prior_index is not None and params.band_margin is not None:
         lo, hi = _band(prior_index, level.n_hyp, int(params.band_margin))
         apply_band(cost, lo, hi)

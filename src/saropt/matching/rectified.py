@@ -18,6 +18,11 @@ from saropt.errors import InputError
 from saropt.matching import mi
 from saropt.matching.census import census_transform, check_census_window, hamming_lut
 from saropt.matching.costs import COST_SCALE, rectified_cost_volume
+from saropt.matching.structural import (
+    StructuralParams,
+    add_structural_cost,
+    structural_descriptor,
+)
 from saropt.matching.hierarchy import LevelProblem, SGMParams, match_pyramid
 from saropt.matching.postprocess import lr_consistent, rectified_finish, right_wta
 from saropt.matching.sgm import guide_image
@@ -77,6 +82,7 @@ class RectifiedLevel(LevelProblem):
         self._left_q = left if left_q is None else left_q
         self._right_q = right if right_q is None else right_q
         self._census = {}
+        self._descriptors = {}
 
     @cached_property
     def guide(self):
@@ -96,7 +102,18 @@ class RectifiedLevel(LevelProblem):
                                     census_transform(self.right, window))
         return self._census[window]
 
-    def cost_volume(self, w_mi, w_census, table, census_window, out=None):
+    def descriptors(self, structural: StructuralParams):
+        """Both images' structural descriptors at this level (rectified: the same axes)."""
+        if structural not in self._descriptors:
+            self._descriptors[structural] = (
+                structural_descriptor(self.left, self.ref_valid,
+                                      gradient=structural.ref_gradient, params=structural),
+                structural_descriptor(self.right, self.rvalid,
+                                      gradient=structural.other_gradient, params=structural))
+        return self._descriptors[structural]
+
+    def cost_volume(self, w_mi, w_census, table, census_window, out=None, *, w_struct=0.0,
+                    structural=None):
         rows, cols = check_census_window(census_window)
         h, w = self.shape
         if out is None:
@@ -112,6 +129,23 @@ class RectifiedLevel(LevelProblem):
         rectified_cost_volume(cl, cr, bl, br, self.ref_valid, self.rvalid,
                               self.min_disp, self.n_hyp, lut, table, float(w_mi),
                               float(w_census), out)
+        if w_struct > 0:
+            sp = StructuralParams() if structural is None else structural
+            dl, dr = self.descriptors(sp)
+            for k in range(self.n_hyp):
+                d = self.min_disp + k  # left column x matches right column x - d
+                if abs(d) >= w:
+                    continue  # no column of the right image: the kernel's COST_SCALE stays
+                shifted = np.zeros_like(dr)
+                ok = np.zeros((h, w), np.bool_)
+                if d >= 0:
+                    shifted[:, d:] = dr[:, :w - d]
+                    ok[:, d:] = self.rvalid[:, :w - d]
+                else:
+                    shifted[:, :w + d] = dr[:, -d:]
+                    ok[:, :w + d] = self.rvalid[:, -d:]
+                add_structural_cost(out, k, dl, shifted, ok, self.ref_valid, float(w_struct),
+                                    float(COST_SCALE))
         return out
 
     def mi_pairs(self, index):

@@ -19,7 +19,8 @@ MAX_SCATTER_POINTS = 200_000
 HIST_MAX_M = 10.0
 HIST_BIN_M = 0.1
 #: order and labels of the cost functions
-COST_LABELS = {"mi": "MI", "census": "Census", "mi_census": "MI + Census"}
+COST_LABELS = {"mi": "MI", "census": "Census", "mi_census": "MI + Census",
+               "structural": "Structural", "structural_census": "Structural + Census"}
 
 
 def _subset(n: int, seed: int = 0) -> np.ndarray:

@@ -30,7 +30,7 @@ from saropt.sensors.base import SensorModel
 log = logging.getLogger(__name__)
 
 #: numeric code of each cost function, stored per point as ``cost_id``
-COST_IDS = {"census": 1, "mi": 2, "mi_census": 3}
+COST_IDS = {"census": 1, "mi": 2, "mi_census": 3, "structural": 4, "structural_census": 5}
 #: points checked by two-ray intersection (random, seeded subset) [-]
 DEFAULT_CHECK_POINTS = 20_000
 #: DSM nodata value

@@ -39,6 +39,7 @@ from saropt.epipolar import projection_kwargs
 from saropt.adjustment.tiepoints.plane_masks import plane_weights, template_ground_points  # noqa: F401 (API)
 from saropt.adjustment.tiepoints.similarity import (
     census_map,
+    structural_map,
     mi_map,
     ncc_map,
     optical_features,
@@ -127,7 +128,7 @@ def _peak(score, border_ok: bool = False):
 
 
 #: similarities of :func:`match_tie_points`
-SIMILARITIES = ("mi", "orientation", "census")
+SIMILARITIES = ("mi", "orientation", "census", "structural")
 
 
 def _similarity_map(image, templ, similarity: str, weight=None):
@@ -137,6 +138,8 @@ def _similarity_map(image, templ, similarity: str, weight=None):
         return ncc_map(image, templ)
     if similarity == "census":
         return census_map(image, templ, weight=weight)
+    if similarity == "structural":
+        return structural_map(image, templ)
     return mi_map(image, templ)
 
 

@@ -4,7 +4,10 @@
   directions, spatially smoothed, normalised per pixel; insensitive to the contrast
   reversals between SAR and optical, like CFOG / HOPC), compared by normalised correlation;
 - Mutual Information of the intensities;
-- census: the Hamming distance of census codes (the matcher's own cost, :mod:`saropt.matching.census`).
+- census: the Hamming distance of census codes (the matcher's own cost, :mod:`saropt.matching.census`);
+- structural: the matcher's CFOG descriptor (ROEWA on the SAR, derivative of Gaussian on the
+  optical; :mod:`saropt.matching.structural`), scored by the mean per-pixel correlation r
+  of the descriptors over the template.
 
 Every ``*_map`` function scores a template at every offset in a larger image;
 :func:`sar_features` and :func:`optical_features` turn the images into what they compare.
@@ -24,7 +27,8 @@ MI_BINS = 16
 #: reach of each similarity's SAR features [px]: a feature pixel depends on the image this
 #: far around it (census (7, 9): 4; orientation: Sobel 1 + DESCRIPTOR_SIGMA_PX's 17-tap
 #: OpenCV kernel 8; mi: none)
-FEATURE_REACH_PX = {"census": 4, "orientation": 9, "mi": 0}
+#: structural: ROEWA's exponential half-window (4 alpha = 8) + the channels' Gaussian (4 sigma = 8)
+FEATURE_REACH_PX = {"census": 4, "orientation": 9, "mi": 0, "structural": 16}
 
 
 def orientation_descriptor(image, *, log_amplitude: bool = False,
@@ -86,6 +90,19 @@ def ncc_map(image, templ):
     n = th * tw
     var = np.maximum((s2 - s1**2 / n).sum(axis=-1), 0.0)
     return num / np.maximum(np.sqrt(var) * np.sqrt(np.sum(t**2)), 1e-12)
+
+
+def structural_map(image, templ):
+    """Mean per-pixel correlation of structural descriptors at every offset.
+
+    image : (H, W, C); templ : (h, w, C), each pixel's vector zero-mean with unit norm
+    (:func:`saropt.matching.structural.structural_descriptor`). Returns (H - h + 1, W - w + 1),
+    the mean over the template of the dot products, in [-1, 1] (1 - 2 x the matcher's cost).
+    """
+    image = np.ascontiguousarray(image, np.float32)
+    t = np.ascontiguousarray(templ, np.float32)
+    num = cv2.matchTemplate(image, t, cv2.TM_CCORR).astype(np.float64)
+    return num / float(t.shape[0] * t.shape[1])
 
 
 def _quantize(x, bins: int = MI_BINS):
@@ -181,6 +198,11 @@ def sar_features(sar_image, similarity: str) -> np.ndarray:
     """The SAR image as the similarity compares it: descriptor, log amplitude or census codes."""
     if similarity == "orientation":
         return orientation_descriptor(sar_image, log_amplitude=True)
+    if similarity == "structural":
+        from saropt.matching.structural import structural_descriptor
+
+        return structural_descriptor(np.nan_to_num(np.asarray(sar_image, np.float32)),
+                                     gradient="roewa")
     la = np.log1p(np.maximum(np.nan_to_num(np.asarray(sar_image, float)), 0))
     return census_codes(la) if similarity == "census" else la
 
@@ -189,4 +211,8 @@ def optical_features(patch, similarity: str) -> np.ndarray:
     """A resampled optical patch as the similarity compares it (same margins as the SAR)."""
     if similarity == "orientation":
         return orientation_descriptor(patch)
+    if similarity == "structural":
+        from saropt.matching.structural import structural_descriptor
+
+        return structural_descriptor(np.nan_to_num(np.asarray(patch, np.float32)), gradient="dog")
     return census_codes(patch) if similarity == "census" else patch
