@@ -163,6 +163,24 @@ def _channels(gx, gy, cos_t, sin_t, out):
                 out[i, r, c] = abs(a * cos_t[i] + b * sin_t[i])
 
 
+@njit(inline="always")
+def _centred(ch, r, c, tmp):
+    """Pixel (r, c) of the (n, H, W) channels smoothed by [1, 2, 1] / 4 across orientation
+    (circular) and centred, into ``tmp``; returns its L2 norm."""
+    n = ch.shape[0]
+    mean = 0.0
+    for i in range(n):
+        v = 0.25 * ch[(i - 1) % n, r, c] + 0.5 * ch[i, r, c] + 0.25 * ch[(i + 1) % n, r, c]
+        tmp[i] = v
+        mean += v
+    mean /= n
+    ss = 0.0
+    for i in range(n):
+        tmp[i] -= mean
+        ss += tmp[i] * tmp[i]
+    return np.sqrt(ss)
+
+
 @njit(parallel=True, cache=True)
 def _orient_smooth_normalise(ch, out):
     """[1, 2, 1] / 4 across orientation (circular), centre, L2-normalise: (n, H, W) ->
@@ -171,17 +189,7 @@ def _orient_smooth_normalise(ch, out):
     for r in prange(h):
         tmp = np.empty(n, np.float32)
         for c in range(w):
-            mean = 0.0
-            for i in range(n):
-                v = 0.25 * ch[(i - 1) % n, r, c] + 0.5 * ch[i, r, c] + 0.25 * ch[(i + 1) % n, r, c]
-                tmp[i] = v
-                mean += v
-            mean /= n
-            ss = 0.0
-            for i in range(n):
-                tmp[i] -= mean
-                ss += tmp[i] * tmp[i]
-            norm = np.sqrt(ss)
+            norm = _centred(ch, r, c, tmp)
             if norm < FLAT_NORM:
                 for i in range(n):
                     out[r, c, i] = 0.0
@@ -237,17 +245,7 @@ def _smooth_normalise_cost(ch, dref, ok, ref_valid, out, k, weight, scale):
         for c in range(w):
             if not (ok[r, c] and ref_valid[r, c]):
                 continue
-            mean = 0.0
-            for i in range(n):
-                v = 0.25 * ch[(i - 1) % n, r, c] + 0.5 * ch[i, r, c] + 0.25 * ch[(i + 1) % n, r, c]
-                tmp[i] = v
-                mean += v
-            mean /= n
-            ss = 0.0
-            for i in range(n):
-                tmp[i] -= mean
-                ss += tmp[i] * tmp[i]
-            norm = np.sqrt(ss)
+            norm = _centred(ch, r, c, tmp)
             dot = 0.0
             if norm >= FLAT_NORM:
                 for i in range(n):
