@@ -4,7 +4,8 @@
 
 Every file must exist in both and be byte-identical, except JSON files, which are compared
 as data with the fields that measure the run rather than its result left out (timings, peak
-memory: :data:`RUN_FIELDS`). Exit status 0 when identical, 1 otherwise, with one line per
+memory: :data:`RUN_FIELDS`), and LAS / LAZ files, which are compared as point records and
+header with the header's creation date left out (the writer stamps the day). Exit status 0 when identical, 1 otherwise, with one line per
 difference. Used to show that a refactoring leaves the default, tiny and validation
 outputs unchanged (issue 14).
 """
@@ -43,6 +44,26 @@ def _json_diff(a, b, path=""):
     return [] if a == b else [f"{path}: {a!r} != {b!r}"]
 
 
+def _las_diff(a: Path, b: Path) -> list[str]:
+    """Differences of two LAS / LAZ files but the header's creation date."""
+    import laspy
+    import numpy as np
+
+    la, lb = laspy.read(a), laspy.read(b)
+    out = []
+    if la.header.point_format.id != lb.header.point_format.id or la.header.point_count != lb.header.point_count:
+        out.append("point format or count differ")
+    elif not np.array_equal(np.asarray(la.points.array), np.asarray(lb.points.array)):
+        out.append("point records differ")
+    for key in ("offsets", "scales", "mins", "maxs"):
+        if not np.array_equal(getattr(la.header, key), getattr(lb.header, key)):
+            out.append(f"header {key} differ")
+    if [bytes(v.record_data_bytes()) if hasattr(v, "record_data_bytes") else repr(v) for v in la.header.vlrs] != \
+            [bytes(v.record_data_bytes()) if hasattr(v, "record_data_bytes") else repr(v) for v in lb.header.vlrs]:
+        out.append("VLRs differ")
+    return out
+
+
 def compare(ref: Path, new: Path) -> list[str]:
     """Differences between two output trees (relative paths), empty when the same."""
     files_a = {p.relative_to(ref) for p in ref.rglob("*") if p.is_file()}
@@ -53,7 +74,9 @@ def compare(ref: Path, new: Path) -> list[str]:
         a, b = (ref / rel).read_bytes(), (new / rel).read_bytes()
         if a == b:
             continue
-        if rel.suffix == ".json":
+        if rel.suffix in (".las", ".laz"):
+            out += [f"{rel}: {d}" for d in _las_diff(ref / rel, new / rel)]
+        elif rel.suffix == ".json":
             diffs = _json_diff(_strip(json.loads(a)), _strip(json.loads(b)))
             out += [f"{rel}{d}" for d in diffs[:5]]
         else:
