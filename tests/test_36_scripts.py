@@ -18,6 +18,7 @@ from saropt.io.raster import write_raster
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.io.rpc_readers import read_rpc
+from saropt.sensors.rpc import RPCModel
 from tests.conftest import config_section
 from tests.test_36_tiepoints import H0, LAT0, LON0, TRUE_SHIFT, pair  # noqa: F401
 
@@ -126,6 +127,16 @@ def test_adjust_script_finds_the_bias(scene):
     names = sorted(p.name for p in fig_dir.glob("*.png"))
     assert [n[:5] for n in names] == ["fig09", "fig10", "fig11", "fig12", "fig13", "fig14",
                                       "fig16"]
+    # a SAR RPC whose image shape is unknown (no IMAGE_SHAPE, and LINE_OFF does not give it:
+    # a window's RPC) and no SAR image: a clear error, nothing written
+    bare = d / "sar_noshape.rpc.json"
+    gdal = dict(read_rpc(inputs["sar_rpc"]).to_gdal(), LINE_OFF=-3.0)
+    write_rpc_json(bare, RPCModel(gdal))
+    with pytest.raises(InputError, match="IMAGE_SHAPE"):
+        analyse_epipolar_files(dict(e_in, sar_rpc=bare, sar=None),
+                               dict(e_out, table=d / "epi2.csv"), cfg=EPI_CFG,
+                               area={"mean_height_m": H0})
+    assert not (d / "epi2.csv").exists()
 
 
 def test_adjust_script_writes_nothing_on_failure(scene, tmp_path):

@@ -26,6 +26,7 @@ from saropt.io.terrasarx import read_tsx_annotation
 from saropt.plots import epipolar as plots
 from saropt.io.rpc_readers import read_rpc
 from saropt.io.tables import rows_csv as table_csv
+from saropt.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -67,9 +68,12 @@ def analyse_epipolar_files(inputs: dict, outputs: dict, *, cfg: dict,
     h0 = float((area or {}).get("mean_height_m", 0.5 * sum(sar.height_range)))
     heights = h0 + np.arange(float(cfg["height_min_m"]),
                              float(cfg["height_max_m"]) + 1e-9, float(cfg["height_step_m"]))
+    if shape is None:
+        raise InputError("the SAR RPC carries no image shape (IMAGE_SHAPE) and no SAR image "
+                         "was given: the analysis grid needs the image size",
+                         path=inputs["sar_rpc"], field="IMAGE_SHAPE")
     fr = np.array(GRID_FRACTIONS)
-    # shape is None only for an RPC without image shape and no SAR image (a TypeError here)
-    rr, cc = np.meshgrid(fr * (shape[0] - 1), fr * (shape[1] - 1), indexing="ij")  # type: ignore[index, call-overload]
+    rr, cc = np.meshgrid(fr * (shape[0] - 1), fr * (shape[1] - 1), indexing="ij")
     rr, cc = np.round(rr.ravel()), np.round(cc.ravel())
     before = trace_epipolar_curve(sar, opt, rr, cc, heights, extrapolate=True)
     after = trace_epipolar_curve(sar, adjusted, rr, cc, heights, extrapolate=True)
