@@ -201,6 +201,21 @@ def _nlog2n(n_max: int) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------- kernel
+@njit(inline="always")
+def _masked_pixels(mask, r0, c0, window):
+    """(rows, cols, count) of the masked pixels of the window at (r0, c0), row-major."""
+    ii = np.empty(window * window, np.int64)
+    jj = np.empty(window * window, np.int64)
+    m = 0
+    for i in range(window):
+        for j in range(window):
+            if mask[r0 + i, c0 + j]:
+                ii[m] = r0 + i
+                jj[m] = c0 + j
+                m += 1
+    return ii, jj, m
+
+
 @njit(parallel=True, cache=True)
 def _cost_volumes_kernel(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
                          nlog2n):
@@ -219,21 +234,14 @@ def _cost_volumes_kernel(sar_code, opt_code, sar_bin, opt_bin, mask, corners, wi
     for k in prange(n):
         r0 = corners[k, 0]
         c0 = corners[k, 1]
-        ii = np.empty(window * window, np.int64)
-        jj = np.empty(window * window, np.int64)
-        code = np.empty(window * window, np.uint64)
-        abin = np.empty(window * window, np.int64)
+        ii, jj, m = _masked_pixels(mask, r0, c0, window)
+        code = np.empty(m, np.uint64)
+        abin = np.empty(m, np.int64)
         ha = np.zeros(nb, np.int64)
-        m = 0
-        for i in range(window):
-            for j in range(window):
-                if mask[r0 + i, c0 + j]:
-                    ii[m] = r0 + i
-                    jj[m] = c0 + j
-                    code[m] = sar_code[r0 + i, c0 + j]
-                    abin[m] = sar_bin[r0 + i, c0 + j] * nb
-                    ha[sar_bin[r0 + i, c0 + j]] += 1
-                    m += 1
+        for t in range(m):
+            code[t] = sar_code[ii[t], jj[t]]
+            abin[t] = sar_bin[ii[t], jj[t]] * nb
+            ha[sar_bin[ii[t], jj[t]]] += 1
         if m == 0:
             census[k] = np.nan
             mi[k] = np.nan
@@ -313,15 +321,7 @@ def _structural_volume_kernel(dsar, dopt, mask, corners, window, search):
     for k in prange(n):
         r0 = corners[k, 0]
         c0 = corners[k, 1]
-        ii = np.empty(window * window, np.int64)
-        jj = np.empty(window * window, np.int64)
-        m = 0
-        for i in range(window):
-            for j in range(window):
-                if mask[r0 + i, c0 + j]:
-                    ii[m] = r0 + i
-                    jj[m] = c0 + j
-                    m += 1
+        ii, jj, m = _masked_pixels(mask, r0, c0, window)
         if m == 0:
             out[k] = np.nan
             continue
