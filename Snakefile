@@ -13,6 +13,13 @@ from snakemake.utils import min_version
 min_version("8.0")
 
 
+# Read once by saropt first, so that a YAML syntax error names the file, line and column
+# (Snakemake's own message names neither; it reads --configfile files before this file runs).
+from saropt.config import load_yaml
+
+load_yaml("config/config.yaml")
+
+
 configfile: "config/config.yaml"
 
 

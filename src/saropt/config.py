@@ -15,6 +15,7 @@ from typing import Any
 import jsonschema
 import yaml
 
+from saropt.config_checks import check_config, check_product_paths, check_utm_zone
 from saropt.errors import ConfigError
 
 
@@ -58,7 +59,8 @@ def load_yaml(path: str | os.PathLike) -> dict[str, Any]:
     if not path.is_file():
         raise ConfigError("file not found", path=path)
     try:
-        data = yaml.safe_load(path.read_text())
+        with path.open() as stream:  # the parser's messages then name the file
+            data = yaml.safe_load(stream)
     except yaml.YAMLError as exc:
         raise ConfigError(f"not valid YAML: {exc}", path=path) from exc
     if data is None:
@@ -88,11 +90,90 @@ def validate(
     return out
 
 
+def coerce_overrides(overrides: dict[str, Any], schema: dict[str, Any]) -> dict[str, Any]:
+    """Command-line overrides with their strings turned into the schema's types.
+
+    Snakemake parses ``--config 'matching={levels: 2}'`` with YAML's base loader, so a nested
+    value arrives as the string ``'2'`` (``'false'``, ``'0.5'``): each string whose schema
+    type is not a string is read as YAML; the result is validated like any other value.
+    """
+    def types(node) -> set:
+        t = node.get("type", [])
+        return set([t] if isinstance(t, str) else t)
+
+    def coerce(value, node):
+        if not isinstance(node, dict):
+            return value
+        if isinstance(value, str) and "string" not in types(node):
+            try:
+                return yaml.safe_load(value)
+            except yaml.YAMLError:
+                return value
+        if isinstance(value, dict):
+            props = node.get("properties", {})
+            return {k: coerce(v, props.get(k)) for k, v in value.items()}
+        if isinstance(value, list):
+            items = node.get("items")
+            if isinstance(items, list):
+                return [coerce(v, items[i] if i < len(items) else None) for i, v in enumerate(value)]
+            return [coerce(v, items) for v in value]
+        return value
+
+    return coerce(dict(overrides), schema)
+
+
+def _holds(data: dict[str, Any], field: str) -> bool:
+    """Whether the nested mapping sets the key path ``a.b.c`` (or a parent of it)."""
+    node: Any = data
+    for part in field.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return isinstance(node, (list, str, int, float, bool)) and node is not data
+        node = node[part]
+    return True
+
+
 def validate_config(
-    config: dict[str, Any], schema_path: str | os.PathLike, *, source: str = "config/config.yaml"
+    config: dict[str, Any], schema_path: str | os.PathLike, *, source: str = "config/config.yaml",
+    overrides: dict[str, Any] | None = None, override_files=(),
 ) -> dict[str, Any]:
-    """Validate the workflow configuration (after command-line overrides)."""
-    return validate(config, schema_path, source=source)
+    """Validate the workflow configuration (after command-line overrides), then check that
+    its keys agree with each other (:func:`saropt.config_checks.check_config`).
+
+    overrides : the ``--config`` values (Snakemake's ``workflow.config_settings.config``):
+        their strings are coerced to the schema's types, and an error in a key they set is
+        blamed on the command line.
+    override_files : the ``--configfile`` files: an error in a key one of them sets is
+        blamed on that file (the last that sets it), else on ``source``.
+    """
+    config = copy.deepcopy(dict(config))
+    if overrides:
+        _merge(config, coerce_overrides(overrides, load_yaml(schema_path)))
+
+    def blame(field: str | None):
+        if field and overrides and _holds(overrides, field):
+            return "the command line (--config)"
+        for f in reversed([Path(p) for p in override_files]):
+            if field and f.is_file() and _holds(load_yaml(f), field):
+                return f
+        return source
+
+    try:
+        out = validate(config, schema_path, source=source)
+        check_config(out, source=source)
+    except ConfigError as exc:
+        where = blame(exc.field)
+        if str(where) == str(exc.path):
+            raise
+        raise ConfigError(exc.reason, path=where, field=exc.field) from None
+    return out
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> None:
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _merge(base[key], value)
+        else:
+            base[key] = value
 
 
 def load_area(path: str | os.PathLike, schema_path: str | os.PathLike) -> dict[str, Any]:
@@ -104,9 +185,8 @@ def load_area(path: str | os.PathLike, schema_path: str | os.PathLike) -> dict[s
     data = load_yaml(path)
     area = validate(data, schema_path, source=path) if Path(schema_path).is_file() else data
     area.setdefault("name", path.stem)
-    for key, product in (area.get("products") or {}).items():
-        if product is not None and not Path(product).exists():
-            raise ConfigError(f"product file not found: {product}", path=path, field=f"products.{key}")
+    check_utm_zone(area, source=path)
+    check_product_paths(area, source=path)
     return area
 
 

@@ -26,6 +26,7 @@ class InputError(SaroptError, ValueError):
     """
 
     def __init__(self, message: str, *, path: Any = None, field: str | None = None):
+        self.reason = message
         self.path = None if path is None else str(path)
         self.field = field
         where = []

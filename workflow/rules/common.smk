@@ -7,7 +7,14 @@ from saropt.scene.recipe import check_area
 
 # Validate the merged config (config.yaml + --config overrides) and fill defaults.
 SCHEMA_DIR = Path(workflow.basedir) / "workflow" / "schemas"
-config = validate_config(config, schema_path=SCHEMA_DIR / "config.schema.yaml")
+# Nested --config values arrive as strings: they are coerced against the schema, and an
+# error is blamed on the command line or the --configfile that set the key.
+config = validate_config(
+    config,
+    schema_path=SCHEMA_DIR / "config.schema.yaml",
+    overrides=workflow.config_settings.config,
+    override_files=workflow.config_settings.configfiles,
+)
 
 AREAS = list(config["areas"])
 AREA_CFG = {

@@ -294,8 +294,11 @@ def _key_values(path: Path, text: str, sep: str) -> dict[str, str]:
             continue
         if sep not in line:
             raise RPCFormatError(f"line {n}: expected 'key{sep} value', got {line[:60]!r}", path=path)
-        key, val = line.split(sep, 1)
-        items[key.strip()] = val.strip()
+        key, val = (part.strip() for part in line.split(sep, 1))
+        if key in items and items[key] != val:
+            raise RPCFormatError(f"line {n}: given twice with different values ({items[key]!r}, "
+                                 f"then {val!r}); expected each key once", path=path, field=key)
+        items[key] = val
     return items
 
 

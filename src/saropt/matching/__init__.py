@@ -9,10 +9,29 @@ Costs are uint16 on a normalised scale: 0 is a perfect match, `COST_SCALE` the w
 the cost given to hypotheses whose sample falls outside the other image or on nodata).
 """
 
-from saropt.matching.costs import COST_SCALE
-from saropt.matching.epipolar_volume import EpipolarMatch, match_epipolar
-from saropt.matching.hierarchy import SGMParams
-from saropt.matching.rectified import MatchParams, match_rectified
+#: the package's names -> their modules, imported on first use (PEP 562), so that reading
+#: a constant of :mod:`saropt.matching.scale` does not compile the kernels
+_API = {
+    "COST_SCALE": "saropt.matching.scale",
+    "EpipolarMatch": "saropt.matching.epipolar_volume",
+    "match_epipolar": "saropt.matching.epipolar_volume",
+    "SGMParams": "saropt.matching.hierarchy",
+    "MatchParams": "saropt.matching.rectified",
+    "match_rectified": "saropt.matching.rectified",
+}
 
-__all__ = ["COST_SCALE", "EpipolarMatch", "MatchParams", "SGMParams", "match_epipolar",
-           "match_rectified"]
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str):
+    if name in _API:
+        import importlib
+
+        value = getattr(importlib.import_module(_API[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'saropt.matching' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

@@ -15,9 +15,8 @@ from numba import njit, prange
 
 from saropt.errors import InputError
 from saropt.matching.census import popcount64
+from saropt.matching.scale import COST_SCALE
 
-#: normalised cost of the worst match [cost units]; 16 paths x (COST_SCALE + P2) < 65536
-COST_SCALE = 1024
 #: the cost functions by name: the paper's (census, mi and their Eq. 43 mix) and the
 #: structural descriptor's (:mod:`saropt.matching.structural`) alone and mixed with census
 COSTS = ("census", "mi", "mi_census", "structural", "structural_census")

@@ -38,11 +38,10 @@ import numpy as np
 from numba import njit, prange
 
 from saropt.errors import InputError
+from saropt.matching.scale import UINT16_MAX
 
 PATHS_8 = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))
 PATHS_16 = PATHS_8 + ((1, 2), (1, -2), (-1, 2), (-1, -2), (2, 1), (2, -1), (-2, 1), (-2, -1))
-#: largest aggregated value that fits the uint16 sum
-UINT16_MAX = 65535
 
 
 def path_directions(paths: int) -> tuple[tuple[int, int], ...]:

@@ -68,6 +68,22 @@ _SAMPLE_GRID_N = 15
 _RESTART_CHUNK = 4096
 
 
+#: largest latitude a localization may return [deg]
+MAX_LATITUDE_DEG = 90.0
+
+
+def _refuse_infinite(values, names: str) -> None:
+    """An infinite coordinate is outside every validity domain (NaN means "no point")."""
+    arrays = np.broadcast_arrays(*[np.asarray(v, dtype=np.float64) for v in values])
+    bad = np.zeros(arrays[0].shape, dtype=bool)
+    for a in arrays:
+        bad |= np.isinf(a)
+    if np.any(bad):
+        idx = np.flatnonzero(bad)
+        raise OutsideValidityError(f"{idx.size} point(s) with an infinite coordinate ({names}), "
+                                   f"first indices {idx[:10].tolist()}", idx)
+
+
 def parse_number(value: Any, key: str, path: Any) -> float:
     """A float from a number or a GDAL-style string (unit words such as 'pixels' ignored)."""
     if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
@@ -153,9 +169,12 @@ class RPCModel(SensorModel):
         self.line_den = parse_coeffs(rpc["LINE_DEN_COEFF"], "LINE_DEN_COEFF", path)
         self.samp_num = parse_coeffs(rpc["SAMP_NUM_COEFF"], "SAMP_NUM_COEFF", path)
         self.samp_den = parse_coeffs(rpc["SAMP_DEN_COEFF"], "SAMP_DEN_COEFF", path)
-        for k, c in (("LINE_DEN_COEFF", self.line_den), ("SAMP_DEN_COEFF", self.samp_den)):
+        for k, c in (("LINE_NUM_COEFF", self.line_num), ("LINE_DEN_COEFF", self.line_den),
+                     ("SAMP_NUM_COEFF", self.samp_num), ("SAMP_DEN_COEFF", self.samp_den)):
             if not np.any(c):
-                raise RPCFormatError("denominator coefficients are all zero", path=path, field=k)
+                part = "numerator" if "_NUM_" in k else "denominator"
+                raise RPCFormatError(f"{part} coefficients are all zero (expected at least one "
+                                     f"non-zero of the 20)", path=path, field=k)
         self.extra = {
             k: parse_number(rpc[k], k, path)
             for k in OPTIONAL_KEYS
@@ -281,6 +300,7 @@ class RPCModel(SensorModel):
             When ``check_validity`` and some point lies beyond the validity box by more
             than :data:`VALIDITY_MARGIN` (indices into the flattened broadcast input).
         """
+        _refuse_infinite((lon, lat, h), "lon, lat, h")
         L, P, H = self._norm_ground(lon, lat, h)
         if check_validity:
             self._check_box((L, P, H), "lon, lat, h", "ground")
@@ -352,6 +372,7 @@ class RPCModel(SensorModel):
             Some points did not converge; ``.indices`` are flat indices into the
             broadcast input. Nothing is returned for the others in that case.
         """
+        _refuse_infinite((row, col, h), "row, col, h")
         r = (np.asarray(row, dtype=np.float64) - self.line_off) / self.line_scale
         c = (np.asarray(col, dtype=np.float64) - self.samp_off) / self.samp_scale
         H = (np.asarray(h, dtype=np.float64) - self.height_off) / self.height_scale
@@ -390,6 +411,13 @@ class RPCModel(SensorModel):
         lon = self.lon_off + L * self.lon_scale
         lon = (lon + 180.0) % 360.0 - 180.0
         lat = self.lat_off + P * self.lat_scale
+        off_globe = np.abs(lat) > MAX_LATITUDE_DEG  # an extrapolation past a pole is no point
+        if np.any(off_globe):
+            idx = np.flatnonzero(off_globe)
+            raise LocalizationError(
+                f"RPC localization of {idx.size} of {r.size} point(s) gave a latitude beyond "
+                f"+-{MAX_LATITUDE_DEG:g} deg (extrapolated far outside the validity box), "
+                f"first indices {idx[:10].tolist()}", idx)
         return lon.reshape(shape), lat.reshape(shape)
 
     def _solve(self, r, c, H, L, P, use_numba: bool):
