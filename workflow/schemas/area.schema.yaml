@@ -185,7 +185,7 @@ properties:
       srtm_bias_m: {type: number, minimum: -50, maximum: 50, default: 1.5, description: "SRTM height bias [m]"}
       srtm_noise_m: {type: number, minimum: 0, maximum: 50, default: 2.5, description: "SRTM noise std [m]"}
       tie_points: {type: integer, minimum: 3, maximum: 200, default: 7, description: "tie points (paper: 6-8)"}
-      check_points: {type: integer, minimum: 0, maximum: 500, default: 30, description: "independent check points (paper: about 30)"}
+      check_points: {type: integer, minimum: 1, maximum: 500, default: 30, description: "independent check points (paper: about 30; Table 4 needs at least one)"}
       point_noise_px: {type: number, minimum: 0, maximum: 5, default: 0.3, description: "measurement noise of the points [px]"}
 allOf:
   - if:

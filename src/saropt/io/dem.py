@@ -165,6 +165,17 @@ def _apply(tr: Affine, u, v):
     return tr.a * u + tr.b * v + tr.c, tr.d * u + tr.e * v + tr.f
 
 
+def dem_extent_lonlat(dem: DEM) -> tuple[float, float, float, float]:
+    """(lon_min, lon_max, lat_min, lat_max) [deg] of the DEM's post centres."""
+    rows, cols = dem.heights.shape
+    c = np.array([0.5, cols - 0.5, 0.5, cols - 0.5])
+    r = np.array([0.5, 0.5, rows - 0.5, rows - 0.5])
+    x, y = _apply(dem.transform, c, r)
+    if not dem.crs.is_geographic:
+        x, y = pyproj.Transformer.from_crs(dem.crs, 4326, always_xy=True).transform(x, y)
+    return float(np.min(x)), float(np.max(x)), float(np.min(y)), float(np.max(y))
+
+
 def sample_dem(dem: DEM, lon, lat) -> np.ndarray:
     """Bilinear sample of a DEM at ground positions.
 

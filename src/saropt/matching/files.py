@@ -17,13 +17,19 @@ import time
 import numpy as np
 
 from saropt.io.atomic import write_json
-from saropt.io.dem import read_dem, sample_dem
+from saropt.errors import InputError
+from saropt.io.dem import dem_extent_lonlat, read_dem, sample_dem
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_readers import read_rpc
 from saropt.matching.epipolar_volume import height_map_summary, match_epipolar, params_from_config
 from saropt.matching.projection_grid import base_height_map
 
 log = logging.getLogger(__name__)
+
+#: least share of the SAR scene's ground a DEM must cover to centre the search [-]
+MIN_DEM_COVERAGE = 0.9
+#: nodes per side of the grid the DEM coverage is checked on [-]
+COVERAGE_NODES = 21
 
 
 def read_image(path):
@@ -35,13 +41,36 @@ def read_image(path):
     return arr, valid
 
 
-def search_centre(sar_rpc, shape, dem, mean_height_m, height_source: str):
+def check_dem_coverage(dem, sar_rpc, shape, height_m: float, *, path=None) -> float:
+    """Share [-] of the SAR scene's ground (a grid of :data:`COVERAGE_NODES` x
+    :data:`COVERAGE_NODES` pixels localized at ``height_m``) where the DEM has a height;
+    raise :class:`InputError` naming ``path``, the DEM's extent and the scene's when it is
+    below :data:`MIN_DEM_COVERAGE` (matching would fall back to the mean height there)."""
+    r = np.linspace(0.0, shape[0] - 1.0, COVERAGE_NODES)
+    c = np.linspace(0.0, shape[1] - 1.0, COVERAGE_NODES)
+    rr, cc = np.meshgrid(r, c, indexing="ij")
+    lon, lat = sar_rpc.localize(rr, cc, np.full(rr.shape, float(height_m)), check_validity=False)
+    share = float(np.mean(np.isfinite(sample_dem(dem, lon, lat))))
+    if share < MIN_DEM_COVERAGE:
+        lo0, lo1, la0, la1 = dem_extent_lonlat(dem)
+        raise InputError(
+            f"the DEM covers {share:.0%} of the SAR scene's ground (DEM posts lon {lo0:.5f}.."
+            f"{lo1:.5f}, lat {la0:.5f}..{la1:.5f}; the scene lon {np.min(lon):.5f}.."
+            f"{np.max(lon):.5f}, lat {np.min(lat):.5f}..{np.max(lat):.5f}); expected at least "
+            f"{MIN_DEM_COVERAGE:.0%} (a DEM of another place, or too small)", path=path,
+            field="extent")
+    return share
+
+
+def search_centre(sar_rpc, shape, dem, mean_height_m, height_source: str, *, dem_path=None):
     """(search centre, mean height) [m]: per pixel from the DEM where ``height_source`` is
-    ``srtm`` and a DEM is given, else the mean height (the area's, else the DEM's mean)."""
+    ``srtm`` and a DEM is given, else the mean height (the area's, else the DEM's mean).
+    A DEM that does not cover the scene is refused (:func:`check_dem_coverage`)."""
     mean_h = mean_height_m
     if mean_h is None and dem is not None:
         mean_h = float(np.nanmean(dem.heights))
     if height_source == "srtm" and dem is not None:
+        check_dem_coverage(dem, sar_rpc, shape, float(mean_h), path=dem_path)
         return base_height_map(sar_rpc, shape, lambda lo, la: sample_dem(dem, lo, la),
                                float(mean_h)), mean_h
     return float(mean_h), mean_h
@@ -69,7 +98,7 @@ def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str
     # area: an area file (mean_height_m required there) or a library caller's partial dict;
     # without it the search centre takes the DEM's mean
     base, mean_h = search_centre(sar_rpc, sar.shape, dem, area.get("mean_height_m"),
-                                 cfg["height_source"])
+                                 cfg["height_source"], dem_path=inputs.get("srtm"))
     params = params_from_config(cfg, cost)
     log.info("matching %s: SAR %s, optical %s, %s", cost, sar.shape, optical.shape, params)
     m = match_epipolar(sar, optical, sar_rpc, opt_rpc, base_height=base,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import time
+from pathlib import Path
 
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
@@ -20,6 +21,7 @@ from saropt.io.raster_strips import RowReader, RowWriter, raster_info
 from saropt.io.terrasarx import read_tsx_annotation, write_tsx_annotation
 from saropt.preprocess import resample as P
 from saropt.preprocess import strips as S
+from saropt.preprocess.content import ContentTally, ImageContent, check_content, image_content
 
 log = logging.getLogger(__name__)
 
@@ -83,8 +85,12 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     strip = S.strip_rows(shape[1])
     with RowReader(inputs["sar"]) as sar_rows, \
             RowWriter(outputs["sar"], shape, "float32", tags={"UNITS": "amplitude DN"}) as sar_out:
+        sar_tally = ContentTally(shape, positive=True)  # the amplitude before the filter
+
         def amplitude_rows(k0, k1):
-            return S.sar_amplitude_rows(sar_rows, sar_rows.shape, sar_grid, k0, k1)
+            rows = S.sar_amplitude_rows(sar_rows, sar_rows.shape, sar_grid, k0, k1)
+            sar_tally.add(rows, k0)
+            return rows
 
         cv_before, cv_after = S.filter_sar_strips(
             amplitude_rows, shape, sar_out, speckle_filter=cfg["speckle_filter"],
@@ -98,6 +104,7 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
             RowWriter(outputs["optical"], shape, dtype, rpc=rpc_new) as opt_out:
         S.resample_strips(opt_rows, opt_rows.shape, opt_grid, opt_out, dtype=dtype,
                           rows_per_strip=strip)
+    _check_content(inputs, outputs, sar_tally.content())
     write_points(outputs["tie_points"], tie)
     write_points(outputs["check_points"], chk)
     summary = {"preprocess": {
@@ -109,3 +116,17 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     write_json(outputs["summary"], summary)
     log.info("preprocess: %s rows per strip, %s", strip, summary)
     return summary
+
+
+def _check_content(inputs: dict, outputs: dict, sar: ImageContent) -> None:
+    """Refuse a blank, constant or mostly-nodata sub-scene of either image (the SAR as
+    resampled, before the speckle filter), removing what this call wrote: nothing
+    half-made is left looking like a result."""
+    try:
+        check_content(sar, what="SAR amplitude", source=inputs["sar"], positive=True)
+        check_content(image_content(outputs["optical"], positive=False), what="optical",
+                      source=inputs["optical"], positive=False)
+    except InputError:
+        for key in ("sar", "sar_annotation", "optical"):
+            Path(outputs[key]).unlink(missing_ok=True)
+        raise

@@ -43,12 +43,12 @@ def layout(shape, cfg: dict, matching: dict, n_hyp: int):
     return tiles, record
 
 
-def area_parallax(sar, optical, shape, dem, matching: dict, area: dict) -> float:
+def area_parallax(sar, optical, shape, dem, matching: dict, area: dict, *, dem_path=None) -> float:
     """The pair's parallax [px/m] as :func:`saropt.matching.files.match_files` finds it for
     the whole image (median over its projection grid at its search centre)."""
     # as match_files: an area dict without mean_height_m takes the DEM's mean
     base, _ = search_centre(sar, shape, dem, area.get("mean_height_m"),
-                            matching["height_source"])
+                            matching["height_source"], dem_path=dem_path)
     base = np.broadcast_to(np.asarray(base, np.float64), shape)
     grid = search_grid(sar, optical, shape, base, float(matching["height_halfrange_m"]))
     return float(height_sensitivity(grid, base))
@@ -61,7 +61,7 @@ def layout_files(inputs: dict, layout_path, *, cfg: dict, matching: dict, area: 
     shape = raster_shape(inputs["sar"])
     sar, optical = read_rpc(inputs["sar_rpc"]), read_rpc(inputs["optical_rpc"])
     dem = read_dem(inputs["srtm"]) if inputs.get("srtm") else None
-    px_per_m = area_parallax(sar, optical, shape, dem, matching, area)
+    px_per_m = area_parallax(sar, optical, shape, dem, matching, area, dem_path=inputs.get("srtm"))
     _, _, n_hyp = hypotheses(float(matching["height_halfrange_m"]), px_per_m)
     tiles, record = layout(shape, cfg, matching, n_hyp)
     record["px_per_m"] = px_per_m
