@@ -62,14 +62,23 @@ SCRIPTS = REPO_ROOT / "workflow" / "scripts"
 
 
 def load_script(path):
-    """Import a rule script as a module (its `main(snakemake)` is not run on import)."""
+    """Import a rule script (its `main(snakemake)` is not run on import): ``.main(sm)`` runs
+    it as Snakemake does (:func:`saropt.io.logs.run_rule`), ``.module`` is the module."""
     path = Path(path)
     spec = importlib.util.spec_from_file_location(f"saropt_rule_{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     if not hasattr(module, "main"):
         raise AssertionError(f"rule script {path} has no main(snakemake)")
-    return module
+    return SimpleNamespace(module=module, main=functools.partial(_run_rule, module.main))
+
+
+def _run_rule(main, snakemake):
+    """``main(snakemake)`` as Snakemake runs the script: through saropt.io.logs.run_rule
+    (the rule's log set up, an exception written to it)."""
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)
 
 
 class NamedList(list):

@@ -69,3 +69,26 @@ def test_script_defines_only_main_and_constants(path):
     assert "sys.path" not in text
     code = [ln for ln in text.splitlines() if ln.strip() and not ln.strip().startswith("#")]
     assert len(code) <= MAX_SCRIPT_LINES, f"{path.name}: {len(code)} lines"
+
+
+@pytest.mark.parametrize("path", ALL_SCRIPTS, ids=lambda p: p.name)
+def test_script_runs_main_through_run_rule(path):
+    """Issue 16: a failing rule writes its exception, with the traceback, to its log."""
+    assert "run_rule(main, snakemake)" in path.read_text(), f"{path.name} calls main directly"
+
+
+def test_run_rule_logs_the_traceback_and_reraises(tmp_path):
+    from types import SimpleNamespace
+
+    from saropt.errors import InputError
+    from saropt.io.logs import run_rule
+
+    log = tmp_path / "rule.log"
+
+    def main(snakemake):
+        raise InputError("the SAR is blank", path="sar.tif", field="pixels")
+
+    with pytest.raises(InputError):
+        run_rule(main, SimpleNamespace(log=[str(log)], rule="preprocess"))
+    text = log.read_text()
+    assert "preprocess failed" in text and "Traceback" in text and "sar.tif" in text

@@ -10,9 +10,14 @@ own numbers (``resources/paper_tables.yaml``).
 from __future__ import annotations
 
 import math
+import re
 from typing import Any, Iterable, Mapping
 
 from saropt.errors import InputError
+
+#: summary keys that measure the run (time, memory), not its result: they go to
+#: ``runtime.json`` so that one config gives a byte-identical ``summary.json``
+RUNTIME_KEY = re.compile(r"(^seconds$|_seconds$|_peak_memory_mb$|^peak_memory_mb$)")
 
 
 def deep_merge(into: dict[str, Any], part: Mapping[str, Any], *, source: str = "", _path: str = "") -> dict:
@@ -36,6 +41,24 @@ def merge_parts(parts: Iterable[tuple[str, Mapping[str, Any]]]) -> dict[str, Any
             raise InputError("a summary fragment must be a JSON object", path=source)
         deep_merge(out, part, source=source)
     return out
+
+
+def split_runtime(summary: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(result, runtime): the summary without the keys of :data:`RUNTIME_KEY`, and those
+    keys alone in the same nesting (empty branches left out)."""
+    result: dict[str, Any] = {}
+    runtime: dict[str, Any] = {}
+    for key, value in summary.items():
+        if isinstance(value, Mapping):
+            sub, sub_rt = split_runtime(value)
+            result[key] = sub
+            if sub_rt:
+                runtime[key] = sub_rt
+        elif RUNTIME_KEY.search(str(key)):
+            runtime[key] = value
+        else:
+            result[key] = value
+    return result, runtime
 
 
 def lookup(summary: Mapping[str, Any], dotted: str) -> Any:

@@ -8,6 +8,9 @@ rule summarize_area:
         epipolar_figures="results/{area}/figures/epipolar",
     output:
         summary="results/{area}/summary.json",
+        # seconds and peak memory of each stage: summary.json holds results only, so one
+        # config gives a byte-identical summary.json
+        runtime="results/{area}/runtime.json",
     log:
         "logs/{area}/report/summarize_area.log",
     threads: 1
@@ -20,6 +23,8 @@ rule summarize_area:
 rule tables:
     input:
         summaries=expand("results/{area}/summary.json", area=AREAS),
+        # relative to the working directory (the repository), so a moved project plans nothing
+        paper="resources/paper_tables.yaml",
     output:
         tables=report(
             "results/tables.md",
@@ -28,7 +33,6 @@ rule tables:
         ),
     params:
         areas=AREAS,
-        paper=str(Path(workflow.basedir) / "resources" / "paper_tables.yaml"),
     log:
         "logs/report/tables.log",
     threads: 1

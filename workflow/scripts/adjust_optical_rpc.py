@@ -4,9 +4,7 @@ adjustment to the fixed SAR (:func:`saropt.adjustment.pair.adjust_pair`)."""
 
 def main(snakemake):
     from saropt.adjustment.pair import adjust_pair
-    from saropt.io.logs import setup_logging
 
-    setup_logging(snakemake.log[0])
     inp, out = snakemake.input, snakemake.output
     inputs = {k: getattr(inp, k, None) for k in ("sar_rpc", "sar", "optical", "tie_points",
                                                  "check_points", "lidar", "srtm", "truth")}
@@ -16,4 +14,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

@@ -4,9 +4,7 @@ before and after the adjustment (:func:`saropt.epipolar_files.analyse_epipolar_f
 
 def main(snakemake):
     from saropt.epipolar_files import analyse_epipolar_files
-    from saropt.io.logs import setup_logging
 
-    setup_logging(snakemake.log[0])
     inp, out = snakemake.input, snakemake.output
     inputs = {k: getattr(inp, k, None) for k in ("sar_rpc", "optical", "optical_adjusted_rpc",
                                                  "sar", "sar_annotation")}
@@ -16,4 +14,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

@@ -5,9 +5,7 @@ clouds under ``resources.tmpdir`` (:func:`saropt.evaluation.files.evaluate_files
 
 def main(snakemake):
     from saropt.evaluation.files import evaluate_files
-    from saropt.io.logs import setup_logging
 
-    setup_logging(snakemake.log[0])
     inp, out = snakemake.input, snakemake.output
     inputs = {k: getattr(inp, k) for k in ("points", "filtered", "lidar", "srtm")}
     outputs = {k: getattr(out, k) for k in ("accuracy", "distances", "summary")}
@@ -17,4 +15,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

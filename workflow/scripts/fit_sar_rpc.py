@@ -3,10 +3,8 @@
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.sensors.rpcfit_files import fit_sar_rpc_files
 
-    setup_logging(snakemake.log[0])
     out = snakemake.output
     fit_sar_rpc_files({"annotation": snakemake.input.annotation},
                       {"rpc_json": out.rpc_json, "rpb": out.rpb, "table2": out.table2,
@@ -15,4 +13,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

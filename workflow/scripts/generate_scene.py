@@ -6,14 +6,14 @@ the truth (:func:`saropt.scene.files.generate_scene_files`)."""
 def main(snakemake):
     from numba import set_num_threads
 
-    from saropt.io.logs import setup_logging
     from saropt.scene.files import generate_scene_files
 
-    setup_logging(snakemake.log[0])
     set_num_threads(max(int(snakemake.params.cfg["render_threads"] or snakemake.threads), 1))
     generate_scene_files(dict(snakemake.params.area), dict(snakemake.output),
                          pixel_spacing_m=float(snakemake.params.preprocess["pixel_spacing_m"]))
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

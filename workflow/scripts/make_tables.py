@@ -1,7 +1,6 @@
 """Render results/tables.md: every paper table for every area, beside the paper's numbers."""
 
 import json
-import logging
 from pathlib import Path
 
 import yaml
@@ -11,8 +10,7 @@ from saropt.summary import render_tables
 
 
 def main(snakemake):
-    logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, force=True)
-    layout = yaml.safe_load(Path(snakemake.params.paper).read_text())
+    layout = yaml.safe_load(Path(snakemake.input.paper).read_text())
     summaries = {
         area: json.loads(Path(path).read_text())
         for area, path in zip(snakemake.params.areas, snakemake.input.summaries)
@@ -23,4 +21,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

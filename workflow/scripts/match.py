@@ -6,10 +6,8 @@ image along epipolar curves, one cost function (wildcards.cost) per job
 def main(snakemake):
     from numba import set_num_threads
 
-    from saropt.io.logs import setup_logging
     from saropt.matching.files import match_files
 
-    setup_logging(snakemake.log[0])
     set_num_threads(max(int(snakemake.threads), 1))
     match_files(dict(snakemake.input), dict(snakemake.output), cfg=snakemake.params.cfg,
                 area=snakemake.params.area, cost=snakemake.wildcards.cost,
@@ -17,4 +15,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

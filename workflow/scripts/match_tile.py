@@ -12,12 +12,10 @@ def main(snakemake):
 
     from numba import set_num_threads
 
-    from saropt.io.logs import setup_logging
     from saropt.io.tile_files import fail_once_if_asked, read_layout, tile_by_name
     from saropt.matching.files import match_files
     from saropt.tiling.inputs import cut_tile_inputs
 
-    setup_logging(snakemake.log[0])
     set_num_threads(max(int(snakemake.threads), 1))
     out, name = dict(snakemake.output), snakemake.wildcards.tile
     _, tiles, record = read_layout(snakemake.input.layout)
@@ -35,4 +33,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

@@ -3,14 +3,14 @@ summarise (:func:`saropt.tiling.merge_reconstruct.merge_reconstruct_files`)."""
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.tiling.merge_reconstruct import merge_reconstruct_files
 
-    setup_logging(snakemake.log[0])
     merge_reconstruct_files(dict(snakemake.input.items()), dict(snakemake.output.items()),
                             cfg=snakemake.params.cfg, cost=snakemake.wildcards.cost,
                             tmpdir=getattr(getattr(snakemake, "resources", None), "tmpdir", None))
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

@@ -3,10 +3,8 @@
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.plots.evaluation_files import plot_evaluation_files
 
-    setup_logging(snakemake.log[0])
     plot_evaluation_files({"distances": list(snakemake.input.distances),
                            "accuracy": list(snakemake.input.accuracy)},
                           {"figures": snakemake.output.figures},
@@ -15,4 +13,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

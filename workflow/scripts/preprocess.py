@@ -4,13 +4,13 @@ carried along exactly (:func:`saropt.preprocess.files.preprocess_pair`)."""
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.preprocess.files import preprocess_pair
 
-    setup_logging(snakemake.log[0])
     preprocess_pair(dict(snakemake.input), dict(snakemake.output),
                     area=dict(snakemake.params.area), cfg=dict(snakemake.params.cfg))
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

@@ -3,10 +3,8 @@
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.reconstruction.files import reconstruct_files
 
-    setup_logging(snakemake.log[0])
     inp, out = snakemake.input, snakemake.output
     inputs = {k: getattr(inp, k) for k in ("height", "valid", "sar_rpc", "optical_rpc")}
     outputs = {k: getattr(out, k) for k in ("points", "dsm", "summary")}
@@ -15,4 +13,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

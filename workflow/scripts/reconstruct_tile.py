@@ -3,14 +3,14 @@ reconstruct merge (:func:`saropt.tiling.tile_points.reconstruct_tile_files`)."""
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.tiling.tile_points import reconstruct_tile_files
 
-    setup_logging(snakemake.log[0])
     reconstruct_tile_files(dict(snakemake.input.items()), snakemake.output.points,
                            area=snakemake.params.area, cost=snakemake.wildcards.cost,
                            tile_name=snakemake.wildcards.tile)
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

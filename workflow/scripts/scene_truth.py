@@ -6,14 +6,14 @@ summary) and Fig 8 (:func:`saropt.scene.truth_files.scene_truth_files`)."""
 def main(snakemake):
     from numba import set_num_threads
 
-    from saropt.io.logs import setup_logging
     from saropt.scene.truth_files import scene_truth_files
 
-    setup_logging(snakemake.log[0])
     set_num_threads(max(int(snakemake.threads), 1))
     scene_truth_files(dict(snakemake.input), dict(snakemake.output),
                       area=dict(snakemake.params.area))
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

@@ -3,13 +3,13 @@
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.tiling.plan import layout_files
 
-    setup_logging(snakemake.log[0])
     layout_files(dict(snakemake.input), snakemake.output.layout, cfg=snakemake.params.cfg,
                  matching=snakemake.params.matching, area=snakemake.params.area)
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

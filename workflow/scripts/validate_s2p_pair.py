@@ -4,10 +4,8 @@ against s2p's DSM, read in place (:func:`saropt.stereo.pair_files.validate_s2p_p
 
 
 def main(snakemake) -> None:
-    from saropt.io.logs import setup_logging
     from saropt.stereo.pair_files import validate_s2p_pair_files
 
-    setup_logging(snakemake.log[0])
     validate_s2p_pair_files(snakemake.params.data_dir,
                             {"comparison": snakemake.output.comparison},
                             matching_cfg=dict(snakemake.params.matching),
@@ -15,4 +13,6 @@ def main(snakemake) -> None:
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821

@@ -3,10 +3,8 @@
 
 
 def main(snakemake):
-    from saropt.io.logs import setup_logging
     from saropt.sensors.validation import validate_sar_rpc_files
 
-    setup_logging(snakemake.log[0])
     # outputs are expanded in the order of params.cases
     validate_sar_rpc_files(snakemake.params.resource_dir,
                            {"rpcs": list(snakemake.output.rpcs), "table": snakemake.output.table},
@@ -14,4 +12,6 @@ def main(snakemake):
 
 
 if "snakemake" in globals():
-    main(snakemake)  # noqa: F821
+    from saropt.io.logs import run_rule
+
+    run_rule(main, snakemake)  # noqa: F821
