@@ -50,6 +50,16 @@ class ConfigError(InputError):
     """A configuration or study-area file that does not validate."""
 
 
+class OutputError(SaroptError, OSError):
+    """A result file that could not be written (full disk, lost folder...): names the file
+    and the cause; nothing half-written is left under the name."""
+
+    def __init__(self, message: str, *, path: Any = None):
+        self.reason = message
+        self.path = None if path is None else str(path)
+        super().__init__(f"{self.path}: {message}" if self.path is not None else message)
+
+
 class OutsideValidityError(SaroptError, ValueError):
     """Points asked outside a model's validity domain (RPC box, orbit interval...).
 

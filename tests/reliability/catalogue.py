@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from saropt.errors import (ConfigError, InputError, OutsideValidityError, ProductFormatError,
-                           RPCFormatError)
+from saropt.errors import (ConfigError, InputError, OutputError, OutsideValidityError,
+                           ProductFormatError, RPCFormatError)
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 CONFIG = REPO_ROOT / "config" / "config.yaml"
@@ -40,6 +40,7 @@ FAMILIES = {
     "image": "image content",
     "dem": "DEM coverage",
     "model": "sensor-model calls",
+    "files": "point clouds and point files",
 }
 
 
@@ -611,6 +612,70 @@ def dem_too_small(tmp):
     _dem_search(tmp, 11.56, 48.14, 0.1)
 
 
+# ----------------------------------------------------------------------------- point files
+def _cloud(n: int = 120_000) -> np.ndarray:
+    return np.random.default_rng(0).uniform(0, 100, (n, 3)) + [690_000.0, 5_330_000.0, 500.0]
+
+
+@case("files", "a LAZ truncated at half its size", InputError, "half.laz", "truncated or corrupt",
+      "reading points from 0")
+def files_truncated_laz(tmp):
+    from saropt.io.las import read_point_chunks
+    from saropt.io.las_write import write_points
+
+    write_points(tmp / "whole.laz", _cloud(), epsg=32632)
+    data = (tmp / "whole.laz").read_bytes()
+    (tmp / "half.laz").write_bytes(data[: len(data) // 2])
+    _, _, chunks = read_point_chunks(tmp / "half.laz", chunk_points=50_000)
+    for _ in chunks:
+        pass
+
+
+@case("files", "a LAZ truncated at half its size, read whole", InputError, "half.laz",
+      "truncated or corrupt")
+def files_truncated_laz_whole(tmp):
+    from saropt.io.las import read_points
+    from saropt.io.las_write import write_points
+
+    write_points(tmp / "whole.laz", _cloud(), epsg=32632)
+    data = (tmp / "whole.laz").read_bytes()
+    (tmp / "half.laz").write_bytes(data[: len(data) // 2])
+    read_points(tmp / "half.laz")
+
+
+@case("files", "the disk fills while a LAZ is written", OutputError, "points.laz",
+      "No space left on device")
+def files_full_disk(tmp):
+    from unittest import mock
+
+    import laspy
+
+    from saropt.io.las_write import open_point_writer
+
+    xyz = _cloud(1000)
+    full = OSError(28, "No space left on device")
+    try:
+        with mock.patch.object(laspy.LasWriter, "write_points", side_effect=full):
+            with open_point_writer(tmp / "points.laz", mins=xyz.min(0), maxs=xyz.max(0),
+                                   epsg=32632) as w:
+                w.write(xyz)
+    finally:
+        assert not (tmp / "points.laz").exists()
+        assert not list(tmp.glob("*.part*")), list(tmp.iterdir())
+
+
+@case("files", "a check-point CSV with only its header", InputError, "check.csv",
+      "no check point", "header only")
+def files_header_only_points(tmp):
+    from saropt.io.points import REQUIRED_COLUMNS
+
+    import saropt.preprocess.files as F
+
+    path = tmp / "check.csv"
+    path.write_text(",".join(REQUIRED_COLUMNS) + "\n")
+    F._some_points(path, "check")
+
+
 def table() -> str:
     """The README's reliability table: cases per family (every row a test that passes)."""
     counts = Counter(c.family for c in CASES)
@@ -618,3 +683,7 @@ def table() -> str:
     lines += [f"| {FAMILIES[f]} | {counts[f]} |" for f in FAMILIES if counts[f]]
     lines.append(f"| **all** | **{len(CASES)}** |")
     return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python3 -m tests.reliability.catalogue: the README table
+    print(table())

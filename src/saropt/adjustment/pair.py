@@ -121,12 +121,18 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
                                  surface=lsurf, h_range=lrange, max_hint_diff_m=CHECK_HEIGHT_TOL_M,
                                  given=None if lsurf is not None else chk.extra.get("height_m"))
     n_unresolved = int(np.sum(h_src == "unresolved"))
+    n_given = len(chk)
     if n_unresolved:
         log.warning("%d check point(s) without a trustworthy LiDAR height left out: %s",
                     n_unresolved, list(chk.ids[h_src == "unresolved"]))
         chk, h_chk = chk.subset(h_src != "unresolved"), h_chk[h_src != "unresolved"]
     if len(chk) == 0:
-        raise InputError("no check point with a LiDAR height", path=inputs["check_points"])
+        raise InputError(
+            f"no check point with a LiDAR height: {n_given} point(s) in this file (the "
+            f"preprocessed copy of the area's products.check_points, in the new images' pixels), "
+            f"{n_unresolved} without a trustworthy LiDAR height within {CHECK_HEIGHT_TOL_M} m of "
+            f"the SAR-optical intersection; expected at least one on the LiDAR",
+            path=inputs["check_points"])
     summary = {
         "model": res.model, "height_source": src, "mean_height_m": h0,
         "tie_points_total": len(tie), "check_points": len(chk),

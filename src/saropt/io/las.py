@@ -81,7 +81,8 @@ def read_points(
     try:
         las = laspy.read(path)
     except Exception as exc:  # laspy raises several unrelated types
-        raise InputError(f"not a readable LAS/LAZ file ({exc})", path=path) from exc
+        raise InputError(f"not a readable LAS/LAZ file, truncated or corrupt ({type(exc).__name__}: "
+                         f"{exc})", path=path) from exc
     the_crs = header_crs(las.header, crs, path)
     xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)])
     extra: dict[str, np.ndarray] = {}
@@ -149,18 +150,35 @@ def read_point_chunks(
             log.info("%s: converting coordinates to metres (x, y x %.6g, z x %.6g)", path, h, v)
             out_crs = metre_crs(file_crs)
 
-    def chunks() -> Iterator[np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]]:
+    def records():
+        """The file's chunks; a truncated or corrupt file names itself and the point."""
+        done = 0
         with laspy.open(path) as reader:
-            for rec in reader.chunk_iterator(chunk_points):
-                xyz = np.column_stack([np.asarray(rec.x), np.asarray(rec.y), np.asarray(rec.z)])
-                if (h, v) != (1.0, 1.0):  # as _to_metres does it
-                    xyz[:, :2] *= h
-                    xyz[:, 2] *= v
-                if not with_extra:
-                    yield xyz
-                    continue
-                names = [*rec.point_format.extra_dimension_names, *STANDARD_FIELDS]
-                yield xyz, {name: np.asarray(rec[name]) for name in names}
+            it = reader.chunk_iterator(chunk_points)
+            while True:
+                try:
+                    rec = next(it)
+                except StopIteration:
+                    return
+                except Exception as exc:  # laszip / lazrs errors, struct errors on short files
+                    raise InputError(
+                        f"truncated or corrupt: reading points from {done} of "
+                        f"{int(header.point_count)} failed ({type(exc).__name__}: {exc})",
+                        path=path, field="points") from exc
+                done += len(rec)
+                yield rec
+
+    def chunks() -> Iterator[np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]]:
+        for rec in records():
+            xyz = np.column_stack([np.asarray(rec.x), np.asarray(rec.y), np.asarray(rec.z)])
+            if (h, v) != (1.0, 1.0):  # as _to_metres does it
+                xyz[:, :2] *= h
+                xyz[:, 2] *= v
+            if not with_extra:
+                yield xyz
+                continue
+            names = [*rec.point_format.extra_dimension_names, *STANDARD_FIELDS]
+            yield xyz, {name: np.asarray(rec[name]) for name in names}
 
     return out_crs, int(header.point_count), chunks()
 

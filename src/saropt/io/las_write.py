@@ -28,7 +28,7 @@ import laspy
 import numpy as np
 import pyproj
 
-from saropt.errors import InputError
+from saropt.errors import InputError, OutputError, SaroptError
 from saropt.io.atomic import atomic_path
 
 log = logging.getLogger(__name__)
@@ -170,7 +170,11 @@ class PointChunkWriter:
         for name, arr in columns.items():
             rec[name] = arr.astype(self._types[name], copy=False)
         structs = self._eb_structs()
-        self._writer.write_points(rec)
+        try:
+            self._writer.write_points(rec)
+        except Exception as exc:  # OSError, lazrs' LazrsError (a full disk, a lost folder)
+            raise OutputError(f"writing points {self.count}..{self.count + len(xyz)} failed "
+                              f"({type(exc).__name__}: {exc})", path=path) from exc
         # laspy (2.7) sets an ExtraBytes dimension's min / max from the first point of each
         # write (pts[..., 0] on a 1-D field); one-shot LasData.write therefore records the
         # first point's value: keep what the first chunk gave, so the file is byte for byte
@@ -223,9 +227,15 @@ def open_point_writer(
     hi = None if maxs is None else np.asarray(maxs, dtype=np.float64)
     header = _new_header(the_crs, types, lo, hi, scale, path)
     with atomic_path(path) as tmp:
-        with laspy.open(tmp, mode="w", header=header, do_compress=path.suffix.lower() == ".laz") as w:
-            chunks = PointChunkWriter(w, w.header, types, lo, hi, path)
-            yield chunks
+        try:
+            with laspy.open(tmp, mode="w", header=header, do_compress=path.suffix.lower() == ".laz") as w:
+                chunks = PointChunkWriter(w, w.header, types, lo, hi, path)
+                yield chunks
+        except SaroptError:
+            raise
+        except Exception as exc:  # closing flushes the last chunk: a full disk shows here
+            raise OutputError(f"writing the point cloud failed ({type(exc).__name__}: {exc})",
+                              path=path) from exc
     log.info("wrote %d points to %s in chunks (EPSG %s)", chunks.count, path, the_crs.to_epsg())
 
 

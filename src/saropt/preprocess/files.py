@@ -78,8 +78,8 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     P.check_inside(opt_grid, opt_meta["shape"], "optical", inputs["optical"])
     sar_new = P.resampled_sar_model(sar_model, sar_grid)
     rpc_new = P.resampled_rpc(rpc, opt_grid)
-    tie = P.transform_points(read_points(inputs["tie_points"]), sar_grid, opt_grid)
-    chk = P.transform_points(read_points(inputs["check_points"]), sar_grid, opt_grid)
+    tie = P.transform_points(_some_points(inputs["tie_points"], "tie"), sar_grid, opt_grid)
+    chk = P.transform_points(_some_points(inputs["check_points"], "check"), sar_grid, opt_grid)
 
     # both images by strips of whole output rows: the job holds a strip, not the area
     strip = S.strip_rows(shape[1])
@@ -116,6 +116,14 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     write_json(outputs["summary"], summary)
     log.info("preprocess: %s rows per strip, %s", strip, summary)
     return summary
+
+
+def _some_points(path, what: str):
+    """The user's point file, refused when it holds no point (a header only)."""
+    points = read_points(path)
+    if len(points) == 0:
+        raise InputError(f"no {what} point (a header only); expected at least one row", path=path)
+    return points
 
 
 def _check_content(inputs: dict, outputs: dict, sar: ImageContent) -> None:
