@@ -111,3 +111,38 @@ def snakemake_like(*, input: dict, output: dict, params: dict, log: list, wildca
                            rule=rule, config={})
 
 
+
+
+# ----------------------------------------------------------------------------- analytic RPCs
+# closed-form SAR-like and optical-like RPCs whose epipolar curves are known (tests/test_epipolar.py,
+# tests/adjustment/test_estimate.py); normalised ground box and image size shared by both
+ANALYTIC_BOX = {"LAT_OFF": 48.14, "LONG_OFF": 11.57, "LAT_SCALE": 0.006, "LONG_SCALE": 0.01,
+                "HEIGHT_OFF": 570.0, "HEIGHT_SCALE": 700.0, "LINE_OFF": 500.0, "SAMP_OFF": 750.0,
+                "LINE_SCALE": 500.0, "SAMP_SCALE": 750.0}
+#: SAR-like: col moves against height (layover) by K per normalised height, row bends Q H^2
+ANALYTIC_K, ANALYTIC_Q = 0.6, 0.004
+#: optical-like: col moves with height by D per normalised height
+ANALYTIC_D = 0.1
+ANALYTIC_TERMS = ["1", "L", "P", "H", "LP", "LH", "PH", "LL", "PP", "HH"] + ["x"] * 10
+
+
+def analytic_rpc(line: dict, samp: dict):
+    """An RPC on :data:`ANALYTIC_BOX` whose numerators are the given terms and whose
+    denominators are 1."""
+    from saropt.sensors.rpc import RPCModel
+
+    def coeffs(d):
+        return [d.get(t, 0.0) for t in ANALYTIC_TERMS[:10]] + [0.0] * 10
+    den = [1.0] + [0.0] * 19
+    return RPCModel.from_gdal({**ANALYTIC_BOX, "LINE_NUM_COEFF": coeffs(line), "LINE_DEN_COEFF": den,
+                               "SAMP_NUM_COEFF": coeffs(samp), "SAMP_DEN_COEFF": den})
+
+
+def analytic_sar():
+    """row_n = -P + Q H^2, col_n = L - K H."""
+    return analytic_rpc({"P": -1.0, "HH": ANALYTIC_Q}, {"L": 1.0, "H": -ANALYTIC_K})
+
+
+def analytic_optical():
+    """row_n = -P, col_n = L + D H."""
+    return analytic_rpc({"P": -1.0}, {"L": 1.0, "H": ANALYTIC_D})

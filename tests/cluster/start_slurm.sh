@@ -1,6 +1,6 @@
 #!/bin/bash
 # Start a single-node Slurm cluster on localhost (munged + slurmctld + slurmd, no systemd),
-# for testing `snakemake --executor slurm` (tests/test_80_slurm.py, profiles/slurm).
+# for testing `snakemake --executor slurm` (tests/workflow/test_slurm.py, profiles/slurm).
 #
 #   sudo tests/cluster/start_slurm.sh            # squeue-only cluster (profiles/slurm polls squeue)
 #   sudo WITH_DBD=1 tests/cluster/start_slurm.sh # also MariaDB + slurmdbd, so that sacct works

@@ -6,7 +6,7 @@ grid cell and height to the raw file of its block of ``block_px`` x ``block_px``
 (:func:`saropt.reconstruction.dsm.block_values`) and writes it as a window of the GeoTIFF, which
 has the blocks of :func:`saropt.io.raster.write_raster` (tiled, deflate): written in
 row-major block order, the file is byte for byte the one ``write_raster`` writes for the
-whole array (tests/test_73_chunked_merges.py). Memory: one block's points and cells. The
+whole array (tests/tiling/test_chunked_merges.py). Memory: one block's points and cells. The
 folder is the caller's (a temporary one, removed with the job).
 """
 

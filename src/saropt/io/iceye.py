@@ -19,7 +19,7 @@ Follows the ICEYE SAR Product Format specification (v2.x; field names as in the 
   applied (the GCPs do not include it). Against its 810 GCPs the model leaves -0.110..-0.003
   GRD px (-0.058..-0.002 in slant range / 0.5 m, the unit of shared/data/PROVENANCE.md's
   figure) and -0.005..+0.004 lines: a per-GCP 1 cm scatter that an independent recipe
-  reproduces exactly (tests/test_22_sar_readers.py).
+  reproduces exactly (tests/io/test_sar_readers.py).
 
 The public test products are "hollow" (a few fake pixels); their metadata keep the original
 image size in ``COORD_LAST_FAR`` (1-based column, line of the last far corner), which the

@@ -199,7 +199,7 @@ def open_point_writer(
     scale: float = DEFAULT_SCALE_M,
 ) -> Iterator[PointChunkWriter]:
     """Write a LAS / LAZ file chunk by chunk, atomically: the file :func:`write_points`
-    writes for the concatenated chunks, byte for byte (tests/test_51_las_chunked_writer.py).
+    writes for the concatenated chunks, byte for byte (tests/io/test_las_write.py).
 
     The header's offsets (and the extent check) need the cloud's bounds before the first
     chunk: give the exact minimum and maximum of x, y, z over all points to be written

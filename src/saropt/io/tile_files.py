@@ -20,7 +20,7 @@ from saropt.tiling.layout import layout_from_dict
 log = logging.getLogger(__name__)
 
 #: environment variable naming a tile (e.g. r000_c001) whose first match attempt fails,
-#: to test that Snakemake reruns it alone (tests/test_71_tile_scripts.py)
+#: to test that Snakemake reruns it alone (tests/tiling/test_tile_scripts.py)
 FAIL_ONCE_ENV = "SAROPT_FAIL_TILE_ONCE"
 
 

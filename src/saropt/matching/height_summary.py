@@ -4,7 +4,7 @@ The figures (valid share, median |height error|, shares within 1 / 2 / 5 m) do n
 the order of the pixels, so a height map can be summarised whole
 (:func:`height_map_summary`) or band by band (:class:`HeightErrorAccumulator`: the errors go
 to a file and the median comes from exact order statistics), with the same result to the
-last bit (tests/test_73_chunked_merges.py).
+last bit (tests/tiling/test_chunked_merges.py).
 """
 
 from __future__ import annotations

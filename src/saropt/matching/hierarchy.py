@@ -56,7 +56,7 @@ class SGMParams:
     min_region : minimum region size [px] (0: off, as in the paper); seed : random start.
 
     The defaults of the fields that are ``matching`` config keys are the shipped run's
-    (config/config.yaml; tests/test_01_config.py checks they agree): a library caller
+    (config/config.yaml; tests/test_config.py checks they agree): a library caller
     matches as the workflow does. mi_bins, coarse_iterations and band_margin are no config
     keys.
     """

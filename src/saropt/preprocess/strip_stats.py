@@ -16,7 +16,7 @@ strip at a time (:mod:`saropt.preprocess.strips`):
   percentiles can reach (0.1 % of the pixels each) and interpolates as numpy's ``linear``
   method does (``numpy.lib._function_base_impl._lerp``).
 
-Both are tested against ``cv2.blur`` and ``np.percentile`` on whole arrays (tests/test_31_*).
+Both are tested against ``cv2.blur`` and ``np.percentile`` on whole arrays (tests/preprocess/test_strips.py).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ origin and shape ``grid_dsm`` computes, see there), each point's cell is compute
 ``grid_dsm``'s arithmetic on the whole grid's origin (:meth:`DSMGrid.cells`), and the cells
 of one block are reduced by :func:`cell_statistic`, the code ``grid_dsm`` itself runs. A
 cell's median depends only on the heights that fall in it, not on their order, so a DSM
-made block by block equals ``grid_dsm``'s bit for bit (tests/test_73_chunked_merges.py).
+made block by block equals ``grid_dsm``'s bit for bit (tests/tiling/test_chunked_merges.py).
 Binning the points on disk is :mod:`saropt.io.dsm_bins`.
 """
 

@@ -6,7 +6,7 @@ the full grid's (rows, cols). Every coordinate stays in the full grid's frame; o
 array reads subtract the offset. The kernels live in :mod:`saropt.scene.raycast`, whose
 whole-grid kernels are the same code at offset 0, so, as long as a ray reads nothing outside
 the block (the caller sizes the block for that, :func:`march_reach_cells`), the results are
-those of the whole grid bit for bit (tests/test_30_scene_strips.py).
+those of the whole grid bit for bit (tests/scene/test_strips.py).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ march_reach_cells`: a march stops once above the scene's top). That box, widened
 local-maximum map's radius, is read, its local-maximum map made, and the kernels of
 :mod:`~saropt.scene.raycast_window` run on it in the full grid's coordinates: every
 arithmetic operation is the whole-DSM kernel's, so the outputs equal
-:func:`~saropt.scene.truth.optical_in_sar`'s bit for bit (tests/test_30_scene_strips.py).
+:func:`~saropt.scene.truth.optical_in_sar`'s bit for bit (tests/scene/test_strips.py).
 The scene's height range (the marches' top, the loci's ends) is the whole DSM's, given by
 the caller.
 """

@@ -160,7 +160,7 @@ class BiasCorrectedModel(SensorModel):
           denominators or m2 = n1 = 0) on 21 x 21 x 9 nodes over the image and its height
           range (the normalised validity cube when the image size is unknown).
 
-        Measured cost (``tests/test_11_rpc_bias.py::test_affine_export_cost_on_real_rpcs``,
+        Measured cost (``tests/sensors/test_bias.py::test_affine_export_cost_on_real_rpcs``,
         on nodes between the fitting nodes): with cross terms |m2| = |n1| = 1e-4 (plus a
         few-pixel shift and |m1| = |n2| = 1e-4) the export differs from the corrected
         model by at most 4.6e-5 px (WorldView-1), 1.4e-5 px (WorldView-3), below 6e-6 px
@@ -226,5 +226,5 @@ def _export_grid(rpc):
 
 #: bound [px] on the difference between an affine-bias RPC export and the corrected model
 #: for cross terms up to 1e-4 (measured worst 4.6e-5 px, WorldView-1; see
-#: :meth:`BiasCorrectedModel.to_rpc`), asserted by tests/test_11_rpc_bias.py
+#: :meth:`BiasCorrectedModel.to_rpc`), asserted by tests/sensors/test_bias.py
 AFFINE_EXPORT_MAX_ERR_PX = 1e-4

@@ -13,7 +13,7 @@ along 8 or 16 straight paths that start at the image border (Hirschmueller 2008,
 a tile border is an artificial path start. A path's memory of its start fades within a few
 P2 jumps: on noisy cost volumes of 21 and 61 hypotheses, 16-path winners computed in tiles
 equal the untiled ones with 48 px of context and differ at 1-2 pixels in 65 000 with 32
-px (:data:`DEFAULT_SGM_CONTEXT_PX`, measured by ``tests/test_70_tiling.py``). The
+px (:data:`DEFAULT_SGM_CONTEXT_PX`, measured by ``tests/tiling/test_layout.py``). The
 left-right check of epipolar matching compares a pixel with every reference pixel whose
 hypotheses land on the same pixel of the other image: those lie along the conjugate
 epipolar curve, as many pixels away as the search range is long (one hypothesis moves the

@@ -20,7 +20,7 @@ twice (first pass: the maximum; second: the local maxima above the threshold), t
 steps 4 and 5 run on the collected (response, position) pairs, a few bytes per local
 maximum. Windows start at multiples of :data:`ALIGN_PX` columns, so OpenCV's vectorised
 filters see every pixel at the same lane as on the whole image (insurance: on this machine
-unaligned windows gave the same responses too). tests/test_38_windowed_tiepoints.py checks
+unaligned windows gave the same responses too). tests/adjustment/tiepoints/test_windows.py checks
 the corners against :func:`saropt.adjustment.tiepoints.match.sar_corners` on the study areas' SAR images.
 """
 

@@ -57,7 +57,7 @@ REFINE_ITER = 4
 REFINE_TOL_PX = 0.01
 #: a height hypothesis whose template has fewer pixels on its plane than this share is skipped [-]
 MIN_PLANE_FRACTION = 0.25
-#: defaults of the shipped run (config/config.yaml ``adjustment.auto_*``; tests/test_01_config.py
+#: defaults of the shipped run (config/config.yaml ``adjustment.auto_*``; tests/test_config.py
 #: checks they agree): half size of the SAR template, half size of the search [px]
 TEMPLATE_PX = 20
 SEARCH_PX = 12
@@ -166,7 +166,7 @@ def match_tie_points(sar_image, opt_image, sar_model, opt_model, rows, cols, hyp
     rows, cols : (n,) integer SAR candidate positions [px].
     hypotheses : list of n arrays of heights [m] to try per candidate.
     similarity : 'mi' (Mutual Information of the intensities; on the test pair of
-        tests/test_36_tiepoints.py it recovers the bias within 0.05 px), 'orientation'
+        tests/adjustment/tiepoints/test_match.py it recovers the bias within 0.05 px), 'orientation'
         (gradient-orientation descriptor with NCC; more matches on weak texture but measured
         0.2 px less accurate there) or 'census' (mean Hamming distance of census codes, the
         matcher's cost; on the synthetic study areas the only one of the three whose
