@@ -10,7 +10,11 @@
 
 from snakemake.utils import min_version
 
+from saropt.workflow_locks import keep_other_runs_locks
+
 min_version("8.0")
+# a second invocation in this folder must not remove a running one's lock (Snakemake 9.17+)
+keep_other_runs_locks()
 
 
 # Read once by saropt first, so that a YAML syntax error names the file, line and column

@@ -664,6 +664,27 @@ def files_full_disk(tmp):
         assert not list(tmp.glob("*.part*")), list(tmp.iterdir())
 
 
+def _crs_less_laz(tmp: Path) -> Path:
+    """A LAZ whose header declares no CRS (as many municipal LiDAR deliveries)."""
+    import laspy
+
+    xyz = _cloud(5000)
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.offsets, header.scales = xyz.min(0), [0.01, 0.01, 0.01]
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    las.write(tmp / "lidar.laz")
+    return tmp / "lidar.laz"
+
+
+@case("files", "a LiDAR without CRS and no lidar_crs (adjustment)", InputError, "lidar.laz",
+      "declares no CRS", "lidar_crs")
+def files_lidar_without_crs(tmp):
+    from saropt.adjustment.surfaces import load_surfaces
+
+    load_surfaces(_crs_less_laz(tmp), None)
+
+
 @case("files", "a check-point CSV with only its header", InputError, "check.csv",
       "no check point", "header only")
 def files_header_only_points(tmp):

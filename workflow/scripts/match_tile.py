@@ -7,11 +7,11 @@ rasters (outer window) and its summary fragment."""
 
 def main(snakemake):
     import logging
-    import tempfile
     from pathlib import Path
 
     from numba import set_num_threads
 
+    from saropt.io.atomic import scratch_folder
     from saropt.io.tile_files import fail_once_if_asked, read_layout, tile_by_name
     from saropt.matching.files import match_files
     from saropt.tiling.inputs import cut_tile_inputs
@@ -23,9 +23,8 @@ def main(snakemake):
     fail_once_if_asked(name, Path(out["height"]).parent.parent / f".failed_once_{name}",
                        [out["height"]])
     inp = {k: v for k, v in snakemake.input.items() if k != "layout"}
-    Path(out["height"]).parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f".{name}.", dir=Path(out["height"]).parent) as tmp:
-        files = cut_tile_inputs(inp, tile, snakemake.params.tiling, snakemake.params.cfg, Path(tmp))
+    with scratch_folder(Path(out["height"]).parent, name) as tmp:
+        files = cut_tile_inputs(inp, tile, snakemake.params.tiling, snakemake.params.cfg, tmp)
         logging.getLogger("match_tile").info("tile %s: core %s, outer %s", name, tile.core,
                                              tile.outer)
         match_files(files, out, cfg=snakemake.params.cfg, area=snakemake.params.area,

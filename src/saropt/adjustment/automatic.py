@@ -37,12 +37,13 @@ def candidate_kwargs(cfg):
 
 
 def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None, *,
-              plane_lidar=None):
+              plane_lidar=None, lidar_crs=None):
     """Automatic tie points and their robust adjustment: (summary entries, plot data).
 
     ``plane_lidar``: where the plane masks of census matching read the LiDAR: a LAS / LAZ
     path (only the points near the templates are read) or a surface holding the whole
-    LiDAR; None turns the masks off.
+    LiDAR; None turns the masks off. ``lidar_crs``: the CRS of a LiDAR file that declares
+    none.
     """
     surf, h_range = surface if surface else (None, (h0 - 30.0, h0 + 80.0))
     kw = candidate_kwargs(cfg)
@@ -55,7 +56,7 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None,
             plane = plane_lidar
         else:
             near = read_points_near(plane_lidar, lambda z0, z1: template_ground_points(
-                sar, *candidates, hyps, kw["template_px"]), SURFACE_RADIUS_M + RAY_BUFFER_M)
+                sar, *candidates, hyps, kw["template_px"]), SURFACE_RADIUS_M + RAY_BUFFER_M, crs=lidar_crs)
             plane = PointSurface(near.xyz, near.crs, z_range=near.z_range)
     tp = find_tie_points(sar_img, opt_img, sar, opt, h_range=h_range, surface=surf,
                          similarity=similarity, candidates=candidates, hypotheses=hyps,

@@ -88,7 +88,8 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
     cand = (tie_point_candidates(sar_img, **candidate_kwargs(cfg))
             if cfg["auto_tie_points"] else None)
     rows, cols = (None, None) if whole_lidar else query_pixels(tie, chk, cand, cfg)
-    surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"), sar, rows, cols)
+    surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"), sar, rows, cols,
+                             lidar_crs=(area or {}).get("lidar_crs"))
     h0 = mean_height(area or {}, surfaces)
     src = cfg["height_source"]
     if src in ("lidar", "srtm") and src not in surfaces:
@@ -147,7 +148,8 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
         if src == "lidar" and "lidar" in surfaces:
             plane_lidar = surfaces["lidar"][0] if whole_lidar else inputs["lidar"]
         auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
-                                              h0, ls, cand, plane_lidar=plane_lidar)
+                                              h0, ls, cand, plane_lidar=plane_lidar,
+                                              lidar_crs=(area or {}).get("lidar_crs"))
         summary.update(auto)
         if cfg["auto_combine"] and auto_res is not None and auto["auto_status"] == "ok":
             # manual and reliable automatic tie points in one adjustment, each group weighted

@@ -20,17 +20,18 @@ RAY_BUFFER_M = 1.0
 
 
 
-def load_surfaces(lidar_path, srtm_path, sar=None, rows=None, cols=None):
+def load_surfaces(lidar_path, srtm_path, sar=None, rows=None, cols=None, *, lidar_crs=None):
     """{'lidar': (surface, h_range), 'srtm': (surface, h_range)} for the inputs present.
 
     With the SAR model and the SAR pixels ``rows``, ``cols`` whose rays will be searched,
     the LiDAR surface holds only the points near those rays (one streamed pass, memory
     bounded by the number of pixels, not by the area) and answers their searches as the
-    whole cloud does; without them, the whole cloud.
+    whole cloud does; without them, the whole cloud. ``lidar_crs``: the area's CRS of a
+    LiDAR file that declares none (else the file's own is used).
     """
     out = {}
     if lidar_path and rows is None:
-        xyz, crs, _ = read_las(lidar_path)
+        xyz, crs, _ = read_las(lidar_path, crs=lidar_crs)
         s = PointSurface(xyz, crs)
         out["lidar"] = (s, (s.z_range[0] - SURFACE_MARGIN_M, s.z_range[1] + SURFACE_MARGIN_M))
     elif lidar_path:
@@ -38,7 +39,7 @@ def load_surfaces(lidar_path, srtm_path, sar=None, rows=None, cols=None):
             return ray_footprint(sar, rows, cols,
                                  (z_min - SURFACE_MARGIN_M, z_max + SURFACE_MARGIN_M))
 
-        near = read_points_near(lidar_path, rays, SURFACE_RADIUS_M + RAY_BUFFER_M)
+        near = read_points_near(lidar_path, rays, SURFACE_RADIUS_M + RAY_BUFFER_M, crs=lidar_crs)
         s = PointSurface(near.xyz, near.crs, z_range=near.z_range)
         out["lidar"] = (s, (s.z_range[0] - SURFACE_MARGIN_M, s.z_range[1] + SURFACE_MARGIN_M))
     if srtm_path:

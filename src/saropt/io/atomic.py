@@ -7,8 +7,10 @@ job never leaves a file that Snakemake (or a user) could take as complete.
 
 from __future__ import annotations
 
+import glob
 import json
 import os
+import shutil
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -21,12 +23,17 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
 
     The temporary file keeps the destination's suffix (so drivers chosen by extension,
     e.g. GDAL or laspy's LAZ, behave the same). On any exception the temporary file is
-    removed and the destination is left untouched.
+    removed and the destination is left untouched; temporaries of the same destination that
+    a killed run (SIGKILL, power loss) left behind are removed first.
     """
     dest = Path(path)
     dest.parent.mkdir(parents=True, exist_ok=True)
     sfx = dest.suffix if suffix is None else suffix
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.stem}.", suffix=f".part{sfx}", dir=dest.parent)
+    # a temporary file of this destination left by a killed run goes now (its name holds the
+    # whole destination name, so no other file's temporary matches)
+    for stale in dest.parent.glob(f".{glob.escape(dest.name)}.*.part{glob.escape(sfx)}*"):
+        stale.unlink(missing_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=f".part{sfx}", dir=dest.parent)
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -39,6 +46,19 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
         # sidecars GDAL may have created next to the temporary file (e.g. .aux.xml)
         for side in tmp_path.parent.glob(tmp_path.name + ".*"):
             side.unlink(missing_ok=True)
+
+
+@contextmanager
+def scratch_folder(parent: str | os.PathLike, name: str) -> Iterator[Path]:
+    """A temporary folder ``parent/.{name}.XXXX`` removed when the block ends; scratch folders
+    of the same ``name`` that a killed run left behind are removed first."""
+    parent = Path(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    for stale in parent.glob(f".{glob.escape(name)}.*"):
+        if stale.is_dir():
+            shutil.rmtree(stale, ignore_errors=True)
+    with tempfile.TemporaryDirectory(prefix=f".{name}.", dir=parent) as tmp:
+        yield Path(tmp)
 
 
 def write_json(path: str | os.PathLike, obj: Any) -> None:

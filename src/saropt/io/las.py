@@ -192,12 +192,14 @@ def header_crs(header, crs, path: Path) -> pyproj.CRS:
         the_crs = header.parse_crs()
     except Exception as exc:  # pyproj CRSError on an empty or broken WKT
         raise InputError(
-            f"the CRS record cannot be parsed ({exc}); pass crs= to name the CRS",
+            f"the CRS record cannot be parsed ({exc}); name the CRS: lidar_crs in the area file "
+            f"(workflow) or crs= (library)",
             path=path, field="LASF_Projection",
         ) from exc
     if the_crs is None:
         raise InputError(
-            "the file declares no CRS; pass crs= (e.g. crs=2180) to name it",
+            "the file declares no CRS; name it: lidar_crs: 25832 (say) in the area file "
+            "(workflow) or crs= (library)",
             path=path, field="LASF_Projection",
         )
     return the_crs
