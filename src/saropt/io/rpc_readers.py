@@ -287,7 +287,7 @@ def _read_dimap(path: Path, root: ET.Element):
 
 # --------------------------------------------------------------------------- text formats
 def _key_values(path: Path, text: str, sep: str) -> dict[str, str]:
-    items = {}
+    items: dict[str, str] = {}
     for n, line in enumerate(text.splitlines(), 1):
         line = line.strip()
         if not line or line.startswith("#"):
