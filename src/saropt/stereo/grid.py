@@ -117,6 +117,20 @@ def _intersect(sample, n: int, h_start: float, iterations: int, converged_m: flo
     return out
 
 
+def sample_dsm(dsm: np.ndarray, transform, epsg: int, lon, lat) -> np.ndarray:
+    """Bilinear heights of a UTM DSM at (lon, lat) [deg]; NaN outside or next to a gap.
+
+    Cell centres as in the module docstring; ``transform`` a GDAL 6-tuple or affine.Affine,
+    ``epsg`` the grid's UTM code.
+    """
+    x_left, res_x, _, y_top, _, res_y = gdal_geotransform(transform)
+    e, n = lonlat_to_utm(np.asarray(lon, np.float64), np.asarray(lat, np.float64), int(epsg))
+    gi = (np.asarray(n) - y_top) / res_y - 0.5
+    gj = (np.asarray(e) - x_left) / res_x - 0.5
+    return ndimage.map_coordinates(np.asarray(dsm, dtype=np.float64), [gi, gj], order=1,
+                                   cval=np.nan)
+
+
 def height_map_to_dsm(ref: SensorModel, height: np.ndarray, transform, shape, epsg: int, *,
                       offset=(0, 0), iterations: int = DSM_ITERATIONS,
                       converged_m: float = DSM_CONVERGED_M) -> np.ndarray:
