@@ -177,9 +177,13 @@ evaluation:
 
 # --- validation: real-data target `snakemake validation` -----------------------------------------
 validation:
-  # Folder of the real Pleiades pair (s2p test data); the rule reports its absence plainly.
+  # Folder of s2p's test data (real Pleiades pair and triplet with s2p's DSMs); a case that
+  # is absent is reported plainly ("status": "data_absent"), never an error.
   s2p_pair_dir: ../shared/data/stereo/s2p
-  # Dense matching of that pair: only the keys of `matching` that differ (optical-optical at
+  # s2p cases expected there (input_<case>/ with expected_output/<case>/dsm.tif); any other
+  # case the folder holds runs too. A case with 3 images also gets the three-view DSM.
+  s2p_cases: [pair, triplet]
+  # Dense matching of every pair of those cases: only the keys of `matching` that differ (optical-optical at
   # 0.5 m with 1.9 m per height step wants stiffer penalties than SAR-optical; measured on the
   # pair, see docs/results.md, "Real-data validation").
   s2p_pair_matching:

@@ -19,7 +19,7 @@ from saropt.geodesy import lonlat_to_utm, utm_to_lonlat
 from saropt.sensors.base import SensorModel
 from saropt.stereo import sparse
 from saropt.stereo.grid import dsm_to_height_map, height_map_to_dsm
-from saropt.stereo.pair_files import pair_files, validate_s2p_pair_files
+from saropt.stereo.case_files import case_files, validate_s2p_case_files
 from saropt.stereo.validation import compare_with_target, roi_window
 
 EPSG = 32740  # UTM 40S, the s2p pair's zone
@@ -281,16 +281,16 @@ def test_script_says_plainly_when_the_data_is_absent(tmp_path):
     sm = snakemake_like(input={}, output={"comparison": out},
                         params={"data_dir": tmp_path / "nowhere", "cfg": cfg["validation"],
                                 "matching": cfg["matching"]},
-                        log=[tmp_path / "log"], wildcards={}, threads=1)
-    load_script(SCRIPTS / "validate_s2p_pair.py").main(sm)
+                        log=[tmp_path / "log"], wildcards={"case": "pair"}, threads=1)
+    load_script(SCRIPTS / "validate_s2p_case.py").main(sm)
     got = json.loads(out.read_text())
     assert got["status"] == "data_absent" and "nowhere" in got["message"]
 
 
 def test_script_names_a_missing_pair_file(tmp_path):
     (tmp_path / "input_pair").mkdir()
-    with pytest.raises(InputError, match="img_01.tif"):
-        pair_files(tmp_path)
+    with pytest.raises(InputError, match="config.json"):
+        case_files(tmp_path, "pair")
 
 
 def test_s2p_pair_meets_the_issue_target(shared_data, tmp_path):
@@ -299,9 +299,11 @@ def test_s2p_pair_meets_the_issue_target(shared_data, tmp_path):
     _s2p("input_pair", "img_02.tif")
     cfg = _config()
     out = tmp_path / "comparison.json"
-    written = validate_s2p_pair_files(str(Path(shared_data) / "stereo" / "s2p"),
-                                      {"comparison": out}, matching_cfg=cfg["matching"],
-                                      validation_cfg=cfg["validation"])
+    written = validate_s2p_case_files(
+        str(Path(shared_data) / "stereo" / "s2p"), "pair",
+        {"comparison": out, "dsm": tmp_path / "dsm.tif", "pairs": tmp_path / "pairs",
+         "figure": tmp_path / "dsm_difference.png"},
+        matching_cfg=cfg["matching"], validation_cfg=cfg["validation"])
     got = json.loads(out.read_text())
     assert got["status"] == written["status"]
     assert got["status"] == "compared"

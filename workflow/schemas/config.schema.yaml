@@ -158,11 +158,16 @@ properties:
     description: real-data validation target
     properties:
       s2p_pair_dir: {type: string, default: ../shared/data/stereo/s2p, description: "folder of the s2p Pleiades test data"}
+      s2p_cases:
+        type: array
+        items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+        default: [pair, triplet]
+        description: "s2p cases expected in s2p_pair_dir (input_<case>/, expected_output/<case>/dsm.tif); absent ones are reported as data_absent, other cases found there run too"
       s2p_pair_matching:
         type: object
         additionalProperties: false
         default: {method: epipolar, correct_pointing: true, cost: census, paths: 8, levels: 1, p1: 0.5, p2: 3.0, lr_threshold: 1.5}
-        description: "dense matching of the s2p pair: keys of `matching` that differ for this optical pair, plus the method; a key left out takes its default here, census_window and alpha (no default) the matching section's"
+        description: "dense matching of every pair of the s2p cases: keys of `matching` that differ for this optical pair, plus the method; a key left out takes its default here, census_window and alpha (no default) the matching section's"
         properties:
           method: {type: string, enum: [epipolar, rectified], default: epipolar, description: "epipolar curves in the reference geometry (the paper) or a local rectification (cross-check)"}
           correct_pointing: {type: boolean, default: true, description: "remove the relative pointing error across the epipolar curves (median of SIFT matches) before matching"}
