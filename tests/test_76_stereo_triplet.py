@@ -234,7 +234,7 @@ def test_s2p_triplet_offset_is_img_02s_pointing_without_a_dense_matcher():
     assert resid["img_02"][0] > 0.25 and abs(resid["img_02"][1]) < 0.1  # measured 0.36, -0.04
 
 
-@pytest.mark.slow  # about 70 s on 2 loaded cores
+@pytest.mark.slow  # 75 s on 2 shared cores, 150 s under load
 def test_s2p_triplet_three_view_dsm_meets_the_target(shared_data, tmp_path):
     from saropt.config import load_yaml, validate_config
     from saropt.stereo.case_files import validate_s2p_case_files

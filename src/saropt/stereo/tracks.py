@@ -97,16 +97,18 @@ def sparse_height_check(models: Sequence[SensorModel], track_rc: Sequence[np.nda
         worst = np.nanmax(res, axis=0)
         ok = np.isfinite(h) & (worst <= max_residual_px)
         z = sample_dsm(dsm, transform, epsg, lon[ok], lat[ok])
-        entry = {"tracks": int(ok.sum()),
-                 "median_residual_px": float(np.median(worst[ok])) if ok.any() else None,
-                 "vs_peer": _stats(h[ok] - z)}
+        vs_peer = _stats(h[ok] - z)
+        entry: dict = {"tracks": int(ok.sum()),
+                       "median_residual_px": float(np.median(worst[ok])) if ok.any() else None,
+                       "vs_peer": vs_peer}
         if len(combo) == v and ok.any():
-            entry["median_residual_rowcol_px"] = {}
+            per_view: dict = {}
             for i, m, r, c in zip(combo, ms, rows, cols):
                 pr, pc = m.project(lon[ok], lat[ok], h[ok])
-                entry["median_residual_rowcol_px"][names[i]] = [
-                    float(np.median(r[ok] - np.asarray(pr))), float(np.median(c[ok] - np.asarray(pc)))]
+                per_view[names[i]] = [float(np.median(r[ok] - np.asarray(pr))),
+                                      float(np.median(c[ok] - np.asarray(pc)))]
+            entry["median_residual_rowcol_px"] = per_view
         out["+".join(names[i] for i in combo)] = entry
         log.info("sparse heights %s: %d tracks, median dz vs peer %s m", "+".join(
-            names[i] for i in combo), entry["tracks"], entry["vs_peer"].get("median_diff_m"))
+            names[i] for i in combo), entry["tracks"], vs_peer.get("median_diff_m"))
     return out
