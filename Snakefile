@@ -19,9 +19,12 @@ keep_other_runs_locks()
 
 # Read once by saropt first, so that a YAML syntax error names the file, line and column
 # (Snakemake's own message names neither; it reads --configfile files before this file runs).
+from pathlib import Path
+
 from saropt.config import load_yaml
 
-load_yaml("config/config.yaml")
+if Path("config/config.yaml").is_file():
+    load_yaml("config/config.yaml")
 
 
 configfile: "config/config.yaml"
