@@ -35,3 +35,19 @@ def test_scratch_folder_removes_stale_folders_of_its_name(tmp_path):
         assert not (tmp_path / ".r000_c000.dead").exists()
     assert not tmp.exists()
     assert (tmp_path / ".r000_c001.busy").exists()
+
+
+def test_written_files_honour_the_umask(tmp_path):
+    """Issue 17 item 4: results are readable by others as a plain open() would make them
+    (mkstemp alone gives 0600)."""
+    import os
+
+    old = os.umask(0o022)
+    try:
+        write_json(tmp_path / "a.json", {"a": 1})
+        assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o644
+        os.umask(0o077)
+        write_json(tmp_path / "b.json", {"a": 1})
+        assert (tmp_path / "b.json").stat().st_mode & 0o777 == 0o600
+    finally:
+        os.umask(old)

@@ -123,3 +123,26 @@ def test_shipped_areas_are_as_hard_as_real_pairs(area, tmp_path):
     assert res.returncode == 0, res.stderr[-4000:]
     scene = json.loads((tmp_path / target).read_text())["scene"]
     assert scene["realism"]["all_in_band"], scene["realism"]
+
+
+def test_a_copied_finished_run_plans_nothing(tiny_run, tmp_path):
+    """Issue 16 item 6: no rule param holds a machine path, so a finished project moved or
+    copied elsewhere (cp -a) is up to date there."""
+    import shutil
+
+    moved = tmp_path / "moved"
+    shutil.copytree(tiny_run, moved, symlinks=True)
+    res = snakemake(moved, "-n", "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "Nothing to be done" in res.stdout + res.stderr, jobs_of(res.stdout)
+
+
+def test_summary_holds_results_only_and_runtime_the_measurements(tiny_run):
+    """Issue 16 item 8: summary.json is the same bytes for the same config (no seconds or
+    peak memory in it); those are in runtime.json."""
+    from saropt.summary import split_runtime
+
+    summary = json.loads((tiny_run / "results" / "tiny" / "summary.json").read_text())
+    runtime = json.loads((tiny_run / "results" / "tiny" / "runtime.json").read_text())
+    assert split_runtime(summary)[1] == {}
+    assert runtime["preprocess"]["seconds"] > 0 and runtime["scene"]["generation_seconds"] > 0

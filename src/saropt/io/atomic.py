@@ -17,6 +17,16 @@ from pathlib import Path
 from typing import Any, Iterator
 
 
+#: mode of a new file before the umask, as open() creates it
+NEW_FILE_MODE = 0o666
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; move it onto ``path`` on success.
@@ -36,6 +46,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=f".part{sfx}", dir=dest.parent)
     os.close(fd)
     tmp_path = Path(tmp)
+    os.chmod(tmp_path, NEW_FILE_MODE & ~_umask())  # mkstemp makes 0600: a plain open()'s mode
     try:
         yield tmp_path
         os.replace(tmp_path, dest)
