@@ -14,12 +14,16 @@ def run_rule(main, snakemake) -> None:
     """Run a rule script's ``main(snakemake)`` with its log set up, and write any exception,
     with its traceback, to the rule's ``log:`` file before it propagates: the log
     Snakemake points to (on Slurm the only place a user looks) holds the error."""
+    from saropt.io.rule_profile import profiled
+
     if snakemake.log:
         setup_logging(snakemake.log[0])
+    name = getattr(snakemake, "rule", None) or "rule"
     try:
-        main(snakemake)
+        wildcards = getattr(snakemake, "wildcards", None)
+        with profiled(name, dict(wildcards.items()) if hasattr(wildcards, "items") else {}):
+            main(snakemake)
     except BaseException:
-        name = getattr(snakemake, "rule", None) or "rule"
         logging.getLogger("saropt.rule").exception("%s failed", name)
         logging.shutdown()
         raise

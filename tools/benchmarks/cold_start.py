@@ -1,0 +1,89 @@
+"""Cold and warm workflow runs from a fresh clone: where the time goes, per rule (issue 19).
+
+    python tools/benchmarks/cold_start.py [--areas tiny] [--runs cold,warm] [--keep DIR]
+
+Clones the repository's committed HEAD into a temporary folder (no ``__pycache__``, so no
+numba cache: every kernel compiles), runs ``snakemake --cores 2`` there with that clone's
+``src`` first on ``PYTHONPATH`` and its own ``NUMBA_CACHE_DIR``, then removes ``results``
+and runs again (warm: the kernels load from the cache). Each rule process appends its
+start-up, ``main`` and numba-compile seconds (:mod:`saropt.io.rule_profile`); the script
+prints one table per run (per rule: jobs, summed process start-up, main, compile) and the
+wall time of each run. ``--areas default`` runs the shipped default areas (config.yaml's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run(clone: Path, areas: str, profile: Path) -> float:
+    env = dict(os.environ, PYTHONPATH=str(clone / "src"), NUMBA_CACHE_DIR=str(clone / ".numba_cache"),
+               SAROPT_RULE_PROFILE=str(profile))
+    cmd = [sys.executable, "-m", "snakemake", "--cores", "2", "--quiet"]
+    if areas != "default":
+        cmd += ["--config", f"areas=[{areas}]"]
+    t0 = time.perf_counter()
+    res = subprocess.run(cmd, cwd=clone, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if res.returncode != 0:
+        sys.exit(f"snakemake failed ({res.returncode}):\n{res.stderr[-4000:]}")
+    return wall
+
+
+def table(profile: Path, wall: float, title: str) -> str:
+    rows: dict[str, list[float]] = defaultdict(lambda: [0, 0.0, 0.0, 0.0])
+    for line in profile.read_text().splitlines():
+        r = json.loads(line)
+        acc = rows[r["rule"]]
+        acc[0] += 1
+        acc[1] += r["startup_s"]
+        acc[2] += r["main_s"]
+        acc[3] += r["compile_s"]
+    out = [f"## {title}: {wall:.0f} s wall", "",
+           "| rule | jobs | start-up [s] | main [s] | of which numba compile [s] |",
+           "|---|---:|---:|---:|---:|"]
+    tot = [0, 0.0, 0.0, 0.0]
+    for rule, (n, st, mn, cp) in sorted(rows.items(), key=lambda kv: -kv[1][2]):
+        out.append(f"| {rule} | {n} | {st:.1f} | {mn:.1f} | {cp:.1f} |")
+        tot = [tot[0] + n, tot[1] + st, tot[2] + mn, tot[3] + cp]
+    out.append(f"| **all** | {tot[0]} | {tot[1]:.1f} | {tot[2]:.1f} | {tot[3]:.1f} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--areas", default="tiny", help="an area name, or 'default' for config.yaml's")
+    ap.add_argument("--runs", default="cold,warm", help="cold, warm or both (comma-separated)")
+    ap.add_argument("--keep", type=Path, help="clone into this folder and keep it")
+    args = ap.parse_args(argv)
+    base = args.keep or Path(tempfile.mkdtemp(prefix="saropt_cold_"))
+    clone = base / "saropt"
+    if clone.exists():
+        shutil.rmtree(clone)
+    subprocess.run(["git", "clone", "--quiet", str(REPO), str(clone)], check=True)
+    if (REPO / ".." / "shared").is_dir() and not (clone.parent / "shared").exists():
+        (clone.parent / "shared").symlink_to((REPO / ".." / "shared").resolve())
+    for kind in args.runs.split(","):
+        profile = base / f"profile_{kind}.jsonl"
+        profile.unlink(missing_ok=True)
+        shutil.rmtree(clone / "results", ignore_errors=True)
+        shutil.rmtree(clone / ".snakemake", ignore_errors=True)
+        wall = run(clone, args.areas, profile)
+        print(table(profile, wall, f"{args.areas}, {kind}"), "\n", flush=True)
+    if args.keep is None:
+        shutil.rmtree(base, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
