@@ -35,6 +35,17 @@ wildcard_constraints:
     cost="mi|census|mi_census|structural|structural_census",
 
 
+def repo_file(relative):
+    """A file of the repository (``resources/...``) as rules should name it: relative to the
+    working directory when that is the repository, so a moved or copied project plans
+    nothing; absolute when the workflow runs elsewhere (``--directory``)."""
+    path = Path(workflow.basedir) / relative
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
+
+
 def area_cfg(wildcards):
     """The validated study-area dictionary of {area}."""
     return AREA_CFG[wildcards.area]

@@ -23,8 +23,7 @@ rule summarize_area:
 rule tables:
     input:
         summaries=expand("results/{area}/summary.json", area=AREAS),
-        # relative to the working directory (the repository), so a moved project plans nothing
-        paper="resources/paper_tables.yaml",
+        paper=repo_file("resources/paper_tables.yaml"),
     output:
         tables=report(
             "results/tables.md",

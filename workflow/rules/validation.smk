@@ -15,8 +15,7 @@ rule validate_sar_rpc:
         table="results/validation/sar_rpc_real_orbits.csv",
     params:
         cases=SAR_VALIDATION_CASES,
-        # relative to the working directory (the repository): no machine path in a param
-        resource_dir="resources/validation",
+        resource_dir=repo_file("resources/validation"),
         cfg=config["sar_rpc"],
     log:
         "logs/validation/validate_sar_rpc.log",
