@@ -2,8 +2,8 @@
 # Start a single-node Slurm cluster on localhost (munged + slurmctld + slurmd, no systemd),
 # for testing `snakemake --executor slurm` (tests/workflow/test_slurm.py, profiles/slurm).
 #
-#   sudo tests/cluster/start_slurm.sh            # squeue-only cluster (profiles/slurm polls squeue)
-#   sudo WITH_DBD=1 tests/cluster/start_slurm.sh # also MariaDB + slurmdbd, so that sacct works
+#   tests/cluster/start_slurm.sh            # as root (sudo where there is one): squeue-only cluster
+#   WITH_DBD=1 tests/cluster/start_slurm.sh # also MariaDB + slurmdbd, so that sacct works
 #
 # Idempotent: if the node already answers `sinfo` as idle/mixed/allocated it only says so.
 # Installs the Debian packages it needs (apt-get, --no-install-recommends) when they are
@@ -11,10 +11,13 @@
 # tail of the relevant log, and exits non-zero (rc 2: cannot run here, e.g. not root).
 # Recipe and traps: ../shared/notes/local-slurm.md (munge key owned by munge, MinJobAge >=
 # 3 x the first status-check delay for squeue polling, slurmdbd.conf mode 0600).
-# Stop with tests/cluster/stop_slurm.sh.
+# Stop with tests/cluster/stop_slurm.sh, which stops only the daemons this script started
+# (listed in $STARTED, one per line); daemons that were already running are left alone.
 set -euo pipefail
 WITH_DBD=${WITH_DBD:-0}
 LOG=/var/log/slurm
+#: the daemons this script started, for stop_slurm.sh
+STARTED=${SAROPT_SLURM_STARTED:-/run/saropt-slurm.started}
 STEP="start"
 fail() {
   local rc=$?
@@ -61,6 +64,7 @@ chown munge:munge /etc/munge/munge.key && chmod 0600 /etc/munge/munge.key
 install -d -o munge -g munge -m 0755 /run/munge
 if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
   runuser -u munge -- /usr/sbin/munged
+  echo munged >>"$STARTED"
   for i in $(seq 10); do munge -n 2>/dev/null | unmunge >/dev/null 2>&1 && break; sleep 0.5; done
 fi
 munge -n | unmunge >/dev/null
@@ -73,6 +77,7 @@ AccountingStorageHost=localhost"
   install -d -o mysql -g mysql /run/mysqld
   if ! mariadb-admin ping >/dev/null 2>&1; then
     /usr/sbin/mariadbd --user=mysql --bind-address=127.0.0.1 >/var/log/mariadbd.out 2>&1 &
+    echo mariadbd >>"$STARTED"
     for i in $(seq 30); do mariadb-admin ping >/dev/null 2>&1 && break; sleep 1; done
   fi
   mariadb -u root <<'SQL'
@@ -96,6 +101,7 @@ CONF
   chmod 600 /etc/slurm/slurmdbd.conf
   if ! { [ -s /run/slurmdbd.pid ] && kill -0 "$(cat /run/slurmdbd.pid)" 2>/dev/null; }; then
     /usr/sbin/slurmdbd
+    echo slurmdbd >>"$STARTED"
     for i in $(seq 30); do grep -q 'slurmdbd version .* started' "$LOG/slurmdbd.log" 2>/dev/null && break; sleep 1; done
   fi
 else
@@ -139,8 +145,10 @@ for d in slurmctld slurmd; do   # stale daemons from an earlier, broken start
   if [ -s "/run/$d.pid" ] && kill -0 "$(cat /run/$d.pid)" 2>/dev/null; then kill "$(cat /run/$d.pid)"; sleep 1; fi
 done
 /usr/sbin/slurmctld
+echo slurmctld >>"$STARTED"
 STEP="slurmd"
 /usr/sbin/slurmd
+echo slurmd >>"$STARTED"
 STEP="node idle"
 for i in $(seq 30); do sinfo -h -o %t 2>/dev/null | grep -Eq '^idle' && break; sleep 1; done
 sinfo -h -o %t | grep -Eq '^idle'

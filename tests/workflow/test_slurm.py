@@ -66,12 +66,25 @@ def slurm():
         subprocess.run(["bash", str(CLUSTER_DIR / "stop_slurm.sh")], capture_output=True, timeout=60)
 
 
+def _die_with_parent() -> None:
+    """In the child: SIGTERM when the test process dies (Linux PR_SET_PDEATHSIG), so a killed
+    test leaves no snakemake behind (`timeout` passes the signal on, then SIGKILLs)."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
 def run_snakemake(workdir: Path, *args: str, snakefile: Path, timeout_s: int, env=None) -> subprocess.CompletedProcess:
-    """snakemake under `timeout -k 30` (it traps SIGTERM and would otherwise hang on)."""
+    """snakemake under `timeout -k 30` (it traps SIGTERM and would otherwise hang on), ended
+    with the test process if that is killed."""
     cmd = ["timeout", "-k", "30", str(timeout_s), sys.executable, "-m", "snakemake",
            "--snakefile", str(snakefile), "--directory", str(workdir), *args]  # fmt: skip
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s + 60,
-                          env={**os.environ, **(env or {})})
+                          env={**os.environ, **(env or {})}, preexec_fn=_die_with_parent)
 
 #: what a workflow run reads from the checkout (copied once per test, see snapshot_code)
 CODE_PATHS = ("Snakefile", "workflow", "config", "src", "resources")
@@ -181,3 +194,12 @@ def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
     assert on_slurm["matching"]["census"]["tiles"]["count"] > 1
     problems = compare_summaries(local, on_slurm)
     assert not problems, "\n".join(problems[:40])
+
+
+def test_stop_slurm_leaves_daemons_it_did_not_start_alone(tmp_path):
+    """Issue 17 item 8: without start_slurm.sh's list of what it started, stop_slurm.sh
+    stops nothing (it used to kill whatever the PID files named)."""
+    res = subprocess.run(["bash", str(CLUSTER_DIR / "stop_slurm.sh")], capture_output=True, text=True,
+                         timeout=30, env={**os.environ, "SAROPT_SLURM_STARTED": str(tmp_path / "none")})
+    assert res.returncode == 0, res.stderr
+    assert "started nothing" in res.stdout
