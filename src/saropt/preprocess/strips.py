@@ -32,6 +32,7 @@ import numpy as np
 
 from saropt.preprocess import resample as P
 from saropt.preprocess.strip_stats import SpeckleCV, TailPercentiles
+from saropt.streaming import windows
 
 log = logging.getLogger(__name__)
 
@@ -59,9 +60,9 @@ def strip_rows(cols: int, *, budget_px: int | None = None, min_rows: int | None 
 
 
 def strips(n_rows: int, rows_per_strip: int) -> list[tuple[int, int]]:
-    """Half-open row ranges ``(k0, k1)`` covering ``0 .. n_rows`` in order."""
-    step = max(int(rows_per_strip), 1)
-    return [(k0, min(k0 + step, int(n_rows))) for k0 in range(0, int(n_rows), step)]
+    """Half-open row ranges ``(k0, k1)`` covering ``0 .. n_rows`` in order
+    (:func:`saropt.streaming.windows.strips`)."""
+    return windows.strips(n_rows, rows_per_strip)
 
 
 def source_rows(grid: P.ResampleGrid, k0: int, k1: int, old_rows: int) -> tuple[int, int]:

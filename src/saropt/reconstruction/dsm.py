@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from saropt.errors import InputError
+from saropt.streaming.windows import blocks
 
 #: statistics a DSM cell can take of its points' heights
 STATISTICS = ("median", "max", "mean")
@@ -112,9 +113,7 @@ def block_windows(grid: DSMGrid, block_px: int):
     cover the grid, row-major (the last row and column of blocks may be smaller)."""
     if block_px < 1:
         raise InputError(f"block size must be >= 1 cell, got {block_px}", field="block_px")
-    for r0 in range(0, grid.rows, block_px):
-        for c0 in range(0, grid.cols, block_px):
-            yield r0, min(r0 + block_px, grid.rows), c0, min(c0 + block_px, grid.cols)
+    yield from blocks((grid.rows, grid.cols), block_px)
 
 
 def block_values(window, row: np.ndarray, col: np.ndarray, z: np.ndarray,

@@ -37,6 +37,7 @@ from saropt.scene.geometry import (
     sun_position,
 )
 from saropt.scene.raycast import local_max_map, march_direction
+from saropt.streaming.windows import strips
 
 if TYPE_CHECKING:
     from affine import Affine
@@ -115,8 +116,8 @@ CHANGE_STRIP_ROWS = 1024
 def _changed_share(dsm_a, dsm_b) -> dict:
     """Share of DSM cells whose height differs by more than CHANGE_THRESHOLD_M."""
     n = 0
-    for a in range(0, dsm_a.shape[0], CHANGE_STRIP_ROWS):
-        sl = slice(a, a + CHANGE_STRIP_ROWS)
+    for a, b in strips(dsm_a.shape[0], CHANGE_STRIP_ROWS):
+        sl = slice(a, b)
         n += int(np.count_nonzero(np.abs(dsm_a[sl] - dsm_b[sl]) > CHANGE_THRESHOLD_M))
     return {"cells": n, "fraction": n / float(dsm_a.size)}
 

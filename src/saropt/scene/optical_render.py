@@ -24,6 +24,7 @@ from saropt.scene.geometry import poly_eval
 from saropt.scene.epochs import CAR, FURNITURE, ROOF_OBJECT, object_noise
 from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
+from saropt.streaming.windows import strips
 
 log = logging.getLogger(__name__)
 
@@ -98,11 +99,10 @@ def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
     refl = np.zeros(mat.shape, np.float32)
     p = city.grid.posting_m
     rows = mat.shape[0]
-    step = max(int(strip_rows), 1)
     fine = multiscale_noise(rng, mat.shape, [w / p for w in OWN_FINE_WAVELENGTHS_M],
                             OWN_FINE_WEIGHTS)
-    for a in range(0, rows, step):
-        sl = slice(a, min(a + step, rows))
+    for a, e in strips(rows, strip_rows):
+        sl = slice(a, e)
         m, b, r, f = mat[sl], city.building[sl], refl[sl], fine[sl]
         for code, (mean, spread) in table.items():
             sel = m == code
@@ -113,8 +113,8 @@ def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
     del fine
     patches = multiscale_noise(rng, mat.shape, [w / p for w in PATCH_WAVELENGTHS_M],
                                PATCH_WEIGHTS)
-    for a in range(0, rows, step):
-        sl = slice(a, min(a + step, rows))
+    for a, e in strips(rows, strip_rows):
+        sl = slice(a, e)
         ground = city.building[sl] == 0
         refl[sl][ground] *= np.exp(GROUND_PATCH_LOG_STD * patches[sl][ground])
     del patches
@@ -242,8 +242,7 @@ def camera_noise(img, rng, *, read_noise_dn: float, bits: int = 11,
     """
     rows = img.shape[0]
     dn = np.empty(img.shape, np.uint16)
-    for a in range(0, rows, max(int(strip_rows), 1)):
-        b = min(a + int(strip_rows), rows)
+    for a, b in strips(rows, strip_rows):
         s = img[a:b]
         noise = rng.standard_normal(s.shape).astype(np.float32)
         v = s + noise * np.sqrt(read_noise_dn ** 2 + np.maximum(s, 0) / 4.0)

@@ -19,6 +19,7 @@ import numpy as np
 
 from saropt.scene.epochs import object_noise
 from saropt.scene.terrain import multiscale_noise
+from saropt.streaming.windows import strips
 
 #: clutter objects: mean RCS of the object's point scatterer [m^2] and std of its log RCS [-]
 #: (the own part of the former 0.8 at rho 0.5)
@@ -53,8 +54,8 @@ STRIP_ROWS = 512
 
 
 def _strips(rows: int, strip_rows: int = STRIP_ROWS):
-    for a in range(0, rows, max(int(strip_rows), 1)):
-        yield slice(a, min(a + int(strip_rows), rows))
+    for a, b in strips(rows, strip_rows):
+        yield slice(a, b)
 
 
 @dataclass

@@ -31,6 +31,7 @@ from saropt.scene.raycast_window import (
     woccluded,
 )
 from saropt.scene.truth_geometry import VIS_EPS_M, truth_maps
+from saropt.streaming.windows import blocks
 
 log = logging.getLogger(__name__)
 
@@ -177,20 +178,18 @@ def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, o
     opt = np.ascontiguousarray(optical, np.float32)
     step = max(int(block_px), 1)
     largest = 0
-    for r0 in range(0, rows, step):
-        for c0 in range(0, cols, step):
-            r1, c1 = min(r0 + step, rows), min(c0 + step, cols)
-            i0, i1, j0, j1 = read_box(inv, (r0, r1, c0, c1), h_range, reach, grid.shape)
-            d = np.ascontiguousarray(read_dsm(i0, i1, j0, j1), np.float32)
-            largest = max(largest, d.size)
-            blocks = [np.empty((r1 - r0, c1 - c0), t)
-                      for t in (np.float32, np.uint8, np.float32, np.uint8)]
-            coregister_block(d, local_max_map(d), i0, j0, grid.shape[0], grid.shape[1], r0,
-                              c0, inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
-                              h_range[1], sar_dir, opt_dir, fwd.coeffs, fwd.offset, fwd.scale,
-                              opt, *blocks)
-            for full, part in zip((out_opt, out_mask, out_h, out_n), blocks):
-                full[r0:r1, c0:c1] = part
+    for r0, r1, c0, c1 in blocks((rows, cols), step):
+        i0, i1, j0, j1 = read_box(inv, (r0, r1, c0, c1), h_range, reach, grid.shape)
+        d = np.ascontiguousarray(read_dsm(i0, i1, j0, j1), np.float32)
+        largest = max(largest, d.size)
+        parts = [np.empty((r1 - r0, c1 - c0), t)
+                 for t in (np.float32, np.uint8, np.float32, np.uint8)]
+        coregister_block(d, local_max_map(d), i0, j0, grid.shape[0], grid.shape[1], r0,
+                          c0, inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
+                          h_range[1], sar_dir, opt_dir, fwd.coeffs, fwd.offset, fwd.scale,
+                          opt, *parts)
+        for full, part in zip((out_opt, out_mask, out_h, out_n), parts):
+            full[r0:r1, c0:c1] = part
     log.info("optical in SAR geometry by %d px blocks: largest DSM window %.1f Mcells "
              "(whole DSM %.1f Mcells), march reach %.0f cells", step, largest / 1e6,
              grid.shape[0] * grid.shape[1] / 1e6, reach)

@@ -31,6 +31,7 @@ from saropt.scene.realism import REAL_PAIRS_MEASURED, check_realism
 from saropt.scene.truth import pair_statistics
 from saropt.scene.truth_blocks import optical_in_sar_blocks
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
+from saropt.streaming.windows import strips
 
 log = logging.getLogger(__name__)
 
@@ -62,8 +63,8 @@ def dsm_reader(path: str):
 
     rows, cols = (int(v) for v in raster_info(path)["shape"])
     lo, hi = np.float32(np.inf), np.float32(-np.inf)
-    for a in range(0, rows, RANGE_STRIP_ROWS):
-        strip = read(a, min(a + RANGE_STRIP_ROWS, rows), 0, cols)
+    for a, b in strips(rows, RANGE_STRIP_ROWS):
+        strip = read(a, b, 0, cols)
         lo, hi = min(lo, np.nanmin(strip)), max(hi, np.nanmax(strip))
     return read, (lo, hi), (rows, cols)
 

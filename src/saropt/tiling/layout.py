@@ -38,6 +38,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from saropt.errors import InputError
+from saropt.streaming.windows import contains, slices, slices_within, window_shape
 
 logger = logging.getLogger(__name__)
 
@@ -73,32 +74,26 @@ class Tile:
 
     @property
     def outer_shape(self) -> tuple[int, int]:
-        r0, r1, c0, c1 = self.outer
-        return (r1 - r0, c1 - c0)
+        return window_shape(self.outer)
 
     @property
     def core_shape(self) -> tuple[int, int]:
-        r0, r1, c0, c1 = self.core
-        return (r1 - r0, c1 - c0)
+        return window_shape(self.core)
 
     @property
     def core_in_outer(self) -> tuple[slice, slice]:
         """Slices selecting the core inside an array of the outer window."""
-        r0, r1, c0, c1 = self.core
-        o0, _, q0, _ = self.outer
-        return slice(r0 - o0, r1 - o0), slice(c0 - q0, c1 - q0)
+        return slices_within(self.core, self.outer)
 
     @property
     def outer_slices(self) -> tuple[slice, slice]:
         """Slices selecting the outer window in a full-image array."""
-        r0, r1, c0, c1 = self.outer
-        return slice(r0, r1), slice(c0, c1)
+        return slices(self.outer)
 
     @property
     def core_slices(self) -> tuple[slice, slice]:
         """Slices selecting the core in a full-image array."""
-        r0, r1, c0, c1 = self.core
-        return slice(r0, r1), slice(c0, c1)
+        return slices(self.core)
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "row": self.row, "col": self.col,
@@ -114,7 +109,7 @@ class Tile:
             raise InputError(f"not a tile record: {exc}", field="tiles") from exc
         _check_window(tile.core, "core")
         _check_window(tile.outer, "outer")
-        if not _contains(tile.outer, tile.core):
+        if not contains(tile.outer, tile.core):
             raise InputError(f"outer window {tile.outer} does not contain core {tile.core}", field="tiles")
         return tile
 
@@ -122,10 +117,6 @@ class Tile:
 def _check_window(w, what: str) -> None:
     if len(w) != 4 or not (0 <= w[0] < w[1] and 0 <= w[2] < w[3]):
         raise InputError(f"{what} window {tuple(w)} is not (row0 < row1, col0 < col1) >= 0", field="tiles")
-
-
-def _contains(outer, inner) -> bool:
-    return outer[0] <= inner[0] and inner[1] <= outer[1] and outer[2] <= inner[2] and inner[3] <= outer[3]
 
 
 def parallax_px_per_m(ref_model, other_model, row: float, col: float, height_m: float,

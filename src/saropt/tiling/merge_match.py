@@ -31,6 +31,7 @@ from saropt.io.raster_strips import RowWriter, raster_info
 from saropt.io.rpc_readers import read_rpc
 from saropt.io.tile_files import read_layout
 from saropt.matching.height_summary import HeightErrorAccumulator
+from saropt.streaming.windows import strips
 from saropt.tiling.summaries import merge_tile_summaries
 
 log = logging.getLogger(__name__)
@@ -44,7 +45,7 @@ def core_bands(shape, tiles, strip_rows: int = STRIP_ROWS):
     """[(row0, row1, tiles)]: strips of at most ``strip_rows`` rows, top to bottom, each
     with the tiles whose cores hold its rows (a strip no core covers gets no tiles)."""
     cuts = {0, int(shape[0])} | {t.core[0] for t in tiles} | {t.core[1] for t in tiles}
-    cuts |= set(range(0, int(shape[0]), int(strip_rows)))
+    cuts |= {r0 for r0, _ in strips(shape[0], strip_rows)}
     cuts = sorted(cuts)
     return [(a, b, sorted((t for t in tiles if t.core[0] < b and t.core[1] > a),
                           key=lambda t: t.core[2]))

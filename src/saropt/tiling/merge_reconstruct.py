@@ -28,6 +28,7 @@ from saropt.io.rpc_readers import read_rpc
 from saropt.io.tile_files import raster_shape, read_layout, read_window
 from saropt.reconstruction.dsm import DSMGrid
 from saropt.reconstruction.points import DSM_NODATA, check_sample, two_ray_check_points
+from saropt.streaming.windows import strips
 from saropt.tiling.cloud_merge import TileCloudStream
 
 log = logging.getLogger(__name__)
@@ -45,8 +46,8 @@ def count_valid_pixels(height_path, valid_path) -> int:
     rows, cols = raster_shape(height_path)
     n = 0
     with rasterio.Env(GDAL_CACHEMAX=WINDOW_CACHE_MB):
-        for r0 in range(0, rows, COUNT_STRIP_ROWS):
-            win = (r0, min(r0 + COUNT_STRIP_ROWS, rows), 0, cols)
+        for r0, r1 in strips(rows, COUNT_STRIP_ROWS):
+            win = (r0, r1, 0, cols)
             height, hmeta = read_window(height_path, win)
             height = height.astype(np.float64)
             if hmeta["nodata"] is not None and np.isfinite(hmeta["nodata"]):

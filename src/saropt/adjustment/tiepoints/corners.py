@@ -32,6 +32,8 @@ import math
 import cv2
 import numpy as np
 
+from saropt.streaming.windows import blocks, grow, round_up
+
 log = logging.getLogger(__name__)
 
 #: smoothing of the SAR log amplitude before corner detection [px] (speckle)
@@ -60,7 +62,7 @@ def positive_floor(read, shape, block_px: int = BLOCK_PX) -> float:
     """The smallest positive pixel of the raster (1.0 when none): the floor
     :func:`saropt.adjustment.tiepoints.match.smooth_log_amplitude` puts under zero and NaN pixels."""
     floor = math.inf
-    for r0, r1, c0, c1 in _cores(shape, block_px):
+    for r0, r1, c0, c1 in blocks(shape, block_px):
         a = np.asarray(read(r0, r1, c0, c1), np.float32)
         pos = a > 0
         if pos.any():
@@ -80,24 +82,14 @@ def corner_response(raw, *, smoothing_px: float = 0.0, floor: float | None = Non
     return cv2.cornerMinEigenVal(img, EIG_BLOCK_PX, ksize=3)
 
 
-def _cores(shape, block_px):
-    """Core boxes (r0, r1, c0, c1), half-open, tiling an image of ``shape`` [px]."""
-    h, w = int(shape[0]), int(shape[1])
-    for r0 in range(0, h, block_px):
-        for c0 in range(0, w, block_px):
-            yield r0, min(r0 + block_px, h), c0, min(c0 + block_px, w)
-
-
 def _blocks(read, shape, block_px, smoothing_px, floor):
-    """(core box, response of the core) per block, from windows with the halo."""
-    h, w = int(shape[0]), int(shape[1])
-    halo = HALO_PX + gaussian_radius_px(smoothing_px)
-    margin = -(-halo // ALIGN_PX) * ALIGN_PX
-    for r0, r1, c0, c1 in _cores(shape, block_px):
-        wr0, wc0 = max(r0 - margin, 0), max(c0 - margin, 0)
-        wr1, wc1 = min(r1 + margin, h), min(c1 + margin, w)
+    """(core box, response of the window, window origin) per block, from windows with the
+    halo rounded up to :data:`ALIGN_PX` (cores start at multiples of ``block_px``)."""
+    margin = round_up(HALO_PX + gaussian_radius_px(smoothing_px), ALIGN_PX)
+    for core in blocks(shape, block_px):
+        wr0, wr1, wc0, wc1 = grow(core, margin, shape)
         eig = corner_response(read(wr0, wr1, wc0, wc1), smoothing_px=smoothing_px, floor=floor)
-        yield (r0, r1, c0, c1), eig, (wr0, wc0)
+        yield core, eig, (wr0, wc0)
 
 
 def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,

@@ -36,6 +36,7 @@ import numpy as np
 
 from saropt.adjustment.tiepoints.corners import ALIGN_PX, gaussian_radius_px, positive_floor
 from saropt.adjustment.tiepoints.similarity import FEATURE_REACH_PX, sar_features, smooth_log_amplitude
+from saropt.streaming.windows import align_down, grow
 
 log = logging.getLogger(__name__)
 
@@ -114,11 +115,11 @@ class WindowedSar(WholeSar):
                      + FEATURE_SLACK_PX)
 
     def patch(self, r0: int, c0: int, half: int):
-        h, w = self.shape
-        wr0, wr1 = max(r0 - half - self.halo, 0), min(r0 + half + 1 + self.halo, h)
-        wc0 = max(c0 - half - self.halo, 0) // ALIGN_PX * ALIGN_PX
         # the right edge also past a vector's width of columns (OpenCV's scalar tail)
-        wc1 = min(c0 + half + 1 + self.halo + ALIGN_PX, w)
+        halo = (self.halo, self.halo, self.halo, self.halo + ALIGN_PX)
+        wr0, wr1, wc0, wc1 = grow((r0 - half, r0 + half + 1, c0 - half, c0 + half + 1), halo,
+                                  self.shape)
+        wc0 = align_down(wc0, ALIGN_PX)
         raw = np.ascontiguousarray(self.read(wr0, wr1, wc0, wc1))
         with one_numba_thread():
             f = sar_features(smooth_log_amplitude(raw, self.smoothing_px, floor=self.floor),
@@ -155,11 +156,8 @@ class WindowedOptical(WholeOptical):
     def _box(self, r0, r1, c0, c1):
         """Whole pixels rows r0..r1, cols c0..c1 (inclusive, float [px]) with the margin,
         clipped to the image: (r0, r1, c0, c1) half-open, or None when empty."""
-        h, w = self.shape
-        br0 = max(math.floor(r0) - REMAP_MARGIN_PX, 0)
-        br1 = min(math.floor(r1) + 2 + REMAP_MARGIN_PX, h)
-        bc0 = max(math.floor(c0) - REMAP_MARGIN_PX, 0)
-        bc1 = min(math.floor(c1) + 2 + REMAP_MARGIN_PX, w)
+        br0, br1, bc0, bc1 = grow((math.floor(r0), math.floor(r1) + 2, math.floor(c0),
+                                   math.floor(c1) + 2), REMAP_MARGIN_PX, self.shape)
         return (br0, br1, bc0, bc1) if br1 > br0 and bc1 > bc0 else None
 
     def _load(self, box) -> None:
