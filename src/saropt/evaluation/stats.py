@@ -23,11 +23,11 @@ So every figure is exact: the same float64 as the whole-array numpy call.
 
 from __future__ import annotations
 
-from typing import Protocol
-
 import numpy as np
 
 from saropt.errors import InputError
+from saropt.streaming.readers import ArrayValues as ArrayValues  # re-exported (tests)
+from saropt.streaming.readers import ChunkedValues
 
 #: numpy's pairwise summation block (PW_BLOCKSIZE): ranges this short are summed unrolled
 PAIRWISE_BLOCK = 128
@@ -38,25 +38,6 @@ RADIX_BITS = 16
 RADIX_PASSES = 64 // RADIX_BITS
 #: quantiles of |d| in Table 6 [-] (saropt.evaluation.api.QUANTILES)
 QUANTILES = (0.25, 0.50, 0.75)
-
-
-class ChunkedValues(Protocol):
-    """``size`` float64 values, read by index range: ``read(start, stop)`` -> (stop - start,)."""
-
-    size: int
-
-    def read(self, start: int, stop: int) -> np.ndarray: ...
-
-
-class ArrayValues:
-    """An in-memory (N,) array as a :class:`ChunkedValues` source (tests, small inputs)."""
-
-    def __init__(self, values: np.ndarray):
-        self.values = np.ascontiguousarray(values, dtype=np.float64)
-        self.size = len(self.values)
-
-    def read(self, start: int, stop: int) -> np.ndarray:
-        return self.values[start:stop]
 
 
 def pairwise_sum(src: ChunkedValues, transform=None, chunk: int = CHUNK_VALUES) -> float:

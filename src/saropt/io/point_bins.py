@@ -151,7 +151,7 @@ class RawColumn:
 
     ``size`` rows written so far; ``read(start, stop)`` gives rows start..stop-1 as an
     (n,) or (n, width) array. With float64 scalars it is a
-    :class:`saropt.evaluation.stats.ChunkedValues` source.
+    :class:`saropt.streaming.readers.ChunkedValues` source.
     """
 
     def __init__(self, path: str | os.PathLike, dtype=np.float64, width: int = 1):

@@ -45,7 +45,8 @@ def raster_info(path: str | os.PathLike) -> dict:
 
 
 class WindowReader:
-    """Windows of band ``band`` of a raster: ``reader(r0, r1, c0, c1) -> (r1 - r0, c1 - c0)``.
+    """Windows of band ``band`` of a raster: ``reader(r0, r1, c0, c1) -> (r1 - r0, c1 - c0)``,
+    a :class:`saropt.streaming.readers.Reader` once open.
 
     ``shape`` (rows, cols) [px] and ``dtype`` are set on entering the ``with`` block;
     ``windows`` counts the reads and ``pixels`` the pixels read.

@@ -32,6 +32,7 @@ import math
 import cv2
 import numpy as np
 
+from saropt.streaming.readers import Reader
 from saropt.streaming.windows import blocks, grow, round_up
 
 log = logging.getLogger(__name__)
@@ -58,7 +59,7 @@ def gaussian_radius_px(sigma_px: float) -> int:
     return (math.floor(sigma_px * 8 + 1 + 0.5) | 1) // 2
 
 
-def positive_floor(read, shape, block_px: int = BLOCK_PX) -> float:
+def positive_floor(read: Reader, shape, block_px: int = BLOCK_PX) -> float:
     """The smallest positive pixel of the raster (1.0 when none): the floor
     :func:`saropt.adjustment.tiepoints.match.smooth_log_amplitude` puts under zero and NaN pixels."""
     floor = math.inf
@@ -92,7 +93,7 @@ def _blocks(read, shape, block_px, smoothing_px, floor):
         yield core, eig, (wr0, wc0)
 
 
-def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,
+def block_corners(read: Reader, shape, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,
                   quality: float = 0.01, smoothing_px: float = 0.0,
                   block_px: int = BLOCK_PX):
     """:func:`saropt.adjustment.tiepoints.match.sar_corners` of ``smooth_log_amplitude(image, smoothing_px)``
@@ -100,8 +101,9 @@ def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_
 
     Parameters
     ----------
-    read : callable (r0, r1, c0, c1) -> 2-D array, the raw SAR amplitude of rows r0:r1 and
-        columns c0:c1 (half-open, zero-based [px]).
+    read : a :class:`saropt.streaming.readers.Reader` (``read(r0, r1, c0, c1)`` -> 2-D
+        array) of the raw SAR amplitude, rows r0:r1 and columns c0:c1 (half-open, zero-based
+        [px]).
     shape : (rows, cols) of the whole image [px].
     n : corners at most (<= 0: no limit, as OpenCV).
     min_distance_px, border_px, quality : as :func:`saropt.adjustment.tiepoints.match.sar_corners`.

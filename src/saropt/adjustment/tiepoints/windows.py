@@ -20,9 +20,10 @@ Both kinds give the same arrays, bit for bit:
   it reads a window that holds it (counted in ``reloads``), so the result never depends
   on that box.
 
-A *reader* is any callable ``read(r0, r1, c0, c1) -> 2-D array`` of rows r0:r1 and
-columns c0:c1 (half-open [px]) with a ``shape`` (rows, cols) attribute, e.g.
-:class:`saropt.io.raster_windows.WindowReader` or :class:`ArrayReader`.
+A *reader* is a :class:`saropt.streaming.readers.Reader`: ``read(r0, r1, c0, c1) ->
+2-D array`` of rows r0:r1 and columns c0:c1 (half-open [px]) with a ``shape`` (rows, cols),
+e.g. :class:`saropt.io.raster_windows.WindowReader` or
+:class:`saropt.streaming.readers.ArrayReader`.
 """
 
 from __future__ import annotations
@@ -36,7 +37,11 @@ import numpy as np
 
 from saropt.adjustment.tiepoints.corners import ALIGN_PX, gaussian_radius_px, positive_floor
 from saropt.adjustment.tiepoints.similarity import FEATURE_REACH_PX, sar_features, smooth_log_amplitude
+from saropt.streaming.readers import ArrayReader, Reader, is_reader
 from saropt.streaming.windows import align_down, grow
+
+__all__ = ["ArrayReader", "WholeOptical", "WholeSar", "WindowedOptical", "WindowedSar",
+           "is_reader", "one_numba_thread", "sources"]
 
 log = logging.getLogger(__name__)
 
@@ -60,22 +65,6 @@ def one_numba_thread():
         yield
     finally:
         numba.set_num_threads(n)
-
-
-class ArrayReader:
-    """A 2-D array seen as a reader: ``read(r0, r1, c0, c1)`` returns a contiguous copy."""
-
-    def __init__(self, array):
-        self.array = np.asarray(array)
-        self.shape = self.array.shape[:2]
-
-    def __call__(self, r0, r1, c0, c1):
-        return np.ascontiguousarray(self.array[r0:r1, c0:c1])
-
-
-def is_reader(image) -> bool:
-    """True for a reader (a callable with a shape), False for an image array."""
-    return callable(image) and hasattr(image, "shape") and not isinstance(image, np.ndarray)
 
 
 # ------------------------------------------------------------------------- SAR
@@ -103,7 +92,7 @@ class WindowedSar(WholeSar):
     to the window with the whole image's floor (found by a pass over blocks when not given).
     """
 
-    def __init__(self, read, similarity: str, *, smoothing_px: float = 0.0,
+    def __init__(self, read: Reader, similarity: str, *, smoothing_px: float = 0.0,
                  floor: float | None = None):
         self.read, self.similarity = read, similarity
         self.shape = tuple(int(v) for v in read.shape[:2])
@@ -147,7 +136,7 @@ class WholeOptical:
 class WindowedOptical(WholeOptical):
     """Bilinear resampling of an optical raster from windows (see the module docstring)."""
 
-    def __init__(self, read):
+    def __init__(self, read: Reader):
         self.read = read
         self.shape = tuple(int(v) for v in read.shape[:2])
         self.image, self.origin = None, (0, 0)
