@@ -113,7 +113,7 @@ class HeightErrorAccumulator:
             self.errors.append(e)
 
     def summary(self) -> dict:
-        from saropt.evaluation.stats import order_statistics
+        from saropt.streaming.stats import order_statistics
 
         n = self.n_pixels
         out = {"valid_fraction": float(np.float64(self.n_valid) / n) if n else float("nan"),

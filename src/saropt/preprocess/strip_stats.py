@@ -12,9 +12,9 @@ strip at a time (:mod:`saropt.preprocess.strips`):
   running sum down each column that is carried from the top of the image, times 1 / k^2;
   borders BORDER_REFLECT_101). Because the column sums run from row 0, a strip filtered on
   its own differs from the whole image in the last bits; carrying the sums keeps them equal.
-* :class:`TailPercentiles` keeps only the smallest and largest values that the requested
-  percentiles can reach (0.1 % of the pixels each) and interpolates as numpy's ``linear``
-  method does (``numpy.lib._function_base_impl._lerp``).
+* the percentiles come from :class:`saropt.streaming.stats.TailPercentiles` (re-exported
+  here), which keeps only the smallest and largest values that the requested percentiles
+  can reach (0.1 % of the pixels each).
 
 Both are tested against ``cv2.blur`` and ``np.percentile`` on whole arrays (tests/test_31_*).
 """
@@ -25,6 +25,8 @@ import logging
 
 import numba
 import numpy as np
+
+from saropt.streaming.stats import TailPercentiles as TailPercentiles  # re-exported (tests)
 
 log = logging.getLogger(__name__)
 
@@ -185,78 +187,3 @@ class SpeckleCV:
         if not self._samples:
             return float(np.median(np.empty(0)))
         return float(np.median(np.stack(self._samples)))
-
-
-class TailPercentiles:
-    """``np.percentile(values, percent)`` (method ``linear``) of values fed in chunks.
-
-    Only percentiles near the ends are cheap: the object keeps the ``k + 2`` smallest and
-    the ``n - k' + 1`` largest values, where k, k' are the order statistics interpolated.
-
-    Parameters
-    ----------
-    n : total number of values that will be fed.
-    percent : the percentiles [%], each in [0, 100].
-    """
-
-    def __init__(self, n: int, percent):
-        self.n = int(n)
-        if self.n < 1:
-            raise ValueError("at least one value is needed")
-        q = np.true_divide(np.asarray(percent, np.float64), 100)
-        self._vidx = (self.n - 1) * q
-        prev = np.floor(self._vidx)
-        prev = np.where(self._vidx >= self.n - 1, self.n - 1, np.where(self._vidx < 0, 0, prev))
-        self._prev = prev.astype(np.intp)
-        self._next = np.minimum(self._prev + np.where(self._vidx >= self.n - 1, 0, 1), self.n - 1)
-        self._gamma = np.asarray(self._vidx - np.floor(self._vidx), np.float64)
-        idx = np.concatenate([self._prev, self._next])
-        mid = self.n / 2
-        self.k_low = int(max([i + 1 for i in idx if i < mid], default=0))
-        self.k_high = int(max([self.n - i for i in idx if i >= mid], default=0))
-        self._low = np.empty(0, np.float64)
-        self._high = np.empty(0, np.float64)
-        self._count = 0
-
-    def push(self, values) -> None:
-        """Feed more values (any shape; float64)."""
-        v = np.asarray(values, np.float64).ravel()
-        self._count += v.size
-        if self.k_low:
-            self._low = self._keep(self._low, v, self.k_low, low=True)
-        if self.k_high:
-            self._high = self._keep(self._high, v, self.k_high, low=False)
-
-    @staticmethod
-    def _keep(pool: np.ndarray, v: np.ndarray, k: int, *, low: bool) -> np.ndarray:
-        """The k smallest (``low``) or largest of ``pool`` and ``v``."""
-        if pool.size == k:  # only values that can enter the pool are looked at
-            v = v[v <= pool.max()] if low else v[v >= pool.min()]
-        both = np.concatenate([pool, v])
-        if both.size <= k:
-            return both
-        return np.partition(both, k - 1)[:k] if low else np.partition(both, both.size - k)[both.size - k:]
-
-    def push_repeated(self, value: float, count: int) -> None:
-        """Feed ``count`` copies of ``value`` (only as many as a tail can hold are kept)."""
-        keep = min(int(count), max(self.k_low, self.k_high))
-        self.push(np.full(keep, value, np.float64))
-        self._count += int(count) - keep
-
-    def _order_stat(self, i: int) -> float:
-        if i < self.k_low:
-            return float(np.sort(self._low)[i])
-        j = self.n - 1 - i  # rank from the top
-        return float(np.sort(self._high)[::-1][j])
-
-    def result(self) -> np.ndarray:
-        """The percentiles, as ``np.percentile`` returns them (float64 array)."""
-        if self._count != self.n:
-            raise ValueError(f"{self._count} values were fed, {self.n} announced")
-        a = np.array([self._order_stat(int(i)) for i in self._prev])
-        b = np.array([self._order_stat(int(i)) for i in self._next])
-        t = self._gamma
-        diff_b_a = b - a
-        out = np.add(a, diff_b_a * t)
-        np.subtract(b, diff_b_a * (1 - t), out=out, where=t >= 0.5)
-        return out

@@ -14,7 +14,7 @@ as the whole-image path computes it:
   :func:`~saropt.preprocess.resample.nlmeans_reach_px` rows away and works in integers: a strip
   with that halo is exact. Its 8-bit range comes from the 0.1 / 99.9 % percentiles of the
   whole image's log amplitude, found in a first pass with
-  :class:`~saropt.preprocess.strip_stats.TailPercentiles`; the speckle coefficients of variation
+  :class:`~saropt.streaming.stats.TailPercentiles`; the speckle coefficients of variation
   before and after come from :class:`~saropt.preprocess.strip_stats.SpeckleCV`.
 
 The SAR is therefore resampled twice (pass 1: statistics; pass 2: filter and write), which
@@ -31,8 +31,9 @@ import math
 import numpy as np
 
 from saropt.preprocess import resample as P
-from saropt.preprocess.strip_stats import SpeckleCV, TailPercentiles
+from saropt.preprocess.strip_stats import SpeckleCV
 from saropt.streaming import windows
+from saropt.streaming.stats import TailPercentiles
 
 log = logging.getLogger(__name__)
 
