@@ -32,3 +32,15 @@ def test_raster_window_reader_is_a_reader(tmp_path):
 def test_array_values_reads_by_index_range():
     v = ArrayValues(np.arange(10))
     assert v.size == 10 and v.read(3, 6).tolist() == [3.0, 4.0, 5.0]
+
+
+def test_scratch_bins_keep_each_blocks_records_in_the_order_added(tmp_path):
+    from saropt.io.scratch_bins import ScratchBins
+
+    bins = ScratchBins(tmp_path, prefix="t", suffix="f8", dtype=np.float64, width=2)
+    a = np.arange(12.0).reshape(6, 2)
+    run = bins.append(np.array([1, 0, 1, 0, 1, 2]), np.array([0, 0, 0, 0, 0, 5]), a)
+    assert run == [((0, 0), 2), ((1, 0), 3), ((2, 5), 1)]
+    np.testing.assert_array_equal(bins.load((1, 0)), a[[0, 2, 4]])
+    np.testing.assert_array_equal(bins.read((1, 0), 1, 3), a[[2, 4]])
+    assert bins.load((9, 9)).shape == (0, 2) and bins.count == 6

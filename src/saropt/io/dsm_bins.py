@@ -22,6 +22,7 @@ from saropt.reconstruction.dsm import DSMGrid, block_values, block_windows
 from saropt.errors import InputError
 from saropt.io.atomic import atomic_path
 from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE
+from saropt.io.scratch_bins import ScratchBins
 
 log = logging.getLogger(__name__)
 
@@ -50,11 +51,13 @@ class DSMBlockBins:
         if block_px < 1:
             raise InputError(f"block size must be >= 1 cell, got {block_px}", field="block_px")
         self.grid, self.block_px = grid, int(block_px)
-        self.counts: dict[tuple[int, int], int] = {}
-        self.count = 0
+        self._bins = ScratchBins(self.folder, prefix="dsm_block", suffix="bin", dtype=RECORD)
+        self.counts = self._bins.counts
 
-    def _file(self, key: tuple[int, int]) -> Path:
-        return self.folder / f"dsm_block_{key[0]}_{key[1]}.bin"
+    @property
+    def count(self) -> int:
+        """Points binned."""
+        return self._bins.count
 
     def add(self, xyz: np.ndarray) -> None:
         """Append (n, 3) points [m] to their blocks; each must fall inside the grid."""
@@ -67,28 +70,13 @@ class DSMBlockBins:
         g = self.grid
         if row.min() < 0 or row.max() >= g.rows or col.min() < 0 or col.max() >= g.cols:
             raise InputError(f"points outside the DSM grid {g}", field="xyz")
-        bi, bj = row // self.block_px, col // self.block_px
-        order = np.lexsort((bj, bi))
         rec = np.empty(len(a), dtype=RECORD)
-        rec["row"], rec["col"], rec["z"] = row[order], col[order], a[order, 2]
-        bi, bj = bi[order], bj[order]
-        starts = np.flatnonzero(np.r_[True, (bi[1:] != bi[:-1]) | (bj[1:] != bj[:-1])])
-        for s, e in zip(starts, np.r_[starts[1:], len(a)]):
-            key = (int(bi[s]), int(bj[s]))
-            with open(self._file(key), "ab") as fh:
-                rec[s:e].tofile(fh)
-            self.counts[key] = self.counts.get(key, 0) + int(e - s)
-        self.count += len(a)
+        rec["row"], rec["col"], rec["z"] = row, col, a[:, 2]
+        self._bins.append(row // self.block_px, col // self.block_px, rec)
 
     def load(self, key: tuple[int, int]) -> np.ndarray:
         """The records (:data:`RECORD`) of block ``key`` (empty if none)."""
-        if key not in self.counts:
-            return np.zeros(0, dtype=RECORD)
-        rec = np.fromfile(self._file(key), dtype=RECORD)
-        if rec.size != self.counts[key]:
-            raise InputError(f"block file holds {rec.size} points, expected {self.counts[key]}",
-                             path=self._file(key))
-        return rec
+        return self._bins.load(key)
 
     def write_geotiff(self, path: str | os.PathLike, *, crs, nodata: float, tags=None,
                       statistic: str = "median", dtype=np.float32) -> int:

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from saropt.errors import InputError
+from saropt.io.scratch_bins import ScratchBins
 
 log = logging.getLogger(__name__)
 
@@ -72,14 +73,17 @@ class PointBlockStore:
         self.block_size_m = float(block_size_m)
         self.columns = int(columns)
         self.prefix = prefix
-        self.count = 0
+        self._bins = ScratchBins(self.folder, prefix=prefix, suffix="f8", dtype=np.float64,
+                                 width=self.columns)
+        self.counts = self._bins.counts
         self.mins = np.full(3, np.inf)
         self.maxs = np.full(3, -np.inf)
-        self.counts: dict[tuple[int, int], int] = {}
         self.runs: list[list[tuple[tuple[int, int], int]]] = []
 
-    def _file(self, key: tuple[int, int]) -> Path:
-        return self.folder / f"{self.prefix}_{key[0]}_{key[1]}.f8"
+    @property
+    def count(self) -> int:
+        """Points stored."""
+        return self._bins.count
 
     def add(self, xyz: np.ndarray) -> None:
         """Append (n, columns) float64 points (x, y, z, ...) to their blocks' files."""
@@ -94,31 +98,13 @@ class PointBlockStore:
         if not np.all(np.isfinite(a[:, :3])):
             raise InputError("non-finite coordinates", field="xyz")
         ij = np.floor(a[:, :2] / self.block_size_m).astype(np.int64)
-        order = np.lexsort((ij[:, 1], ij[:, 0]))
-        a, ij = a[order], ij[order]
-        starts = np.flatnonzero(np.r_[True, np.any(ij[1:] != ij[:-1], axis=1)])
-        ends = np.r_[starts[1:], len(a)]
-        run = []
-        for s, e in zip(starts, ends):
-            key = (int(ij[s, 0]), int(ij[s, 1]))
-            with open(self._file(key), "ab") as fh:
-                np.ascontiguousarray(a[s:e]).tofile(fh)
-            self.counts[key] = self.counts.get(key, 0) + int(e - s)
-            run.append((key, int(e - s)))
-        self.runs.append(run)
-        self.count += len(a)
+        self.runs.append(self._bins.append(ij[:, 0], ij[:, 1], a))
         self.mins = np.minimum(self.mins, a[:, :3].min(axis=0))
         self.maxs = np.maximum(self.maxs, a[:, :3].max(axis=0))
 
     def load(self, key: tuple[int, int]) -> np.ndarray:
         """(n, columns) points of block ``key``, in the order added (empty if it holds none)."""
-        if key not in self.counts:
-            return np.zeros((0, self.columns))
-        a = np.fromfile(self._file(key), dtype=np.float64)
-        if a.size != self.columns * self.counts[key]:
-            raise InputError(f"block file holds {a.size // self.columns} points, expected "
-                             f"{self.counts[key]}", path=self._file(key))
-        return a.reshape(-1, self.columns)
+        return self._bins.load(key)
 
     def load_box(self, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
         """(n, columns) stored points with x0 <= x <= x1 and y0 <= y <= y1 [m].
@@ -192,26 +178,19 @@ class BlockRows:
         self.folder = Path(folder)
         self.width = int(width)
         self.prefix = prefix
-        self.counts: dict[tuple[int, int], int] = {}
-
-    def _file(self, key: tuple[int, int]) -> Path:
-        return self.folder / f"{self.prefix}_{key[0]}_{key[1]}.f8"
+        self._bins = ScratchBins(self.folder, prefix=prefix, suffix="f8", dtype=np.float64,
+                                 width=self.width)
+        self.counts = self._bins.counts
 
     def write(self, key: tuple[int, int], rows: np.ndarray) -> None:
         a = np.ascontiguousarray(rows, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] != self.width or key in self.counts:
             raise InputError(f"block {key}: expected one (n, {self.width}) write, got shape "
-                             f"{a.shape}", path=self._file(key))
-        a.tofile(self._file(key))
-        self.counts[key] = len(a)
+                             f"{a.shape}", path=self._bins.path(key))
+        self._bins.write(key, a)
 
     def read(self, key: tuple[int, int], start: int, stop: int) -> np.ndarray:
-        n = stop - start
-        a = np.fromfile(self._file(key), dtype=np.float64, count=n * self.width,
-                        offset=start * self.width * VALUE_BYTES)
-        if a.size != n * self.width:
-            raise InputError(f"block {key} holds fewer than {stop} rows", path=self._file(key))
-        return a.reshape(n, self.width)
+        return self._bins.read(key, start, stop)
 
 
 def rows_in_input_order(store: PointBlockStore, rows: BlockRows,
