@@ -37,6 +37,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 from scipy.spatial import cKDTree
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.evaluation.api import (
     COVERAGE_CELLS_PER_GAP,
@@ -54,11 +55,7 @@ from saropt.evaluation.api import (
 
 log = logging.getLogger(__name__)
 
-#: side of the square ground blocks [m]: ~600 k LiDAR points per halo at 6.25 pts/m^2.
-#: Measured on Munich (10 M LiDAR points, one core): peak RSS of the evaluate script
-#: 0.45 GB at 125 m, 0.49 GB at 250 m, 0.68 GB at 500 m, 0.94 GB at 1000 m; times equal
-#: within the noise of a shared machine (24-28 s at 125-250 m)
-DEFAULT_BLOCK_SIZE_M = 250.0
+DEFAULT_BLOCK_SIZE_M = sizes.EVAL_BLOCK_SIZE_M  # saropt.streaming.sizes
 #: least halo margin [m]. A reconstructed point's k-th LiDAR neighbour (in 3-D) is about as
 #: far as its height error: on the Munich census cloud inside coverage, median 1.4 m, 99 %
 #: below 19 m, largest 31 m. Measured blockwise time (250 m blocks): margin 10 m, 11 133

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.evaluation.api import reproject_points
 from saropt.evaluation.stream import (
     FILTERED_COLUMNS,
@@ -33,10 +34,7 @@ from saropt.io.point_bins import ScratchFolder, write_npz
 
 log = logging.getLogger(__name__)
 
-#: points per chunk read from the reconstructed and filtered clouds: bounds the LAS record,
-#: the SRTM sampler's temporaries (~20 float64 arrays of the chunk) and one chunk of results
-#: (12 float64 per point) [-]
-EVAL_CHUNK_POINTS = 250_000
+EVAL_CHUNK_POINTS = sizes.EVAL_CHUNK_POINTS  # saropt.streaming.sizes
 #: the point cloud's per-point values that distances.npz keeps (the rest is dropped on reading)
 KEPT_FIELDS = ("sar_row", "sar_col")
 #: the report's statistics copied into the summary, and their quantiles

@@ -15,6 +15,7 @@ import logging
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.evaluation.api import srtm_filter_mask
 from saropt.geodesy import transform_xy
 from saropt.io.dem import read_dem, sample_dem
@@ -22,9 +23,7 @@ from saropt.io.las import extra_dimensions, open_point_writer, read_point_chunks
 
 log = logging.getLogger(__name__)
 
-#: points per chunk (the LAS record, its coordinates, lon / lat and the DEM samples:
-#: some 0.2 kB per point)
-CHUNK_POINTS = 250_000
+CHUNK_POINTS = sizes.FILTER_CHUNK_POINTS  # saropt.streaming.sizes
 
 
 def filter_srtm_files(inputs: dict, outputs: dict, *, threshold_m: float,

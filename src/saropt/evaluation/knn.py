@@ -31,14 +31,14 @@ import numpy as np
 from numba import njit, prange
 from scipy.spatial import cKDTree
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 
 log = logging.getLogger(__name__)
 
 #: nearest reference points per local plane (paper 3.5)
 DEFAULT_KNN = 6
-#: points per vectorised chunk: (chunk, k, 3) float64 temporaries stay ~100 MB
-CHUNK_POINTS = 250_000
+CHUNK_POINTS = sizes.KNN_CHUNK_POINTS  # saropt.streaming.sizes
 
 
 @dataclass(frozen=True)

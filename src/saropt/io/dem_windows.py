@@ -7,14 +7,14 @@ import logging
 from pathlib import Path
 
 import numpy as np
+
+from saropt.streaming import sizes
 import pyproj
 
 log = logging.getLogger(__name__)
 
 
-#: GDAL block cache while a DEM is read by windows [MB] (its default, 5 % of the RAM, would
-#: end up holding the whole file)
-WINDOW_CACHE_MB = 32
+WINDOW_CACHE_MB = sizes.DEM_WINDOW_CACHE_MB  # saropt.streaming.sizes
 
 
 class WindowedDEMSampler:

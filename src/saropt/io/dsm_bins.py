@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.reconstruction.dsm import DSMGrid, block_values, block_windows
 from saropt.errors import InputError
 from saropt.io.atomic import atomic_path
@@ -26,9 +27,7 @@ from saropt.io.scratch_bins import ScratchBins
 
 log = logging.getLogger(__name__)
 
-#: GDAL block cache while the DSM is written [MB]: GDAL's default (5 % of the RAM) would
-#: keep every written block until the file is closed
-WRITE_CACHE_MB = 16
+WRITE_CACHE_MB = sizes.DSM_WRITE_CACHE_MB  # saropt.streaming.sizes
 #: one binned point: its grid cell and height [m]
 RECORD = np.dtype([("row", "<i4"), ("col", "<i4"), ("z", "<f8")])
 

@@ -27,6 +27,7 @@ import laspy
 import numpy as np
 import pyproj
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.las_write import (  # noqa: F401  (re-exported: the writers' home was here)
     DEFAULT_SCALE_M,
@@ -43,9 +44,7 @@ log = logging.getLogger(__name__)
 #: standard LAS dimensions that read_points returns beside the extra dimensions
 STANDARD_FIELDS = ("classification", "intensity", "return_number")
 
-#: points per chunk of :func:`read_point_chunks`: laspy's record (~30 B) plus x, y, z as
-#: float64 (24 B) and a reprojected copy: about 100 MB per chunk
-DEFAULT_CHUNK_POINTS = 1_000_000
+DEFAULT_CHUNK_POINTS = sizes.LAS_CHUNK_POINTS  # saropt.streaming.sizes
 
 
 def read_points(

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.scratch_bins import ScratchBins
 
@@ -35,8 +36,7 @@ log = logging.getLogger(__name__)
 #: bytes per stored value (float64) and per stored x, y, z point
 VALUE_BYTES = 8
 POINT_BYTES = 3 * VALUE_BYTES
-#: rows per write when streaming a column into an .npz member [-] (8 MB of float64)
-NPZ_WRITE_ROWS = 1 << 20
+NPZ_WRITE_ROWS = sizes.NPZ_WRITE_ROWS  # saropt.streaming.sizes
 
 
 class PointBlockStore:

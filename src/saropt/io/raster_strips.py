@@ -25,6 +25,7 @@ from typing import Literal
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.atomic import atomic_path
 from saropt.io.raster import GTIFF_OPTIONS, TILE_SIZE, rasterio_module
@@ -32,9 +33,7 @@ from saropt.io.raster_windows import WindowReader, raster_info
 
 log = logging.getLogger(__name__)
 
-#: GDAL block cache while strips are read or written [MB]: one tile row of a 16 k px wide
-#: float32 image (256 x 16384 x 4 B = 16 MB) in and one out
-STRIP_CACHE_MB = 32
+STRIP_CACHE_MB = sizes.STRIP_CACHE_MB  # saropt.streaming.sizes
 
 __all__ = ["STRIP_CACHE_MB", "TILE_SIZE", "RowReader", "RowWriter", "raster_info"]
 

@@ -16,15 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.raster import rasterio_module, read_raster
 
 log = logging.getLogger(__name__)
 
-#: GDAL block cache while a reader is open [MB]: the 256 x 256 px tiles of a 1152 x 1152 px
-#: float32 corner block (25 tiles, 6.4 MB) with room to spare; a candidate's window
-#: touches a few tiles
-WINDOW_CACHE_MB = 8
+WINDOW_CACHE_MB = sizes.WINDOW_CACHE_MB  # saropt.streaming.sizes
 
 __all__ = ["WINDOW_CACHE_MB", "WindowReader", "raster_info"]
 

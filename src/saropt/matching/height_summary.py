@@ -15,12 +15,11 @@ import math
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.sensors.base import SensorModel
 
-#: pixels localized and compared with the truth per step, as a square block (its RPC Newton
-#: temporaries are some tens of float64 arrays of this length)
-SUMMARY_CHUNK_PX = 200_000
+SUMMARY_CHUNK_PX = sizes.SUMMARY_CHUNK_PX  # saropt.streaming.sizes
 #: tolerances of the "within" shares [m]
 WITHIN_M = (1, 2, 5)
 

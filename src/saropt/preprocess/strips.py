@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.preprocess import resample as P
 from saropt.preprocess.strip_stats import SpeckleCV
 from saropt.streaming import windows
@@ -37,15 +38,8 @@ from saropt.streaming.stats import TailPercentiles
 
 log = logging.getLogger(__name__)
 
-#: output pixels per strip (the optical window of a 2x downsampling is 4 times that). Measured
-#: (tools/benchmarks/preprocess_memory.py, max RSS / CPU s, munich 1.5 Mpx | munich_4x 6 Mpx):
-#: 256 k: 266 / 2.6 | 276 / 7.6; 512 k: 289 / 2.8 | 292 / 6.6; 1 M: 325 / 2.8 | 338 / 6.5
-#: (whole images: 352 / 2.9 | 678 / 6.7). About 225 MB of it is imports (cv2, rasterio,
-#: numba) and the compiled sensor models, whatever the strip [px]
-STRIP_BUDGET_PX = 1 << 19
-#: fewest rows of a strip: the halos (non-local means 9 rows on each side with the
-#: default 5 / 15 px windows) stay under a quarter of the rows computed [px]
-STRIP_MIN_ROWS = 64
+STRIP_BUDGET_PX = sizes.PREPROCESS_STRIP_BUDGET_PX  # saropt.streaming.sizes
+STRIP_MIN_ROWS = sizes.PREPROCESS_STRIP_MIN_ROWS  # saropt.streaming.sizes
 #: old rows read beyond the bilinear footprint (row and row + 1 of the mapped position) [px]
 BILINEAR_HALO_PX = 2
 #: reach of OpenCV's Gaussian for float images: ksize = round(8 sigma + 1) | 1 [sigma]

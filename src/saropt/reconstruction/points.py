@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.reconstruction.dsm import cell_statistic
 from saropt.errors import ConvergenceError, InputError, OutsideValidityError
 from saropt.geodesy import geodetic_to_ecef, lonlat_to_utm, utm_epsg
@@ -37,8 +38,7 @@ DEFAULT_CHECK_POINTS = 20_000
 DSM_NODATA = -9999.0
 #: window of the height-consistency quality measure [px]
 QUALITY_WINDOW_PX = 3
-#: pixels per chunk of the quality computation (bounds memory) [-]
-QUALITY_CHUNK_PIXELS = 1_000_000
+QUALITY_CHUNK_PIXELS = sizes.QUALITY_CHUNK_PIXELS  # saropt.streaming.sizes
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import ConfigError
 from saropt.geodesy import lonlat_to_utm, utm_epsg
 from saropt.scene.acquisition import build_pushbroom_model, build_sar_model, look_grid
@@ -109,8 +110,7 @@ class Scene:
 
 #: a DSM cell whose height differs by more than this between the two dates has changed [m]
 CHANGE_THRESHOLD_M = 0.5
-#: DSM rows per strip of :func:`_changed_share` [cells]
-CHANGE_STRIP_ROWS = 1024
+CHANGE_STRIP_ROWS = sizes.CHANGE_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def _changed_share(dsm_a, dsm_b) -> dict:

@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, prange
 from scipy.special import erf
 
+from saropt.streaming import sizes
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
 from saropt.scene.epochs import CAR, FURNITURE, ROOF_OBJECT, object_noise
@@ -71,8 +72,7 @@ OBJECT_STREAM = 1
 WALL_NZ = 0.35
 #: tolerance of the sun-shadow test above the surface [m]
 SHADOW_EPS_M = 0.25
-#: DSM rows per strip when the reflectance map is formed [cells]
-STRIP_ROWS = 512
+STRIP_ROWS = sizes.REFLECTANCE_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
@@ -228,8 +228,7 @@ def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *
     return camera_noise(img, rng, read_noise_dn=read_noise_dn, bits=bits), (hit if hit_map else None)
 
 
-#: image rows per strip of :func:`camera_noise` [px]
-NOISE_STRIP_ROWS = 256
+NOISE_STRIP_ROWS = sizes.NOISE_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def camera_noise(img, rng, *, read_noise_dn: float, bits: int = 11,

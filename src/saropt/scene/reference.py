@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 from numba import njit
 
+from saropt.streaming import sizes
 from saropt.io.points import PointTable
 from saropt.scene.raycast import bilinear, local_max_map, march_direction, occluded
 from saropt.scene.terrain import smooth_noise
@@ -37,9 +38,7 @@ FOOT_OFFSET_M = 0.4
 ROOF_INSET_M = 1.0
 #: occlusion tolerance of the visibility tests [m]
 VIS_EPS_M = 0.2
-#: LiDAR points per chunk of :func:`lidar_chunks`: easting, northing, grid coordinates,
-#: noise and the (n, 3) block, float64 each, about 70 MB
-LIDAR_CHUNK_POINTS = 1_000_000
+LIDAR_CHUNK_POINTS = sizes.LIDAR_CHUNK_POINTS  # saropt.streaming.sizes
 
 
 @njit(cache=True)

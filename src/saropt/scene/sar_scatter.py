@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.scene.epochs import object_noise
 from saropt.scene.terrain import multiscale_noise
 from saropt.streaming.windows import strips
@@ -49,8 +50,7 @@ FACADE_LOG_STD = 0.5
 #: renderer stream of :func:`~saropt.scene.epochs.object_noise`
 OBJECT_STREAM = 2
 
-#: DSM rows per strip when the per-cell scattering maps are formed [cells]
-STRIP_ROWS = 512
+STRIP_ROWS = sizes.SCATTER_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def _strips(rows: int, strip_rows: int = STRIP_ROWS):

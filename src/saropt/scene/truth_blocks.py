@@ -21,6 +21,7 @@ import logging
 import numpy as np
 from numba import njit, prange
 
+from saropt.streaming import sizes
 from saropt.scene.geometry import poly_eval
 from saropt.scene.raycast import MARCH_STEP_CELLS
 from saropt.scene.raycast_window import (
@@ -35,9 +36,7 @@ from saropt.streaming.windows import blocks
 
 log = logging.getLogger(__name__)
 
-#: SAR pixels per side of a block [px]: at 1 m pixels and a 0.5 m DSM posting a block reads
-#: about (2 x 512 + 2 x reach) cells a side, a few tens of MB with its local-maximum map
-TRUTH_BLOCK_PX = 512
+TRUTH_BLOCK_PX = sizes.TRUTH_BLOCK_PX  # saropt.streaming.sizes
 #: cells added around the sampled loci box (the loci are nearly straight, the samples a
 #: grid of INTERIOR_STEP_PX) [cells]
 LOCI_PAD_CELLS = 3.0

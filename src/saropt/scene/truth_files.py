@@ -17,6 +17,7 @@ import logging
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.raster import read_raster, write_raster
@@ -35,8 +36,7 @@ from saropt.streaming.windows import strips
 
 log = logging.getLogger(__name__)
 
-#: DSM rows per strip when its height range is read [cells]
-RANGE_STRIP_ROWS = 1024
+RANGE_STRIP_ROWS = sizes.TRUTH_RANGE_STRIP_ROWS  # saropt.streaming.sizes
 #: half size of the Fig 8 panel around a changed building [px]
 CHANGE_PANEL_HALF_PX = 40
 

@@ -23,15 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from saropt import tiling
+from saropt.streaming import sizes
 from saropt.errors import InputError
 
 log = logging.getLogger("tiles")
 
-#: points per chunk of the merged cloud (each held as the band's records, their sorted
-#: copy, the LAZ record and the DSM bins: some 0.2 kB in all). Measured max RSS of the
-#: merge (/usr/bin/time -v) munich / munich_4x: 1 M 348 / 421 MB (heap kept from larger
-#: chunks), 250 k 279 / 290 MB, 100 k 253 / 256 MB
-DEFAULT_CHUNK_POINTS = 100_000
+DEFAULT_CHUNK_POINTS = sizes.MERGE_CHUNK_POINTS  # saropt.streaming.sizes
 
 
 def _pixel(v) -> np.ndarray:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.dem_windows import WindowedDEMSampler
@@ -37,8 +38,7 @@ from saropt.tiling.summaries import merge_tile_summaries
 log = logging.getLogger(__name__)
 
 RASTERS = ("height", "disparity", "valid")
-#: rows merged at a time [px] (the GeoTIFF tile height, so each strip fills whole tile rows)
-STRIP_ROWS = 256
+STRIP_ROWS = sizes.MERGE_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def core_bands(shape, tiles, strip_rows: int = STRIP_ROWS):

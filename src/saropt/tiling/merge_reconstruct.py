@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.dem_windows import WINDOW_CACHE_MB
@@ -33,9 +34,7 @@ from saropt.tiling.cloud_merge import TileCloudStream
 
 log = logging.getLogger(__name__)
 
-#: rows per strip when the valid pixels of the merged height map are counted: a multiple
-#: of the GeoTIFF's 256-row blocks, so each block is read once [px]
-COUNT_STRIP_ROWS = 256
+COUNT_STRIP_ROWS = sizes.COUNT_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def count_valid_pixels(height_path, valid_path) -> int:

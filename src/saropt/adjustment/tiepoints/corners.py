@@ -32,6 +32,7 @@ import math
 import cv2
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.streaming.readers import Reader
 from saropt.streaming.windows import blocks, grow, round_up
 
@@ -40,8 +41,7 @@ log = logging.getLogger(__name__)
 #: smoothing of the SAR log amplitude before corner detection [px] (speckle)
 CORNER_SIGMA_PX = 1.5
 
-#: core edge of a block [px] (a 1152 x 1152 px window with the halo: ~11 MB of float64)
-BLOCK_PX = 1024
+BLOCK_PX = sizes.CORNER_BLOCK_PX  # saropt.streaming.sizes
 #: reach of the steps after the smoothing blur [px]: corner blur (CORNER_SIGMA_PX 1.5 ->
 #: OpenCV's 13-tap kernel, 6 px) + Sobel 1 + box filter 1 + dilation 1 = 9; kept with slack
 HALO_PX = 16
