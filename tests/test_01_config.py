@@ -170,7 +170,7 @@ def test_library_defaults_are_the_shipped_config(config):
     from saropt.adjustment.tiepoints.match import match_tie_points, tie_point_candidates
     from saropt.epipolar import PAPER_HEIGHTS_M
     from saropt.evaluation.api import accuracy_report, srtm_filter_mask
-    from saropt.evaluation.blocks import blockwise_accuracy_report
+    from saropt.evaluation.reference import blockwise_accuracy_report
     from saropt.evaluation.stream import streamed_accuracy_report
     from saropt.matching.epipolar_volume import match_epipolar, params_from_config
     from saropt.matching.hierarchy import SGMParams

@@ -262,7 +262,7 @@ def scene_view(request, tiny_scene, tiny_area):
 
 
 def test_optical_in_sar_by_blocks_equals_the_whole_dsm(scene_view):
-    from saropt.scene.truth import optical_in_sar
+    from saropt.scene.truth_reference import optical_in_sar
     from saropt.scene.truth_blocks import optical_in_sar_blocks
 
     sc = scene_view
@@ -292,7 +292,7 @@ def test_blocks_without_their_margins_differ(tiny_scene, monkeypatch):
     """Control: a block that reads only its loci (no march reach, no local-maximum margin)
     gives other pixels, so the equality above is a test of the margins."""
     from saropt.scene import truth_blocks as TB
-    from saropt.scene.truth import optical_in_sar
+    from saropt.scene.truth_reference import optical_in_sar
 
     sc = tiny_scene
     dsm = sc.city.dsm

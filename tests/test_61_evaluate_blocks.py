@@ -15,7 +15,8 @@ from affine import Affine
 
 from saropt.errors import InputError
 from saropt.evaluation.api import accuracy_report, knn_plane_distances
-from saropt.evaluation.blocks import ArrayReference, blockwise_accuracy_report
+from saropt.evaluation.blocks import ArrayReference
+from saropt.evaluation.reference import blockwise_accuracy_report
 from saropt.evaluation.files import evaluate_files
 from saropt.geodesy import lonlat_to_utm, transform_xy
 from saropt.io.las import read_point_chunks, read_points, write_points

@@ -14,7 +14,8 @@ import pytest
 from saropt.evaluation import stats as es
 from saropt.errors import InputError
 from saropt.evaluation.api import accuracy_report
-from saropt.evaluation.blocks import ArrayReference, blockwise_accuracy_report
+from saropt.evaluation.blocks import ArrayReference
+from saropt.evaluation.reference import blockwise_accuracy_report
 from saropt.evaluation.stream import (
     FILTERED_COLUMNS,
     POINT_COLUMNS,

@@ -10,7 +10,7 @@ from saropt.evaluation.api import (
     evaluate_cloud,
     srtm_filter_mask,
 )
-from saropt.evaluation.blocks import blockwise_accuracy_report
+from saropt.evaluation.reference import blockwise_accuracy_report  # the in-memory oracle
 from saropt.evaluation.stream import streamed_accuracy_report
 
 __all__ = ["accuracy_report", "axis_statistics", "blockwise_accuracy_report",

@@ -13,7 +13,7 @@ RMSE of dx, dy, dz; Table 6 the 25 / 50 / 75 % quantiles and the mean of |d|, fo
 
 Also by CloudCompare's C2C definition (``original_cloudcompare``), for comparison with it.
 :func:`accuracy_report` holds the whole reference in memory; its blockwise twin
-:func:`saropt.evaluation.blocks.blockwise_accuracy_report` gives the same bits with the LiDAR
+:func:`saropt.evaluation.reference.blockwise_accuracy_report` gives the same bits with the LiDAR
 on disk, and the workflow's :func:`saropt.evaluation.stream.streamed_accuracy_report` the same
 again with no cloud held whole.
 """

@@ -1,7 +1,7 @@
 """The evaluation streamed end to end: memory independent of the area.
 
 :func:`streamed_accuracy_report` gives the report of
-:func:`saropt.evaluation.blocks.blockwise_accuracy_report` (and so of
+:func:`saropt.evaluation.reference.blockwise_accuracy_report` (and so of
 :func:`saropt.evaluation.api.accuracy_report`), every figure bit for bit, and its per-point arrays,
 without holding any cloud whole: the reconstructed and the SRTM-filtered clouds come binned
 into the same ground blocks as the LiDAR (block stores: one file per block, the points in
@@ -94,7 +94,7 @@ def streamed_accuracy_report(
     workers: int = 1,
     margin_m: float | None = None,
 ) -> tuple[dict, dict]:
-    """:func:`saropt.evaluation.blocks.blockwise_accuracy_report` of binned clouds.
+    """:func:`saropt.evaluation.reference.blockwise_accuracy_report` of binned clouds.
 
     Parameters
     ----------
@@ -105,7 +105,7 @@ def streamed_accuracy_report(
     reference : the LiDAR (same CRS and datum), binned or in memory.
     scratch : creates the result files.
     k, near_threshold_m, coverage_gap_m, workers, margin_m : as
-        :func:`saropt.evaluation.blocks.blockwise_accuracy_report`; the block size is the
+        :func:`saropt.evaluation.reference.blockwise_accuracy_report`; the block size is the
         stores' ``block_size_m``.
 
     Returns

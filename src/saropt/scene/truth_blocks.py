@@ -1,4 +1,4 @@
-""":func:`~saropt.scene.truth.optical_in_sar` block by block: the truth DSM read a window
+""":func:`~saropt.scene.truth_reference.optical_in_sar` block by block: the truth DSM read a window
 at a time, so that memory follows the block size, not the DSM's.
 
 The SAR image is cut into square blocks of ``block_px`` pixels. For a block, the DSM cells
@@ -9,7 +9,7 @@ march_reach_cells`: a march stops once above the scene's top). That box, widened
 local-maximum map's radius, is read, its local-maximum map made, and the kernels of
 :mod:`~saropt.scene.raycast_window` run on it in the full grid's coordinates: every
 arithmetic operation is the whole-DSM kernel's, so the outputs equal
-:func:`~saropt.scene.truth.optical_in_sar`'s bit for bit (tests/test_30_scene_strips.py).
+:func:`~saropt.scene.truth_reference.optical_in_sar`'s bit for bit (tests/test_30_scene_strips.py).
 The scene's height range (the marches' top, the loci's ends) is the whole DSM's, given by
 the caller.
 """
@@ -64,7 +64,7 @@ def coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc,
     dsm = full[oi:, oj:] of a (grows, gcols) grid: each pixel's locus is walked down through
     its surface crossings (layover: more than one, counted in out_n); the first one the SAR
     sees is its point (out_h), imaged in the optical image (out_opt) where that sees it too
-    (out_mask). :func:`saropt.scene.truth.optical_in_sar` runs it on the whole DSM at
+    (out_mask). :func:`saropt.scene.truth_reference.optical_in_sar` runs it on the whole DSM at
     offset 0."""
     rows, cols = out_opt.shape
     orows, ocols = optical.shape
@@ -146,7 +146,7 @@ def read_box(inv, block, h_range, reach_cells: float, grid_shape):
 def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, optical,
                           sar_to_sensor_enu, opt_to_sensor_enu, *,
                           block_px: int = TRUTH_BLOCK_PX):
-    """:func:`~saropt.scene.truth.optical_in_sar` from a DSM read by windows.
+    """:func:`~saropt.scene.truth_reference.optical_in_sar` from a DSM read by windows.
 
     Parameters
     ----------
@@ -154,12 +154,12 @@ def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, o
         DSM on ``grid`` (half-open rows and columns) [m ellipsoidal].
     dsm_range : (min, max) of the whole DSM [m] (its float32 values).
     grid, sar_model, optical_model, optical, sar_to_sensor_enu, opt_to_sensor_enu : as for
-        :func:`~saropt.scene.truth.optical_in_sar`.
+        :func:`~saropt.scene.truth_reference.optical_in_sar`.
     block_px : SAR pixels per block side.
 
     Returns
     -------
-    The four arrays of :func:`~saropt.scene.truth.optical_in_sar`, equal bit for bit.
+    The four arrays of :func:`~saropt.scene.truth_reference.optical_in_sar`, equal bit for bit.
     """
     from saropt.scene.raycast import local_max_map, march_direction
 

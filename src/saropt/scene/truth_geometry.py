@@ -1,5 +1,5 @@
 """The geometry of the truth resampling shared by the whole-DSM and the block versions
-(:func:`saropt.scene.truth.optical_in_sar`, :mod:`saropt.scene.truth_blocks`): the cubic
+(:func:`saropt.scene.truth_reference.optical_in_sar`, :mod:`saropt.scene.truth_blocks`): the cubic
 fits between the SAR image, the DSM grid and the optical image, and the visibility
 tolerance."""
 
@@ -13,7 +13,7 @@ VIS_EPS_M = 0.3
 
 def truth_maps(grid, sar_model, optical_model, h_range):
     """The SAR (row, col, h) -> DSM (i, j) and DSM (i, j, h) -> optical (row, col) cubic
-    fits of :func:`saropt.scene.truth.optical_in_sar` (they depend on the grid, not on the DSM's values)."""
+    fits of :func:`saropt.scene.truth_reference.optical_in_sar` (they depend on the grid, not on the DSM's values)."""
     from saropt.scene.geometry import LocalPolynomial, inverse_poly
 
     rows, cols = sar_model.shape

@@ -16,11 +16,10 @@ from saropt.tiling.layout import (
     in_core,
     layout_from_dict,
     layout_to_dict,
-    merge_point_clouds,
-    merge_rasters,
     overlap_px,
     parallax_px_per_m,
     tile_layout,
 )
+from saropt.tiling.reference import merge_point_clouds, merge_rasters  # whole-array oracles
 
 __all__ = ["DEFAULT_SGM_CONTEXT_PX", "FOOTPRINT_STEP_PX", "MIN_CORE_PX", "Tile", "border_mask", "check_partition", "crop", "crop_rpc", "footprint_window", "hierarchy_alignment", "in_core", "layout_from_dict", "layout_to_dict", "merge_point_clouds", "merge_rasters", "overlap_px", "parallax_px_per_m", "tile_layout"]

@@ -9,7 +9,7 @@ folder of the caller's; it counts the points of every SAR row and the exact boun
 (:meth:`TileCloudStream.chunks`) walks bands of SAR rows holding about ``chunk_points``
 points: it reads each tile's records of the band (contiguous, sorted) and orders them by
 ``np.lexsort((col, row))``. Bands follow each other in row order, so the chunks, one after
-the other, are the cloud that :func:`saropt.tiling.layout.merge_point_clouds` followed by a stable
+the other, are the cloud that :func:`saropt.tiling.reference.merge_point_clouds` followed by a stable
 ``np.lexsort((col, row))`` gives, bit for bit (tests/test_73_chunked_merges.py). Memory:
 one tile in pass 1, one band (at least one SAR row) in pass 2.
 """
