@@ -39,7 +39,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from saropt.errors import InputError
-from saropt.streaming.windows import contains, slices, slices_within, window_shape
+from saropt.streaming.windows import contains, grow, slices, slices_within, window_shape
 
 logger = logging.getLogger(__name__)
 
@@ -230,9 +230,7 @@ def tile_layout(
     tiles = []
     for i, (r0, r1) in enumerate(zip(redges[:-1], redges[1:])):
         for j, (c0, c1) in enumerate(zip(cedges[:-1], cedges[1:])):
-            outer = (max(0, r0 - overlap), min(rows, r1 + overlap),
-                     max(0, c0 - overlap), min(cols, c1 + overlap))  # fmt: skip
-            tiles.append(Tile(i, j, (r0, r1, c0, c1), outer))
+            tiles.append(Tile(i, j, (r0, r1, c0, c1), grow((r0, r1, c0, c1), overlap, (rows, cols))))
     logger.info("tile layout of %dx%d px: %dx%d tiles, overlap %d px", rows, cols,
                 len(redges) - 1, len(cedges) - 1, overlap)
     return tiles
@@ -355,11 +353,9 @@ def footprint_window(
     ok = np.isfinite(orow) & np.isfinite(ocol)
     if not ok.any():
         return None
-    rows, cols = int(other_shape[0]), int(other_shape[1])
-    a0 = max(0, int(np.floor(orow[ok].min())) - margin_px)
-    a1 = min(rows, int(np.ceil(orow[ok].max())) + 1 + margin_px)
-    b0 = max(0, int(np.floor(ocol[ok].min())) - margin_px)
-    b1 = min(cols, int(np.ceil(ocol[ok].max())) + 1 + margin_px)
+    box = (int(np.floor(orow[ok].min())), int(np.ceil(orow[ok].max())) + 1,
+           int(np.floor(ocol[ok].min())), int(np.ceil(ocol[ok].max())) + 1)
+    a0, a1, b0, b1 = grow(box, int(margin_px), other_shape)
     if a0 >= a1 or b0 >= b1:
         return None
     return (a0, a1, b0, b1)
