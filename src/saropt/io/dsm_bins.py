@@ -7,7 +7,8 @@ grid cell and height to the raw file of its block of ``block_px`` x ``block_px``
 has the blocks of :func:`saropt.io.raster.write_raster` (tiled, deflate): written in
 row-major block order, the file is byte for byte the one ``write_raster`` writes for the
 whole array (tests/test_73_chunked_merges.py). Memory: one block's points and cells. The
-folder is the caller's (a temporary one, removed with the job).
+folder is the caller's (a temporary one, removed with the job); the block files are kept by
+the one scratch-bin store, :class:`saropt.io.scratch_bins.ScratchBins`.
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ the point's index in the file), and each ``add`` call (one chunk of the file) is
 ``runs``, so that per-block results (:class:`BlockRows`) can be put back in the file's order
 chunk by chunk (:func:`rows_in_input_order`). :class:`RawColumn` is an append-only array
 file read back by index range, and :func:`write_npz` streams such columns into a
-``np.savez_compressed`` archive without holding them.
+``np.savez_compressed`` archive without holding them. The block files are kept by the one
+scratch-bin store, :class:`saropt.io.scratch_bins.ScratchBins`.
 """
 
 from __future__ import annotations
