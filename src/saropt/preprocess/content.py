@@ -16,6 +16,7 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.io.raster_strips import RowReader, raster_info
+from saropt.streaming import sizes
 
 #: least share of the sub-scene's pixels that must carry signal (finite, not nodata; for
 #: SAR amplitude also > 0) [-]: below half, no DSM of the study area can come out of it
@@ -23,8 +24,8 @@ MIN_VALID_SHARE = 0.5
 #: least relative spread (standard deviation / mean) of the valid pixels [-]: real optical
 #: images of a city and speckle-filtered SAR amplitude lie far above 1 %
 MIN_RELATIVE_SPREAD = 0.01
-#: rows read at a time [px]
-CONTENT_STRIP_ROWS = 256
+#: rows read at a time [rows]
+CONTENT_STRIP_ROWS = sizes.CONTENT_STRIP_ROWS
 
 
 @dataclass(frozen=True)

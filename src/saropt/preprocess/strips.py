@@ -14,7 +14,7 @@ as the whole-image path computes it:
   :func:`~saropt.preprocess.resample.nlmeans_reach_px` rows away and works in integers: a strip
   with that halo is exact. Its 8-bit range comes from the 0.1 / 99.9 % percentiles of the
   whole image's log amplitude, found in a first pass with
-  :class:`~saropt.preprocess.strip_stats.TailPercentiles`; the speckle coefficients of variation
+  :class:`~saropt.streaming.stats.TailPercentiles`; the speckle coefficients of variation
   before and after come from :class:`~saropt.preprocess.strip_stats.SpeckleCV`.
 
 The SAR is therefore resampled twice (pass 1: statistics; pass 2: filter and write), which
@@ -30,20 +30,16 @@ import math
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.preprocess import resample as P
-from saropt.preprocess.strip_stats import SpeckleCV, TailPercentiles
+from saropt.preprocess.strip_stats import SpeckleCV
+from saropt.streaming import windows
+from saropt.streaming.stats import TailPercentiles
 
 log = logging.getLogger(__name__)
 
-#: output pixels per strip (the optical window of a 2x downsampling is 4 times that). Measured
-#: (tools/benchmarks/preprocess_memory.py, max RSS / CPU s, munich 1.5 Mpx | munich_4x 6 Mpx):
-#: 256 k: 266 / 2.6 | 276 / 7.6; 512 k: 289 / 2.8 | 292 / 6.6; 1 M: 325 / 2.8 | 338 / 6.5
-#: (whole images: 352 / 2.9 | 678 / 6.7). About 225 MB of it is imports (cv2, rasterio,
-#: numba) and the compiled sensor models, whatever the strip [px]
-STRIP_BUDGET_PX = 1 << 19
-#: fewest rows of a strip: the halos (non-local means 9 rows on each side with the
-#: default 5 / 15 px windows) stay under a quarter of the rows computed [px]
-STRIP_MIN_ROWS = 64
+STRIP_BUDGET_PX = sizes.PREPROCESS_STRIP_BUDGET_PX  # saropt.streaming.sizes
+STRIP_MIN_ROWS = sizes.PREPROCESS_STRIP_MIN_ROWS  # saropt.streaming.sizes
 #: old rows read beyond the bilinear footprint (row and row + 1 of the mapped position) [px]
 BILINEAR_HALO_PX = 2
 #: reach of OpenCV's Gaussian for float images: ksize = round(8 sigma + 1) | 1 [sigma]
@@ -59,9 +55,9 @@ def strip_rows(cols: int, *, budget_px: int | None = None, min_rows: int | None 
 
 
 def strips(n_rows: int, rows_per_strip: int) -> list[tuple[int, int]]:
-    """Half-open row ranges ``(k0, k1)`` covering ``0 .. n_rows`` in order."""
-    step = max(int(rows_per_strip), 1)
-    return [(k0, min(k0 + step, int(n_rows))) for k0 in range(0, int(n_rows), step)]
+    """Half-open row ranges ``(k0, k1)`` covering ``0 .. n_rows`` in order
+    (:func:`saropt.streaming.windows.strips`)."""
+    return windows.strips(n_rows, rows_per_strip)
 
 
 def source_rows(grid: P.ResampleGrid, k0: int, k1: int, old_rows: int) -> tuple[int, int]:

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import ConfigError
 from saropt.geodesy import lonlat_to_utm, utm_epsg
 from saropt.scene.acquisition import build_pushbroom_model, build_sar_model, look_grid
@@ -37,6 +38,7 @@ from saropt.scene.geometry import (
     sun_position,
 )
 from saropt.scene.raycast import local_max_map, march_direction
+from saropt.streaming.windows import strips
 
 if TYPE_CHECKING:
     from affine import Affine
@@ -108,15 +110,14 @@ class Scene:
 
 #: a DSM cell whose height differs by more than this between the two dates has changed [m]
 CHANGE_THRESHOLD_M = 0.5
-#: DSM rows per strip of :func:`_changed_share` [cells]
-CHANGE_STRIP_ROWS = 1024
+CHANGE_STRIP_ROWS = sizes.CHANGE_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def _changed_share(dsm_a, dsm_b) -> dict:
     """Share of DSM cells whose height differs by more than CHANGE_THRESHOLD_M."""
     n = 0
-    for a in range(0, dsm_a.shape[0], CHANGE_STRIP_ROWS):
-        sl = slice(a, a + CHANGE_STRIP_ROWS)
+    for a, b in strips(dsm_a.shape[0], CHANGE_STRIP_ROWS):
+        sl = slice(a, b)
         n += int(np.count_nonzero(np.abs(dsm_a[sl] - dsm_b[sl]) > CHANGE_THRESHOLD_M))
     return {"cells": n, "fraction": n / float(dsm_a.size)}
 

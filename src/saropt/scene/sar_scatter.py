@@ -17,8 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.scene.epochs import object_noise
 from saropt.scene.terrain import multiscale_noise
+from saropt.streaming.windows import strips
 
 #: clutter objects: mean RCS of the object's point scatterer [m^2] and std of its log RCS [-]
 #: (the own part of the former 0.8 at rho 0.5)
@@ -48,13 +50,12 @@ FACADE_LOG_STD = 0.5
 #: renderer stream of :func:`~saropt.scene.epochs.object_noise`
 OBJECT_STREAM = 2
 
-#: DSM rows per strip when the per-cell scattering maps are formed [cells]
-STRIP_ROWS = 512
+STRIP_ROWS = sizes.SCATTER_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def _strips(rows: int, strip_rows: int = STRIP_ROWS):
-    for a in range(0, rows, max(int(strip_rows), 1)):
-        yield slice(a, min(a + int(strip_rows), rows))
+    for a, b in strips(rows, strip_rows):
+        yield slice(a, b)
 
 
 @dataclass

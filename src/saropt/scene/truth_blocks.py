@@ -1,4 +1,4 @@
-""":func:`~saropt.scene.truth.optical_in_sar` block by block: the truth DSM read a window
+""":func:`~saropt.scene.truth_reference.optical_in_sar` block by block: the truth DSM read a window
 at a time, so that memory follows the block size, not the DSM's.
 
 The SAR image is cut into square blocks of ``block_px`` pixels. For a block, the DSM cells
@@ -9,7 +9,7 @@ march_reach_cells`: a march stops once above the scene's top). That box, widened
 local-maximum map's radius, is read, its local-maximum map made, and the kernels of
 :mod:`~saropt.scene.raycast_window` run on it in the full grid's coordinates: every
 arithmetic operation is the whole-DSM kernel's, so the outputs equal
-:func:`~saropt.scene.truth.optical_in_sar`'s bit for bit (tests/scene/test_strips.py).
+:func:`~saropt.scene.truth_reference.optical_in_sar`'s bit for bit (tests/scene/test_strips.py).
 The scene's height range (the marches' top, the loci's ends) is the whole DSM's, given by
 the caller.
 """
@@ -21,6 +21,7 @@ import logging
 import numpy as np
 from numba import njit, prange
 
+from saropt.streaming import sizes
 from saropt.scene.geometry import poly_eval
 from saropt.scene.raycast import MARCH_STEP_CELLS
 from saropt.scene.raycast_window import (
@@ -31,12 +32,11 @@ from saropt.scene.raycast_window import (
     woccluded,
 )
 from saropt.scene.truth_geometry import VIS_EPS_M, truth_maps
+from saropt.streaming.windows import blocks
 
 log = logging.getLogger(__name__)
 
-#: SAR pixels per side of a block [px]: at 1 m pixels and a 0.5 m DSM posting a block reads
-#: about (2 x 512 + 2 x reach) cells a side, a few tens of MB with its local-maximum map
-TRUTH_BLOCK_PX = 512
+TRUTH_BLOCK_PX = sizes.TRUTH_BLOCK_PX  # saropt.streaming.sizes
 #: cells added around the sampled loci box (the loci are nearly straight, the samples a
 #: grid of INTERIOR_STEP_PX) [cells]
 LOCI_PAD_CELLS = 3.0
@@ -64,7 +64,7 @@ def coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc,
     dsm = full[oi:, oj:] of a (grows, gcols) grid: each pixel's locus is walked down through
     its surface crossings (layover: more than one, counted in out_n); the first one the SAR
     sees is its point (out_h), imaged in the optical image (out_opt) where that sees it too
-    (out_mask). :func:`saropt.scene.truth.optical_in_sar` runs it on the whole DSM at
+    (out_mask). :func:`saropt.scene.truth_reference.optical_in_sar` runs it on the whole DSM at
     offset 0."""
     rows, cols = out_opt.shape
     orows, ocols = optical.shape
@@ -146,7 +146,7 @@ def read_box(inv, block, h_range, reach_cells: float, grid_shape):
 def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, optical,
                           sar_to_sensor_enu, opt_to_sensor_enu, *,
                           block_px: int = TRUTH_BLOCK_PX):
-    """:func:`~saropt.scene.truth.optical_in_sar` from a DSM read by windows.
+    """:func:`~saropt.scene.truth_reference.optical_in_sar` from a DSM read by windows.
 
     Parameters
     ----------
@@ -154,12 +154,12 @@ def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, o
         DSM on ``grid`` (half-open rows and columns) [m ellipsoidal].
     dsm_range : (min, max) of the whole DSM [m] (its float32 values).
     grid, sar_model, optical_model, optical, sar_to_sensor_enu, opt_to_sensor_enu : as for
-        :func:`~saropt.scene.truth.optical_in_sar`.
+        :func:`~saropt.scene.truth_reference.optical_in_sar`.
     block_px : SAR pixels per block side.
 
     Returns
     -------
-    The four arrays of :func:`~saropt.scene.truth.optical_in_sar`, equal bit for bit.
+    The four arrays of :func:`~saropt.scene.truth_reference.optical_in_sar`, equal bit for bit.
     """
     from saropt.scene.raycast import local_max_map, march_direction
 
@@ -177,20 +177,18 @@ def optical_in_sar_blocks(read_dsm, dsm_range, grid, sar_model, optical_model, o
     opt = np.ascontiguousarray(optical, np.float32)
     step = max(int(block_px), 1)
     largest = 0
-    for r0 in range(0, rows, step):
-        for c0 in range(0, cols, step):
-            r1, c1 = min(r0 + step, rows), min(c0 + step, cols)
-            i0, i1, j0, j1 = read_box(inv, (r0, r1, c0, c1), h_range, reach, grid.shape)
-            d = np.ascontiguousarray(read_dsm(i0, i1, j0, j1), np.float32)
-            largest = max(largest, d.size)
-            blocks = [np.empty((r1 - r0, c1 - c0), t)
-                      for t in (np.float32, np.uint8, np.float32, np.uint8)]
-            coregister_block(d, local_max_map(d), i0, j0, grid.shape[0], grid.shape[1], r0,
-                              c0, inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
-                              h_range[1], sar_dir, opt_dir, fwd.coeffs, fwd.offset, fwd.scale,
-                              opt, *blocks)
-            for full, part in zip((out_opt, out_mask, out_h, out_n), blocks):
-                full[r0:r1, c0:c1] = part
+    for r0, r1, c0, c1 in blocks((rows, cols), step):
+        i0, i1, j0, j1 = read_box(inv, (r0, r1, c0, c1), h_range, reach, grid.shape)
+        d = np.ascontiguousarray(read_dsm(i0, i1, j0, j1), np.float32)
+        largest = max(largest, d.size)
+        parts = [np.empty((r1 - r0, c1 - c0), t)
+                 for t in (np.float32, np.uint8, np.float32, np.uint8)]
+        coregister_block(d, local_max_map(d), i0, j0, grid.shape[0], grid.shape[1], r0,
+                          c0, inv.coeffs, inv.offset, inv.scale, h_range[1], h_range[0],
+                          h_range[1], sar_dir, opt_dir, fwd.coeffs, fwd.offset, fwd.scale,
+                          opt, *parts)
+        for full, part in zip((out_opt, out_mask, out_h, out_n), parts):
+            full[r0:r1, c0:c1] = part
     log.info("optical in SAR geometry by %d px blocks: largest DSM window %.1f Mcells "
              "(whole DSM %.1f Mcells), march reach %.0f cells", step, largest / 1e6,
              grid.shape[0] * grid.shape[1] / 1e6, reach)

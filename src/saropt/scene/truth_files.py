@@ -17,6 +17,7 @@ import logging
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.raster import read_raster, write_raster
@@ -31,11 +32,11 @@ from saropt.scene.realism import REAL_PAIRS_MEASURED, check_realism
 from saropt.scene.truth import pair_statistics
 from saropt.scene.truth_blocks import optical_in_sar_blocks
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
+from saropt.streaming.windows import strips
 
 log = logging.getLogger(__name__)
 
-#: DSM rows per strip when its height range is read [cells]
-RANGE_STRIP_ROWS = 1024
+RANGE_STRIP_ROWS = sizes.TRUTH_RANGE_STRIP_ROWS  # saropt.streaming.sizes
 #: half size of the Fig 8 panel around a changed building [px]
 CHANGE_PANEL_HALF_PX = 40
 
@@ -62,8 +63,8 @@ def dsm_reader(path: str):
 
     rows, cols = (int(v) for v in raster_info(path)["shape"])
     lo, hi = np.float32(np.inf), np.float32(-np.inf)
-    for a in range(0, rows, RANGE_STRIP_ROWS):
-        strip = read(a, min(a + RANGE_STRIP_ROWS, rows), 0, cols)
+    for a, b in strips(rows, RANGE_STRIP_ROWS):
+        strip = read(a, b, 0, cols)
         lo, hi = min(lo, np.nanmin(strip)), max(hi, np.nanmax(strip))
     return read, (lo, hi), (rows, cols)
 

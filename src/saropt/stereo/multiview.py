@@ -24,11 +24,12 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.sensors.base import SensorModel
+from saropt.streaming import sizes
 
 log = logging.getLogger(__name__)
 
 #: pixels triangulated per call of :func:`saropt.triangulate.triangulate` (bounds memory)
-CHUNK_PIXELS = 200_000
+CHUNK_PIXELS = sizes.MULTIVIEW_CHUNK_PIXELS
 
 
 def conjugate_pixels(ref: SensorModel, sec: SensorModel, rows, cols, heights):

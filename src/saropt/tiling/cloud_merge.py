@@ -9,7 +9,7 @@ folder of the caller's; it counts the points of every SAR row and the exact boun
 (:meth:`TileCloudStream.chunks`) walks bands of SAR rows holding about ``chunk_points``
 points: it reads each tile's records of the band (contiguous, sorted) and orders them by
 ``np.lexsort((col, row))``. Bands follow each other in row order, so the chunks, one after
-the other, are the cloud that :func:`saropt.tiling.layout.merge_point_clouds` followed by a stable
+the other, are the cloud that :func:`saropt.tiling.reference.merge_point_clouds` followed by a stable
 ``np.lexsort((col, row))`` gives, bit for bit (tests/tiling/test_chunked_merges.py). Memory:
 one tile in pass 1, one band (at least one SAR row) in pass 2.
 """
@@ -23,15 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from saropt import tiling
+from saropt.streaming import sizes
 from saropt.errors import InputError
 
 log = logging.getLogger("tiles")
 
-#: points per chunk of the merged cloud (each held as the band's records, their sorted
-#: copy, the LAZ record and the DSM bins: some 0.2 kB in all). Measured max RSS of the
-#: merge (/usr/bin/time -v) munich / munich_4x: 1 M 348 / 421 MB (heap kept from larger
-#: chunks), 250 k 279 / 290 MB, 100 k 253 / 256 MB
-DEFAULT_CHUNK_POINTS = 100_000
+DEFAULT_CHUNK_POINTS = sizes.MERGE_CHUNK_POINTS  # saropt.streaming.sizes
 
 
 def _pixel(v) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Tiles in SAR geometry: layout with overlap, seamless raster merge, point-cloud merge.
+"""Tiles in SAR geometry: layout with overlap, the core / outer windows, crops (the whole-array
+merges, the oracles of the streamed ones, are in :mod:`saropt.tiling.reference`).
 
 A study area is matched and reconstructed tile by tile so that a large scene becomes many
 independent jobs whose memory does not grow with the scene (docs/design.md, "Tiles and clusters"). The image
@@ -38,6 +39,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from saropt.errors import InputError
+from saropt.streaming.windows import contains, grow, slices, slices_within, window_shape
 
 logger = logging.getLogger(__name__)
 
@@ -73,32 +75,26 @@ class Tile:
 
     @property
     def outer_shape(self) -> tuple[int, int]:
-        r0, r1, c0, c1 = self.outer
-        return (r1 - r0, c1 - c0)
+        return window_shape(self.outer)
 
     @property
     def core_shape(self) -> tuple[int, int]:
-        r0, r1, c0, c1 = self.core
-        return (r1 - r0, c1 - c0)
+        return window_shape(self.core)
 
     @property
     def core_in_outer(self) -> tuple[slice, slice]:
         """Slices selecting the core inside an array of the outer window."""
-        r0, r1, c0, c1 = self.core
-        o0, _, q0, _ = self.outer
-        return slice(r0 - o0, r1 - o0), slice(c0 - q0, c1 - q0)
+        return slices_within(self.core, self.outer)
 
     @property
     def outer_slices(self) -> tuple[slice, slice]:
         """Slices selecting the outer window in a full-image array."""
-        r0, r1, c0, c1 = self.outer
-        return slice(r0, r1), slice(c0, c1)
+        return slices(self.outer)
 
     @property
     def core_slices(self) -> tuple[slice, slice]:
         """Slices selecting the core in a full-image array."""
-        r0, r1, c0, c1 = self.core
-        return slice(r0, r1), slice(c0, c1)
+        return slices(self.core)
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "row": self.row, "col": self.col,
@@ -114,7 +110,7 @@ class Tile:
             raise InputError(f"not a tile record: {exc}", field="tiles") from exc
         _check_window(tile.core, "core")
         _check_window(tile.outer, "outer")
-        if not _contains(tile.outer, tile.core):
+        if not contains(tile.outer, tile.core):
             raise InputError(f"outer window {tile.outer} does not contain core {tile.core}", field="tiles")
         return tile
 
@@ -122,10 +118,6 @@ class Tile:
 def _check_window(w, what: str) -> None:
     if len(w) != 4 or not (0 <= w[0] < w[1] and 0 <= w[2] < w[3]):
         raise InputError(f"{what} window {tuple(w)} is not (row0 < row1, col0 < col1) >= 0", field="tiles")
-
-
-def _contains(outer, inner) -> bool:
-    return outer[0] <= inner[0] and inner[1] <= outer[1] and outer[2] <= inner[2] and inner[3] <= outer[3]
 
 
 def parallax_px_per_m(ref_model, other_model, row: float, col: float, height_m: float,
@@ -238,9 +230,7 @@ def tile_layout(
     tiles = []
     for i, (r0, r1) in enumerate(zip(redges[:-1], redges[1:])):
         for j, (c0, c1) in enumerate(zip(cedges[:-1], cedges[1:])):
-            outer = (max(0, r0 - overlap), min(rows, r1 + overlap),
-                     max(0, c0 - overlap), min(cols, c1 + overlap))  # fmt: skip
-            tiles.append(Tile(i, j, (r0, r1, c0, c1), outer))
+            tiles.append(Tile(i, j, (r0, r1, c0, c1), grow((r0, r1, c0, c1), overlap, (rows, cols))))
     logger.info("tile layout of %dx%d px: %dx%d tiles, overlap %d px", rows, cols,
                 len(redges) - 1, len(cedges) - 1, overlap)
     return tiles
@@ -283,44 +273,6 @@ def crop(full: np.ndarray, tile: Tile) -> np.ndarray:
     return full[..., rs, cs]
 
 
-def merge_rasters(
-    shape: Sequence[int],
-    tiles: Sequence[Tile],
-    arrays: Sequence[np.ndarray],
-    *,
-    fill: Any = 0,
-    dtype=None,
-) -> np.ndarray:
-    """Join per-tile rasters (each of its tile's outer shape) into the full image.
-
-    Every output pixel is taken from the tile whose core contains it, so the result has no
-    seams from averaging and is exactly the untiled array when every tile was cut from it.
-
-    Parameters
-    ----------
-    shape : (rows, cols) of the full image [px].
-    tiles, arrays : the tiles and their rasters, shape (..., outer rows, outer cols).
-    fill : value of pixels no tile covers (none when the cores partition the image).
-    dtype : output type; default the first array's.
-    """
-    if len(tiles) != len(arrays):
-        raise InputError(f"{len(tiles)} tiles but {len(arrays)} rasters", field="arrays")
-    if not tiles:
-        raise InputError("no tiles to merge", field="tiles")
-    first = np.asarray(arrays[0])
-    out = np.full(first.shape[:-2] + (int(shape[0]), int(shape[1])), fill, dtype=dtype or first.dtype)
-    for tile, arr in zip(tiles, arrays):
-        arr = np.asarray(arr)
-        if arr.shape[-2:] != tile.outer_shape:
-            raise InputError(
-                f"tile {tile.name}: raster shape {arr.shape[-2:]} != outer window shape {tile.outer_shape}",
-                field=tile.name,
-            )
-        rs, cs = tile.core_in_outer
-        out[(...,) + tile.core_slices] = arr[..., rs, cs]
-    return out
-
-
 def in_core(tile: Tile, sar_row: np.ndarray, sar_col: np.ndarray) -> np.ndarray:
     """True where the SAR pixel (row, col) [px, full-image, pixel centres] lies in the core.
 
@@ -331,63 +283,6 @@ def in_core(tile: Tile, sar_row: np.ndarray, sar_col: np.ndarray) -> np.ndarray:
     c = np.floor(np.asarray(sar_col, dtype=np.float64) + 0.5)
     r0, r1, c0, c1 = tile.core
     return (r >= r0) & (r < r1) & (c >= c0) & (c < c1)
-
-
-def merge_point_clouds(
-    tiles: Sequence[Tile],
-    clouds: Sequence[tuple[np.ndarray, Mapping[str, np.ndarray]]],
-    *,
-    row_key: str = "sar_row",
-    col_key: str = "sar_col",
-    local: bool = False,
-) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Join per-tile point clouds, keeping from each tile only the points of its core.
-
-    Parameters
-    ----------
-    tiles : the tiles.
-    clouds : per tile ``(xyz (N, 3), extra)`` where ``extra`` holds per-point arrays, among
-        them the source SAR pixel ``extra[row_key]``, ``extra[col_key]`` [px].
-    local : the SAR positions are relative to the tile's outer window (then they are
-        shifted to full-image indices, in the returned extra too).
-
-    Returns
-    -------
-    xyz : (M, 3) points, no SAR pixel twice when each tile had each pixel once.
-    extra : the extra arrays of the kept points (keys common to all tiles).
-    """
-    if len(tiles) != len(clouds):
-        raise InputError(f"{len(tiles)} tiles but {len(clouds)} point clouds", field="clouds")
-    keys = None
-    for _, extra in clouds:
-        keys = set(extra) if keys is None else keys & set(extra)
-    keys = sorted(keys or ())
-    for needed in (row_key, col_key):
-        if needed not in keys:
-            raise InputError(f"point clouds lack the source SAR pixel column {needed!r}", field=needed)
-    extra_parts: dict[str, list[np.ndarray]]
-    xyz_parts, extra_parts = [], {k: [] for k in keys}
-    for tile, (xyz, extra) in zip(tiles, clouds):
-        xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
-        row = np.asarray(extra[row_key], dtype=np.float64)
-        col = np.asarray(extra[col_key], dtype=np.float64)
-        if row.shape != (len(xyz),) or col.shape != (len(xyz),):
-            raise InputError(f"tile {tile.name}: {len(xyz)} points but {row.shape} / {col.shape} SAR positions",
-                             field=row_key)
-        if local:
-            row, col = row + tile.outer[0], col + tile.outer[2]
-        keep = in_core(tile, row, col)
-        xyz_parts.append(xyz[keep])
-        for k in keys:
-            values = np.asarray(extra[k])
-            if local and k == row_key:
-                values = row.astype(values.dtype, copy=False)
-            elif local and k == col_key:
-                values = col.astype(values.dtype, copy=False)
-            extra_parts[k].append(values[keep])
-        logger.debug("tile %s: kept %d of %d points", tile.name, int(keep.sum()), len(xyz))
-    xyz_all = np.concatenate(xyz_parts) if xyz_parts else np.empty((0, 3))
-    return xyz_all, {k: np.concatenate(v) for k, v in extra_parts.items()}
 
 
 def border_mask(shape: Sequence[int], tiles: Sequence[Tile], margin: int) -> np.ndarray:
@@ -458,11 +353,9 @@ def footprint_window(
     ok = np.isfinite(orow) & np.isfinite(ocol)
     if not ok.any():
         return None
-    rows, cols = int(other_shape[0]), int(other_shape[1])
-    a0 = max(0, int(np.floor(orow[ok].min())) - margin_px)
-    a1 = min(rows, int(np.ceil(orow[ok].max())) + 1 + margin_px)
-    b0 = max(0, int(np.floor(ocol[ok].min())) - margin_px)
-    b1 = min(cols, int(np.ceil(ocol[ok].max())) + 1 + margin_px)
+    box = (int(np.floor(orow[ok].min())), int(np.ceil(orow[ok].max())) + 1,
+           int(np.floor(ocol[ok].min())), int(np.ceil(ocol[ok].max())) + 1)
+    a0, a1, b0, b1 = grow(box, int(margin_px), other_shape)
     if a0 >= a1 or b0 >= b1:
         return None
     return (a0, a1, b0, b1)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.streaming import sizes
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.dem_windows import WINDOW_CACHE_MB
@@ -28,13 +29,12 @@ from saropt.io.rpc_readers import read_rpc
 from saropt.io.tile_files import raster_shape, read_layout, read_window
 from saropt.reconstruction.dsm import DSMGrid
 from saropt.reconstruction.points import DSM_NODATA, check_sample, two_ray_check_points
+from saropt.streaming.windows import strips
 from saropt.tiling.cloud_merge import TileCloudStream
 
 log = logging.getLogger(__name__)
 
-#: rows per strip when the valid pixels of the merged height map are counted: a multiple
-#: of the GeoTIFF's 256-row blocks, so each block is read once [px]
-COUNT_STRIP_ROWS = 256
+COUNT_STRIP_ROWS = sizes.COUNT_STRIP_ROWS  # saropt.streaming.sizes
 
 
 def count_valid_pixels(height_path, valid_path) -> int:
@@ -45,8 +45,8 @@ def count_valid_pixels(height_path, valid_path) -> int:
     rows, cols = raster_shape(height_path)
     n = 0
     with rasterio.Env(GDAL_CACHEMAX=WINDOW_CACHE_MB):
-        for r0 in range(0, rows, COUNT_STRIP_ROWS):
-            win = (r0, min(r0 + COUNT_STRIP_ROWS, rows), 0, cols)
+        for r0, r1 in strips(rows, COUNT_STRIP_ROWS):
+            win = (r0, r1, 0, cols)
             height, hmeta = read_window(height_path, win)
             height = height.astype(np.float64)
             if hmeta["nodata"] is not None and np.isfinite(hmeta["nodata"]):

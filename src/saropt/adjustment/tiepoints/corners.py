@@ -32,13 +32,16 @@ import math
 import cv2
 import numpy as np
 
+from saropt.streaming import sizes
+from saropt.streaming.readers import Reader
+from saropt.streaming.windows import blocks, grow, round_up
+
 log = logging.getLogger(__name__)
 
 #: smoothing of the SAR log amplitude before corner detection [px] (speckle)
 CORNER_SIGMA_PX = 1.5
 
-#: core edge of a block [px] (a 1152 x 1152 px window with the halo: ~11 MB of float64)
-BLOCK_PX = 1024
+BLOCK_PX = sizes.CORNER_BLOCK_PX  # saropt.streaming.sizes
 #: reach of the steps after the smoothing blur [px]: corner blur (CORNER_SIGMA_PX 1.5 ->
 #: OpenCV's 13-tap kernel, 6 px) + Sobel 1 + box filter 1 + dilation 1 = 9; kept with slack
 HALO_PX = 16
@@ -56,11 +59,11 @@ def gaussian_radius_px(sigma_px: float) -> int:
     return (math.floor(sigma_px * 8 + 1 + 0.5) | 1) // 2
 
 
-def positive_floor(read, shape, block_px: int = BLOCK_PX) -> float:
+def positive_floor(read: Reader, shape, block_px: int = BLOCK_PX) -> float:
     """The smallest positive pixel of the raster (1.0 when none): the floor
     :func:`saropt.adjustment.tiepoints.match.smooth_log_amplitude` puts under zero and NaN pixels."""
     floor = math.inf
-    for r0, r1, c0, c1 in _cores(shape, block_px):
+    for r0, r1, c0, c1 in blocks(shape, block_px):
         a = np.asarray(read(r0, r1, c0, c1), np.float32)
         pos = a > 0
         if pos.any():
@@ -80,27 +83,17 @@ def corner_response(raw, *, smoothing_px: float = 0.0, floor: float | None = Non
     return cv2.cornerMinEigenVal(img, EIG_BLOCK_PX, ksize=3)
 
 
-def _cores(shape, block_px):
-    """Core boxes (r0, r1, c0, c1), half-open, tiling an image of ``shape`` [px]."""
-    h, w = int(shape[0]), int(shape[1])
-    for r0 in range(0, h, block_px):
-        for c0 in range(0, w, block_px):
-            yield r0, min(r0 + block_px, h), c0, min(c0 + block_px, w)
-
-
 def _blocks(read, shape, block_px, smoothing_px, floor):
-    """(core box, response of the core) per block, from windows with the halo."""
-    h, w = int(shape[0]), int(shape[1])
-    halo = HALO_PX + gaussian_radius_px(smoothing_px)
-    margin = -(-halo // ALIGN_PX) * ALIGN_PX
-    for r0, r1, c0, c1 in _cores(shape, block_px):
-        wr0, wc0 = max(r0 - margin, 0), max(c0 - margin, 0)
-        wr1, wc1 = min(r1 + margin, h), min(c1 + margin, w)
+    """(core box, response of the window, window origin) per block, from windows with the
+    halo rounded up to :data:`ALIGN_PX` (cores start at multiples of ``block_px``)."""
+    margin = round_up(HALO_PX + gaussian_radius_px(smoothing_px), ALIGN_PX)
+    for core in blocks(shape, block_px):
+        wr0, wr1, wc0, wc1 = grow(core, margin, shape)
         eig = corner_response(read(wr0, wr1, wc0, wc1), smoothing_px=smoothing_px, floor=floor)
-        yield (r0, r1, c0, c1), eig, (wr0, wc0)
+        yield core, eig, (wr0, wc0)
 
 
-def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,
+def block_corners(read: Reader, shape, n: int, *, min_distance_px: float = 15.0, border_px: int = 0,
                   quality: float = 0.01, smoothing_px: float = 0.0,
                   block_px: int = BLOCK_PX):
     """:func:`saropt.adjustment.tiepoints.match.sar_corners` of ``smooth_log_amplitude(image, smoothing_px)``
@@ -108,8 +101,9 @@ def block_corners(read, shape, n: int, *, min_distance_px: float = 15.0, border_
 
     Parameters
     ----------
-    read : callable (r0, r1, c0, c1) -> 2-D array, the raw SAR amplitude of rows r0:r1 and
-        columns c0:c1 (half-open, zero-based [px]).
+    read : a :class:`saropt.streaming.readers.Reader` (``read(r0, r1, c0, c1)`` -> 2-D
+        array) of the raw SAR amplitude, rows r0:r1 and columns c0:c1 (half-open, zero-based
+        [px]).
     shape : (rows, cols) of the whole image [px].
     n : corners at most (<= 0: no limit, as OpenCV).
     min_distance_px, border_px, quality : as :func:`saropt.adjustment.tiepoints.match.sar_corners`.

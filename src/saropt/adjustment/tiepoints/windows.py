@@ -20,9 +20,10 @@ Both kinds give the same arrays, bit for bit:
   it reads a window that holds it (counted in ``reloads``), so the result never depends
   on that box.
 
-A *reader* is any callable ``read(r0, r1, c0, c1) -> 2-D array`` of rows r0:r1 and
-columns c0:c1 (half-open [px]) with a ``shape`` (rows, cols) attribute, e.g.
-:class:`saropt.io.raster_windows.WindowReader` or :class:`ArrayReader`.
+A *reader* is a :class:`saropt.streaming.readers.Reader`: ``read(r0, r1, c0, c1) ->
+2-D array`` of rows r0:r1 and columns c0:c1 (half-open [px]) with a ``shape`` (rows, cols),
+e.g. :class:`saropt.io.raster_windows.WindowReader` or
+:class:`saropt.streaming.readers.ArrayReader`.
 """
 
 from __future__ import annotations
@@ -36,6 +37,11 @@ import numpy as np
 
 from saropt.adjustment.tiepoints.corners import ALIGN_PX, gaussian_radius_px, positive_floor
 from saropt.adjustment.tiepoints.similarity import FEATURE_REACH_PX, sar_features, smooth_log_amplitude
+from saropt.streaming.readers import ArrayReader, Reader, is_reader
+from saropt.streaming.windows import align_down, grow
+
+__all__ = ["ArrayReader", "WholeOptical", "WholeSar", "WindowedOptical", "WindowedSar",
+           "is_reader", "one_numba_thread", "sources"]
 
 log = logging.getLogger(__name__)
 
@@ -59,22 +65,6 @@ def one_numba_thread():
         yield
     finally:
         numba.set_num_threads(n)
-
-
-class ArrayReader:
-    """A 2-D array seen as a reader: ``read(r0, r1, c0, c1)`` returns a contiguous copy."""
-
-    def __init__(self, array):
-        self.array = np.asarray(array)
-        self.shape = self.array.shape[:2]
-
-    def __call__(self, r0, r1, c0, c1):
-        return np.ascontiguousarray(self.array[r0:r1, c0:c1])
-
-
-def is_reader(image) -> bool:
-    """True for a reader (a callable with a shape), False for an image array."""
-    return callable(image) and hasattr(image, "shape") and not isinstance(image, np.ndarray)
 
 
 # ------------------------------------------------------------------------- SAR
@@ -102,7 +92,7 @@ class WindowedSar(WholeSar):
     to the window with the whole image's floor (found by a pass over blocks when not given).
     """
 
-    def __init__(self, read, similarity: str, *, smoothing_px: float = 0.0,
+    def __init__(self, read: Reader, similarity: str, *, smoothing_px: float = 0.0,
                  floor: float | None = None):
         self.read, self.similarity = read, similarity
         self.shape = tuple(int(v) for v in read.shape[:2])
@@ -114,11 +104,11 @@ class WindowedSar(WholeSar):
                      + FEATURE_SLACK_PX)
 
     def patch(self, r0: int, c0: int, half: int):
-        h, w = self.shape
-        wr0, wr1 = max(r0 - half - self.halo, 0), min(r0 + half + 1 + self.halo, h)
-        wc0 = max(c0 - half - self.halo, 0) // ALIGN_PX * ALIGN_PX
         # the right edge also past a vector's width of columns (OpenCV's scalar tail)
-        wc1 = min(c0 + half + 1 + self.halo + ALIGN_PX, w)
+        halo = (self.halo, self.halo, self.halo, self.halo + ALIGN_PX)
+        wr0, wr1, wc0, wc1 = grow((r0 - half, r0 + half + 1, c0 - half, c0 + half + 1), halo,
+                                  self.shape)
+        wc0 = align_down(wc0, ALIGN_PX)
         raw = np.ascontiguousarray(self.read(wr0, wr1, wc0, wc1))
         with one_numba_thread():
             f = sar_features(smooth_log_amplitude(raw, self.smoothing_px, floor=self.floor),
@@ -146,7 +136,7 @@ class WholeOptical:
 class WindowedOptical(WholeOptical):
     """Bilinear resampling of an optical raster from windows (see the module docstring)."""
 
-    def __init__(self, read):
+    def __init__(self, read: Reader):
         self.read = read
         self.shape = tuple(int(v) for v in read.shape[:2])
         self.image, self.origin = None, (0, 0)
@@ -155,11 +145,8 @@ class WindowedOptical(WholeOptical):
     def _box(self, r0, r1, c0, c1):
         """Whole pixels rows r0..r1, cols c0..c1 (inclusive, float [px]) with the margin,
         clipped to the image: (r0, r1, c0, c1) half-open, or None when empty."""
-        h, w = self.shape
-        br0 = max(math.floor(r0) - REMAP_MARGIN_PX, 0)
-        br1 = min(math.floor(r1) + 2 + REMAP_MARGIN_PX, h)
-        bc0 = max(math.floor(c0) - REMAP_MARGIN_PX, 0)
-        bc1 = min(math.floor(c1) + 2 + REMAP_MARGIN_PX, w)
+        br0, br1, bc0, bc1 = grow((math.floor(r0), math.floor(r1) + 2, math.floor(c0),
+                                   math.floor(c1) + 2), REMAP_MARGIN_PX, self.shape)
         return (br0, br1, bc0, bc1) if br1 > br0 and bc1 > bc0 else None
 
     def _load(self, box) -> None:
