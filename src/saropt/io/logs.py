@@ -20,8 +20,8 @@ def run_rule(main, snakemake) -> None:
         setup_logging(snakemake.log[0])
     name = getattr(snakemake, "rule", None) or "rule"
     try:
-        wildcards = getattr(snakemake, "wildcards", None)
-        with profiled(name, dict(wildcards.items()) if hasattr(wildcards, "items") else {}):
+        items = getattr(getattr(snakemake, "wildcards", None), "items", None)
+        with profiled(name, dict(items()) if callable(items) else {}):
             main(snakemake)
     except BaseException:
         logging.getLogger("saropt.rule").exception("%s failed", name)
