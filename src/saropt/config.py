@@ -15,7 +15,7 @@ from typing import Any
 import jsonschema
 import yaml
 
-from saropt.config_checks import check_config, check_product_paths, check_utm_zone
+from saropt.config_checks import check_config, check_product_paths, check_sar_product, check_utm_zone
 from saropt.errors import ConfigError
 
 
@@ -187,6 +187,7 @@ def load_area(path: str | os.PathLike, schema_path: str | os.PathLike) -> dict[s
     area.setdefault("name", path.stem)
     check_utm_zone(area, source=path)
     check_product_paths(area, source=path)
+    check_sar_product(area, source=path)
     return area
 
 

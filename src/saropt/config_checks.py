@@ -121,10 +121,14 @@ def check_utm_zone(area: dict[str, Any], *, source: str | os.PathLike = "area") 
             f"area centre is at lat {lat}", path=source, field="utm_epsg")
 
 
+#: keys of ``products`` that are options, not paths
+PRODUCT_OPTIONS = ("sar_format",)
+
+
 def check_product_paths(area: dict[str, Any], *, source: str | os.PathLike = "area") -> None:
     """Raise when a real area's product path is empty, missing or a folder."""
     for key, product in (area.get("products") or {}).items():
-        if product is None:
+        if product is None or key in PRODUCT_OPTIONS:
             continue
         if not str(product).strip():
             raise ConfigError("empty path; expected a file", path=source, field=f"products.{key}")
@@ -134,3 +138,44 @@ def check_product_paths(area: dict[str, Any], *, source: str | os.PathLike = "ar
         if p.is_dir():
             raise ConfigError(f"{product} is a folder; expected a file", path=source,
                               field=f"products.{key}")
+
+
+def check_sar_product(area: dict[str, Any], *, source: str | os.PathLike = "area") -> None:
+    """Detect the format of a real area's ``products.sar_annotation`` and check it.
+
+    Raises :class:`ConfigError` naming the key when the file is of no known format, is a
+    SICD that sarpy cannot read or that is no zero-Doppler image, differs from a declared
+    ``products.sar_format`` (naming the format detected), or when ``products.sar`` is
+    missing (TerraSAR-X, SICD XML) or names another file than a SICD NITF. Fills
+    ``products.sar`` with the NITF when a SICD NITF holds the pixels and ``sar`` is omitted.
+    """
+    products = area.get("products")
+    if not products or "sar_annotation" not in products:
+        return
+    from saropt.errors import ProductFormatError
+    from saropt.io.sar_products import FORMAT_FAMILY
+    from saropt.io.sicd import SICD_NITF, TERRASARX, detect_sar_format, read_sicd
+
+    annotation = products["sar_annotation"]
+    try:
+        fmt = detect_sar_format(annotation)
+        if fmt != TERRASARX:
+            read_sicd(annotation, check=False)  # grid, algorithm, timing: no projection yet
+    except ProductFormatError as exc:
+        raise ConfigError(str(exc), path=source, field="products.sar_annotation") from None
+    declared = products.get("sar_format")
+    if declared is not None and declared != FORMAT_FAMILY[fmt]:
+        raise ConfigError(f"products.sar_format is {declared} but {annotation} is a "
+                          f"{FORMAT_FAMILY[fmt]} product (format detected: {fmt})",
+                          path=source, field="products.sar_format")
+    sar = products.get("sar")
+    if fmt == SICD_NITF:
+        if sar is None:
+            products["sar"] = annotation
+        elif not os.path.samefile(sar, annotation):
+            raise ConfigError(f"{sar} is not the SICD NITF {annotation}, which holds the pixels; "
+                              "expected the same file (or omit products.sar)", path=source,
+                              field="products.sar")
+    elif sar is None:
+        raise ConfigError(f"missing; a {fmt} annotation needs its image (a GeoTIFF)",
+                          path=source, field="products.sar")

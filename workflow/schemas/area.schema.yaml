@@ -58,10 +58,30 @@ properties:
     type: object
     additionalProperties: false
     description: real areas - the user's product files (paths relative to the working directory)
-    required: [sar, sar_annotation, optical, lidar, srtm, tie_points, check_points]
+    required: [sar_annotation, optical, lidar, srtm, tie_points, check_points]
     properties:
-      sar: {type: string, description: "SAR amplitude image (GeoTIFF) in slant-range geometry"}
-      sar_annotation: {type: string, description: "TerraSAR-X L1B main annotation XML"}
+      sar:
+        type: string
+        description: >-
+          SAR image in slant-range geometry: the amplitude or complex GeoTIFF of a TerraSAR-X
+          annotation; the complex GeoTIFF beside a SICD XML (NumRows x NumCols, rows along
+          range); for a SICD NITF the NITF itself (may be omitted: it holds the pixels).
+          Complex pixels become |s|.
+      sar_annotation:
+        type: string
+        description: >-
+          the SAR geometry, told apart by content: a TerraSAR-X / TanDEM-X / PAZ L1B main
+          annotation XML (level1Product), or a SICD (Capella, Umbra, ...: NITF, or the SICD
+          XML) formed by RMA on the INCA grid (ImageFormAlgo RMA, RMA.ImageType INCA,
+          Grid.Type RGZERO): a zero-Doppler image. Polar-format (PFA / RGAZIM) and other
+          SICD grids are refused naming what was found; an extension that disagrees with the
+          content (.xml holding a NITF, .ntf holding XML) is refused.
+      sar_format:
+        type: string
+        enum: [terrasarx, sicd]
+        description: >-
+          optional - the format sar_annotation must be (terrasarx or sicd); when given, a
+          product whose detected format differs is refused naming the format detected
       optical: {type: string, description: "optical image with RPC metadata (GeoTIFF / NITF)"}
       lidar: {type: string, description: "LiDAR point cloud (LAS / LAZ) with its CRS"}
       srtm: {type: string, description: "SRTM-like DEM (GeoTIFF / .hgt), datum declared"}

@@ -18,7 +18,8 @@ from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.points import read_points, write_points
 from saropt.io.raster_strips import RowReader, RowWriter, raster_info
-from saropt.io.terrasarx import read_tsx_annotation, write_tsx_annotation
+from saropt.io.sar_products import open_sar_rows, read_sar_product, sar_image_shape
+from saropt.io.terrasarx import write_tsx_annotation
 from saropt.preprocess import resample as P
 from saropt.preprocess import strips as S
 from saropt.preprocess.content import ContentTally, ImageContent, check_content, image_content
@@ -31,8 +32,8 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
 
     Parameters
     ----------
-    inputs : paths ``sar`` (amplitude or complex GeoTIFF), ``sar_annotation`` (TerraSAR-X
-        XML), ``optical`` (GeoTIFF with RPC metadata), ``tie_points``, ``check_points`` (CSV,
+    inputs : paths ``sar`` (amplitude or complex GeoTIFF; or the SICD NITF), ``sar_annotation``
+        (TerraSAR-X XML or SICD: :mod:`saropt.io.sar_products`), ``optical`` (GeoTIFF with RPC metadata), ``tie_points``, ``check_points`` (CSV,
         pixel coordinates of the raw images).
     outputs : paths ``sar`` (filtered amplitude, float32), ``sar_annotation`` (the model of
         the resampled image), ``optical`` (the raw dtype when integer, else float32, with the
@@ -60,10 +61,10 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     shape = (int(area["study"]["rows"]), int(area["study"]["cols"]))
     lon, lat = float(area["centre"]["lon"]), float(area["centre"]["lat"])
     h0 = float(area["mean_height_m"])
-    sar_model, meta = read_tsx_annotation(inputs["sar_annotation"])
-    sar_meta = raster_info(inputs["sar"])
-    if tuple(sar_meta["shape"]) != tuple(sar_model.shape):
-        raise InputError(f"image is {sar_meta['shape']} px, its annotation says "
+    sar_model, meta = read_sar_product(inputs["sar_annotation"])
+    sar_shape = sar_image_shape(inputs["sar"], meta)
+    if tuple(sar_shape) != tuple(sar_model.shape):
+        raise InputError(f"image is {sar_shape} px, its annotation says "
                          f"{sar_model.shape}", path=inputs["sar"], field="shape")
     opt_meta = raster_info(inputs["optical"])
     rpc = opt_meta["rpc"]
@@ -83,7 +84,7 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
 
     # both images by strips of whole output rows: the job holds a strip, not the area
     strip = S.strip_rows(shape[1])
-    with RowReader(inputs["sar"]) as sar_rows, \
+    with open_sar_rows(inputs["sar"], meta) as sar_rows, \
             RowWriter(outputs["sar"], shape, "float32", tags={"UNITS": "amplitude DN"}) as sar_out:
         sar_tally = ContentTally(shape, positive=True)  # the amplitude before the filter
 
@@ -96,6 +97,7 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
             amplitude_rows, shape, sar_out, speckle_filter=cfg["speckle_filter"],
             h=cfg["nlmeans_h"], patch_px=cfg["nlmeans_patch_px"],
             search_px=cfg["nlmeans_search_px"], rows_per_strip=strip)
+    meta_format, sarpy_check = meta["format"], meta.get("sarpy_check")
     meta = {k: v for k, v in meta.items() if isinstance(v, (str, int, float))}
     meta["image_file"] = "sar.tif"
     write_tsx_annotation(outputs["sar_annotation"], sar_new, meta)
@@ -111,7 +113,8 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
         "pixel_spacing_m": spacing, "shape": list(shape), "sar_grid": sar_grid.to_dict(),
         "optical_grid": opt_grid.to_dict(), "speckle_filter": cfg["speckle_filter"],
         "sar_cv_before_filter": cv_before, "sar_cv_after_filter": cv_after,
-        "tie_points": len(tie), "check_points": len(chk),
+        "tie_points": len(tie), "check_points": len(chk), "sar_format": meta_format,
+        **({"sicd_sarpy_check": sarpy_check} if sarpy_check else {}),
         "seconds": time.perf_counter() - t0}}
     write_json(outputs["summary"], summary)
     log.info("preprocess: %s rows per strip, %s", strip, summary)
