@@ -45,7 +45,13 @@ The Doppler centroid (``INCA.DopCentroidPoly``) and ``Grid.TimeCOAPoly`` say whe
 point was seen, not where it is; SICD's own projection goes through the centre of
 aperture with the hyperbolic range model of ``DRateSFPoly``, which equals the closest-
 approach geometry when the COA time is the CA time and approximates it otherwise: the
-reader checks the two on a grid (:func:`sicd_model_disagreement_px`).
+reader checks the two on a grid (:func:`sicd_model_disagreement_px`). Measured on the tiny
+scene's SICD (``tools/sicd_writer.py``, a constant ``DRateSFPoly``): COA = CA agrees to
+4e-7 px; ``Grid.TimeCOAPoly`` moved 0.1 / 0.5 / 1.0 s from ``TimeCAPoly`` gives 0.13 /
+0.64 / 1.29 px, linear in the offset as a Doppler-rate scale factor off by about 1e-4
+(it varies with height, which a polynomial of the image coordinates cannot follow) would
+make it. A product whose COA times lie far from closest approach (squinted spotlight) is
+therefore refused by that check unless its ``DRateSFPoly`` is good to that level.
 
 Refused (a :class:`ProductFormatError` naming the value found): polar-format images
 (``PFA`` / ``RGAZIM``: each pixel has its own COA time and a non-zero range rate, no row
