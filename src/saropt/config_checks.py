@@ -154,13 +154,16 @@ def check_sar_product(area: dict[str, Any], *, source: str | os.PathLike = "area
         return
     from saropt.errors import ProductFormatError
     from saropt.io.sar_products import FORMAT_FAMILY
-    from saropt.io.sicd import SICD_NITF, TERRASARX, detect_sar_format, read_sicd
+    from saropt.io.sar_products import read_s1_stripmap
+    from saropt.io.sicd import SENTINEL1, SICD_NITF, SICD_XML, detect_sar_format, read_sicd
 
     annotation = products["sar_annotation"]
     try:
         fmt = detect_sar_format(annotation)
-        if fmt != TERRASARX:
+        if fmt in (SICD_NITF, SICD_XML):
             read_sicd(annotation, check=False)  # grid, algorithm, timing: no projection yet
+        elif fmt == SENTINEL1:
+            read_s1_stripmap(annotation)  # StripMap SLC only
     except ProductFormatError as exc:
         raise ConfigError(str(exc), path=source, field="products.sar_annotation") from None
     declared = products.get("sar_format")

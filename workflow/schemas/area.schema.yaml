@@ -73,14 +73,16 @@ properties:
           the SAR geometry, told apart by content: a TerraSAR-X / TanDEM-X / PAZ L1B main
           annotation XML (level1Product), or a SICD (Capella, Umbra, ...: NITF, or the SICD
           XML) formed by RMA on the INCA grid (ImageFormAlgo RMA, RMA.ImageType INCA,
-          Grid.Type RGZERO): a zero-Doppler image. Polar-format (PFA / RGAZIM) and other
+          Grid.Type RGZERO): a zero-Doppler image; or a Sentinel-1 StripMap SLC annotation
+          (annotation/s1?-s[1-6]-slc-*.xml, the measurement GeoTIFF in sar; IW / EW bursts and
+          GRD are refused). Polar-format (PFA / RGAZIM) and other
           SICD grids are refused naming what was found; an extension that disagrees with the
           content (.xml holding a NITF, .ntf holding XML) is refused.
       sar_format:
         type: string
-        enum: [terrasarx, sicd]
+        enum: [terrasarx, sicd, sentinel1]
         description: >-
-          optional - the format sar_annotation must be (terrasarx or sicd); when given, a
+          optional - the format sar_annotation must be (terrasarx, sicd or sentinel1); when given, a
           product whose detected format differs is refused naming the format detected
       optical: {type: string, description: "optical image with RPC metadata (GeoTIFF / NITF)"}
       lidar: {type: string, description: "LiDAR point cloud (LAS / LAZ) with its CRS"}

@@ -4,7 +4,9 @@ The area's ``products.sar_annotation`` is a TerraSAR-X L1B annotation XML
 (:mod:`saropt.io.terrasarx`, pixels in ``products.sar``: an amplitude or complex GeoTIFF in
 the annotation's orientation) or a SICD (:mod:`saropt.io.sicd`: a NITF holding its pixels,
 ``products.sar`` the same file or omitted; or the SICD XML with the complex GeoTIFF in
-``products.sar``). The format is detected from the content
+``products.sar``) or a Sentinel-1 StripMap SLC annotation (:mod:`saropt.io.sentinel1`,
+``annotation/s1?-s[1-6]-slc-*.xml``, the measurement GeoTIFF in ``products.sar``; TOPS
+bursts and GRD products are refused: the preprocessing writes a slant-range model). The format is detected from the content
 (:func:`saropt.io.sicd.detect_sar_format`); everything after the preprocessing reads the
 TerraSAR-X annotation the preprocessing writes, whatever came in.
 """
@@ -13,11 +15,25 @@ from __future__ import annotations
 
 import os
 
-from saropt.io.sicd import SICD_NITF, SICD_XML, TERRASARX, SicdRows, detect_sar_format, read_sicd
+import numpy as np
+
+from saropt.errors import ProductFormatError
+from saropt.io.sicd import (
+    SENTINEL1,
+    SICD_NITF,
+    SICD_XML,
+    TERRASARX,
+    SicdRows,
+    detect_sar_format,
+    read_sicd,
+)
 from saropt.io.terrasarx import read_tsx_annotation
 
 #: the ``products.sar_format`` names of the detected formats
-FORMAT_FAMILY = {TERRASARX: "terrasarx", SICD_NITF: "sicd", SICD_XML: "sicd"}
+FORMAT_FAMILY = {TERRASARX: "terrasarx", SICD_NITF: "sicd", SICD_XML: "sicd",
+                 SENTINEL1: "sentinel1"}
+#: Sentinel-1 StripMap beams (``adsHeader/mode``)
+S1_STRIPMAP_MODES = ("S1", "S2", "S3", "S4", "S5", "S6")
 
 
 def read_sar_product(annotation: str | os.PathLike):
@@ -28,12 +44,41 @@ def read_sar_product(annotation: str | os.PathLike):
         model, meta = read_tsx_annotation(annotation)
         meta["format"] = fmt
         return model, meta
+    if fmt == SENTINEL1:
+        return read_s1_stripmap(annotation)
     return read_sicd(annotation)
+
+
+def read_s1_stripmap(annotation: str | os.PathLike):
+    """(RangeDopplerModel, meta) of a Sentinel-1 StripMap SLC annotation, meta in the keys of
+    :func:`saropt.io.terrasarx.read_tsx_annotation`; other modes and GRD are refused."""
+    from saropt.io.sentinel1 import read_s1_annotation
+
+    try:
+        model, s1 = read_s1_annotation(annotation)
+    except ProductFormatError as exc:
+        if exc.field == "product/swathTiming/burstList":
+            raise ProductFormatError(f"{exc.reason}; only StripMap SLC ({', '.join(S1_STRIPMAP_MODES)}) "
+                                     "products are supported", path=annotation,
+                                     field=exc.field) from None
+        raise
+    if s1["mode"] not in S1_STRIPMAP_MODES or s1["product_type"] != "SLC":
+        raise ProductFormatError(f"mode {s1['mode']} {s1['product_type']}; only StripMap SLC "
+                                 f"({', '.join(S1_STRIPMAP_MODES)} SLC) products are supported",
+                                 path=annotation, field="product/adsHeader/mode")
+    meta = {"mission": s1["mission"], "imaging_mode": s1["mode"],
+            "polarisation": s1["polarisation"], "product_type": s1["product_type"],
+            "orbit_direction": str(s1["pass"]).upper(), "scene_id": "",
+            "image_file": "", "scene_average_height_m": float(np.mean(
+                s1["geolocation_grid"]["height"])),
+            "epoch": s1["epoch"], "first_line_time": s1["first_line_time"],
+            "height_range": model.height_range, "source": s1["source"], "format": SENTINEL1}
+    return model, meta
 
 
 def sar_image_shape(image: str | os.PathLike, meta: dict) -> tuple[int, int]:
     """(rows, cols) [px] of the SAR image in the model's orientation (azimuth, range)."""
-    if meta["format"] == TERRASARX:
+    if meta["format"] in (TERRASARX, SENTINEL1):
         from saropt.io.raster_windows import raster_info
 
         return tuple(int(v) for v in raster_info(image)["shape"])  # type: ignore[return-value]
@@ -44,7 +89,7 @@ def sar_image_shape(image: str | os.PathLike, meta: dict) -> tuple[int, int]:
 def open_sar_rows(image: str | os.PathLike, meta: dict):
     """A row reader of the SAR image in the model's orientation (a context manager:
     ``reader(r0, r1) -> (r1 - r0, cols)``, amplitude or complex, with ``shape``)."""
-    if meta["format"] == TERRASARX:
+    if meta["format"] in (TERRASARX, SENTINEL1):
         from saropt.io.raster_strips import RowReader
 
         return RowReader(image)

@@ -33,7 +33,7 @@ from saropt.sensors.sicd_geometry import sicd_model_disagreement_px, sicd_range_
 log = logging.getLogger(__name__)
 
 #: the formats :func:`detect_sar_format` names
-TERRASARX, SICD_NITF, SICD_XML = "terrasarx", "sicd-nitf", "sicd-xml"
+TERRASARX, SICD_NITF, SICD_XML, SENTINEL1 = "terrasarx", "sicd-nitf", "sicd-xml", "sentinel1"
 #: file-type bytes that open a NITF 2.1 / NSIF 1.0 file
 NITF_MAGIC = (b"NITF02.10", b"NSIF01.00")
 #: extensions that promise a NITF, and those that promise XML
@@ -55,7 +55,7 @@ def _xml_root(path: Path) -> str | None:
 
 def detect_sar_format(path: str | os.PathLike) -> str:
     """The format of a SAR product file from its content: :data:`TERRASARX`,
-    :data:`SICD_NITF` or :data:`SICD_XML`.
+    :data:`SICD_NITF`, :data:`SICD_XML` or :data:`SENTINEL1` (a SAFE annotation XML).
 
     Raises
     ------
@@ -96,9 +96,12 @@ def detect_sar_format(path: str | os.PathLike) -> str:
         fmt = TERRASARX
     elif root == "SICD":
         fmt = SICD_XML
+    elif root == "product":
+        fmt = SENTINEL1
     else:
         raise ProductFormatError(f"XML with root <{root}>; expected <level1Product> (TerraSAR-X "
-                                 "L1B annotation) or <SICD>", path=p, field=root)
+                                 "L1B annotation), <SICD> or <product> (Sentinel-1 annotation)",
+                                 path=p, field=root)
     if suffix in NITF_SUFFIXES:
         raise ProductFormatError(f"the extension {suffix} says NITF but the content is XML "
                                  f"(format detected: {fmt})", path=p)
@@ -155,7 +158,7 @@ def read_sicd(path: str | os.PathLike, *, check: bool = True):
     """
     p = Path(path)
     fmt = detect_sar_format(p)
-    if fmt == TERRASARX:
+    if fmt not in (SICD_NITF, SICD_XML):
         raise ProductFormatError(f"format detected: {fmt}; expected a SICD", path=p)
     sicd = read_sicd_structure(p, fmt)
     model, flipped = sicd_range_doppler_model(sicd, source=p)
