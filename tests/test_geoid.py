@@ -79,3 +79,13 @@ def test_against_proj_vgridshift():
     lon = rng.uniform(-180, 180, 20000)
     _, _, n_proj = t.transform(lat, lon, np.zeros_like(lat))
     np.testing.assert_allclose(egm96_undulation(lon, lat), n_proj, atol=QUANTISATION_TOL_M)
+
+
+def test_the_grid_is_package_data():
+    """The shipped grid lives inside the package (found by an installed wheel wherever it
+    runs; tests/cli/test_install.py installs one), its notes beside it."""
+    from saropt import geoid
+
+    package = Path(geoid.__file__).parent
+    assert geoid.DEFAULT_GRID == package / "data" / "geoid" / geoid.GRID_NAME
+    assert geoid.DEFAULT_GRID.is_file() and (geoid.DEFAULT_GRID.parent / "README.md").is_file()

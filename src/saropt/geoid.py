@@ -6,7 +6,9 @@ at the file boundary (``saropt.io.dem``).
 
 Data: the NGA EGM96 15-arc-minute undulation grid (the grid behind NGA's INTPT.F and
 PROJ's ``egm96_15.gtx``; a U.S. Government work, public domain), shipped as
-``resources/geoid/egm96_15_cm.npz`` at centimetre resolution (see the README there).
+package data ``saropt/data/geoid/egm96_15_cm.npz`` at centimetre resolution (its provenance,
+licence and how to regenerate it: ``saropt/data/geoid/README.md`` beside it), read through
+:mod:`importlib.resources`, so an installed wheel finds it wherever it runs.
 Interpolation is bilinear in (lat, lon), as PROJ's ``vgridshift`` does; against NGA's
 published test values (``outintpt.dat``, bicubic from the same grid) it agrees within
 a few centimetres, far below the metre-level accuracies evaluated in this project.
@@ -17,6 +19,7 @@ from __future__ import annotations
 import functools
 import logging
 import os
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +30,11 @@ log = logging.getLogger(__name__)
 
 #: environment variable that points to another copy of the grid file
 GRID_ENV = "SAROPT_EGM96_GRID"
-#: default grid file, in the repository's resources folder
-DEFAULT_GRID = Path(__file__).resolve().parents[2] / "resources" / "geoid" / "egm96_15_cm.npz"
+#: the grid's name inside the package's data folder ``saropt/data/geoid/``
+GRID_NAME = "egm96_15_cm.npz"
+#: default grid file: the package data (a plain file in any installed or editable saropt;
+#: setuptools never installs a zipped package)
+DEFAULT_GRID = Path(str(resources.files("saropt") / "data" / "geoid" / GRID_NAME))
 #: storage unit of the grid [m per count]
 GRID_UNIT_M = 0.01
 
@@ -38,8 +44,8 @@ def _load_grid(path: str) -> tuple[np.ndarray, float, float, float, float]:
     p = Path(path)
     if not p.is_file():
         raise InputError(
-            f"EGM96 grid not found; expected the file shipped in resources/geoid/ or a path "
-            f"in ${GRID_ENV}", path=p,
+            f"EGM96 grid not found; expected the package data saropt/data/geoid/{GRID_NAME} "
+            f"(a saropt installed without its package data?) or a path in ${GRID_ENV}", path=p,
         )
     with np.load(p) as z:
         cm = np.cumsum(z["delta_cm"].astype(np.int32), axis=1)
