@@ -46,8 +46,11 @@ notes:
     above the paper's, the method falls behind the paper on pairs this hard: that is the state
     of the method and the starting point of a SAR-optical similarity (docs/realism.md).
 
+# Each table: its title, an id (the report's results/report/{id}.html, captioned by
+# workflow/report/table_{id}.rst) and its rows; "{cost}" in a row expands over the costs run.
 tables:
   - title: "Scene realism (Table 1 geometry; synthetic areas only)"
+    id: realism
     rows:
       - {label: "SAR-optical intensity correlation (real: 0.09-0.25)", key: scene.correlation}
       - {label: "SAR-optical mutual information [bits] (real: 0.05-0.16)", key: scene.mutual_information_bits}
@@ -57,6 +60,7 @@ tables:
       - {label: "all four in the band of real pairs", key: scene.realism.all_in_band}
       - {label: "DSM cells changed between the dates (> 0.5 m)", key: scene.change.dsm_changed_fraction}
   - title: "Table 2: SAR RPC fit residuals [px]"
+    id: table2
     rows:
       - {label: "VGCP row STD", key: sar_rpc.vgcp_row_std_px}
       - {label: "VGCP col STD", key: sar_rpc.vgcp_col_std_px}
@@ -64,6 +68,7 @@ tables:
       - {label: "check col STD", key: sar_rpc.check_col_std_px, paper: table2_check_std_min_px}
       - {label: "check max", key: sar_rpc.check_max_px, paper: table2_check_max_px}
   - title: "Table 3: block adjustment of the optical RPC"
+    id: table3
     rows:
       - {label: "bias row [px]", key: adjustment.bias_row_px, paper: table3_bias_row_px}
       - {label: "bias col [px]", key: adjustment.bias_col_px, paper: table3_bias_col_px}
@@ -71,25 +76,30 @@ tables:
       - {label: "STD bias col [px]", key: adjustment.bias_col_std_px}
       - {label: "tie points used", key: adjustment.tie_points_used}
   - title: "Table 4: check points (Eq. 44) [m]"
+    id: table4
     rows:
       - {label: "RMSE before", key: adjustment.check_rmse_before_m, paper: table4_rmse_before_m}
       - {label: "RMSE after", key: adjustment.check_rmse_after_m, paper: table4_rmse_after_m}
   - title: "Epipolar curves (Figs 11-14) [px]"
+    id: epipolar
     rows:
       - {label: "linear fit max |residual|", key: epipolar.linear_max_abs_px, paper: epipolar_linear_max_abs_px}
       - {label: "quadratic fit max |residual|", key: epipolar.quadratic_max_abs_px}
       - {label: "conjugacy max", key: epipolar.conjugacy_max_px}
       - {label: "slope difference max", key: epipolar.slope_diff_max}
   - title: "Matching (against the truth DSM; synthetic areas)"
+    id: matching
     rows:
       - {label: "{cost}: valid fraction", key: "matching.{cost}.valid_fraction"}
       - {label: "{cost}: median |height error| [m]", key: "matching.{cost}.median_abs_height_error_m"}
   - title: "Table 5: accuracy per axis, original cloud [m]"
+    id: table5
     rows:
       - {label: "{cost}: RMSE X", key: "accuracy.{cost}.rmse_xyz_m.0"}
       - {label: "{cost}: RMSE Y", key: "accuracy.{cost}.rmse_xyz_m.1"}
       - {label: "{cost}: RMSE Z", key: "accuracy.{cost}.rmse_xyz_m.2"}
   - title: "Table 6: distance to the LiDAR planes [m]"
+    id: table6
     rows:
       - {label: "{cost}: points", key: "accuracy.{cost}.points"}
       - {label: "{cost}: original q25", key: "accuracy.{cost}.original.q25"}

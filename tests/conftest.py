@@ -6,6 +6,7 @@ import copy
 import functools
 import importlib.util
 import os
+from html.parser import HTMLParser
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -155,3 +156,28 @@ def analytic_sar():
 def analytic_optical():
     """row_n = -P, col_n = L + D H."""
     return analytic_rpc({"P": -1.0}, {"L": 1.0, "H": ANALYTIC_D})
+
+
+# ----------------------------------------------------------------------------- HTML
+
+class HtmlCells(HTMLParser):
+    """The text of every th / td of a page, row by row."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows, self._cell = [], None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "tr":
+            self.rows.append([])
+        elif tag in ("th", "td"):
+            self._cell = ""
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell += data
+
+    def handle_endtag(self, tag):
+        if tag in ("th", "td") and self._cell is not None:
+            self.rows[-1].append(self._cell)
+            self._cell = None

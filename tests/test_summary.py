@@ -1,6 +1,25 @@
-"""saropt.summary: run measurements leave summary.json for runtime.json."""
+"""saropt.summary: run measurements leave summary.json for runtime.json; the tables as
+Markdown (every row has its header's cells, ``|`` in a label escaped) and as HTML pages
+(every cell in the page, escaped)."""
 
-from saropt.summary import split_runtime
+import re
+import yaml
+
+from saropt.summary import build_tables, render_table_html, render_tables, split_runtime
+from tests.conftest import REPO_ROOT, HtmlCells
+
+#: the shipped layout of the tables
+LAYOUT = yaml.safe_load((REPO_ROOT / "resources" / "paper_tables.yaml").read_text())
+#: a summary of three costs (the cost-expanded rows), some rows with values
+SUMMARY = {"scene": {"correlation": 0.19}, "epipolar": {"linear_max_abs_px": 0.038},
+           "accuracy": {"census": {"points": 21877, "original": {"q50": 4.6756663}},
+                        "mi": {"points": 10, "original": {"q50": float("nan")}},
+                        "mi_census": {}}}
+
+
+def markdown_cells(line: str) -> list[str]:
+    """The cells of a Markdown table line, split at unescaped "|" only."""
+    return [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
 
 
 def test_summary_split_keeps_results_and_moves_run_measurements():
@@ -14,3 +33,43 @@ def test_summary_split_keeps_results_and_moves_run_measurements():
     assert runtime == {"preprocess": {"seconds": 2.5},
                        "scene": {"generation_seconds": 1.0, "generation_peak_memory_mb": 40.0},
                        "matching": {"census": {"seconds": 3.0}}}
+
+
+
+def test_markdown_rows_have_the_headers_cells_and_keep_their_bars():
+    """Issue 17 item 5: five rows of the shipped layout ("max |residual|" twice, "median
+    |height error|" once per cost) had unescaped bars, so tables.md split them."""
+    summaries = {"a": SUMMARY, "b": {}}
+    md = render_tables(summaries, LAYOUT["tables"], LAYOUT["paper"],
+                       previous=LAYOUT.get("previous"), notes=LAYOUT.get("notes"))
+    tables = build_tables(summaries, LAYOUT["tables"], LAYOUT["paper"], LAYOUT.get("previous"))
+    lines = [ln for ln in md.splitlines() if ln.startswith("| ")]
+    assert [markdown_cells(ln) for ln in lines] == [
+        row for t in tables for row in (t.header, *t.rows)]
+    assert sum("\\|" in ln for ln in lines) == 5
+    assert "| linear fit max \\|residual\\| | 0.038 |" in md
+
+
+def test_html_page_holds_every_cell_escaped():
+    tables = build_tables({"munich": SUMMARY}, LAYOUT["tables"], LAYOUT["paper"])
+    (t6,) = [t for t in tables if t.id == "table6"]
+    assert t6.header == ["figure", "munich", "munich (paper)"]
+    rows = {row[0]: row[1:] for row in t6.rows}
+    assert rows["census: original q50"] == ["4.676", "1.890"]
+    assert rows["mi: original q50"] == ["NaN", "1.890"]
+    assert rows["mi_census: points"] == ["—", "—"]
+    page = render_table_html(t6, ["a note with <b> & friends"])
+    parser = HtmlCells()
+    parser.feed(page)
+    assert parser.rows == [t6.header, *t6.rows]
+    assert "a note with &lt;b&gt; &amp; friends" in page
+    assert f"<title>{t6.title}</title>" in page
+
+
+def test_every_table_of_the_layout_has_an_id_and_a_caption():
+    """The report shows each table as results/tables/{id}.html with
+    workflow/report/table_{id}.rst as its caption (workflow/rules/report.smk)."""
+    ids = [t["id"] for t in LAYOUT["tables"]]
+    assert len(set(ids)) == len(ids) == len(LAYOUT["tables"])
+    for tid in ids:
+        assert (REPO_ROOT / "workflow" / "report" / f"table_{tid}.rst").is_file(), tid

@@ -3,14 +3,17 @@
 Each stage writes a ``summary_part.json`` whose top-level key is its own
 (``{"sar_rpc": {...}}``, ``{"matching": {"census": {...}}}``); :func:`merge_parts` deep-merges
 them into ``results/{area}/summary.json`` and refuses two stages writing the same leaf.
-:func:`render_tables` writes the paper's tables for all areas side by side with the paper's
-own numbers (``resources/paper_tables.yaml``).
+:func:`build_tables` lays out the paper's tables for all areas side by side with the paper's
+own numbers (``resources/paper_tables.yaml``); :func:`render_tables` writes them as Markdown
+(``tables.md``), :func:`render_table_html` one of them as an HTML page for the report.
 """
 
 from __future__ import annotations
 
+import html
 import math
 import re
+from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
 from saropt.errors import InputError
@@ -91,49 +94,49 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def render_tables(
+@dataclass(frozen=True)
+class Table:
+    """One rendered table: ``id`` (the layout's, else a slug of the title), its title, the
+    header cells and the rows of text cells (numbers already formatted)."""
+
+    id: str
+    title: str
+    header: list[str]
+    rows: list[list[str]]
+
+
+def _slug(title: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "_", title.lower()).strip("_")
+
+
+def build_tables(
     summaries: Mapping[str, Mapping[str, Any]],
     tables: list[Mapping[str, Any]],
     paper: Mapping[str, Any] | None = None,
     previous: Mapping[str, Any] | None = None,
-    notes: list[str] | None = None,
-) -> str:
-    """Markdown with one table per paper table: rows = figures, columns = areas (+ paper,
-    + an earlier state of the project where ``previous`` gives one).
+) -> list[Table]:
+    """The cells of every table: rows = figures, columns = areas (+ paper, + an earlier
+    state of the project where ``previous`` gives one).
 
-    ``tables`` is a list of ``{"title": str, "rows": [{"label": str, "key": dotted, "paper": key}]}``
-    where ``key`` may contain ``{cost}``, expanded over the costs found in the summaries.
-    ``paper`` maps ``"<paper key>"`` to ``{area: value}``; ``previous`` has ``"label"`` (the
-    column's name) and ``"values"``: ``{dotted summary key: {area: value}}``; ``notes`` are
-    paragraphs printed under the heading.
+    ``tables`` is a list of ``{"title": str, "id": str (optional), "rows": [{"label": str,
+    "key": dotted, "paper": key}]}`` where ``key`` may contain ``{cost}``, expanded over the
+    costs found in the summaries. ``paper`` maps ``"<paper key>"`` to ``{area: value}``;
+    ``previous`` has ``"label"`` (the column's name) and ``"values"``: ``{dotted summary key:
+    {area: value}}``.
     """
     paper = paper or {}
     prev_label = (previous or {}).get("label")
     prev = (previous or {}).get("values") or {}
     areas = list(summaries)
     costs = sorted({c for s in summaries.values() for c in (lookup(s, "accuracy") or {})})
-    lines = ["# saropt: the paper's tables, per study area", ""]
-    lines.append("Values from `results/{area}/summary.json`; \"paper\" columns are the numbers "
-                 "Bagheri et al. (2018) report for their real TerraSAR-X / WorldView-2 data "
-                 "(— where the paper gives none for that row).")
-    lines.append("")
-    if prev_label:
-        lines.append(f"\"{prev_label}\" columns are this project's own figures from before a "
-                     "change of the study areas (— where none was recorded).")
-        lines.append("")
-    for note in notes or []:
-        lines.append(note.strip())
-        lines.append("")
+    out = []
     for table in tables:
-        lines.append(f"## {table['title']}")
-        lines.append("")
         header = ["figure"]
         for area in areas:
             header += [area, f"{area} (paper)"]
             if prev_label:
                 header.append(f"{area} ({prev_label})")
-        lines.append("| " + " | ".join(header) + " |")
-        lines.append("|" + "---|" * len(header))
+        rows = []
         for row in table["rows"]:
             expanded = [(row["label"], row["key"], row.get("paper"))]
             if "{cost}" in row["key"]:
@@ -150,6 +153,86 @@ def render_tables(
                     cells.append(_fmt(pval))
                     if prev_label:
                         cells.append(_fmt((prev.get(key) or {}).get(area)))
-                lines.append("| " + " | ".join(cells) + " |")
+                rows.append(cells)
+        out.append(Table(id=str(table.get("id") or _slug(table["title"])), title=table["title"],
+                         header=header, rows=rows))
+    return out
+
+
+def intro_paragraphs(previous: Mapping[str, Any] | None = None,
+                     notes: list[str] | None = None) -> list[str]:
+    """The paragraphs above the tables: where the values come from, the columns' meaning
+    and the layout's ``notes``."""
+    out = ["Values from `results/{area}/summary.json`; \"paper\" columns are the numbers "
+           "Bagheri et al. (2018) report for their real TerraSAR-X / WorldView-2 data "
+           "(— where the paper gives none for that row)."]
+    prev_label = (previous or {}).get("label")
+    if prev_label:
+        out.append(f"\"{prev_label}\" columns are this project's own figures from before a "
+                   "change of the study areas (— where none was recorded).")
+    return out + [note.strip() for note in notes or []]
+
+
+def markdown_cell(text: str) -> str:
+    """A table cell for Markdown: ``|`` (as in ``max |residual|``) escaped, so it does not
+    end the cell; newlines folded."""
+    return " ".join(text.replace("\\", "\\\\").replace("|", "\\|").split())
+
+
+def render_tables(
+    summaries: Mapping[str, Mapping[str, Any]],
+    tables: list[Mapping[str, Any]],
+    paper: Mapping[str, Any] | None = None,
+    previous: Mapping[str, Any] | None = None,
+    notes: list[str] | None = None,
+) -> str:
+    """Markdown with one table per paper table (:func:`build_tables`), ``notes`` printed
+    under the heading as paragraphs."""
+    lines = ["# saropt: the paper's tables, per study area", ""]
+    for paragraph in intro_paragraphs(previous, notes):
+        lines += [paragraph, ""]
+    for table in build_tables(summaries, tables, paper, previous):
+        lines += [f"## {table.title}", ""]
+        lines.append("| " + " | ".join(markdown_cell(c) for c in table.header) + " |")
+        lines.append("|" + "---|" * len(table.header))
+        for cells in table.rows:
+            lines.append("| " + " | ".join(markdown_cell(c) for c in cells) + " |")
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+#: the style of the HTML tables (shown in the Snakemake report's viewer)
+TABLE_CSS = """
+body { font-family: system-ui, sans-serif; margin: 1em; color: #222; }
+table { border-collapse: collapse; font-size: 0.9em; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; }
+th { background: #eee; text-align: left; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+p { max-width: 60em; font-size: 0.85em; color: #555; }
+"""
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return text in ("—", "NaN")
+    return True
+
+
+def render_table_html(table: Table, paragraphs: Iterable[str] = ()) -> str:
+    """One table as a standalone HTML page (UTF-8, inline style; every cell escaped), with
+    ``paragraphs`` (plain text) under it."""
+    esc = html.escape
+    head = "".join(f"<th>{esc(c)}</th>" for c in table.header)
+    body = []
+    for cells in table.rows:
+        tds = [f"<th>{esc(cells[0])}</th>"] + [
+            f'<td class="num">{esc(c)}</td>' if _is_number(c) else f"<td>{esc(c)}</td>"
+            for c in cells[1:]]
+        body.append("<tr>" + "".join(tds) + "</tr>")
+    notes = "".join(f"<p>{esc(p)}</p>\n" for p in paragraphs)
+    return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+            f"<title>{esc(table.title)}</title>\n<style>{TABLE_CSS}</style>\n</head>\n<body>\n"
+            f"<h2>{esc(table.title)}</h2>\n<table>\n<thead><tr>{head}</tr></thead>\n<tbody>\n"
+            + "\n".join(body) + f"\n</tbody>\n</table>\n{notes}</body>\n</html>\n")

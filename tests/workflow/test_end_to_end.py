@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -146,3 +147,107 @@ def test_summary_holds_results_only_and_runtime_the_measurements(tiny_run):
     runtime = json.loads((tiny_run / "results" / "tiny" / "runtime.json").read_text())
     assert split_runtime(summary)[1] == {}
     assert runtime["preprocess"]["seconds"] > 0 and runtime["scene"]["generation_seconds"] > 0
+
+
+# ----------------------------------------------------------------------------- the report
+#: wall-clock limit of `snakemake --report` on the finished tiny run [s]
+REPORT_TIMEOUT_S = 600
+#: wall-clock limit of one headless Chromium page dump [s]
+CHROMIUM_TIMEOUT_S = 120
+#: headless Chromium (Debian package chromium), if installed
+CHROMIUM = next(filter(None, (shutil.which(n) for n in ("chromium", "chromium-browser",
+                                                         "google-chrome"))), None)
+#: the landing page's heading (workflow/report/workflow.rst)
+LANDING_HEADING = "saropt: SAR-optical stereogrammetry over urban areas"
+
+
+@pytest.fixture(scope="module")
+def tiny_report(tiny_run) -> Path:
+    path = tiny_run / "report.html"
+    res = snakemake(tiny_run, "--config", "areas=[tiny]",
+                    f"area_dir={REPO_ROOT / 'config' / 'areas'}", "--report", str(path),
+                    timeout=REPORT_TIMEOUT_S)
+    assert res.returncode == 0 and path.is_file(), res.stdout[-3000:] + res.stderr[-3000:]
+    return path
+
+
+def report_var(page: str, name: str):
+    """The JSON object the report's scripts hold as ``var <name> = {...}``."""
+    m = re.search(rf"var {name} = (?=\{{)", page)
+    assert m, f"report has no 'var {name}'"
+    return json.JSONDecoder().raw_decode(page, m.end())[0]
+
+
+def expected_tables(tiny_run):
+    import yaml
+
+    from saropt.summary import build_tables
+
+    layout = yaml.safe_load((REPO_ROOT / "resources" / "paper_tables.yaml").read_text())
+    summary = json.loads((tiny_run / "results" / "tiny" / "summary.json").read_text())
+    return summary, build_tables({"tiny": summary}, layout["tables"], layout["paper"],
+                                 layout.get("previous"))
+
+
+def data_uri_text(uri: str) -> str:
+    import base64
+
+    head, _, data = uri.partition(",")
+    assert head.endswith(";base64"), head
+    return base64.b64decode(data).decode("utf-8")
+
+
+def test_report_shows_every_table_in_the_page_and_every_result_has_its_caption(
+        tiny_report, tiny_run):
+    """Issue 17 item 5: each table is an HTML page in the report (text/html: Snakemake's
+    viewer shows it inline), holding every cell; each result has a caption of its own;
+    the landing page describes the workflow."""
+    from tests.conftest import HtmlCells
+
+    page = tiny_report.read_text()
+    results = report_var(page, "results")
+    summary, tables = expected_tables(tiny_run)
+    for table in tables:
+        entry = results[f"results/tables/{table.id}.html"]
+        assert entry["mime_type"] == "text/html"
+        cells = HtmlCells()
+        cells.feed(data_uri_text(entry["data_uri"]))
+        assert cells.rows == [table.header, *table.rows], table.id
+    # a value checked by hand: Table 6's census median is summary.json's, to 3 decimals
+    (t6,) = [t for t in tables if t.id == "table6"]
+    q50 = {r[0]: r[1] for r in t6.rows}["census: original q50"]
+    assert q50 == f"{summary['accuracy']['census']['original']['q50']:.3f}"
+    captions = {path: entry["caption"] for path, entry in results.items()}
+    assert all(captions.values()), [p for p, c in captions.items() if not c]
+    assert len(set(captions.values())) == len(captions), "results sharing a caption"
+    assert LANDING_HEADING in page
+
+
+def chromium_dom(url: str) -> str:
+    res = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--dump-dom", url], capture_output=True, text=True,
+                         timeout=CHROMIUM_TIMEOUT_S)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return res.stdout
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed "
+                    "(Debian: apt-get install chromium)")
+def test_chromium_renders_the_landing_page_and_every_tables_cells(tiny_report, tiny_run):
+    """The report in a browser: the landing page's description and each table's section
+    in the rendered DOM (scripts removed), and each table's page, loaded from the data URI
+    the report's viewer puts in its frame, with every cell in its DOM."""
+    from tests.conftest import HtmlCells
+
+    dom = chromium_dom(tiny_report.resolve().as_uri())
+    rendered = re.sub(r"<(script|style)\b.*?</\1>", "", dom, flags=re.S)
+    assert LANDING_HEADING in rendered
+    results = report_var(tiny_report.read_text(), "results")
+    _, tables = expected_tables(tiny_run)
+    for category in ("3.1 Study areas", "3.2 SAR RPCs", "3.3 Epipolar curves",
+                     "3.4 Block adjustment", "3.5 Accuracy"):
+        assert f"<span>{category}</span>" in rendered, category
+    for table in tables:
+        cells = HtmlCells()
+        cells.feed(chromium_dom(results[f"results/tables/{table.id}.html"]["data_uri"]))
+        assert cells.rows == [table.header, *table.rows], table.id

@@ -1,4 +1,35 @@
-# Every table of the paper: results/{area}/summary.json per area and results/tables.md for all.
+# Every table of the paper: results/{area}/summary.json per area, results/tables.md for all,
+# and one HTML page per table (results/tables/{id}.html) that `snakemake --report` shows in
+# the page, each with its own caption (workflow/report/table_{id}.rst).
+
+from saropt.summary_files import table_ids
+
+
+# the report's landing page: the workflow, the study areas, how to read the report
+report: "../report/workflow.rst"
+
+
+#: the layout of the tables and the paper's numbers: relative to the working directory where
+#: it is the repository (so a moved project plans nothing), else the workflow's own copy (a
+#: run in another --directory, as the end-to-end tests do)
+PAPER_TABLES = (
+    "resources/paper_tables.yaml"
+    if Path("resources/paper_tables.yaml").is_file()
+    else str(Path(workflow.basedir) / "resources" / "paper_tables.yaml")
+)
+#: the tables of that layout, by id
+TABLE_IDS = table_ids(PAPER_TABLES)
+#: the report category of each table: the paper's section (others under "Tables")
+TABLE_CATEGORIES = {
+    "realism": "3.1 Study areas",
+    "table2": "3.2 SAR RPCs",
+    "epipolar": "3.3 Epipolar curves",
+    "table3": "3.4 Block adjustment",
+    "table4": "3.4 Block adjustment",
+    "matching": "3.5 Matching",
+    "table5": "3.5 Accuracy",
+    "table6": "3.5 Accuracy",
+}
 
 
 rule summarize_area:
@@ -23,14 +54,22 @@ rule summarize_area:
 rule tables:
     input:
         summaries=expand("results/{area}/summary.json", area=AREAS),
-        # relative to the working directory (the repository), so a moved project plans nothing
-        paper="resources/paper_tables.yaml",
+        paper=PAPER_TABLES,
     output:
         tables=report(
             "results/tables.md",
             category="Tables",
             caption="../report/tables.rst",
         ),
+        **{
+            f"html_{tid}": report(
+                f"results/tables/{tid}.html",
+                category=TABLE_CATEGORIES.get(tid, "Tables"),
+                subcategory="all areas, beside the paper",
+                caption=f"../report/table_{tid}.rst",
+            )
+            for tid in TABLE_IDS
+        },
     params:
         areas=AREAS,
     log:

@@ -1,23 +1,20 @@
-"""Render results/tables.md: every paper table for every area, beside the paper's numbers."""
+"""Rule tables: results/tables.md and one HTML page per table for the report, every paper
+table for every area beside the paper's numbers
+(:func:`saropt.summary_files.write_tables_files`)."""
 
-import json
-from pathlib import Path
-
-import yaml
-
-from saropt.io.atomic import write_text
-from saropt.summary import render_tables
+#: prefix of the rule's HTML outputs: html_<table id>
+HTML_PREFIX = "html_"
 
 
 def main(snakemake):
-    layout = yaml.safe_load(Path(snakemake.input.paper).read_text())
-    summaries = {
-        area: json.loads(Path(path).read_text())
-        for area, path in zip(snakemake.params.areas, snakemake.input.summaries)
-    }
-    write_text(snakemake.output.tables, render_tables(summaries, layout["tables"], layout["paper"],
-                                                          previous=layout.get("previous"),
-                                                          notes=layout.get("notes")))
+    from saropt.summary_files import write_tables_files
+
+    html = {name[len(HTML_PREFIX):]: path for name, path in snakemake.output.items()
+            if name.startswith(HTML_PREFIX)}
+    write_tables_files({"summaries": list(snakemake.input.summaries),
+                        "paper": snakemake.input.paper},
+                       {"tables": snakemake.output.tables, "html": html},
+                       areas=list(snakemake.params.areas))
 
 
 if "snakemake" in globals():
