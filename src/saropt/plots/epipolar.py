@@ -8,6 +8,8 @@ from saropt.plots import plt, save_figure
 
 #: half size of the image crops shown around a curve [px]
 CROP_MARGIN_PX = 40
+#: marker area of a height sample on an epipolar curve [pt^2]
+CURVE_DOT_PT2 = 40
 
 
 def _show(ax, image, rows, cols, title):
@@ -42,7 +44,19 @@ def plot_curve_on_images(path, sar_image, opt_image, sar_rc, curve, title=""):
     a0.plot(sar_rc[1], sar_rc[0], "r+", ms=14, mew=2)
     if opt_image is not None:
         _show(a1, opt_image, curve.row, curve.col, "optical: its epipolar curve")
-    sc = a1.scatter(curve.col, curve.row, c=curve.heights, s=6, cmap="viridis")
+    # the curve as a line and its height samples as large dots ringed in white: seen on
+    # dark streets and bright roofs alike
+    a1.plot(curve.col, curve.row, "-", color="white", lw=2.5, alpha=0.8)
+    a1.plot(curve.col, curve.row, "-", color="black", lw=0.8)
+    # colours span the heights of the samples inside the optical image (those drawn)
+    heights = np.asarray(curve.heights, float)
+    shown = np.ones(heights.shape, bool)
+    if opt_image is not None:
+        shown = ((curve.row >= -0.5) & (curve.row <= opt_image.shape[0] - 0.5)
+                 & (curve.col >= -0.5) & (curve.col <= opt_image.shape[1] - 0.5))
+    lo, hi = (np.min(heights[shown]), np.max(heights[shown])) if shown.any() else (None, None)
+    sc = a1.scatter(curve.col, curve.row, c=heights, s=CURVE_DOT_PT2, cmap="plasma",
+                    vmin=lo, vmax=hi, edgecolors="white", linewidths=0.8, zorder=3)
     fig.colorbar(sc, ax=a1, label="height [m]")
     fig.suptitle(title)
     save_figure(fig, path)

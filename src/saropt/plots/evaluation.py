@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-from saropt.plots import plt, save_figure
+from saropt.plots import map_axes, plt, save_figure
 
 #: points drawn at most per scatter panel (random, seeded subset) [-]
 MAX_SCATTER_POINTS = 200_000
@@ -30,7 +30,10 @@ def _subset(n: int, seed: int = 0) -> np.ndarray:
 
 
 def _panels(n: int, width: float = 5.0, height: float = 4.5):
-    fig, axes = plt.subplots(1, n, figsize=(width * n, height), squeeze=False)
+    """A row of ``n`` panels; constrained layout keeps one panel's tick labels off its
+    neighbour and makes room for colour bars and legends outside the axes."""
+    fig, axes = plt.subplots(1, n, figsize=(width * n, height), squeeze=False,
+                             layout="constrained")
     return fig, axes[0]
 
 
@@ -48,10 +51,8 @@ def plot_point_clouds(path: str | os.PathLike, clouds: Mapping[str, np.ndarray])
         sc = ax.scatter(xyz[i, 0], xyz[i, 1], c=xyz[i, 2], s=0.3, cmap="viridis", vmin=lo, vmax=hi,
                         rasterized=True)
         ax.set_aspect("equal")
-        ax.ticklabel_format(useOffset=False, style="plain")
+        map_axes(ax)
         ax.set_title(f"{_label(cost)}: {len(xyz):,} points")
-        ax.set_xlabel("easting [m]")
-        ax.set_ylabel("northing [m]")
     fig.colorbar(sc, ax=list(axes), label="ellipsoidal height [m]", shrink=0.8)
     save_figure(fig, path)
 
@@ -108,14 +109,15 @@ def plot_near_points(path: str | os.PathLike, data: Mapping[str, Mapping[str, np
             i = _subset(len(u))
             ax.scatter(u[i], v[i], s=0.3, c=colours[cat[i]], rasterized=True)
             ax.set_aspect("equal")
-            ax.ticklabel_format(useOffset=False, style="plain")
-            ax.set_xlabel("easting [m]")
-            ax.set_ylabel("northing [m]")
-        for k, label in ((1, "not evaluated"), (2, f"> {threshold_m:g} m"), (3, f"<= {threshold_m:g} m")):
-            ax.scatter([], [], c=[colours[k]], label=label)
+            map_axes(ax)
         share = near.sum() / max(int(np.isfinite(dist).sum()), 1)
         ax.set_title(f"{_label(cost)}: {100 * share:.1f} % within {threshold_m:g} m")
-        ax.legend(fontsize=8, loc="upper right")
+    # one legend for all panels, under them (not over the data)
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor=colours[k], edgecolor="0.4", label=label) for k, label in
+               ((1, "not evaluated"), (2, f"> {threshold_m:g} m"), (3, f"<= {threshold_m:g} m"))]
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
     save_figure(fig, path)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.plots import plt, save_figure
+from saropt.plots import map_axes, plt, save_figure
 
 #: percentiles of the display stretch [%]
 STRETCH = (1.0, 99.0)
@@ -31,6 +31,21 @@ def _stretch(a, mask=None):
     return np.clip((a - lo) / max(hi - lo, 1e-12), 0, 1)
 
 
+def _limits(a, mask=None) -> tuple[float, float]:
+    """The display range of ``a``: its :data:`STRETCH` percentiles (inside ``mask``)."""
+    a = np.asarray(a, float)
+    v = a[mask & np.isfinite(a)] if mask is not None else a[np.isfinite(a)]
+    if v.size == 0:
+        return 0.0, 1.0
+    lo, hi = np.percentile(v, STRETCH)
+    return float(lo), float(max(hi, lo + 1e-12))
+
+
+def _image_axes(ax, what: str = "SAR") -> None:
+    ax.set_xlabel(f"{what} column [px]")
+    ax.set_ylabel(f"{what} row [px]")
+
+
 def sar_db(amplitude):
     """Amplitude to dB (20 log10), floored at the 0.1 % quantile."""
     a = np.asarray(amplitude, float)
@@ -44,7 +59,7 @@ def plot_scene_images(path, sar_amplitude, optical, dsm, *, title: str = "",
 
     dsm_extent : (left, right, bottom, top) in metres for the DSM axes, or None.
     """
-    fig, ax = plt.subplots(1, 3, figsize=(18, 6))
+    fig, ax = plt.subplots(1, 3, figsize=(18, 6), layout="constrained")
     sar_amplitude, ext = _display(sar_amplitude)
     ax[0].imshow(_stretch(sar_db(sar_amplitude)), cmap="gray", interpolation="nearest",
                  extent=ext)
@@ -56,7 +71,9 @@ def plot_scene_images(path, sar_amplitude, optical, dsm, *, title: str = "",
     im = ax[2].imshow(dsm, cmap="terrain", extent=dsm_extent if dsm_extent is not None else ext,
                       interpolation="nearest")
     ax[2].set_title("truth DSM [m, ellipsoidal] (UTM)")
-    fig.colorbar(im, ax=ax[2], fraction=0.046)
+    fig.colorbar(im, ax=ax[2], fraction=0.046, label="height [m]")
+    if dsm_extent is not None:
+        map_axes(ax[2])
     for a in ax[:2]:
         a.set_xlabel("col [px]")
         a.set_ylabel("row [px]")
@@ -72,7 +89,7 @@ def plot_pair_in_sar(path, sar, optical_in_sar, mask, height, *, title: str = ""
     ((row0, row1, col0, col1), label), a third row shows both images at a place that
     changed between the dates."""
     rows = 3 if change_box is not None else 2
-    fig, ax = plt.subplots(rows, 2, figsize=(14, 5 * rows))
+    fig, ax = plt.subplots(rows, 2, figsize=(14, 5 * rows), layout="constrained")
     if change_box is not None:
         (r0, r1, c0, c1), label = change_box
         m_all = np.asarray(mask) > 0
@@ -88,17 +105,27 @@ def plot_pair_in_sar(path, sar, optical_in_sar, mask, height, *, title: str = ""
     (sar, ext), (optical_in_sar, _), (mask, _), (height, _) = (
         _display(a) for a in (sar, optical_in_sar, mask, height))
     m = mask > 0
-    ax[0, 0].imshow(_stretch(sar_db(sar)), cmap="gray", interpolation="nearest", extent=ext)
+    db = sar_db(sar)
+    lo, hi = _limits(db)
+    im = ax[0, 0].imshow(db, cmap="gray", vmin=lo, vmax=hi, interpolation="nearest", extent=ext)
     ax[0, 0].set_title("preprocessed SAR [dB]")
-    ax[0, 1].imshow(_stretch(optical_in_sar, m), cmap="gray", interpolation="nearest",
-                    extent=ext)
+    fig.colorbar(im, ax=ax[0, 0], fraction=0.046, label="SAR amplitude [dB]")
+    opt = np.asarray(optical_in_sar, float)
+    lo, hi = _limits(opt, m)
+    im = ax[0, 1].imshow(opt, cmap="gray", vmin=lo, vmax=hi, interpolation="nearest",
+                         extent=ext)
     ax[0, 1].set_title("optical in SAR geometry (truth DSM)")
-    ax[1, 0].imshow(m, cmap="gray", interpolation="nearest", extent=ext)
+    fig.colorbar(im, ax=ax[0, 1], fraction=0.046, label="optical grey value [DN]")
+    im = ax[1, 0].imshow(m, cmap="gray", vmin=0, vmax=1, interpolation="nearest", extent=ext)
     ax[1, 0].set_title(f"seen by both ({seen:.0f} %)")
+    bar = fig.colorbar(im, ax=ax[1, 0], fraction=0.046, ticks=[0, 1])
+    bar.ax.set_yticklabels(["no", "yes"])
     im = ax[1, 1].imshow(np.where(np.isfinite(height), height, np.nan), cmap="terrain",
                          interpolation="nearest", extent=ext)
     ax[1, 1].set_title("truth height per SAR pixel [m]")
-    fig.colorbar(im, ax=ax[1, 1], fraction=0.046)
+    fig.colorbar(im, ax=ax[1, 1], fraction=0.046, label="ellipsoidal height [m]")
+    for a in ax.flat:
+        _image_axes(a)
     if title:
         fig.suptitle(title)
     save_figure(fig, path)
