@@ -5,7 +5,13 @@ Markdown (every row has its header's cells, ``|`` in a label escaped) and as HTM
 import re
 import yaml
 
-from saropt.summary import build_tables, render_table_html, render_tables, split_runtime
+from saropt.summary import (
+    build_tables,
+    render_table_html,
+    render_tables,
+    split_runtime,
+    validation_tables,
+)
 from tests.conftest import REPO_ROOT, HtmlCells
 
 #: the shipped layout of the tables
@@ -73,3 +79,36 @@ def test_every_table_of_the_layout_has_an_id_and_a_caption():
     assert len(set(ids)) == len(ids) == len(LAYOUT["tables"])
     for tid in ids:
         assert (REPO_ROOT / "workflow" / "report" / f"table_{tid}.rst").is_file(), tid
+
+
+def _comparison(median, n):
+    return {"median_diff_m": median, "median_abs_diff_m": abs(median), "nmad_m": 0.5,
+            "cells_valid": n, "cells_valid_reference": n - 1, "target": {"met": True}}
+
+
+def test_validation_tables_one_row_per_dsm_and_per_pair_of_a_triplet():
+    sar_rows = [{"case": "s1_stripmap", "n_reference_points": "12", "check_max_px": "1.5e-05",
+                 "regularization": "gcv"},
+                {"case": "iceye_grd", "n_reference_points": "9", "check_max_px": "0.25",
+                 "regularization": "gcv"}]
+    comparisons = {
+        "pair": {"status": "compared", "images": ["img_01", "img_02"],
+                 "comparison": _comparison(-0.018, 499238), "pairs": {"img_02": {}}},
+        "triplet": {"status": "compared", "images": ["img_02", "img_01", "img_03"],
+                    "comparison": _comparison(-0.049, 491341),
+                    "pairs": {"img_01": {"comparison": _comparison(-2.368, 492194)},
+                              "img_03": {"comparison": _comparison(2.321, 492222)}}},
+        "other": {"status": "data_absent", "message": "no s2p DSM in x/other"},
+    }
+    sar, s2p = validation_tables(sar_rows, comparisons)
+    assert sar.header == ["figure", "s1_stripmap", "iceye_grd"]
+    assert sar.rows == [["n_reference_points", "12", "9"], ["check_max_px", "1.50e-05", "0.250"],
+                        ["regularization", "gcv", "gcv"]]
+    assert s2p.header[:3] == ["case", "status", "our DSM"]
+    assert [r[:4] for r in s2p.rows] == [
+        ["pair", "compared", "img_01 + img_02", "-0.018"],
+        ["triplet", "compared", "img_02 + img_01 + img_03, all rays", "-0.049"],
+        ["triplet", "compared", "img_02 + img_01", "-2.368"],
+        ["triplet", "compared", "img_02 + img_03", "2.321"],
+        ["other", "data_absent", "no s2p DSM in x/other", "—"]]
+    assert s2p.rows[1][-2:] == ["491341", "491340"]

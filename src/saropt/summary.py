@@ -14,7 +14,7 @@ import html
 import math
 import re
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 from saropt.errors import InputError
 
@@ -220,9 +220,7 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def render_table_html(table: Table, paragraphs: Iterable[str] = ()) -> str:
-    """One table as a standalone HTML page (UTF-8, inline style; every cell escaped), with
-    ``paragraphs`` (plain text) under it."""
+def _table_html(table: Table) -> str:
     esc = html.escape
     head = "".join(f"<th>{esc(c)}</th>" for c in table.header)
     body = []
@@ -231,8 +229,70 @@ def render_table_html(table: Table, paragraphs: Iterable[str] = ()) -> str:
             f'<td class="num">{esc(c)}</td>' if _is_number(c) else f"<td>{esc(c)}</td>"
             for c in cells[1:]]
         body.append("<tr>" + "".join(tds) + "</tr>")
+    return (f"<h2>{esc(table.title)}</h2>\n<table>\n<thead><tr>{head}</tr></thead>\n<tbody>\n"
+            + "\n".join(body) + "\n</tbody>\n</table>\n")
+
+
+def render_page_html(title: str, tables: Iterable[Table], paragraphs: Iterable[str] = ()) -> str:
+    """Tables as one standalone HTML page (UTF-8, inline style; every cell escaped, a row's
+    first cell a row header), with ``paragraphs`` (plain text) under them."""
+    esc = html.escape
     notes = "".join(f"<p>{esc(p)}</p>\n" for p in paragraphs)
     return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
-            f"<title>{esc(table.title)}</title>\n<style>{TABLE_CSS}</style>\n</head>\n<body>\n"
-            f"<h2>{esc(table.title)}</h2>\n<table>\n<thead><tr>{head}</tr></thead>\n<tbody>\n"
-            + "\n".join(body) + f"\n</tbody>\n</table>\n{notes}</body>\n</html>\n")
+            f"<title>{esc(title)}</title>\n<style>{TABLE_CSS}</style>\n</head>\n<body>\n"
+            + "".join(_table_html(t) for t in tables) + f"{notes}</body>\n</html>\n")
+
+
+def render_table_html(table: Table, paragraphs: Iterable[str] = ()) -> str:
+    """One table as a standalone HTML page (:func:`render_page_html`)."""
+    return render_page_html(table.title, [table], paragraphs)
+
+
+#: the s2p comparison figures of the validation table: (header, key of the comparison)
+S2P_COLUMNS = (("median dz [m]", "median_diff_m"), ("median |dz| [m]", "median_abs_diff_m"),
+               ("NMAD [m]", "nmad_m"), ("valid cells", "cells_valid"),
+               ("s2p valid cells", "cells_valid_reference"))
+
+
+def _number(text: str) -> Any:
+    try:
+        return int(text)
+    except ValueError:
+        try:
+            return float(text)
+        except ValueError:
+            return text
+
+
+def validation_tables(sar_rows: Sequence[Mapping[str, Any]],
+                      comparisons: Mapping[str, Mapping[str, Any]]) -> list[Table]:
+    """The real-data validation (target ``validation``) as two tables.
+
+    sar_rows : the rows of ``sar_rpc_real_orbits.csv`` (one per real orbit, ``case`` and its
+        figures; CSV strings or numbers): a column per orbit, a row per figure.
+    comparisons : case -> its ``comparison.json`` (``status`` ``compared``: ``images``,
+        ``comparison`` and per secondary ``pairs``; ``data_absent``: ``message``): one row
+        for our DSM of the case and, where the case has several secondaries, one per pair.
+    """
+    keys = [k for k in (sar_rows[0] if sar_rows else {}) if k != "case"]
+    sar = Table(id="validation_sar_rpc", title="SAR RPCs fitted to real orbits",
+                header=["figure"] + [str(r.get("case", "")) for r in sar_rows],
+                rows=[[k] + [_fmt(_number(str(r.get(k, "")))) for r in sar_rows] for k in keys])
+    rows = []
+    for case, rep in comparisons.items():
+        if rep.get("status") != "compared":
+            rows.append([case, str(rep.get("status")), str(rep.get("message", ""))]
+                        + ["—"] * len(S2P_COLUMNS))
+            continue
+        images = list(rep.get("images") or [])
+        pairs = rep.get("pairs") or {}
+        views = " + ".join(images) + (", all rays" if len(images) > 2 else "")
+        entries = [(views, rep.get("comparison") or {})]
+        if len(pairs) > 1:
+            entries += [(f"{images[0]} + {name}", p.get("comparison") or {})
+                        for name, p in pairs.items()]
+        for label, comp in entries:
+            rows.append([case, "compared", label] + [_fmt(comp.get(k)) for _, k in S2P_COLUMNS])
+    s2p = Table(id="validation_s2p", title="s2p's Pleiades cases: our DSM against s2p's",
+                header=["case", "status", "our DSM"] + [h for h, _ in S2P_COLUMNS], rows=rows)
+    return [sar, s2p]

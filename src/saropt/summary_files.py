@@ -1,13 +1,16 @@
-"""The paper's tables from files to files: the entry point of rule tables.
+"""The paper's tables from files to files: the entry points of rules tables and
+validation_tables.
 
 :func:`write_tables_files` reads every area's ``summary.json`` and the layout
 (``resources/paper_tables.yaml``: the tables, their rows, the paper's numbers) and writes
 ``tables.md`` (all tables, Markdown) and one HTML page per table, which the Snakemake
-report shows in the page (``workflow/rules/report.smk``).
+report shows in the page (``workflow/rules/report.smk``);
+:func:`write_validation_tables_files` the real-data validation's tables as one page.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import logging
 import os
@@ -18,7 +21,14 @@ import yaml
 
 from saropt.errors import InputError
 from saropt.io.atomic import write_text
-from saropt.summary import build_tables, intro_paragraphs, render_table_html, render_tables
+from saropt.summary import (
+    build_tables,
+    intro_paragraphs,
+    render_page_html,
+    render_table_html,
+    render_tables,
+    validation_tables,
+)
 
 log = logging.getLogger(__name__)
 
@@ -69,3 +79,27 @@ def write_tables_files(inputs: Mapping, outputs: Mapping, *, areas: list[str]) -
     for table in tables:
         write_text(html[table.id], render_table_html(table, paragraphs))
     log.info("wrote %s and %d HTML tables for %s", outputs["tables"], len(tables), areas)
+
+
+def write_validation_tables_files(inputs: Mapping, outputs: Mapping, *, cases: list[str]) -> None:
+    """Write the real-data validation's tables as one HTML page for the report.
+
+    Parameters
+    ----------
+    inputs : ``sar_rpc`` (``sar_rpc_real_orbits.csv`` of rule validate_sar_rpc) and
+        ``comparisons`` (each s2p case's ``comparison.json``, in the order of ``cases``).
+    outputs : ``html``, the page.
+    cases : the s2p case names.
+    """
+    with open(inputs["sar_rpc"], newline="") as f:
+        sar_rows = list(csv.DictReader(f))
+    comparisons = {case: json.loads(Path(path).read_text())
+                   for case, path in zip(cases, inputs["comparisons"], strict=True)}
+    tables = validation_tables(sar_rows, comparisons)
+    write_text(outputs["html"], render_page_html(
+        "Real-data validation", tables,
+        ["SAR RPCs: the rigorous model of each real orbit (Sentinel-1 StripMap, ICEYE GRD) and "
+         "the RPC fitted to it. s2p: our DSM of each Pleiades case on s2p's grid against "
+         "s2p's own DSM (docs/results.md)."]))
+    log.info("wrote %s: %d SAR orbits, %d s2p cases", outputs["html"], len(sar_rows),
+             len(comparisons))

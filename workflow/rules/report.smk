@@ -79,3 +79,37 @@ rule tables:
         mem_mb=500,
     script:
         "../scripts/make_tables.py"
+
+
+# The real-data validation's tables (target validation, workflow/rules/validation.smk) as one
+# page of the report: `snakemake --cores 2 validation_report`, then
+# `snakemake --report report.html validation_report`. This file is read before
+# validation.smk, so its names (S2P_CASES, rules.validation) are looked up when the job
+# graph is built, in functions.
+rule validation_tables:
+    input:
+        sar_rpc="results/validation/sar_rpc_real_orbits.csv",
+        comparisons=lambda wildcards: expand(
+            "results/validation/s2p_{case}/comparison.json", case=S2P_CASES
+        ),
+    output:
+        html=report(
+            "results/validation/tables.html",
+            category="Validation (real data)",
+            caption="../report/validation.rst",
+        ),
+    params:
+        cases=lambda wildcards: S2P_CASES,
+    log:
+        "logs/report/validation_tables.log",
+    threads: 1
+    resources:
+        mem_mb=300,
+    script:
+        "../scripts/make_validation_tables.py"
+
+
+rule validation_report:
+    input:
+        lambda wildcards: list(rules.validation.input),
+        "results/validation/tables.html",
