@@ -57,7 +57,7 @@ from saropt.matching.sgm import guide_image
 from saropt.matching.structural import (
     StructuralParams,
     add_structural_cost_of_image,
-    structural_descriptor,
+    structural_descriptor_channel_major,
 )
 from saropt.sensors.base import SensorModel
 
@@ -110,12 +110,17 @@ class EpipolarLevel(LevelProblem):
                    self.other, self.other_valid, out, ok)
         return out, ok
 
-    def ref_descriptor(self, structural: StructuralParams):
-        """The reference's structural descriptor at this level (cached per parameters)."""
+    def ref_descriptor_channel_major(self, structural: StructuralParams):
+        """The reference's structural descriptor at this level, (H, n, W) (cached per
+        parameters)."""
         if structural not in self._descriptor:
-            self._descriptor[structural] = structural_descriptor(
+            self._descriptor[structural] = structural_descriptor_channel_major(
                 self.ref, self.ref_valid, gradient=structural.ref_gradient, params=structural)
         return self._descriptor[structural]
+
+    def ref_descriptor(self, structural: StructuralParams):
+        """The reference's (H, W, n) structural descriptor at this level (a view)."""
+        return self.ref_descriptor_channel_major(structural).transpose(0, 2, 1)
 
     def cost_volume(self, w_mi, w_census, table, census_window, out=None, *, w_struct=0.0,
                     structural=None):
@@ -137,7 +142,7 @@ class EpipolarLevel(LevelProblem):
             # the other image resampled into the reference geometry at each hypothesis, so
             # that both descriptors' orientations are the reference's axes
             sp = StructuralParams() if structural is None else structural
-            dref = self.ref_descriptor(sp)
+            dref = self.ref_descriptor_channel_major(sp)
             for k in range(self.n_hyp):
                 img, ok = self.warped(k)
                 add_structural_cost_of_image(cost, k, dref, img, ok, self.ref_valid,
