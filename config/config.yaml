@@ -108,6 +108,13 @@ matching:
   alpha: 0.5
   # Weight w of the structural cost in structural_census [-].
   structural_weight: 0.5
+  # Sigma of the spatial Gaussian of the structural (CFOG) descriptor
+  # (saropt.matching.structural; its scales chosen on the tiny area: docs/structural.md) [px].
+  structural_sigma_px: 2.0
+  # ROEWA scale alpha of the structural descriptor's SAR gradient [px].
+  structural_roewa_alpha_px: 2.0
+  # Sigma of the derivative of Gaussian of the structural descriptor's optical gradient [px].
+  structural_dog_sigma_px: 1.0
   # Height search range: mean (area mean height +- height_halfrange_m) or srtm (per pixel).
   height_source: srtm
   # Half-width of the height search range [m] (paper: 20 m).

@@ -321,7 +321,9 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
     Every key is read from ``cfg`` (the schema fills the missing ones with the shipped
     values at start-up; pass a validated section, e.g. ``validate_config(...)["matching"]``).
     census_window is (rows, cols) [px] in the config as in SGMParams. mi_bins,
-    coarse_iterations and band_margin are no config keys: SGMParams' defaults.
+    coarse_iterations and band_margin are no config keys: SGMParams' defaults. The
+    structural descriptor's scales are ``structural_sigma_px``, ``structural_roewa_alpha_px``
+    and ``structural_dog_sigma_px`` (its gradients and orientations: StructuralParams').
     """
     rows, cols = cfg["census_window"]
     return SGMParams(cost=cost, alpha=cfg["alpha"], p1=cfg["p1"], p2=cfg["p2"],
@@ -330,5 +332,9 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
                      adaptive_p2=bool(cfg["p2_adaptive"]), lr_check=bool(cfg["lr_check"]),
                      lr_threshold_px=float(cfg["lr_threshold"]), subpixel=bool(cfg["subpixel"]),
                      min_region=int(cfg["min_region_px"]), seed=int(cfg["seed"]),
-                     structural_weight=float(cfg["structural_weight"]))
+                     structural_weight=float(cfg["structural_weight"]),
+                     structural=StructuralParams(
+                         spatial_sigma_px=float(cfg["structural_sigma_px"]),
+                         roewa_alpha_px=float(cfg["structural_roewa_alpha_px"]),
+                         dog_sigma_px=float(cfg["structural_dog_sigma_px"])))
 
