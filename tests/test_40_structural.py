@@ -17,6 +17,7 @@ from saropt.matching.epipolar_volume import EpipolarLevel, _level_coef, match_ep
 from saropt.matching.hierarchy import SGMParams
 from saropt.matching.projection_grid import fit_projection_grid
 from saropt.matching.structural import (
+    FILL_BLOCK_PX,
     local_fill,
     FLAT_NORM,
     ROEWA_FLOOR,
@@ -196,6 +197,48 @@ def test_descriptor_equals_numpy_reference(gradient):
     assert d.shape == (40, 48, 9) and d.dtype == np.float32
     np.testing.assert_allclose(d.sum(-1), 0.0, atol=1e-5)
     np.testing.assert_allclose(np.linalg.norm(d, axis=-1), 1.0, atol=1e-5)
+
+
+@pytest.mark.parametrize("shape", [(4, 4), (5, 31), (40, 48)])
+@pytest.mark.parametrize("sigma", [1.0, 1.5, 3.0])
+def test_fused_descriptor_equals_numpy_reference_at_every_scale(shape, sigma):
+    """The fused row kernel (ring of channel rows, separable Gaussian, orientation smoothing
+    and normalisation) against the scipy reference, at several spatial sigmas and on images
+    smaller than the kernel (the reflected border folds more than once)."""
+    img = _grey(shape, SEED + 6)
+    rx, ry = dog_reference(img)
+    d = descriptor_from_gradient(rx.astype(np.float32), ry.astype(np.float32),
+                                 spatial_sigma_px=sigma)
+    np.testing.assert_allclose(d, descriptor_reference(rx, ry, spatial_sigma_px=sigma),
+                               atol=DESC_ATOL)
+
+
+def _fill_reference(image, ok, sigma_px=4.0):
+    """local_fill on the whole image at once, scipy (normalised convolution)."""
+    kw = dict(mode="reflect", truncate=4.0)
+    num = ndimage.gaussian_filter(np.where(ok, image, 0.0).astype(np.float64), sigma_px, **kw)
+    den = ndimage.gaussian_filter(ok.astype(np.float64), sigma_px, **kw)
+    return np.where(ok, image, np.where(den > 1e-6, num / np.maximum(den, 1e-6), 0.0))
+
+
+def test_local_fill_in_blocks_equals_the_whole_image_fill():
+    """The fill computed only in the blocks that hold an invalid pixel (each with the
+    kernel's reach) is the whole image's normalised convolution: a hole, strips along two
+    borders (blocks on both sides of the image), scattered pixels (the whole-image branch),
+    a block-sized image; valid pixels unchanged."""
+    rng = np.random.default_rng(SEED)
+    h, w = 3 * FILL_BLOCK_PX + 17, 2 * FILL_BLOCK_PX + 5
+    img = _grey((h, w), SEED + 7)
+    hole = np.ones((h, w), bool)
+    hole[70:95, 60:100] = False
+    strips = np.ones((h, w), bool)
+    strips[:, :9] = False
+    strips[-4:, :] = False
+    for ok in (hole, strips, rng.random((h, w)) > 0.02, hole[:40, :50]):
+        im = img[:ok.shape[0], :ok.shape[1]]
+        out = local_fill(im, ok)
+        np.testing.assert_array_equal(out[ok], im[ok])
+        np.testing.assert_allclose(out, _fill_reference(im, ok), atol=1e-3)   # grey 0-255
 
 
 @pytest.mark.parametrize("gradient", ["dog", "roewa"])
@@ -446,3 +489,32 @@ def test_tiled_epipolar_matching_equals_untiled_within_the_census_bounds():
         high = np.mean(np.abs(height - whole.height)[both] > HEIGHT_TOL_M)
         assert validity <= VALIDITY_DIFF_SHARE, (cost, validity)
         assert high <= HEIGHT_DIFF_SHARE, (cost, high)
+
+
+# ----------------------------------------------------------------------------- (h) config
+def test_params_from_config_reads_the_descriptor_scales():
+    """matching.structural_sigma_px / structural_roewa_alpha_px / structural_dog_sigma_px
+    reach SGMParams.structural; the shipped values are StructuralParams()'s."""
+    from conftest import config_section
+    from saropt.matching.epipolar_volume import params_from_config
+
+    assert params_from_config(config_section("matching"), "structural").structural == \
+        StructuralParams()
+    cfg = config_section("matching", structural_sigma_px=1.5, structural_roewa_alpha_px=3.0,
+                         structural_dog_sigma_px=0.7)
+    assert params_from_config(cfg, "structural_census").structural == StructuralParams(
+        spatial_sigma_px=1.5, roewa_alpha_px=3.0, dog_sigma_px=0.7)
+
+
+def test_window_matchability_takes_the_descriptor_parameters():
+    """window_matchability(structural=StructuralParams(...)) measures with those scales and
+    records them in the summary; structural=True is the default descriptor."""
+    from saropt.matchability import summary, window_matchability
+
+    sar = _speckled((120, 120), SEED + 8)
+    opt = 255.0 - 20.0 * sar
+    default = window_matchability(sar, opt, structural=True)
+    sp = StructuralParams(spatial_sigma_px=1.0, roewa_alpha_px=1.0)
+    fine = window_matchability(sar, opt, structural=sp)
+    assert default.structural_params == StructuralParams() and fine.structural_params == sp
+    assert summary(fine)["protocol"]["structural"]["spatial_sigma_px"] == 1.0

@@ -113,6 +113,7 @@ class Matchability:
     corners : (windows, 2) int, top-left (row, col) of each SAR window [px].
     census_offset, mi_offset : (windows, 2) int, best (dr, dc) of each window [px].
     structural_offset : the same for the structural cost, or None when not measured.
+    structural_params : the descriptor's parameters of the structural cost.
     """
 
     census: float
@@ -125,6 +126,7 @@ class Matchability:
     mi_offset: np.ndarray = field(repr=False)
     structural: float | None = None
     structural_offset: np.ndarray | None = field(default=None, repr=False)
+    structural_params: StructuralParams = STRUCTURAL
 
 
 # ------------------------------------------------------------------------- inputs
@@ -394,7 +396,7 @@ def hit_share(offsets: np.ndarray, true_offset=(0, 0),
 def window_matchability(sar: np.ndarray, optical: np.ndarray, mask: np.ndarray | None = None, *,
                         true_offset: tuple[int, int] = (0, 0),
                         params: MatchabilityParams = PROTOCOL,
-                        structural: bool = False) -> Matchability:
+                        structural: bool | StructuralParams = False) -> Matchability:
     """Window matchability of a co-registered SAR-optical pair (protocol: module docstring).
 
     Parameters
@@ -406,7 +408,8 @@ def window_matchability(sar: np.ndarray, optical: np.ndarray, mask: np.ndarray |
     true_offset : (dr, dc) [px], the truth hits are counted against.
     params : grid and hit rule (defaults: the protocol).
     structural : also measure the structural cost (the CFOG descriptor; a 1024 x 1024 px
-        pair on 2 cores: 7.5 s more than census and MI's 2.9 s).
+        pair on 2 cores: 7.5 s more than census and MI's 2.9 s): True with the matcher's
+        default descriptor (STRUCTURAL), or the descriptor's StructuralParams.
 
     Returns
     -------
@@ -431,15 +434,16 @@ def window_matchability(sar: np.ndarray, optical: np.ndarray, mask: np.ndarray |
     truth = (int(true_offset[0]), int(true_offset[1]))
     tol = params.hit_tolerance_px
     s_off = s_share = None
+    sp = structural if isinstance(structural, StructuralParams) else STRUCTURAL
     if structural:
-        dsar, dopt = structural_descriptors(sar8, opt8)
+        dsar, dopt = structural_descriptors(sar8, opt8, sp)
         struct_vol = structural_volume(dsar, dopt, mask, corners, params)
         s_off = best_offsets(struct_vol, params.search_px, maximum=False)
         s_share = hit_share(s_off, truth, tol)
     res = Matchability(census=hit_share(c_off, truth, tol), mi=hit_share(m_off, truth, tol),
                        windows=int(corners.shape[0]), true_offset=truth, params=params,
                        corners=corners, census_offset=c_off, mi_offset=m_off,
-                       structural=s_share, structural_offset=s_off)
+                       structural=s_share, structural_offset=s_off, structural_params=sp)
     logger.info("matchability census %.3f, MI %.3f, structural %s over %d windows", res.census,
                 res.mi, "-" if s_share is None else f"{s_share:.3f}", res.windows)
     return res
@@ -450,9 +454,10 @@ def summary(result: Matchability) -> dict:
     None, and no structural protocol, when it was not measured)."""
     p = result.params
     side = 2 * p.search_px + 1
-    sp = {k: v for k, v in asdict(STRUCTURAL).items() if not k.endswith("_gradient")}
+    st = result.structural_params
+    sp = {k: v for k, v in asdict(st).items() if not k.endswith("_gradient")}
     extra = {} if result.structural is None else {"structural": {
-        "sar_gradient": STRUCTURAL.ref_gradient, "optical_gradient": STRUCTURAL.other_gradient,
+        "sar_gradient": st.ref_gradient, "optical_gradient": st.other_gradient,
         **sp, "cost": "mean over the window of (1 - r) / 2"}}
     return {
         "census_matchability": result.census,

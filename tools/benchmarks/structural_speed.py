@@ -8,8 +8,8 @@ optical RPC from ``RESULTS_DIR/{area}`` (a finished ``snakemake`` run), cuts the
 ``tile`` x ``tile`` px of the SAR image (the optical image whole), and runs
 :func:`saropt.matching.epipolar_volume.match_epipolar` with the workflow's matching config
 (SRTM search centre) for each cost, each in a fresh process (peak RSS by
-``resource.getrusage``), ``repeat`` times; prints the median wall time, its ratio to
-census's and the peak RSS.
+``resource.getrusage``), ``repeat`` times; prints the median wall time and CPU time (all threads; steadier than
+the wall time on a shared machine), their ratios to census's and the peak RSS.
 """
 
 from __future__ import annotations
@@ -51,13 +51,14 @@ params = params_from_config(cfg, args["cost"])
 match_epipolar(sar[:64, :64], opt, rpc, orpc, base_height=np.asarray(base)[:64, :64] if np.ndim(base) else base,
                halfrange_m=float(cfg["height_halfrange_m"]), params=params, ref_valid=sv[:64, :64],
                other_valid=ov)  # compile
-times = []
+times, cpu = [], []
 for _ in range(args["repeat"]):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     m = match_epipolar(sar, opt, rpc, orpc, base_height=base, halfrange_m=float(cfg["height_halfrange_m"]),
                        params=params, ref_valid=sv, other_valid=ov)
     times.append(time.perf_counter() - t0)
-print(json.dumps({"times": times, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    cpu.append(time.process_time() - c0)
+print(json.dumps({"times": times, "cpu": cpu, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "valid": float(m.valid.mean()), "shape": list(sar.shape), "hypotheses": m.n_hyp}))
 """
 
@@ -89,11 +90,15 @@ def main(argv=None) -> int:
             return 1
         out[cost] = json.loads(p.stdout.strip().splitlines()[-1])
     base = statistics.median(out["census"]["times"]) if "census" in out else None
-    print(f"{'cost':<20}{'median s':>10}{'x census':>10}{'peak MB':>10}{'valid':>8}")
+    cbase = statistics.median(out["census"]["cpu"]) if "census" in out else None
+    print(f"{'cost':<20}{'median s':>10}{'x census':>10}{'cpu s':>10}{'x census':>10}"
+          f"{'peak MB':>10}{'valid':>8}")
     for cost, r in out.items():
-        med = statistics.median(r["times"])
+        med, cmed = statistics.median(r["times"]), statistics.median(r["cpu"])
         ratio = f"{med / base:.2f}" if base else "-"
-        print(f"{cost:<20}{med:>10.2f}{ratio:>10}{r['peak_mb']:>10.0f}{r['valid']:>8.3f}")
+        cratio = f"{cmed / cbase:.2f}" if cbase else "-"
+        print(f"{cost:<20}{med:>10.2f}{ratio:>10}{cmed:>10.2f}{cratio:>10}"
+              f"{r['peak_mb']:>10.0f}{r['valid']:>8.3f}")
     print(json.dumps(out))
     return 0
 
