@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange
 
 from saropt.errors import InputError
 
@@ -195,9 +195,15 @@ def dog_gradient(image, valid=None, *, sigma_px: float = 1.0):
 
 #: reach of the spatial Gaussian in sigmas (scipy's truncate, OpenCV's float reach) [-]
 GAUSS_REACH = 4.0
-#: rows of the reference per parallel chunk of the fused blur (each chunk recomputes the
-#: channels of 2 * reach rows around it) [px]
+#: least rows per parallel chunk of the fused blur (each chunk recomputes the channels of
+#: 2 * reach rows around it; the results do not depend on the chunking) [px]
 CHUNK_ROWS = 64
+#: chunks per thread (load balance against the recomputed rows) [-]
+CHUNKS_PER_THREAD = 4
+
+
+def _chunk_rows(h: int) -> int:
+    return max(CHUNK_ROWS, -(-int(h) // (CHUNKS_PER_THREAD * get_num_threads())))
 
 
 def gaussian_taps(sigma_px: float) -> np.ndarray:
@@ -287,8 +293,12 @@ def _blurred_row(gx, gy, r, cos_t, sin_t, g, ring, ring_row, vpad, hout):
 @njit(inline="always")
 def _centred_row(hout, tmp, mean, ss):
     """The (n, W) smoothed channels of a row smoothed by [1, 2, 1] / 4 across orientation
-    (circular) and centred, into ``tmp`` (n, W); their L2 norms into ``ss`` (W,)."""
+    (circular) and centred, into ``tmp`` (n, W); their L2 norms into ``ss`` (W,): the
+    smoothing in float32, the mean and the sum of squares in float64 (a centred vector sums
+    to 0 within 1e-7)."""
     n, w = hout.shape
+    q = np.float32(0.25)
+    hq = np.float32(0.5)
     for c in range(w):
         mean[c] = 0.0
         ss[c] = 0.0
@@ -298,7 +308,7 @@ def _centred_row(hout, tmp, mean, ss):
         d = hout[0 if i == n - 1 else i + 1]
         t = tmp[i]
         for c in range(w):
-            v = 0.25 * a[c] + 0.5 * b[c] + 0.25 * d[c]
+            v = q * a[c] + hq * b[c] + q * d[c]
             t[c] = v
             mean[c] += v
     for c in range(w):
@@ -394,7 +404,7 @@ def descriptor_channel_major(gx, gy, *, n_orient: int = 9, spatial_sigma_px: flo
     h, w = np.shape(gx)
     out = np.empty((h, int(n_orient), w), np.float32)
     _descriptor_kernel(np.ascontiguousarray(gx, np.float32), np.ascontiguousarray(gy, np.float32),
-                       cos_t, sin_t, gaussian_taps(spatial_sigma_px), CHUNK_ROWS, out)
+                       cos_t, sin_t, gaussian_taps(spatial_sigma_px), _chunk_rows(h), out)
     return out
 
 
@@ -451,8 +461,9 @@ def add_structural_cost_of_image(out, k, dref_cm, image, ok, ref_valid, weight: 
     (the channels of a few rows at a time, never the whole descriptor)."""
     gx, gy = gradient_of(image, ok, gradient, params)
     cos_t, sin_t = _orientations(int(params.n_orient))
+    chunk = _chunk_rows(np.shape(image)[0])
     _cost_kernel(np.ascontiguousarray(gx, np.float32), np.ascontiguousarray(gy, np.float32),
-                 cos_t, sin_t, gaussian_taps(params.spatial_sigma_px), CHUNK_ROWS,
+                 cos_t, sin_t, gaussian_taps(params.spatial_sigma_px), chunk,
                  np.ascontiguousarray(dref_cm, np.float32), ok, ref_valid, out, int(k), float(weight), float(scale))
 
 
