@@ -110,7 +110,7 @@ matching:
   structural_weight: 0.5
   # Sigma of the spatial Gaussian of the structural (CFOG) descriptor
   # (saropt.matching.structural; its scales chosen on the tiny area: docs/structural.md) [px].
-  structural_sigma_px: 2.0
+  structural_sigma_px: 1.0
   # ROEWA scale alpha of the structural descriptor's SAR gradient [px].
   structural_roewa_alpha_px: 2.0
   # Sigma of the derivative of Gaussian of the structural descriptor's optical gradient [px].

@@ -77,7 +77,7 @@ def orientation_profile(channels: np.ndarray) -> np.ndarray:
     return np.where(norm >= FLAT_NORM, s / np.maximum(norm, FLAT_NORM), 0.0)
 
 
-def descriptor_reference(gx, gy, n_orient=9, spatial_sigma_px=2.0):
+def descriptor_reference(gx, gy, n_orient=9, spatial_sigma_px=1.0):
     """Steps 2-4 in float64 with scipy: |gx cos t + gy sin t|, a Gaussian with OpenCV's
     reach (4 sigma) and reflected border, then :func:`orientation_profile`."""
     theta = np.arange(n_orient) * np.pi / n_orient
@@ -266,8 +266,12 @@ def test_roewa_reciprocal_flips_the_gradient_sign_on_edges_only():
                                   descriptor_from_gradient(-gx, -gy))
     step = np.full((16, 20), 2.0, np.float32)
     step[:, 8:] = 8.0
-    np.testing.assert_allclose(structural_descriptor(step, gradient="roewa"),
-                               structural_descriptor(1 / step, gradient="roewa"),
+    # within 6 px of the edge (columns 2..13): beyond it the gradient is float32 rounding
+    # (about 1e-7 of log 4), which the normalisation makes a unit vector or, under
+    # FLAT_NORM, the zero vector, at random between I and 1/I
+    near = (slice(None), slice(2, 14))
+    np.testing.assert_allclose(structural_descriptor(step, gradient="roewa")[near],
+                               structural_descriptor(1 / step, gradient="roewa")[near],
                                atol=INVARIANCE_ATOL)
     sx, _ = roewa_gradient(step)
     rx, _ = roewa_gradient(1 / step)
@@ -395,7 +399,7 @@ def test_epipolar_structural_volume_equals_numpy_reference(epipolar_level):
 
 
 #: the descriptor's reach [px]: ROEWA 4 alpha = 8 px (DoG 4 sigma = 4 px), then the spatial
-#: Gaussian 4 sigma = 8 px
+#: Gaussian 4 sigma = 4 px (8 px at sigma 2: the bound kept)
 REACH_PX = 16
 CUT = (slice(4, 38), slice(6, 50))
 

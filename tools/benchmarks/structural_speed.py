@@ -2,6 +2,7 @@
 
     python tools/benchmarks/structural_speed.py RESULTS_DIR [--area munich] [--tile 1024]
         [--repeat 3] [--costs census structural structural_census]
+        [--matching structural_sigma_px=2.0 ...]
 
 Reads the area's preprocessed SAR / optical images, the fitted SAR RPC and the adjusted
 optical RPC from ``RESULTS_DIR/{area}`` (a finished ``snakemake`` run), cuts the central
@@ -35,7 +36,9 @@ from saropt.matching.epipolar_volume import match_epipolar, params_from_config
 from saropt.matching.files import read_image, search_centre
 from saropt.tiling.layout import crop_rpc
 res = args["res"]
-cfg = validate_config(load_yaml(args["config"]), args["schema"])["matching"]
+raw = load_yaml(args["config"])
+raw["matching"] = {**raw.get("matching", {}), **args.get("matching", {})}
+cfg = validate_config(raw, args["schema"])["matching"]
 sar, sv = read_image(f"{res}/preprocess/sar.tif")
 opt, ov = read_image(f"{res}/preprocess/optical.tif")
 rpc = read_rpc(f"{res}/sar_rpc/sar.rpc.json")
@@ -70,19 +73,25 @@ def main(argv=None) -> int:
     ap.add_argument("--tile", type=int, default=1024)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--costs", nargs="+", default=["census", "structural", "structural_census"])
+    ap.add_argument("--matching", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="matching keys over config/config.yaml's (YAML values), e.g. "
+                         "structural_sigma_px=2.0")
     a = ap.parse_args(argv)
     res = a.results / a.area
     if not (res / "preprocess" / "sar.tif").is_file():
         print(f"no finished run under {res}: run snakemake first", file=sys.stderr)
         return 2
     truth = json.loads((res / "scene" / "truth.json").read_text()) if (res / "scene" / "truth.json").is_file() else {}
+    import yaml
+
+    overrides = {k: yaml.safe_load(v) for k, v in (kv.split("=", 1) for kv in a.matching)}
     out = {}
     for cost in a.costs:
         args = {"res": str(res), "tile": a.tile, "repeat": a.repeat, "cost": cost,
                 "config": str(REPO / "config" / "config.yaml"),
                 "schema": str(REPO / "workflow" / "schemas" / "config.schema.yaml"),
                 "srtm": str(res / "scene" / "srtm.tif") if (res / "scene" / "srtm.tif").is_file() else None,
-                "mean_h": truth.get("mean_height_m")}
+                "mean_h": truth.get("mean_height_m"), "matching": overrides}
         p = subprocess.run([sys.executable, "-c", CHILD, json.dumps(args)], capture_output=True,
                            text=True, check=False)
         if p.returncode != 0:

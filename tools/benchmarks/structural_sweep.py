@@ -1,7 +1,7 @@
 """Sweep of the structural descriptor's scales on one (synthetic) area (issue 15).
 
     python tools/benchmarks/structural_sweep.py [--area tiny] [--sigma 1 2 3]
-        [--alpha 1 2 3] [--dog 0.7 1 1.5] [--grid axes|full] [--json out.json]
+        [--alpha 1 2 3] [--dog 0.7 1 1.5] [--grid axes|full] [--base 2 2 1] [--json out.json]
 
 For each configuration of (``matching.structural_sigma_px``,
 ``structural_roewa_alpha_px``, ``structural_dog_sigma_px``) runs the workflow for the
@@ -15,8 +15,9 @@ accuracy.json``; the matched share and median absolute height error against the 
 area's SAR image against its optical image resampled into the SAR geometry through the
 truth DSM (``scene/truth_optical_in_sar.tif``: a co-registered pair).
 
-``--grid axes`` (default): the current defaults, then each scale varied alone over its
-values with the other two at their defaults; ``--grid full``: every combination.
+``--grid axes`` (default): the centre (``--base``, default the shipped scales), then each
+scale varied alone over its values with the other two at the centre's; ``--grid full``:
+every combination.
 
 Meant for an area the reported figures do not use (tiny): choosing the scales on the
 reported data would tune toward the result.
@@ -47,8 +48,8 @@ def defaults() -> tuple[float, float, float]:
     return tuple(float(m[k]) for k in KEYS)  # type: ignore[return-value]
 
 
-def configurations(sigmas, alphas, dogs, grid: str):
-    base = defaults()
+def configurations(sigmas, alphas, dogs, grid: str, base=None):
+    base = defaults() if base is None else tuple(float(v) for v in base)
     if grid == "full":
         return list(itertools.product(sigmas, alphas, dogs))
     out = [base]
@@ -121,11 +122,13 @@ def main(argv=None) -> int:
     ap.add_argument("--alpha", nargs="+", type=float, default=[1.0, 2.0, 3.0])
     ap.add_argument("--dog", nargs="+", type=float, default=[0.7, 1.0, 1.5])
     ap.add_argument("--grid", choices=("axes", "full"), default="axes")
+    ap.add_argument("--base", nargs=3, type=float, default=None, metavar=("SIGMA", "ALPHA", "DOG"),
+                    help="centre of the axes grid (default: config/config.yaml's scales)")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--log", type=Path, default=Path("structural_sweep.log"))
     a = ap.parse_args(argv)
     rows = []
-    for conf in configurations(a.sigma, a.alpha, a.dog, a.grid):
+    for conf in configurations(a.sigma, a.alpha, a.dog, a.grid, a.base):
         wall = run_workflow(a.area, conf, a.log)
         rows.append({**collect(a.area, conf), "workflow_s": round(wall, 1)})
         print(json.dumps(rows[-1]), flush=True)

@@ -99,7 +99,7 @@ properties:
         description: cost functions, one match job each
       alpha: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "weight of MI in mi_census (Eq. 43)"}
       structural_weight: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "weight of the structural (CFOG) cost in structural_census (Eq. 43 extended)"}
-      structural_sigma_px: {type: number, exclusiveMinimum: 0, maximum: 16, default: 2.0, description: "sigma of the structural descriptor's spatial Gaussian [px]"}
+      structural_sigma_px: {type: number, exclusiveMinimum: 0, maximum: 16, default: 1.0, description: "sigma of the structural descriptor's spatial Gaussian [px]"}
       structural_roewa_alpha_px: {type: number, exclusiveMinimum: 0, maximum: 16, default: 2.0, description: "ROEWA scale alpha of the structural descriptor's SAR gradient [px]"}
       structural_dog_sigma_px: {type: number, exclusiveMinimum: 0, maximum: 16, default: 1.0, description: "sigma of the structural descriptor's optical derivative of Gaussian [px]"}
       height_source: {type: string, enum: [mean, srtm], default: srtm, description: "centre of the height search range"}

@@ -79,7 +79,7 @@ class StructuralParams:
     n_orient: int = 9
     roewa_alpha_px: float = 2.0
     dog_sigma_px: float = 1.0
-    spatial_sigma_px: float = 2.0
+    spatial_sigma_px: float = 1.0
 
     def validate(self) -> None:
         for name in ("ref_gradient", "other_gradient"):
@@ -390,14 +390,14 @@ def _orientations(n_orient: int):
     return np.cos(theta).astype(np.float32), np.sin(theta).astype(np.float32)
 
 
-def descriptor_from_gradient(gx, gy, *, n_orient: int = 9, spatial_sigma_px: float = 2.0):
+def descriptor_from_gradient(gx, gy, *, n_orient: int = 9, spatial_sigma_px: float = 1.0):
     """(H, W, n_orient) float32 descriptor from a gradient (steps 2-4 of the module
     docstring)."""
     return np.ascontiguousarray(descriptor_channel_major(
         gx, gy, n_orient=n_orient, spatial_sigma_px=spatial_sigma_px).transpose(0, 2, 1))
 
 
-def descriptor_channel_major(gx, gy, *, n_orient: int = 9, spatial_sigma_px: float = 2.0):
+def descriptor_channel_major(gx, gy, *, n_orient: int = 9, spatial_sigma_px: float = 1.0):
     """:func:`descriptor_from_gradient` as a contiguous (H, n_orient, W) array (the layout
     of :func:`add_structural_cost_of_image`'s reference)."""
     cos_t, sin_t = _orientations(int(n_orient))
