@@ -57,7 +57,7 @@ from saropt.matching.sgm import guide_image
 from saropt.matching.structural import (
     StructuralParams,
     add_structural_cost_of_image,
-    structural_descriptor,
+    structural_descriptor_channel_major,
 )
 from saropt.sensors.base import SensorModel
 
@@ -110,12 +110,17 @@ class EpipolarLevel(LevelProblem):
                    self.other, self.other_valid, out, ok)
         return out, ok
 
-    def ref_descriptor(self, structural: StructuralParams):
-        """The reference's structural descriptor at this level (cached per parameters)."""
+    def ref_descriptor_channel_major(self, structural: StructuralParams):
+        """The reference's structural descriptor at this level, (H, n, W) (cached per
+        parameters)."""
         if structural not in self._descriptor:
-            self._descriptor[structural] = structural_descriptor(
+            self._descriptor[structural] = structural_descriptor_channel_major(
                 self.ref, self.ref_valid, gradient=structural.ref_gradient, params=structural)
         return self._descriptor[structural]
+
+    def ref_descriptor(self, structural: StructuralParams):
+        """The reference's (H, W, n) structural descriptor at this level (a view)."""
+        return self.ref_descriptor_channel_major(structural).transpose(0, 2, 1)
 
     def cost_volume(self, w_mi, w_census, table, census_window, out=None, *, w_struct=0.0,
                     structural=None):
@@ -137,7 +142,7 @@ class EpipolarLevel(LevelProblem):
             # the other image resampled into the reference geometry at each hypothesis, so
             # that both descriptors' orientations are the reference's axes
             sp = StructuralParams() if structural is None else structural
-            dref = self.ref_descriptor(sp)
+            dref = self.ref_descriptor_channel_major(sp)
             for k in range(self.n_hyp):
                 img, ok = self.warped(k)
                 add_structural_cost_of_image(cost, k, dref, img, ok, self.ref_valid,
@@ -316,7 +321,9 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
     Every key is read from ``cfg`` (the schema fills the missing ones with the shipped
     values at start-up; pass a validated section, e.g. ``validate_config(...)["matching"]``).
     census_window is (rows, cols) [px] in the config as in SGMParams. mi_bins,
-    coarse_iterations and band_margin are no config keys: SGMParams' defaults.
+    coarse_iterations and band_margin are no config keys: SGMParams' defaults. The
+    structural descriptor's scales are ``structural_sigma_px``, ``structural_roewa_alpha_px``
+    and ``structural_dog_sigma_px`` (its gradients and orientations: StructuralParams').
     """
     rows, cols = cfg["census_window"]
     return SGMParams(cost=cost, alpha=cfg["alpha"], p1=cfg["p1"], p2=cfg["p2"],
@@ -325,5 +332,9 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
                      adaptive_p2=bool(cfg["p2_adaptive"]), lr_check=bool(cfg["lr_check"]),
                      lr_threshold_px=float(cfg["lr_threshold"]), subpixel=bool(cfg["subpixel"]),
                      min_region=int(cfg["min_region_px"]), seed=int(cfg["seed"]),
-                     structural_weight=float(cfg["structural_weight"]))
+                     structural_weight=float(cfg["structural_weight"]),
+                     structural=StructuralParams(
+                         spatial_sigma_px=float(cfg["structural_sigma_px"]),
+                         roewa_alpha_px=float(cfg["structural_roewa_alpha_px"]),
+                         dog_sigma_px=float(cfg["structural_dog_sigma_px"])))
 
