@@ -499,7 +499,7 @@ def test_tiled_epipolar_matching_equals_untiled_within_the_census_bounds():
 def test_params_from_config_reads_the_descriptor_scales():
     """matching.structural_sigma_px / structural_roewa_alpha_px / structural_dog_sigma_px
     reach SGMParams.structural; the shipped values are StructuralParams()'s."""
-    from conftest import config_section
+    from tests.conftest import config_section
     from saropt.matching.epipolar_volume import params_from_config
 
     assert params_from_config(config_section("matching"), "structural").structural == \

@@ -52,6 +52,7 @@ import numpy as np
 from numba import get_num_threads, njit, prange
 
 from saropt.errors import InputError
+from saropt.streaming import sizes
 
 #: gradient operators by name
 GRADIENTS = ("roewa", "dog")
@@ -133,7 +134,7 @@ FILL_SIGMA_PX = 4.0
 
 #: side of the blocks in which :func:`local_fill` computes its fill (only blocks with an
 #: invalid pixel, each with the Gaussian's reach around it) [px]
-FILL_BLOCK_PX = 64
+FILL_BLOCK_PX = sizes.STRUCTURAL_FILL_BLOCK_PX
 #: above this share of blocks with an invalid pixel the fill is computed on the whole image [-]
 FILL_BLOCK_SHARE = 0.25
 
@@ -197,9 +198,9 @@ def dog_gradient(image, valid=None, *, sigma_px: float = 1.0):
 GAUSS_REACH = 4.0
 #: least rows per parallel chunk of the fused blur (each chunk recomputes the channels of
 #: 2 * reach rows around it; the results do not depend on the chunking) [px]
-CHUNK_ROWS = 64
+CHUNK_ROWS = sizes.STRUCTURAL_CHUNK_ROWS
 #: chunks per thread (load balance against the recomputed rows) [-]
-CHUNKS_PER_THREAD = 4
+CHUNKS_PER_THREAD = sizes.STRUCTURAL_CHUNKS_PER_THREAD
 
 
 def _chunk_rows(h: int) -> int:

@@ -12,6 +12,17 @@ from __future__ import annotations
 CHUNK_VALUES = 1 << 20
 
 # --------------------------------- image blocks, strips and pixel chunks [px, rows, cells]
+#: side of the blocks in which the structural cost's local nodata fill is computed (only
+#: blocks holding an invalid pixel, each with the Gaussian's reach around it) [px]
+#: (saropt.matching.structural.FILL_BLOCK_PX)
+STRUCTURAL_FILL_BLOCK_PX = 64
+#: least rows per parallel chunk of the structural cost's fused blur (each chunk recomputes
+#: the channels of 2 x reach rows around it; results do not depend on it) [rows]
+#: (saropt.matching.structural.CHUNK_ROWS)
+STRUCTURAL_CHUNK_ROWS = 64
+#: chunks per thread of that blur (load balance against the recomputed rows) [-]
+#: (saropt.matching.structural.CHUNKS_PER_THREAD)
+STRUCTURAL_CHUNKS_PER_THREAD = 4
 #: rows read at a time when preprocess checks a sub-scene's content [rows]
 #: (saropt.preprocess.content.CONTENT_STRIP_ROWS)
 CONTENT_STRIP_ROWS = 256
