@@ -39,6 +39,7 @@ include: "workflow/rules/tiles.smk"
 include: "workflow/rules/matching.smk"
 include: "workflow/rules/reconstruction.smk"
 include: "workflow/rules/evaluation.smk"
+include: "workflow/rules/products.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/validation.smk"
 
@@ -47,4 +48,5 @@ rule all:
     input:
         expand("results/{area}/summary.json", area=AREAS),
         "results/tables.md",
+        [f for area in AREAS for f in gis_products(area)],
     default_target: True

@@ -161,6 +161,12 @@ reconstruction:
   # Two-ray intersection check: report pixels whose SAR-localized point and the two-ray
   # intersection differ by more than this [m].
   intersection_tolerance_m: 1.0
+  # Filled DSM (dsm_filled.tif): an empty cell takes the inverse-distance mean of the
+  # measured cells within this distance, SRTM beyond it [m]. Raise it for sparse clouds.
+  fill_max_distance_m: 10.0
+  # Also write each cloud as binary PLY (points.ply) for tools without LAS/LAZ support
+  # (Debian's CloudCompare); off by default: it doubles the cloud's disk use.
+  ply: false
 
 # --- evaluation: paper 3.5, Tables 5-6, Figs 18-22 ----------------------------------------------
 evaluation:

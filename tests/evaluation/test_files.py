@@ -15,6 +15,7 @@ import pytest
 from affine import Affine
 from tests.conftest import SCRIPTS, config_section, load_script, snakemake_like
 
+from saropt.io.crs import horizontal_epsg
 from saropt.errors import InputError
 from saropt.evaluation.files import evaluate_files
 from saropt.evaluation.filter_files import filter_srtm_files
@@ -154,14 +155,15 @@ def evaluated(tmp_path_factory):
 def test_reconstruct_outputs(evaluated):
     tmp, truth, _ = evaluated
     xyz, crs, extra = read_points(tmp / "census" / "points.laz")
-    assert crs.to_epsg() == EPSG
+    # UTM with ellipsoidal height: a 3-D CRS whose horizontal part is the area's zone
+    assert len(crs.axis_info) == 3 and crs.to_2d().to_epsg() == EPSG
     assert len(xyz) == (SHAPE[0] - 5) * SHAPE[1]
     assert {"sar_row", "sar_col", "cost_id", "quality"} <= set(extra)
     assert np.all(extra["cost_id"] == 1) and extra["sar_row"].min() == 5
     rec = json.loads((tmp / "census" / "rec.json").read_text())["reconstruction"]["census"]
     assert rec["two_ray_check"]["max_m"] < TWO_RAY_TOL_M
     dsm, meta = read_raster(tmp / "census" / "dsm.tif")
-    assert meta["crs"].to_epsg() == EPSG and meta["nodata"] == -9999.0
+    assert horizontal_epsg(meta["crs"]) == EPSG and meta["nodata"] == -9999.0
     assert rec["dsm_valid_cells"] == int((dsm != -9999.0).sum()) > 0
 
 

@@ -188,7 +188,7 @@ def test_tiled_reconstruction_equals_untiled(matched):
     tmp, inputs, full, merged, layout, names, _ = matched
     wc = {"area": "t", "cost": "census"}
     rec_in = {"height": merged["height"], "valid": merged["valid"], "sar_rpc": inputs["sar_rpc"],
-              "optical_rpc": inputs["optical_rpc"]}
+              "optical_rpc": inputs["optical_rpc"], "sar": inputs["sar"]}
     untiled = {"points": tmp / "ru" / "points.laz", "dsm": tmp / "ru" / "dsm.tif", "summary": tmp / "ru" / "s.json"}
     _load("reconstruct").main(_smk(rec_in, untiled, {"cfg": RECON, "area": {}}, str(tmp / "ru.log"), wc))
     rt = _load("reconstruct_tile")
@@ -209,6 +209,9 @@ def test_tiled_reconstruction_equals_untiled(matched):
     np.testing.assert_array_equal(eb["sar_col"], ea["sar_col"])
     np.testing.assert_allclose(xb, xa, rtol=0, atol=1e-3)  # both stored on LAZ's 1 mm grid
     np.testing.assert_allclose(eb["quality"], ea["quality"], rtol=0, atol=1e-6)
+    # the SAR amplitude as intensity, one scale for the image: the same in both
+    np.testing.assert_array_equal(eb["intensity"], ea["intensity"])
+    assert ea["intensity"].max() > 0 and np.all(ea["return_number"] == 1)
     da, _ = read_raster(untiled["dsm"])
     db, _ = read_raster(tiled["dsm"])
     np.testing.assert_allclose(db, da, rtol=0, atol=POINT_TOL_M)

@@ -16,6 +16,8 @@ rule adjust_optical_rpc:
     output:
         rpc_json="results/{area}/adjustment/optical_adjusted.rpc.json",
         rpb="results/{area}/adjustment/optical_adjusted.RPB",
+        # the preprocessed optical image with the adjusted RPC (its own RPC is the vendor's)
+        vrt="results/{area}/adjustment/optical.vrt",
         table3=report(
             "results/{area}/adjustment/table3_block_adjustment.csv",
             category="3.4 Block adjustment",

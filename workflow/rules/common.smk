@@ -28,6 +28,10 @@ AREA_CFG = {
 for _name, _area in AREA_CFG.items():
     check_area(_area, source=Path(config["area_dir"]) / f"{_name}.yaml")
 COSTS = list(config["matching"]["costs"])
+# The reconstruct rules' own parameters: the keys of the products built from their outputs
+# (products.smk: the filled DSM, the PLY) are left out, so changing them reruns only those.
+RECONSTRUCT_CFG = {k: v for k, v in config["reconstruction"].items()
+                   if k not in ("fill_max_distance_m", "ply")}
 
 
 wildcard_constraints:

@@ -4,9 +4,12 @@
 rule fit_sar_rpc:
     input:
         annotation="results/{area}/preprocess/sar.xml",
+        sar="results/{area}/preprocess/sar.tif",
     output:
         rpc_json="results/{area}/sar_rpc/sar.rpc.json",
         rpb="results/{area}/sar_rpc/sar.RPB",
+        # the preprocessed SAR amplitude with the fitted RPC (gdalwarp -rpc, QGIS)
+        vrt="results/{area}/sar_rpc/sar.vrt",
         table2=report(
             "results/{area}/sar_rpc/table2_rpc_fit.csv",
             category="3.2 SAR RPCs",

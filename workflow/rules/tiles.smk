@@ -161,7 +161,7 @@ if TILED:
             points="results/{area}/tiles/reconstruction/{cost}/{tile}/points.npz",
         params:
             area=area_cfg,
-            cfg=config["reconstruction"],
+            cfg=RECONSTRUCT_CFG,
         log:
             "logs/{area}/reconstruction/{cost}/tiles/{tile}.log",
         benchmark:
@@ -181,13 +181,15 @@ if TILED:
             sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
             optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
             points=per_tile("results/{area}/tiles/reconstruction/{cost}/{tile}/points.npz"),
+            # the points' LAS intensity: the SAR amplitude of their source pixels
+            sar="results/{area}/preprocess/sar.tif",
         output:
             points="results/{area}/reconstruction/{cost}/points.laz",
             dsm="results/{area}/reconstruction/{cost}/dsm.tif",
             summary="results/{area}/reconstruction/{cost}/summary_part.json",
         params:
             area=area_cfg,
-            cfg=config["reconstruction"],
+            cfg=RECONSTRUCT_CFG,
         log:
             "logs/{area}/reconstruction/{cost}/reconstruct.log",
         benchmark:

@@ -12,6 +12,7 @@ SAR_VALIDATION_CASES = ["s1_stripmap", "iceye_grd"]
 rule validate_sar_rpc:
     output:
         rpcs=expand("results/validation/{case}/sar.rpc.json", case=SAR_VALIDATION_CASES),
+        rpbs=expand("results/validation/{case}/sar.RPB", case=SAR_VALIDATION_CASES),
         table="results/validation/sar_rpc_real_orbits.csv",
     params:
         cases=SAR_VALIDATION_CASES,

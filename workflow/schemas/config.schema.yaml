@@ -139,6 +139,8 @@ properties:
     properties:
       dsm_resolution_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1.0, description: "DSM grid spacing [m]"}
       intersection_tolerance_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: "two-ray check tolerance [m]"}
+      fill_max_distance_m: {type: number, minimum: 0, maximum: 1000, default: 10.0, description: "filled DSM: inverse-distance fill from measured cells within this distance, SRTM beyond [m]"}
+      ply: {type: boolean, default: false, description: "also write each point cloud as binary PLY (points.ply) for CloudCompare"}
 
   evaluation:
     type: object

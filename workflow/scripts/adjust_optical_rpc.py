@@ -9,7 +9,7 @@ def main(snakemake):
     inputs = {k: getattr(inp, k, None) for k in ("sar_rpc", "sar", "optical", "tie_points",
                                                  "check_points", "lidar", "srtm", "truth")}
     outputs = {k: getattr(out, k) for k in ("rpc_json", "rpb", "table3", "table4", "summary",
-                                            "figure")}
+                                            "figure", "vrt")}
     adjust_pair(inputs, outputs, dict(snakemake.params.cfg), dict(snakemake.params.area))
 
 

@@ -6,9 +6,9 @@ def main(snakemake):
     from saropt.sensors.rpcfit_files import fit_sar_rpc_files
 
     out = snakemake.output
-    fit_sar_rpc_files({"annotation": snakemake.input.annotation},
+    fit_sar_rpc_files({"annotation": snakemake.input.annotation, "sar": snakemake.input.sar},
                       {"rpc_json": out.rpc_json, "rpb": out.rpb, "table2": out.table2,
-                       "summary": out.summary},
+                       "summary": out.summary, "vrt": out.vrt},
                       cfg=snakemake.params.cfg, area=dict(snakemake.params.area))
 
 

@@ -6,7 +6,7 @@ def main(snakemake):
     from saropt.reconstruction.files import reconstruct_files
 
     inp, out = snakemake.input, snakemake.output
-    inputs = {k: getattr(inp, k) for k in ("height", "valid", "sar_rpc", "optical_rpc")}
+    inputs = {k: getattr(inp, k, None) for k in ("height", "valid", "sar_rpc", "optical_rpc", "sar")}
     outputs = {k: getattr(out, k) for k in ("points", "dsm", "summary")}
     reconstruct_files(inputs, outputs, cfg=snakemake.params.cfg, area=snakemake.params.area,
                       cost=snakemake.wildcards.cost)

@@ -7,7 +7,8 @@ def main(snakemake):
 
     # outputs are expanded in the order of params.cases
     validate_sar_rpc_files(snakemake.params.resource_dir,
-                           {"rpcs": list(snakemake.output.rpcs), "table": snakemake.output.table},
+                           {"rpcs": list(snakemake.output.rpcs), "rpbs": list(snakemake.output.rpbs),
+                            "table": snakemake.output.table},
                            cases=list(snakemake.params.cases), cfg=snakemake.params.cfg)
 
 

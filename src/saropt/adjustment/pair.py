@@ -36,6 +36,7 @@ from saropt.io.points import read_points
 from saropt.io.raster import read_raster
 from saropt.io.raster_windows import WindowReader, raster_info
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
+from saropt.io.vrt import RPC_ROLE_ADJUSTED, RPC_ROLE_KEY, write_rpc_vrt
 from saropt.plots.adjustment import plot_tie_point_residuals
 from saropt.io.rpc_readers import read_rpc
 from saropt.io.tables import rows_csv
@@ -49,6 +50,10 @@ HEIGHT_TOL_M = 0.01
 #: adjusted optical rays intersect [m] (2 m: a gross-error bound, 5 px of SAR parallax;
 #: the triangulation itself is good to a few decimetres)
 CHECK_HEIGHT_TOL_M = 2.0
+#: tags of the delivered optical VRT (the preprocessed pixels with the adjusted RPC)
+ADJUSTED_RPC_TAGS = {RPC_ROLE_KEY: RPC_ROLE_ADJUSTED,
+                     "RPC_NOTE": "block-adjusted optical RPC (optical_adjusted.rpc.json / .RPB) "
+                                 "over ../preprocess/optical.tif, whose own RPC is the vendor's"}
 
 
 def adjust_pair(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None, *,
@@ -57,7 +62,8 @@ def adjust_pair(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None
 
     inputs : paths ``sar_rpc``, ``sar``, ``optical``, ``tie_points``, ``check_points``;
     optional ``lidar``, ``srtm``, ``truth`` (synthetic areas: the bias error). outputs : paths
-    ``rpc_json``, ``rpb``, ``table3``, ``table4``, ``summary``, ``figure``. cfg : the
+    ``rpc_json``, ``rpb``, ``table3``, ``table4``, ``summary``, ``figure``, optional ``vrt``
+    (a GDAL VRT over ``optical`` with the adjusted RPC). cfg : the
     validated ``adjustment`` config (every key present, the schema's defaults filled);
     area : the area config (``mean_height_m``, ``name``).
     The adjustment on files; ``whole_lidar`` builds the LiDAR surface from the whole cloud,
@@ -188,6 +194,8 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
     # everything computed: now write
     write_rpc_json(outputs["rpc_json"], adjusted)
     write_rpb(outputs["rpb"], adjusted)
+    if outputs.get("vrt"):
+        write_rpc_vrt(outputs["vrt"], inputs["optical"], adjusted, tags=ADJUSTED_RPC_TAGS)
     write_text(outputs["table3"], rows_csv(table3_rows(final)))
     write_text(outputs["table4"], rows_csv(table4_rows(before, after)))
     plot_tie_point_residuals(outputs["figure"], opt_meta["shape"], tie.opt_row, tie.opt_col,

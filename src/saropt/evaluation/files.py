@@ -27,6 +27,7 @@ from saropt.evaluation.stream import (
 )
 from saropt.geodesy import transform_xy
 from saropt.io.atomic import atomic_path, write_json
+from saropt.io.crs import horizontal_epsg
 from saropt.io.dem import read_dem, sample_dem
 from saropt.io.las import read_point_chunks
 from saropt.io.point_bins import ScratchFolder, write_npz
@@ -137,7 +138,8 @@ def evaluate_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: 
         report, arrays = streamed_accuracy_report(
             points, filtered, lidar, scratch, k=cfg["knn"],
             near_threshold_m=cfg["near_threshold_m"], workers=workers)
-        report = {"cost": cost, "crs_epsg": crs.to_epsg(), "lidar_points": int(lidar.count),
+        # the cloud's CRS is 3-D (UTM + ellipsoidal height): the EPSG code of its UTM zone
+        report = {"cost": cost, "crs_epsg": horizontal_epsg(crs), "lidar_points": int(lidar.count),
                   **report}
         write_json(outputs["accuracy"], report)
         with atomic_path(outputs["distances"]) as out, open(out, "wb") as fh:

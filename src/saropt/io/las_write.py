@@ -7,8 +7,15 @@ its LASzip-compressed form (``.laz``, chosen by extension), with
 * the CRS as an OGC WKT VLR (``LASF_Projection`` / 2112) in WKT1_GDAL form and the
   header's global-encoding "WKT" bit set, as LAS 1.4 requires for point formats >= 6;
   PDAL (``readers.las``), GDAL/OGR and CloudCompare read it;
+  a 3-D projected CRS (UTM with ellipsoidal height, :func:`saropt.io.crs.ellipsoidal_crs`)
+  has no WKT1 form (PROJ exports it only as WKT2:2019), so it is written as WKT2:2019,
+  which PROJ >= 6 readers (GDAL 3, PDAL 2, laspy with pyproj) parse;
 * each extra per-point value (source pixel, cost, quality ...) as an ExtraBytes
-  dimension (VLR ``LASF_Spec`` / 4) with its own numpy type;
+  dimension (VLR ``LASF_Spec`` / 4) with its own numpy type and a description (at most
+  32 characters: the LAS field's size); longer notes (units, code tables, what the
+  intensity holds) as one JSON text VLR (user id ``saropt``, record :data:`NOTES_RECORD_ID`);
+* every point a single return (``return_number`` = ``number_of_returns`` = 1: point
+  format 6 requires >= 1) and an optional ``intensity`` (uint16);
 * a fixed coordinate resolution ``scale`` (default 1 mm) and offsets rounded to the
   scale below the cloud's minimum, so stored integers never overflow.
 
@@ -40,6 +47,11 @@ POINT_FORMAT = 6
 DEFAULT_SCALE_M = 0.001
 #: longest name an ExtraBytes record may hold [characters]
 EXTRA_NAME_MAX = 32
+#: longest ExtraBytes description (LAS 1.4 R15 table 24: char[32]) [characters]
+EXTRA_DESCRIPTION_MAX = 32
+#: user id and record id of the JSON notes VLR
+NOTES_USER_ID = "saropt"
+NOTES_RECORD_ID = 1
 #: LAS standard dimensions of point format 6 that an extra dimension must not shadow
 _RESERVED = {d.lower() for d in laspy.PointFormat(POINT_FORMAT).dimension_names} | {"x", "y", "z"}
 
@@ -58,6 +70,9 @@ def write_points(
     crs: pyproj.CRS | str | None = None,
     extra: Mapping[str, np.ndarray] | None = None,
     scale: float = DEFAULT_SCALE_M,
+    intensity: np.ndarray | None = None,
+    descriptions: Mapping[str, str] | None = None,
+    notes: Mapping | None = None,
 ) -> None:
     """Write a point cloud as LAS 1.4 (``.las``) or LAZ (``.laz``), atomically.
 
@@ -71,6 +86,10 @@ def write_points(
     extra : per-point values, name -> (N,) array of an integer or float type; each becomes
         an ExtraBytes dimension of that type (bool is stored as uint8).
     scale : coordinate resolution in CRS units, the same for X, Y and Z.
+    intensity : (N,) values for the LAS intensity field, stored as uint16 (the caller
+        scales them to 0 .. 65535), or None (0).
+    descriptions : extra dimension name -> description (at most 32 characters).
+    notes : JSON-able dict written as the notes VLR (units, code tables), or None.
 
     Raises
     ------
@@ -93,12 +112,14 @@ def write_points(
     the_crs = resolve_crs(epsg, crs, path)
     columns = _check_extra(extra or {}, len(xyz), path)
     lo, hi = (xyz.min(axis=0), xyz.max(axis=0)) if len(xyz) else (None, None)
-    header = _new_header(the_crs, {n: a.dtype for n, a in columns.items()}, lo, hi, scale, path)
+    header = _new_header(the_crs, {n: a.dtype for n, a in columns.items()}, lo, hi, scale, path,
+                         descriptions=descriptions, notes=notes)
 
     las = laspy.LasData(header)
     las.x = xyz[:, 0]
     las.y = xyz[:, 1]
     las.z = xyz[:, 2]
+    _single_returns(las, len(xyz), intensity, path)
     for name, arr in columns.items():
         las[name] = arr
     with atomic_path(path) as tmp:
@@ -107,10 +128,36 @@ def write_points(
     log.info("wrote %d points to %s (EPSG %s)", len(xyz), path, the_crs.to_epsg())
 
 
+def _single_returns(rec, n: int, intensity, path: Path) -> None:
+    """Every point one return of one; the intensity (uint16) when given."""
+    rec.return_number = np.ones(n, np.uint8)
+    rec.number_of_returns = np.ones(n, np.uint8)
+    if intensity is not None:
+        a = np.asarray(intensity)
+        if a.shape != (n,):
+            raise InputError(f"intensity must have shape ({n},), got {a.shape}", path=path,
+                             field="intensity")
+        if a.size and (not np.all(np.isfinite(a)) or a.min() < 0 or a.max() > np.iinfo(np.uint16).max):
+            raise InputError("intensity must be finite and within 0 .. 65535 (uint16)",
+                             path=path, field="intensity")
+        rec.intensity = a.astype(np.uint16)
+
+
+def crs_wkt(the_crs: pyproj.CRS) -> str:
+    """The WKT written to the LAS CRS VLR: WKT1_GDAL, or WKT2:2019 for a CRS WKT1 cannot
+    express (a 3-D projected CRS)."""
+    try:
+        return the_crs.to_wkt("WKT1_GDAL")
+    except pyproj.exceptions.CRSError:
+        return the_crs.to_wkt("WKT2_2019")
+
+
 def _new_header(the_crs: pyproj.CRS, extra_types: Mapping[str, np.dtype], lo, hi,
-                scale: float, path: Path) -> laspy.LasHeader:
+                scale: float, path: Path, *, descriptions: Mapping[str, str] | None = None,
+                notes: Mapping | None = None) -> laspy.LasHeader:
     """The header both writers use: scales, offsets from the minimum ``lo`` (None: no
-    point), the extent check against ``hi``, ExtraBytes dimensions, the WKT CRS VLR."""
+    point), the extent check against ``hi``, ExtraBytes dimensions with their
+    descriptions, the WKT CRS VLR and the notes VLR."""
     header = laspy.LasHeader(point_format=POINT_FORMAT, version=LAS_VERSION)
     header.generating_software = "saropt"
     header.system_identifier = "saropt"
@@ -123,13 +170,26 @@ def _new_header(the_crs: pyproj.CRS, extra_types: Mapping[str, np.dtype], lo, hi
                 f"extent {span.max() * scale:.0f} too large for scale {scale}",
                 path=path, field="scale",
             )
+    descriptions = dict(descriptions or {})
+    for name, text in descriptions.items():
+        if name not in extra_types or len(text) > EXTRA_DESCRIPTION_MAX:
+            raise InputError(f"description {text!r} of {name!r}: expected an extra dimension "
+                             f"and at most {EXTRA_DESCRIPTION_MAX} characters", path=path,
+                             field=name)
     if extra_types:
         header.add_extra_dims(
-            [laspy.ExtraBytesParams(name=n, type=t) for n, t in extra_types.items()]
+            [laspy.ExtraBytesParams(name=n, type=t, description=descriptions.get(n, ""))
+             for n, t in extra_types.items()]
         )
-    # OGC WKT1 (LAS 1.4 R15 section 2.5 cites OGC 01-009), which every LAS reader parses
-    header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(the_crs.to_wkt("WKT1_GDAL")))
+    # OGC WKT1 (LAS 1.4 R15 section 2.5 cites OGC 01-009), which every LAS reader parses;
+    # WKT2:2019 where WKT1 has no form for the CRS (3-D projected: ellipsoidal heights)
+    header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(crs_wkt(the_crs)))
     header.global_encoding.wkt = True
+    if notes:
+        import json
+
+        header.vlrs.append(laspy.VLR(NOTES_USER_ID, NOTES_RECORD_ID, "saropt point notes (JSON)",
+                                     json.dumps(notes, sort_keys=True).encode()))
     return header
 
 
@@ -148,8 +208,10 @@ class PointChunkWriter:
         self._stats: list | None = None  # ExtraBytes min / max after the first chunk
         self.count = 0
 
-    def write(self, xyz: np.ndarray, extra: Mapping[str, np.ndarray] | None = None) -> None:
-        """Append (n, 3) float64 points and their extra values (name -> (n,) array)."""
+    def write(self, xyz: np.ndarray, extra: Mapping[str, np.ndarray] | None = None,
+              intensity: np.ndarray | None = None) -> None:
+        """Append (n, 3) float64 points, their extra values (name -> (n,) array) and
+        optionally their intensity ((n,), 0 .. 65535)."""
         path = self._path
         xyz = np.asarray(xyz, dtype=np.float64)
         if xyz.ndim != 2 or xyz.shape[1] != 3:
@@ -167,6 +229,7 @@ class PointChunkWriter:
                              path=path, field="xyz")
         rec = laspy.ScaleAwarePointRecord.zeros(len(xyz), header=self._header)
         rec.x, rec.y, rec.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+        _single_returns(rec, len(xyz), intensity, path)
         for name, arr in columns.items():
             rec[name] = arr.astype(self._types[name], copy=False)
         structs = self._eb_structs()
@@ -201,6 +264,8 @@ def open_point_writer(
     crs: pyproj.CRS | str | None = None,
     extra_types: Mapping[str, np.dtype | str] | None = None,
     scale: float = DEFAULT_SCALE_M,
+    descriptions: Mapping[str, str] | None = None,
+    notes: Mapping | None = None,
 ) -> Iterator[PointChunkWriter]:
     """Write a LAS / LAZ file chunk by chunk, atomically: the file :func:`write_points`
     writes for the concatenated chunks, byte for byte (tests/io/test_las_write.py).
@@ -208,8 +273,8 @@ def open_point_writer(
     The header's offsets (and the extent check) need the cloud's bounds before the first
     chunk: give the exact minimum and maximum of x, y, z over all points to be written
     (``mins``, ``maxs``, (3,) in CRS units; None with no point at all). ``extra_types``:
-    name -> numpy type of each extra dimension, in file order (every chunk carries them).
-    The destination appears only when the block exits without an exception.
+    name -> numpy type of each extra dimension, in file order (every chunk carries them);
+    ``descriptions``, ``notes`` as :func:`write_points`. The destination appears only when the block exits without an exception.
 
     Raises
     ------
@@ -225,7 +290,8 @@ def open_point_writer(
     types = {n: a.dtype for n, a in _check_extra(types, 0, path).items()}
     lo = None if mins is None else np.asarray(mins, dtype=np.float64)
     hi = None if maxs is None else np.asarray(maxs, dtype=np.float64)
-    header = _new_header(the_crs, types, lo, hi, scale, path)
+    header = _new_header(the_crs, types, lo, hi, scale, path, descriptions=descriptions,
+                         notes=notes)
     with atomic_path(path) as tmp:
         try:
             with laspy.open(tmp, mode="w", header=header, do_compress=path.suffix.lower() == ".laz") as w:

@@ -26,6 +26,11 @@ TILE_SIZE = 256
 #: creation options of every GeoTIFF written here
 GTIFF_OPTIONS = {"tiled": True, "blockxsize": TILE_SIZE, "blockysize": TILE_SIZE,
                  "compress": "deflate", "BIGTIFF": "IF_SAFER"}  # fmt: skip
+#: rasters with a side longer than this get internal overviews (GIS viewers otherwise read
+#: every full-resolution block to draw the whole raster) [px]
+OVERVIEW_MIN_PX = 2048
+#: overviews stop when the smallest level's longer side is at most this [px]
+OVERVIEW_SMALLEST_PX = 256
 
 
 def rasterio_module():
@@ -120,6 +125,10 @@ def write_raster(
     rpc=None,
     tags: dict[str, Any] | None = None,
     dtype=None,
+    band_descriptions: list[str] | None = None,
+    units: list[str] | None = None,
+    overviews: bool | None = None,
+    overview_resampling: str = "average",
 ) -> Path:
     """Write a tiled deflate GeoTIFF atomically.
 
@@ -135,6 +144,11 @@ def write_raster(
         numbers and ERR_BIAS / ERR_RAND, not the MIN/MAX_LONG/LAT keys.
     tags : default-domain metadata (values stringified).
     dtype : output data type; default the array's.
+    band_descriptions, units : one description / unit string per band (GDAL's band
+        Description and ``Unit Type``, e.g. ``"metre"``), or None.
+    overviews : build internal overviews (factors 2, 4, ...); None: when a side exceeds
+        :data:`OVERVIEW_MIN_PX`. ``overview_resampling``: GDAL's name (``average``,
+        ``nearest`` for classes and counts).
 
     Returns
     -------
@@ -181,9 +195,73 @@ def write_raster(
                         dst.update_tags(**{str(k): str(v) for k, v in tags.items()})
                     if rpc is not None:
                         dst.update_tags(ns="RPC", **rpc.to_gdal_metadata())
+                    _describe_bands(dst, band_descriptions, units, path)
+                    if overviews or (overviews is None and needs_overviews(arr.shape[1:])):
+                        _build_overviews(dst, overview_resampling)
     except (InputError, RPCFormatError):
         raise
     except Exception as exc:
         raise InputError(f"cannot write raster: {exc}", path=path) from exc
     logger.debug("wrote %s %s %s", path, arr.shape, dtype)
+    return path
+
+
+def needs_overviews(shape) -> bool:
+    """Whether a raster of ``shape`` (rows, cols) gets overviews (a side > OVERVIEW_MIN_PX)."""
+    return max(int(v) for v in shape) > OVERVIEW_MIN_PX
+
+
+def overview_factors(shape) -> list[int]:
+    """Decimation factors 2, 4, ... until the longer side is at most OVERVIEW_SMALLEST_PX."""
+    side, out, f = max(int(v) for v in shape), [], 2
+    while side / (f // 2) > OVERVIEW_SMALLEST_PX:
+        out.append(f)
+        f *= 2
+    return out
+
+
+def _describe_bands(dst, descriptions, units, path) -> None:
+    for what, values in (("band_descriptions", descriptions), ("units", units)):
+        if values is not None and len(values) != dst.count:
+            raise InputError(f"{len(values)} {what} for {dst.count} band(s)", path=path, field=what)
+    for i in range(dst.count):
+        if descriptions is not None:
+            dst.set_band_description(i + 1, str(descriptions[i]))
+        if units is not None:
+            dst.set_band_unit(i + 1, str(units[i]))
+
+
+def _build_overviews(dst, resampling: str) -> None:
+    rasterio = rasterio_module()
+    factors = overview_factors((dst.height, dst.width))
+    if factors:
+        dst.build_overviews(factors, rasterio.enums.Resampling[resampling])
+        dst.update_tags(ns="rio_overview", resampling=resampling)
+
+
+def describe_raster(path: str | os.PathLike, *, band_descriptions: list[str] | None = None,
+                    units: list[str] | None = None, tags: dict[str, Any] | None = None,
+                    overviews: bool | None = None, overview_resampling: str = "average") -> Path:
+    """Set band descriptions, units, default-domain tags and overviews (the rules of
+    :func:`write_raster`) on an existing GeoTIFF, pixels untouched, atomically (a copy is
+    updated, then renamed over the file): for rasters written block by block elsewhere."""
+    import shutil
+
+    rasterio = rasterio_module()
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("raster file not found", path=path)
+    try:
+        with atomic_path(path) as tmp:
+            shutil.copyfile(path, tmp)
+            with rasterio.Env(GDAL_TIFF_INTERNAL_MASK=True), rasterio.open(tmp, "r+") as dst:
+                if tags:
+                    dst.update_tags(**{str(k): str(v) for k, v in tags.items()})
+                _describe_bands(dst, band_descriptions, units, path)
+                if overviews or (overviews is None and needs_overviews((dst.height, dst.width))):
+                    _build_overviews(dst, overview_resampling)
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"cannot update raster: {exc}", path=path) from exc
     return path

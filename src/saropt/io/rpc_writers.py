@@ -18,7 +18,8 @@ from saropt.io.atomic import atomic_path, write_json, write_text
 from saropt.sensors.rpc import RPCModel
 
 
-def _as_rpc(model) -> RPCModel:
+def as_rpc(model) -> RPCModel:
+    """The RPCModel itself, or a model's ``to_rpc()`` export (a bias-corrected RPC)."""
     if isinstance(model, RPCModel):
         return model
     if hasattr(model, "to_rpc"):
@@ -28,7 +29,7 @@ def _as_rpc(model) -> RPCModel:
 
 def write_rpc_json(path: str | os.PathLike, model) -> Path:
     """JSON with GDAL keys (numbers, coefficient lists), IMAGE_SHAPE and MIN/MAX_HEIGHT."""
-    rpc = _as_rpc(model)
+    rpc = as_rpc(model)
     d = rpc.to_gdal()
     d["MIN_HEIGHT"], d["MAX_HEIGHT"] = rpc.height_range
     if rpc.shape is not None:
@@ -43,7 +44,7 @@ def _rpb_num(x: float) -> str:
 
 def write_rpb(path: str | os.PathLike, model, *, sat_id: str = "XXX", band_id: str = "XXX") -> Path:
     """DigitalGlobe RPC00B .RPB text, full double precision (GDAL's GDALWriteRPBFile layout)."""
-    rpc = _as_rpc(model)
+    rpc = as_rpc(model)
     d = rpc.to_gdal()
     lines = [f'satId = "{sat_id}";', f'bandId = "{band_id}";', 'SpecId = "RPC00B";',
              "BEGIN_GROUP = IMAGE"]  # fmt: skip
@@ -70,7 +71,7 @@ def write_geotiff_rpc(path: str | os.PathLike, model) -> Path:
     import rasterio
 
     path = Path(path)
-    rpc = _as_rpc(model)
+    rpc = as_rpc(model)
     with atomic_path(path) as tmp:
         shutil.copyfile(path, tmp)
         with rasterio.open(tmp, "r+") as dst:

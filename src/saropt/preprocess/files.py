@@ -18,12 +18,21 @@ from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.points import read_points, write_points
 from saropt.io.raster_strips import RowReader, RowWriter, raster_info
+from saropt.io.vrt import RPC_ROLE_KEY, RPC_ROLE_VENDOR
 from saropt.io.terrasarx import read_tsx_annotation, write_tsx_annotation
 from saropt.preprocess import resample as P
 from saropt.preprocess import strips as S
 from saropt.preprocess.content import ContentTally, ImageContent, check_content, image_content
 
 log = logging.getLogger(__name__)
+
+#: tags of the preprocessed optical image: its RPC is the vendor's (biased), superseded by
+#: the adjusted one, which adjustment/optical.vrt carries over these same pixels
+VENDOR_RPC_TAGS = {
+    RPC_ROLE_KEY: RPC_ROLE_VENDOR,
+    "RPC_NOTE": "vendor RPC, resampled to this image: biased (not block-adjusted); for "
+                "orthorectification use ../adjustment/optical.vrt (the adjusted RPC)",
+}
 
 
 def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> dict:
@@ -101,7 +110,8 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     write_tsx_annotation(outputs["sar_annotation"], sar_new, meta)
     dtype = opt_meta["dtype"] if opt_meta["dtype"][0] in "ui" else "float32"
     with RowReader(inputs["optical"]) as opt_rows, \
-            RowWriter(outputs["optical"], shape, dtype, rpc=rpc_new) as opt_out:
+            RowWriter(outputs["optical"], shape, dtype, rpc=rpc_new,
+                      tags=VENDOR_RPC_TAGS) as opt_out:
         S.resample_strips(opt_rows, opt_rows.shape, opt_grid, opt_out, dtype=dtype,
                           rows_per_strip=strip)
     _check_content(inputs, outputs, sar_tally.content())

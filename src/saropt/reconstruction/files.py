@@ -17,10 +17,12 @@ import numpy as np
 from affine import Affine
 
 from saropt.io.atomic import write_json
+from saropt.io.crs import ellipsoidal_crs
 from saropt.io.las import write_points
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_readers import read_rpc
 from saropt.reconstruction.points import DSM_NODATA, grid_dsm, points_from_height_map, two_ray_check
+from saropt.reconstruction.products import POINT_DESCRIPTIONS, SarIntensity, describe_dsm, point_notes
 
 log = logging.getLogger(__name__)
 
@@ -32,9 +34,11 @@ def reconstruct_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cos
     ----------
     inputs : paths ``height`` (SAR geometry, m above the WGS84 ellipsoid; NaN or the
         raster's nodata: none), ``valid`` (SAR geometry, non-zero: matched), ``sar_rpc`` and
-        ``optical_rpc`` (the fitted SAR and the adjusted optical RPC).
-    outputs : paths ``points`` (LAZ in the area's UTM zone, with the per-point SAR row /
-        column, cost id and quality), ``dsm`` (GeoTIFF) and ``summary`` (JSON).
+        ``optical_rpc`` (the fitted SAR and the adjusted optical RPC); optional ``sar`` (the
+        preprocessed SAR amplitude: the points' LAS intensity).
+    outputs : paths ``points`` (LAZ in the area's UTM zone with ellipsoidal heights (3-D
+        CRS), the per-point SAR row / column, cost id and quality, described in the file),
+        ``dsm`` (GeoTIFF, its 3-D CRS in the ``.aux.xml`` sidecar) and ``summary`` (JSON).
     cfg : the ``reconstruction`` config: ``intersection_tolerance_m`` (the two-ray check's
         stopping tolerance [m]) and ``dsm_resolution_m`` (DSM cell size [m]).
     area : the area config; ``utm_epsg`` (optional) fixes the cloud's CRS, else the UTM zone
@@ -63,12 +67,19 @@ def reconstruct_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cos
 
     cloud = points_from_height_map(sar, height, valid != 0, cost=cost, epsg=area.get("utm_epsg"))
     check = two_ray_check(sar, optical, cloud, tolerance_m=cfg["intersection_tolerance_m"])
-    write_points(outputs["points"], cloud.xyz, epsg=cloud.epsg, extra=cloud.extra)
+    intensity, scale = None, None
+    if inputs.get("sar"):
+        with SarIntensity(inputs["sar"]) as sar_amp:
+            intensity = sar_amp.values(cloud.extra["sar_row"], cloud.extra["sar_col"])
+            scale = sar_amp.scale
+    write_points(outputs["points"], cloud.xyz, crs=ellipsoidal_crs(cloud.epsg), extra=cloud.extra,
+                 intensity=intensity, descriptions=POINT_DESCRIPTIONS, notes=point_notes(scale))
 
     dsm, gt = grid_dsm(cloud.xyz, cfg["dsm_resolution_m"])
     write_raster(outputs["dsm"], np.where(np.isfinite(dsm), dsm, DSM_NODATA).astype(np.float32),
                  crs=cloud.epsg, transform=Affine.from_gdal(*gt), nodata=DSM_NODATA,
                  tags={"VERTICAL_DATUM": "WGS84_ELLIPSOID"})
+    describe_dsm(outputs["dsm"], cloud.epsg)
     summary = {
         "points": int(len(cloud.xyz)),
         "valid_pixels": int(np.count_nonzero((valid != 0) & np.isfinite(height))),

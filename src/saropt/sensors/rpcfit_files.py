@@ -15,10 +15,16 @@ import logging
 from saropt.io.atomic import write_json, write_text
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.io.terrasarx import read_tsx_annotation
+from saropt.io.vrt import RPC_ROLE_FITTED, RPC_ROLE_KEY, write_rpc_vrt
 from saropt.rpcfit import fit_rpc
 from saropt.io.tables import rows_csv
 
 log = logging.getLogger(__name__)
+
+#: tags of the delivered SAR VRT (the preprocessed amplitude with the fitted RPC)
+FITTED_RPC_TAGS = {RPC_ROLE_KEY: RPC_ROLE_FITTED,
+                   "RPC_NOTE": "RPC00B fitted to the range-Doppler model (sar.rpc.json / .RPB) "
+                               "over ../preprocess/sar.tif"}
 
 
 def table2_csv(report) -> str:
@@ -57,10 +63,12 @@ def fit_sar_rpc_files(inputs: dict, outputs: dict, *, cfg: dict,
 
     Parameters
     ----------
-    inputs : path ``annotation`` (TerraSAR-X L1B XML, as written by preprocess).
+    inputs : path ``annotation`` (TerraSAR-X L1B XML, as written by preprocess); ``sar``
+        (the image it describes) where ``outputs`` has ``vrt``.
     outputs : paths ``rpc_json`` (RPC, GDAL keys), ``rpb`` (the same RPC as .RPB),
         ``table2`` (CSV, one row per point set: vgcp, check) and ``summary``
-        (``{"sar_rpc": {...}}``).
+        (``{"sar_rpc": {...}}``); optional ``vrt``: a GDAL VRT over ``inputs["sar"]`` with
+        the fitted RPC.
     cfg : the ``sar_rpc`` config: ``height_min_m``, ``height_max_m`` [m, relative to the
         mean height], ``grid_size``, ``layers``, ``regularization``.
     area : the area config (``mean_height_m``); without it the annotation's scene average
@@ -80,6 +88,8 @@ def fit_sar_rpc_files(inputs: dict, outputs: dict, *, cfg: dict,
                           layers=int(cfg["layers"]), regularization=cfg["regularization"])
     write_rpc_json(outputs["rpc_json"], rpc)
     write_rpb(outputs["rpb"], rpc)
+    if outputs.get("vrt"):
+        write_rpc_vrt(outputs["vrt"], inputs["sar"], rpc, tags=FITTED_RPC_TAGS)
     write_text(outputs["table2"], table2_csv(report))
     summary = dict(report.summary(), height_min_m=height_range[0],
                    height_max_m=height_range[1])

@@ -22,7 +22,7 @@ import numpy as np
 
 from saropt.io.atomic import write_text
 from saropt.io.iceye import read_iceye_geotiff
-from saropt.io.rpc_writers import write_rpc_json
+from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.io.sentinel1 import grid_image_coordinates, read_s1_annotation
 from saropt.rpcfit import fit_rpc
 from saropt.io.tables import rows_csv
@@ -65,7 +65,7 @@ def _abs_max(a):
     return float(np.abs(a).max())
 
 
-def validate_case(case: str, resource_dir, cfg: dict, rpc_json) -> dict:
+def validate_case(case: str, resource_dir, cfg: dict, rpc_json, rpb=None) -> dict:
     """Check one case's rigorous model on its reference points, fit and write its RPC.
 
     Parameters
@@ -73,7 +73,8 @@ def validate_case(case: str, resource_dir, cfg: dict, rpc_json) -> dict:
     case : a key of :data:`CASE_FILES`; resource_dir : the folder holding the case files.
     cfg : the ``sar_rpc`` config (``grid_size``, ``layers``, ``regularization``); the height
         range is the reference points'.
-    rpc_json : where the fitted RPC is written (JSON, GDAL keys).
+    rpc_json : where the fitted RPC is written (JSON, GDAL keys); rpb : and as .RPB (GDAL's
+        sidecar format), or None.
 
     Returns
     -------
@@ -87,6 +88,8 @@ def validate_case(case: str, resource_dir, cfg: dict, rpc_json) -> dict:
                           grid_size=int(cfg["grid_size"]), layers=int(cfg["layers"]),
                           regularization=cfg["regularization"])
     write_rpc_json(rpc_json, rpc)
+    if rpb is not None:
+        write_rpb(rpb, rpc)
     r_rpc, c_rpc = rpc.project(lon, lat, h)
     s = report.summary()
     out = {
@@ -118,8 +121,8 @@ def validate_sar_rpc_files(resource_dir, outputs: dict, *, cases, cfg: dict) -> 
     Parameters
     ----------
     resource_dir : the folder holding the case files (:data:`CASE_FILES`).
-    outputs : ``rpcs``, one RPC JSON path per case in the order of ``cases``, and
-        ``table`` (CSV, one row per case).
+    outputs : ``rpcs``, one RPC JSON path per case in the order of ``cases``, ``rpbs`` (the
+        same RPCs as .RPB, same order; optional) and ``table`` (CSV, one row per case).
     cases : the case names, keys of :data:`CASE_FILES`.
     cfg : the ``sar_rpc`` config (``grid_size``, ``layers``, ``regularization``).
 
@@ -128,6 +131,8 @@ def validate_sar_rpc_files(resource_dir, outputs: dict, *, cases, cfg: dict) -> 
     list of dict
         One row per case (:func:`validate_case`), in the order of ``cases``.
     """
-    rows = [validate_case(c, resource_dir, cfg, p) for c, p in zip(cases, outputs["rpcs"])]
+    rpbs = outputs.get("rpbs") or [None] * len(cases)
+    rows = [validate_case(c, resource_dir, cfg, p, b)
+            for c, p, b in zip(cases, outputs["rpcs"], rpbs)]
     write_text(outputs["table"], to_csv(rows))
     return rows

@@ -13,6 +13,7 @@ the one-shot merge wrote (measured on munich and munich_4x).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import tempfile
 from pathlib import Path
@@ -22,12 +23,14 @@ import numpy as np
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.dem_windows import WINDOW_CACHE_MB
+from saropt.io.crs import ellipsoidal_crs
 from saropt.io.dsm_bins import DSMBlockBins
 from saropt.io.las import open_point_writer
 from saropt.io.rpc_readers import read_rpc
 from saropt.io.tile_files import raster_shape, read_layout, read_window
 from saropt.reconstruction.dsm import DSMGrid
 from saropt.reconstruction.points import DSM_NODATA, check_sample, two_ray_check_points
+from saropt.reconstruction.products import POINT_DESCRIPTIONS, SarIntensity, describe_dsm, point_notes
 from saropt.tiling.cloud_merge import TileCloudStream
 
 log = logging.getLogger(__name__)
@@ -61,7 +64,8 @@ def merge_reconstruct_files(inputs: dict, outputs: dict, *, cfg: dict, cost: str
     """Merge the tiles' point files into ``points`` (LAZ), ``dsm`` and ``summary``.
 
     inputs : ``layout``, ``sar_rpc``, ``optical_rpc``, ``height``, ``valid`` (the merged
-    maps), ``points`` (the tiles' point files, in the layout's tile order). cfg : the
+    maps), ``points`` (the tiles' point files, in the layout's tile order), optional ``sar``
+    (the preprocessed SAR amplitude: the points' intensity, as the untiled rule). cfg : the
     ``reconstruction`` config. tmpdir : scratch folder root (beside the points when None).
     """
     out = outputs
@@ -78,16 +82,22 @@ def merge_reconstruct_files(inputs: dict, outputs: dict, *, cfg: dict, cost: str
         grid = DSMGrid.around(stream.mins, stream.maxs, cfg["dsm_resolution_m"])
         bins = DSMBlockBins(Path(tmp), grid)
         idx, picked, start = check_sample(stream.count), [], 0
-        with open_point_writer(out["points"], mins=stream.mins, maxs=stream.maxs, epsg=epsg,
-                               extra_types={k: stream.dtypes[k] for k in stream.keys}) as laz:
+        amp = SarIntensity(inputs["sar"]) if inputs.get("sar") else None
+        with amp or contextlib.nullcontext(), open_point_writer(
+                out["points"], mins=stream.mins, maxs=stream.maxs, crs=ellipsoidal_crs(epsg),
+                extra_types={k: stream.dtypes[k] for k in stream.keys},
+                descriptions=POINT_DESCRIPTIONS,
+                notes=point_notes(amp.scale if amp is not None else None)) as laz:
             for xyz, lonlat, extra in stream.chunks():
-                laz.write(xyz, extra)
+                laz.write(xyz, extra, None if amp is None else
+                          amp.values(extra["sar_row"], extra["sar_col"]))
                 bins.add(xyz)
                 at = idx[(idx >= start) & (idx < start + len(xyz))] - start
                 picked.append((extra["sar_row"][at], extra["sar_col"][at], lonlat[at], xyz[at, 2]))
                 start += len(xyz)
         dsm_valid = bins.write_geotiff(out["dsm"], crs=epsg, nodata=DSM_NODATA,
                                        tags={"VERTICAL_DATUM": "WGS84_ELLIPSOID"})
+        describe_dsm(out["dsm"], epsg)
     check = two_ray_check_points(sar, optical, *(np.concatenate(v) for v in zip(*picked)),
                                  tolerance_m=cfg["intersection_tolerance_m"])
     summary = {"reconstruction": {cost: {
