@@ -97,3 +97,44 @@ def test_read_chunks_with_extra_equal_read_points(tmp_path):
         got = np.concatenate([p[1][k] for p in parts])
         assert got.dtype == v.dtype
         np.testing.assert_array_equal(got, v)
+
+
+def test_points_follow_las_14_and_describe_themselves(tmp_path):
+    """Point format 6 needs return numbers >= 1; the intensity is what the caller gives; the
+    extra dimensions carry descriptions, the notes VLR their units and code tables, and a
+    3-D CRS (ellipsoidal heights) is written as WKT2 and read back in 3-D (issue 17 item 3)."""
+    import json
+
+    import laspy
+
+    from saropt.io.crs import ellipsoidal_crs
+    from saropt.io.las_write import NOTES_RECORD_ID, NOTES_USER_ID
+
+    xyz, extra = _cloud(n=1000, seed=2)
+    intensity = np.arange(1000) * 60
+    desc = {"sar_row": "SAR row of the source pixel [px]", "quality": "height consistency [m]"}
+    notes = {"cost_id": {"1": "census"}, "intensity": "SAR amplitude x 12.5"}
+    write_points(tmp_path / "one.laz", xyz, crs=ellipsoidal_crs(32632), extra=extra,
+                 intensity=intensity, descriptions=desc, notes=notes)
+    las = laspy.read(tmp_path / "one.laz")
+    assert np.all(las.return_number == 1) and np.all(las.number_of_returns == 1)
+    np.testing.assert_array_equal(las.intensity, intensity)
+    def text(b):
+        return bytes(b).rstrip(b"\0").decode()
+    ebs = {text(s.name): text(s.description) for s in las.header.vlrs.get("ExtraBytesVlr")[0].extra_bytes_structs}
+    assert ebs["sar_row"] == desc["sar_row"] and ebs["sar_col"] == ""
+    note = [v for v in las.header.vlrs if v.user_id == NOTES_USER_ID and v.record_id == NOTES_RECORD_ID]
+    assert json.loads(note[0].record_data) == notes
+    _, crs, _ = read_points(tmp_path / "one.laz")
+    assert len(crs.axis_info) == 3 and crs.to_2d().to_epsg() == 32632
+    # chunked with the intensity: still the one-shot file, byte for byte
+    with open_point_writer(tmp_path / "chunks.laz", mins=xyz.min(axis=0), maxs=xyz.max(axis=0),
+                           crs=ellipsoidal_crs(32632), extra_types={k: v.dtype for k, v in extra.items()},
+                           descriptions=desc, notes=notes) as w:
+        for s in range(0, 1000, 333):
+            w.write(xyz[s:s + 333], {k: v[s:s + 333] for k, v in extra.items()}, intensity[s:s + 333])
+    assert (tmp_path / "chunks.laz").read_bytes() == (tmp_path / "one.laz").read_bytes()
+    with pytest.raises(InputError, match="at most 32 characters"):
+        write_points(tmp_path / "bad.laz", xyz, epsg=32632, extra=extra, descriptions={"quality": "x" * 33})
+    with pytest.raises(InputError, match="0 .. 65535"):
+        write_points(tmp_path / "bad.laz", xyz, epsg=32632, intensity=np.full(1000, 70000))

@@ -140,3 +140,27 @@ def test_window_read_shifts_transform_and_rpc(tmp_path):
     with pytest.raises(InputError, match="window") as exc:
         read_raster(tmp_path / "w.tif", window=(0, 41, 0, 10))
     assert exc.value.field == "window"
+
+
+def test_band_descriptions_units_and_overviews(tmp_path):
+    from saropt.io.raster import OVERVIEW_MIN_PX, describe_raster, overview_factors
+
+    big = np.ones((2, OVERVIEW_MIN_PX + 1, 40), np.float32)
+    write_raster(tmp_path / "big.tif", big, crs=32632, transform=(0, 1, 0, 0, 0, -1),
+                 band_descriptions=["height", "count"], units=["metre", ""])
+    with rasterio.open(tmp_path / "big.tif") as src:
+        assert src.descriptions == ("height", "count") and src.units[0] == "metre"
+        # GDAL reports the factor of the rounded level size (2, 4, 8, 13 here)
+        assert len(src.overviews(1)) == len(overview_factors(big.shape[1:])) == 4
+    write_raster(tmp_path / "small.tif", big[:, :100], crs=32632, transform=(0, 1, 0, 0, 0, -1))
+    with rasterio.open(tmp_path / "small.tif") as src:
+        assert src.overviews(1) == [] and src.descriptions == (None, None)
+    describe_raster(tmp_path / "small.tif", band_descriptions=["a", "b"], units=["metre", "metre"],
+                    tags={"NOTE": "x"}, overviews=True)
+    back, meta = read_raster(tmp_path / "small.tif", band=None)
+    np.testing.assert_array_equal(back, big[:, :100])
+    with rasterio.open(tmp_path / "small.tif") as src:
+        assert src.descriptions == ("a", "b") and src.tags()["NOTE"] == "x"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.tif", "small.tif"]  # no leftovers
+    with pytest.raises(InputError, match="1 band_descriptions for 2 band"):
+        write_raster(tmp_path / "bad.tif", big[:, :10], band_descriptions=["only one"])
