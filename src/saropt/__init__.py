@@ -29,6 +29,10 @@ _API = {
     "match_epipolar": "saropt.matching.epipolar_volume",
     "points_from_height_map": "saropt.reconstruction.points",
     "grid_dsm": "saropt.reconstruction.points",
+    "fill_dsm": "saropt.reconstruction.fill",
+    "orthorectify": "saropt.reconstruction.ortho",
+    "write_rpc_vrt": "saropt.io.vrt",
+    "write_ply": "saropt.io.ply",
     "accuracy_report": "saropt.evaluation.api",
 }
 

@@ -61,7 +61,13 @@ def test_unknown_config_key_stops_the_run(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
+    import shutil
+
     workdir = tmp_path_factory.mktemp("tiny_run")
+    # rule tables reads resources/paper_tables.yaml relative to the working directory (the
+    # repository in a normal run): the test's working directory gets its copy
+    (workdir / "resources").mkdir()
+    shutil.copy(REPO_ROOT / "resources" / "paper_tables.yaml", workdir / "resources")
     res = snakemake(
         workdir, "--cores", "2",
         "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
@@ -146,3 +152,117 @@ def test_summary_holds_results_only_and_runtime_the_measurements(tiny_run):
     runtime = json.loads((tiny_run / "results" / "tiny" / "runtime.json").read_text())
     assert split_runtime(summary)[1] == {}
     assert runtime["preprocess"]["seconds"] > 0 and runtime["scene"]["generation_seconds"] > 0
+
+
+#: the orthoimages overlay: each one's shift against its twin rendered through the true
+#: sensor models, and the SAR-optical difference of those shifts (issue 17 item 1) [m]
+ORTHO_OFFSET_TOL_M = 0.2
+#: CloudCompare's C2C median on the PLY against accuracy.json's (float32 after one explicit
+#: shift, 6 exported decimals; measured 0.25 mm on tiny) [m]
+C2C_MEDIAN_TOL_M = 1e-3
+
+
+def test_tiny_images_carry_their_rpcs(tiny_run):
+    """Issue 17 item 1: the delivered images carry the RPC to use, the superseded one says
+    what it is, every RPC JSON has its .RPB; GDAL's RPC transformer on the optical VRT
+    reproduces the adjusted model."""
+    import shutil
+
+    import numpy as np
+
+    from saropt.io.raster import read_raster
+    from saropt.io.rpc_readers import read_rpc
+
+    res = tiny_run / "results" / "tiny"
+    _, pre = read_raster(res / "preprocess" / "optical.tif", window=(0, 1, 0, 1))
+    assert pre["tags"]["RPC_ROLE"] == "vendor" and "adjustment/optical.vrt" in pre["tags"]["RPC_NOTE"]
+    for vrt, rpc_json, role in (("adjustment/optical.vrt", "adjustment/optical_adjusted.rpc.json", "adjusted"),
+                                ("sar_rpc/sar.vrt", "sar_rpc/sar.rpc.json", "fitted")):
+        img, meta = read_raster(res / vrt)
+        model = read_rpc(res / rpc_json)
+        assert meta["tags"]["RPC_ROLE"] == role and img.shape == model.shape
+        lon, lat, h = model.lon_off, model.lat_off, model.height_off + 10
+        np.testing.assert_allclose(meta["rpc"].project(lon, lat, h), model.project(lon, lat, h), atol=1e-9)
+        assert (res / rpc_json.replace(".rpc.json", ".RPB")).is_file()
+    gdaltransform = shutil.which("gdaltransform")
+    if gdaltransform:
+        model = read_rpc(res / "adjustment" / "optical_adjusted.rpc.json")
+        lon, lat, h = model.lon_off + 0.0004, model.lat_off - 0.0003, model.height_off
+        out = subprocess.run([gdaltransform, "-rpc", "-i", str(res / "adjustment" / "optical.vrt")],
+                             input=f"{lon:.9f} {lat:.9f} {h}", capture_output=True, text=True, check=True)
+        col, row = (float(v) for v in out.stdout.split()[:2])
+        r, c = model.project(lon, lat, h)
+        assert abs(col - (c + 0.5)) < 0.01 and abs(row - (r + 0.5)) < 0.01  # sub-pixel: 1e-5 px
+
+
+def test_tiny_orthoimages_overlay(tiny_run):
+    offsets = json.loads((tiny_run / "results" / "tiny" / "ortho" / "offsets.json").read_text())
+    same = offsets["truth"]["same_surface"]
+    print("ortho offsets [m]:", json.dumps(offsets["truth"]), json.dumps(offsets["sar_vs_optical"]))
+    assert same["sar"]["offset_m"] < ORTHO_OFFSET_TOL_M and same["optical"]["offset_m"] < ORTHO_OFFSET_TOL_M
+    assert same["sar_minus_optical_m"] < ORTHO_OFFSET_TOL_M
+    # the optical orthoimage hardly moves with the DSM's errors (5 deg off nadir): over the
+    # truth DSM too
+    assert offsets["truth"]["truth_surface"]["optical"]["offset_m"] < ORTHO_OFFSET_TOL_M
+
+
+def test_tiny_filled_dsm_and_cloud_are_gis_ready(tiny_run):
+    """Issue 17 items 2-3: the filled DSM has a height wherever SRTM has one, says where
+    each came from; the cloud is LAS 1.4 (single returns, SAR amplitude as intensity)."""
+    import laspy
+    import numpy as np
+
+    from saropt.io.raster import read_raster
+
+    rec = tiny_run / "results" / "tiny" / "reconstruction"
+    for cost_dir in rec.iterdir():
+        bands, meta = read_raster(cost_dir / "dsm_filled.tif", band=None)
+        measured, _ = read_raster(cost_dir / "dsm.tif")
+        assert np.all(bands[0] != meta["nodata"])
+        np.testing.assert_array_equal(bands[2] == 1, measured != -9999.0)  # source: measured
+        # counts come from the LAZ's 1 mm coordinates: a point within 0.5 mm of a cell edge
+        # may count in the neighbour of the cell it made (23 of 78 003 cells measured)
+        assert np.mean((bands[1] > 0) != (measured != -9999.0)) < 1e-3
+        np.testing.assert_array_equal(bands[0][measured != -9999.0], measured[measured != -9999.0])
+        assert "ellipsoidal height" in (cost_dir / "dsm.tif.aux.xml").read_text()
+        las = laspy.read(cost_dir / "points.laz")
+        assert np.all(las.return_number == 1) and np.all(las.number_of_returns == 1)
+        assert np.median(las.intensity) > 0
+
+
+def test_tiny_ply_opens_in_cloudcompare_with_accuracy_jsons_median(tiny_run, tmp_path):
+    """Issue 17 item 3: the rule point_cloud_ply (reconstruction.ply: true) reruns nothing
+    upstream; CloudCompare (skipped when absent) opens the PLY, and with the README's recipe
+    (one explicit -GLOBAL_SHIFT for both clouds) its C2C median is accuracy.json's."""
+    import os
+    import shutil
+
+    import numpy as np
+
+    from saropt.io.ply import las_to_ply, read_ply_header
+
+    res = tiny_run / "results" / "tiny"
+    cost = next(iter(json.loads((res / "summary.json").read_text())["accuracy"]))
+    ply = f"results/tiny/reconstruction/{cost}/points.ply"
+    args = ("--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}", "reconstruction={ply: true}")
+    dry = snakemake(tiny_run, "-n", ply, *args)
+    assert set(jobs_of(dry.stdout)) == {"point_cloud_ply"}, dry.stdout
+    run = snakemake(tiny_run, "--cores", "1", ply, *args)
+    assert run.returncode == 0, run.stdout + run.stderr
+    head = read_ply_header(tiny_run / ply)
+    shift = [float(v) for v in next(x for x in head if x.startswith("comment global_shift")).split()[2:5]]
+    cc = shutil.which("CloudCompare")
+    if cc is None:
+        pytest.skip("CloudCompare not installed (Debian package cloudcompare)")
+    shutil.copy(tiny_run / ply, tmp_path / "points.ply")
+    las_to_ply(res / "scene" / "lidar.laz", tmp_path / "lidar.ply", shift=tuple(shift))
+    gs = [f"{v:.3f}" for v in shift]
+    cmd = [cc, "-SILENT", "-NO_TIMESTAMP", "-AUTO_SAVE", "OFF", "-C_EXPORT_FMT", "ASC", "-PREC", "6",
+           "-O", "-GLOBAL_SHIFT", *gs, "points.ply", "-O", "-GLOBAL_SHIFT", *gs, "lidar.ply",
+           "-C2C_DIST", "-MODEL", "LS", "KNN", "6", "-SAVE_CLOUDS"]
+    subprocess.run(cmd, cwd=tmp_path, env=dict(os.environ, QT_QPA_PLATFORM="offscreen"), check=True,
+                   capture_output=True, timeout=300)
+    median = float(np.median(np.loadtxt(tmp_path / "points_C2C_DIST.asc")[:, -1]))
+    acc = json.loads((res / "evaluation" / cost / "accuracy.json").read_text())
+    print(f"{cost}: CloudCompare C2C median {median:.5f} m, accuracy.json {acc['original_cloudcompare']['q50']:.5f} m")
+    assert median == pytest.approx(acc["original_cloudcompare"]["q50"], abs=C2C_MEDIAN_TOL_M)

@@ -53,6 +53,16 @@ def horizontal_epsg(crs) -> int | None:
     return crs.to_2d().to_epsg()
 
 
+def raster_epsg(meta: dict) -> int:
+    """The EPSG code of the UTM zone of a raster read by :func:`saropt.io.raster.read_raster`
+    (its 2-D keys, or the horizontal part of its 3-D CRS)."""
+    epsg = horizontal_epsg(meta.get("crs"))
+    if epsg is None:
+        raise InputError("expected a raster in a projected CRS with an EPSG code (the area's "
+                         "UTM zone)", path=meta.get("path"), field="crs")
+    return int(epsg)
+
+
 def write_pam_crs(raster: str | os.PathLike, crs: pyproj.CRS) -> Path:
     """Write ``<raster>.aux.xml`` (GDAL PAM) holding ``crs``, atomically; returns its path."""
     path = Path(f"{raster}.aux.xml")

@@ -132,8 +132,8 @@ def _phase_peak(a: np.ndarray, b: np.ndarray, upsample: int) -> tuple[float, flo
     corr = np.real(np.fft.ifft2(cross))
     pr, pc = np.unravel_index(np.argmax(corr), corr.shape)
     rows, cols = corr.shape
-    r0 = pr - rows if pr > rows // 2 else pr
-    c0 = pc - cols if pc > cols // 2 else pc
+    r0 = int(pr - rows if pr > rows // 2 else pr)
+    c0 = int(pc - cols if pc > cols // 2 else pc)
     size = 3 * upsample + 1
     up = np.real(_upsampled_dft(cross, r0, c0, size, upsample)) / cross.size
     ur, uc = np.unravel_index(np.argmax(up), up.shape)

@@ -18,7 +18,7 @@ import logging
 import numpy as np
 
 from saropt.io.atomic import write_json
-from saropt.io.crs import horizontal_epsg
+from saropt.io.crs import horizontal_epsg, raster_epsg
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.rpc_readers import read_rpc
 from saropt.reconstruction.ortho import bilinear, cell_centres, grid_lonlat, orthorectify, phase_correlation_shift
@@ -96,7 +96,7 @@ def ortho_files(inputs: dict, outputs: dict, *, spacing_m: float) -> dict:
     (float32 GeoTIFFs) and ``offsets`` (JSON). spacing_m : the ortho grid's cell [m].
     """
     z, meta = _heights(inputs["dsm_filled"])
-    epsg = int(horizontal_epsg(meta["crs"]))
+    epsg = raster_epsg(meta)
     gt, shape = ortho_grid(meta["transform"].to_gdal(), z.shape, spacing_m)
     x, y = cell_centres(gt, shape)
     h = sample_grid(z, meta["transform"].to_gdal(), x, y, nearest=True)
@@ -147,7 +147,7 @@ def _against_truth(inputs, orthos, images, lon, lat, x, y, h, spacing_m, epsg) -
                 "truth_surface": sample_grid(tz, tmeta["transform"].to_gdal(), x, y, nearest=False)}
     out: dict = {}
     for name, surface in surfaces.items():
-        part = {k: measured_shift(orthos[k], orthorectify(m, images[k], lon, lat, surface), spacing_m)
+        part: dict = {k: measured_shift(orthos[k], orthorectify(m, images[k], lon, lat, surface), spacing_m)
                 for k, m in truth_models.items()}
         part["sar_minus_optical_m"] = float(np.hypot(
             part["sar"]["east_m"] - part["optical"]["east_m"],

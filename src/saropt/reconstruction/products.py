@@ -16,7 +16,7 @@ import logging
 
 import numpy as np
 
-from saropt.io.crs import ellipsoidal_crs, horizontal_epsg, write_pam_crs
+from saropt.io.crs import ellipsoidal_crs, horizontal_epsg, raster_epsg, write_pam_crs
 from saropt.io.dem import read_dem, sample_dem
 from saropt.io.las import read_point_chunks
 from saropt.io.raster import describe_raster, read_raster, write_raster
@@ -29,7 +29,7 @@ log = logging.getLogger(__name__)
 DSM_DESCRIPTION = "height above the WGS84 ellipsoid [m] (median of the cell's points)"
 #: the filled DSM's bands
 FILLED_DESCRIPTIONS = ["height above the WGS84 ellipsoid [m], gaps filled",
-                       "points in the cell (0: not measured)",
+                       "points of the LAZ in the cell",
                        "source: " + ", ".join(f"{k} {v}" for k, v in SOURCE_CODES.items())]
 FILLED_UNITS = ["metre", "", ""]
 #: ExtraBytes descriptions of the point cloud (LAS: at most 32 characters each)
@@ -53,7 +53,7 @@ def describe_dsm(path, epsg: int) -> None:
 
 def point_notes(intensity_scale: float | None) -> dict:
     """The notes VLR of the reconstructed cloud: units, the cost_id table, the intensity."""
-    notes = {
+    notes: dict[str, object] = {
         "z": "height above the WGS84 ellipsoid [m]",
         "return_number": "1: every point is a single stereo measurement",
         "sar_row": "row of the point's source pixel in preprocess/sar.tif [px, zero-based]",
@@ -117,6 +117,11 @@ def fill_dsm_files(inputs: dict, outputs: dict, *, max_distance_m: float) -> dic
     EGM96 heights converted, :func:`saropt.io.dem.read_dem`). outputs : ``dsm_filled``
     (GeoTIFF, 3 float32 bands: :data:`FILLED_DESCRIPTIONS`). max_distance_m : farthest
     measured cell a gap is filled from [m].
+
+    Band 3 (source) marks the measured cells of ``dsm`` exactly; band 2 counts the LAZ's
+    points, whose coordinates are stored on a 1 mm grid: a point within 0.5 mm of a cell
+    edge may count in the neighbour of the cell whose height it made (23 of 78 003 cells on
+    the tiny area).
     """
     from saropt.reconstruction.ortho import grid_lonlat
 
@@ -124,7 +129,7 @@ def fill_dsm_files(inputs: dict, outputs: dict, *, max_distance_m: float) -> dic
     z = dsm.astype(np.float64)
     if meta["nodata"] is not None:
         z[z == meta["nodata"]] = np.nan
-    epsg = int(horizontal_epsg(meta["crs"]))
+    epsg = raster_epsg(meta)
     gt = meta["transform"].to_gdal()
     x0, res, _, y0, _, _ = gt
     counts = np.zeros(z.shape, np.int64)
@@ -136,7 +141,7 @@ def fill_dsm_files(inputs: dict, outputs: dict, *, max_distance_m: float) -> dic
     lon, lat = grid_lonlat(gt, z.shape, epsg)
     srtm = sample_dem(read_dem(inputs["srtm"]), lon, lat)
     filled, source = fill_dsm(z, resolution_m=res, max_distance_m=max_distance_m, fallback=srtm)
-    stats = {f"cells_{k}": int(np.sum(source == c)) for c, k in
+    stats: dict[str, float] = {f"cells_{k}": int(np.sum(source == c)) for c, k in
              ((1, "measured"), (2, "interpolated"), (3, "srtm"), (0, "empty"))}
     stats["fill_max_distance_m"] = float(max_distance_m)
     bands = np.stack([np.where(np.isfinite(filled), filled, DSM_NODATA), counts,
