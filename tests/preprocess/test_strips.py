@@ -20,7 +20,7 @@ from saropt.io.raster import read_raster, write_raster
 from saropt.io.raster_strips import RowReader, RowWriter, raster_info
 from saropt.preprocess import resample as P
 from saropt.preprocess import strips as S
-from saropt.preprocess.files import preprocess_pair
+from saropt.preprocess.files import VENDOR_RPC_TAGS, preprocess_pair
 from saropt.preprocess.strip_stats import (
     RunningBoxMean,
     SpeckleCV,
@@ -274,7 +274,8 @@ def _whole_image_preprocess(inp, out, cfg, area):
                                   search_px=cfg["nlmeans_search_px"])
     opt_new = P.resample(opt, opt_grid)
     write_raster(out["sar"], amp.astype("float32"), tags={"UNITS": "amplitude DN"})
-    write_raster(out["optical"], opt_new.round(), rpc=P.resampled_rpc(rpc, opt_grid), dtype=opt.dtype)
+    write_raster(out["optical"], opt_new.round(), rpc=P.resampled_rpc(rpc, opt_grid), dtype=opt.dtype,
+                 tags=VENDOR_RPC_TAGS)  # its RPC is the vendor's (issue 17)
     return cv_before, P.speckle_cv(amp)
 
 

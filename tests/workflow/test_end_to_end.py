@@ -206,6 +206,41 @@ def test_tiny_orthoimages_overlay(tiny_run):
     assert offsets["truth"]["truth_surface"]["optical"]["offset_m"] < ORTHO_OFFSET_TOL_M
 
 
+def test_tiny_gdalwarp_on_the_optical_vrt_gives_the_orthoimage(tiny_run, tmp_path):
+    """gdalwarp -rpc -to RPC_DEM=dsm_filled.tif on adjustment/optical.vrt, onto the ortho
+    grid, is ortho/optical.tif (measured: shift 0.00 m, median |diff| 0.5 DN of a 210 DN
+    spread: nearest DEM cells taken at cell edges differently)."""
+    import shutil
+
+    import numpy as np
+
+    from saropt.io.raster import read_raster
+    from saropt.reconstruction.ortho_files import measured_shift
+
+    gdalwarp = shutil.which("gdalwarp")
+    if gdalwarp is None:
+        pytest.skip("gdalwarp not installed (Debian package gdal-bin)")
+    res = tiny_run / "results" / "tiny"
+    offsets = json.loads((res / "ortho" / "offsets.json").read_text())
+    x0, dx, _, y0, _, dy = offsets["grid"]["transform"]
+    rows, cols = offsets["grid"]["shape"]
+    cost = next(iter(json.loads((res / "summary.json").read_text())["accuracy"]))
+    subprocess.run([gdalwarp, "-q", "-et", "0", "-rpc", "-to", f"RPC_DEM={res / 'reconstruction' / cost / 'dsm_filled.tif'}",
+                    "-to", "RPC_DEMINTERPOLATION=near", "-t_srs", f"EPSG:{offsets['grid']['epsg']}",
+                    "-te", str(x0), str(y0 + rows * dy), str(x0 + cols * dx), str(y0), "-tr", str(dx), str(-dy),
+                    "-r", "bilinear", "-ot", "Float32", "-dstnodata", "-9999",
+                    str(res / "adjustment" / "optical.vrt"), str(tmp_path / "gdal.tif")],
+                   check=True, capture_output=True, timeout=120)
+    gdal, _ = read_raster(tmp_path / "gdal.tif")
+    ours, _ = read_raster(res / "ortho" / "optical.tif")
+    gdal = np.where(gdal == -9999, np.nan, gdal.astype(np.float64))
+    ours = np.where(ours == -9999, np.nan, ours.astype(np.float64))
+    shift = measured_shift(gdal, ours, dx)
+    print("gdalwarp vs ortho/optical.tif:", shift, np.nanmedian(np.abs(gdal - ours)))
+    assert shift["offset_m"] < 0.05 * dx  # sub-pixel: a twentieth of a pixel
+    assert np.nanmedian(np.abs(gdal - ours)) < 0.01 * np.nanstd(ours)
+
+
 def test_tiny_filled_dsm_and_cloud_are_gis_ready(tiny_run):
     """Issue 17 items 2-3: the filled DSM has a height wherever SRTM has one, says where
     each came from; the cloud is LAS 1.4 (single returns, SAR amplitude as intensity)."""
