@@ -40,8 +40,18 @@ def jobs_of(dry_run_output: str) -> dict[str, int]:
     return jobs
 
 
+def with_resources(workdir: Path) -> Path:
+    """A working directory holding what rules read relative to it (rule tables:
+    resources/paper_tables.yaml; in a normal run the working directory is the repository)."""
+    import shutil
+
+    (workdir / "resources").mkdir(exist_ok=True)
+    shutil.copy(REPO_ROOT / "resources" / "paper_tables.yaml", workdir / "resources")
+    return workdir
+
+
 def test_dry_run_default_workflow(tmp_path):
-    res = snakemake(tmp_path, "-n", "--config", f"area_dir={REPO_ROOT / 'config' / 'areas'}")
+    res = snakemake(with_resources(tmp_path), "-n", "--config", f"area_dir={REPO_ROOT / 'config' / 'areas'}")
     assert res.returncode == 0, res.stdout + res.stderr
     jobs = jobs_of(res.stdout)
     assert jobs.get("generate_scene") == 2
@@ -61,13 +71,7 @@ def test_unknown_config_key_stops_the_run(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    import shutil
-
-    workdir = tmp_path_factory.mktemp("tiny_run")
-    # rule tables reads resources/paper_tables.yaml relative to the working directory (the
-    # repository in a normal run): the test's working directory gets its copy
-    (workdir / "resources").mkdir()
-    shutil.copy(REPO_ROOT / "resources" / "paper_tables.yaml", workdir / "resources")
+    workdir = with_resources(tmp_path_factory.mktemp("tiny_run"))
     res = snakemake(
         workdir, "--cores", "2",
         "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
