@@ -232,7 +232,12 @@ def test_fit_sar_rpc_files(tmp_path):
                                          ("summary", "summary_part.json"))}
     cfg = {"grid_size": 8, "layers": 5, "height_min_m": -200.0, "height_max_m": 1300.0,
            "regularization": "gcv"}
-    fit_sar_rpc_files({"annotation": xml}, out, cfg=cfg, area={"mean_height_m": 520.0})
+    from saropt.io.raster import write_raster
+
+    write_raster(tmp_path / "sar.tif", np.zeros(model.shape, np.uint8))  # the VRT's source
+    out["vrt"] = tmp_path / "sar.vrt"
+    fit_sar_rpc_files({"annotation": xml, "sar": tmp_path / "sar.tif"}, out, cfg=cfg,
+                      area={"mean_height_m": 520.0})
     part = json.loads(out["summary"].read_text())["sar_rpc"]
     assert part["height_min_m"] == 320.0 and part["height_max_m"] == 1820.0
     assert part["check_max_px"] < PAPER_TABLE2_MIN_STD_PX
@@ -241,7 +246,7 @@ def test_fit_sar_rpc_files(tmp_path):
     assert float(rows[1]["row_std_px"]) == pytest.approx(part["check_row_std_px"], rel=1e-5)
     # both written RPCs are the same RPC and project like the rigorous model
     lon, lat = model.localize(100.0, 4000.0, 900.0)
-    for path in (out["rpc_json"], out["rpb"]):
+    for path in (out["rpc_json"], out["rpb"], out["vrt"]):
         rpc = read_rpc(path)
         r, c = rpc.project(lon, lat, 900.0)
         assert r == pytest.approx(100.0, abs=1e-3) and c == pytest.approx(4000.0, abs=1e-3)
@@ -258,7 +263,8 @@ def test_validate_sar_rpc_files(tmp_path):
     cases = ["s1_stripmap", "iceye_grd"]
     rows = validate_sar_rpc_files(
         REPO_ROOT / "resources" / "validation",
-        {"rpcs": [tmp_path / c / "sar.rpc.json" for c in cases], "table": tmp_path / "table.csv"},
+        {"rpcs": [tmp_path / c / "sar.rpc.json" for c in cases],
+         "rpbs": [tmp_path / c / "sar.RPB" for c in cases], "table": tmp_path / "table.csv"},
         cases=cases, cfg=cfg)
     assert [r["case"] for r in rows] == cases
     s1, ice = rows
@@ -269,3 +275,9 @@ def test_validate_sar_rpc_files(tmp_path):
     assert ice["model_line_max_abs"] < 0.01 and ice["model_sample_max_abs"] < 0.12
     assert len(list(csv.DictReader((tmp_path / "table.csv").open()))) == 2
     assert all((tmp_path / c / "sar.rpc.json").is_file() for c in cases)
+    # every RPC JSON has its .RPB (issue 17): the same RPC
+    from saropt.io.rpc_readers import read_rpc
+    for c in cases:
+        a, b = read_rpc(tmp_path / c / "sar.rpc.json"), read_rpc(tmp_path / c / "sar.RPB")
+        lon, lat, h = a.lon_off, a.lat_off, a.height_off
+        assert np.allclose(a.project(lon, lat, h), b.project(lon, lat, h), atol=1e-9)
