@@ -62,7 +62,7 @@ def test_unknown_config_key_stops_the_run(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    workdir = with_resources(tmp_path_factory.mktemp("tiny_run"))
+    workdir = tmp_path_factory.mktemp("tiny_run")
     res = snakemake(
         workdir, "--cores", "2",
         "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
