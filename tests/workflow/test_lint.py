@@ -20,11 +20,11 @@ EXPLAINED_LINTS = {
         "installed (pip install -e .; README Quick start), so there is no per-rule software "
         "to pin; a conda env or container would duplicate pyproject.toml's dependencies",
     "Mixed rules and functions in same snakefile.":
-        "tiles.smk and validation.smk keep the input functions of their own rules beside "
+        "products.smk, tiles.smk and validation.smk keep the input functions of their own rules beside "
         "them (moving them into common.smk is their owners' call)",
 }
 #: rule files allowed to mix rules and functions
-MIXED_FILES = {"tiles.smk", "validation.smk"}
+MIXED_FILES = {"products.smk", "tiles.smk", "validation.smk"}
 #: wall-clock limit of the lint [s]
 LINT_TIMEOUT_S = 300
 
