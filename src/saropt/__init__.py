@@ -7,6 +7,8 @@ SAR, SAR-optical epipolar curves, semi-global matching with Mutual Information a
 triangulation and evaluation against LiDAR.
 """
 
+from saropt.lazy import lazy_api
+
 __version__ = "0.1.0"
 
 #: the public API: name -> module (imported on first use, so ``import saropt`` stays light)
@@ -39,16 +41,4 @@ _API = {
 __all__ = sorted(_API)
 
 
-def __getattr__(name: str):
-    """``saropt.<name>`` for the names of :data:`__all__` (PEP 562 lazy import)."""
-    if name in _API:
-        import importlib
-
-        value = getattr(importlib.import_module(_API[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'saropt' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(list(globals()) + __all__)
+__getattr__, __dir__ = lazy_api("saropt", _API, globals())

@@ -5,10 +5,11 @@ rule adjust_optical_rpc calls it."""
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from saropt.cli.common import (
+    add_input_files,
     add_common_options,
+    input_paths,
     output_paths,
     report,
     require_files,
@@ -35,9 +36,7 @@ INPUTS = (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    for name, required, text in INPUTS:
-        parser.add_argument("--" + name.replace("_", "-"), dest=name, type=Path,
-                            required=required, metavar="PATH", help=text)
+    add_input_files(parser, INPUTS)
     parser.add_argument("--mean-height-m", type=float, metavar="M",
                         help="the scene's mean height [m above the WGS84 ellipsoid] "
                              "(height_source mean)")
@@ -47,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> None:
     from saropt.adjustment.pair import adjust_pair
 
-    inputs = {name: getattr(args, name) for name, _, _ in INPUTS}
+    inputs = input_paths(args, INPUTS)
     require_files(inputs)
     cfg = stage_config(args, SECTION)
     outputs = output_paths(args.out_dir, OUTPUTS)

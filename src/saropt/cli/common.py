@@ -104,6 +104,18 @@ def stage_config(args: argparse.Namespace, section: str) -> dict[str, Any]:
     return dict(out[section])
 
 
+def add_input_files(parser: argparse.ArgumentParser, inputs) -> None:
+    """One ``--name PATH`` option per ``(name, required, help)`` of a subcommand's inputs."""
+    for name, required, text in inputs:
+        parser.add_argument("--" + name.replace("_", "-"), dest=name, type=Path,
+                            required=required, metavar="PATH", help=text)
+
+
+def input_paths(args: argparse.Namespace, inputs) -> dict[str, Path | None]:
+    """The parsed paths of those inputs, by name."""
+    return {name: getattr(args, name) for name, _, _ in inputs}
+
+
 def require_files(paths: dict[str, Path | None], positional: tuple[str, ...] = ()) -> None:
     """Stop with an :class:`InputError` naming the argument (``--sar-rpc``, or the
     positional's name) when a given input file is missing."""

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import argparse
 import logging
-from pathlib import Path
 
 from saropt.cli.common import (
+    add_input_files,
     add_common_options,
     cost_choices,
+    input_paths,
     output_paths,
     report,
     require_files,
@@ -26,18 +27,16 @@ SECTION = "evaluation"
 #: output files, named as the workflow names them under results/{area}/evaluation/{cost}/
 OUTPUTS = {"filtered": "filtered.laz", "accuracy": "accuracy.json",
            "distances": "distances.npz", "summary": "summary.json"}
-#: (option, help) of the input files, all required
+#: (option, required, help) of the input files
 INPUTS = (
-    ("points", "the point cloud (LAS / LAZ in a projected CRS, e.g. reconstruct's points.laz)"),
-    ("lidar", "the LiDAR reference (LAS / LAZ)"),
-    ("srtm", "the SRTM-like DEM (GeoTIFF) of the filter and of the SRTM row"),
+    ("points", True, "the point cloud (LAS / LAZ in a projected CRS, e.g. reconstruct's points.laz)"),
+    ("lidar", True, "the LiDAR reference (LAS / LAZ)"),
+    ("srtm", True, "the SRTM-like DEM (GeoTIFF) of the filter and of the SRTM row"),
 )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    for name, text in INPUTS:
-        parser.add_argument("--" + name.replace("_", "-"), dest=name, type=Path,
-                            required=True, metavar="PATH", help=text)
+    add_input_files(parser, INPUTS)
     parser.add_argument("--cost", default="census", choices=cost_choices(),
                         help="the cost of the cloud, written into the report "
                              "(default: %(default)s)")
@@ -52,7 +51,7 @@ def run(args: argparse.Namespace) -> None:
     from saropt.evaluation.files import evaluate_files
     from saropt.evaluation.filter_files import filter_srtm_files
 
-    inputs = {name: getattr(args, name) for name, _ in INPUTS}
+    inputs = input_paths(args, INPUTS)
     require_files(inputs)
     cfg = stage_config(args, SECTION)
     outputs = output_paths(args.out_dir, OUTPUTS)

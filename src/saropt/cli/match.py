@@ -6,11 +6,12 @@ choice, not another result)."""
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from saropt.cli.common import (
+    add_input_files,
     add_common_options,
     cost_choices,
+    input_paths,
     output_paths,
     report,
     require_files,
@@ -36,9 +37,7 @@ INPUTS = (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    for name, required, text in INPUTS:
-        parser.add_argument("--" + name.replace("_", "-"), dest=name, type=Path,
-                            required=required, metavar="PATH", help=text)
+    add_input_files(parser, INPUTS)
     parser.add_argument("--cost", default="census", choices=cost_choices(),
                         help="the matching cost (default: %(default)s)")
     parser.add_argument("--mean-height-m", type=float, metavar="M",
@@ -56,7 +55,7 @@ def run(args: argparse.Namespace) -> None:
 
     from saropt.matching.files import match_files
 
-    inputs = {name: getattr(args, name) for name, _, _ in INPUTS}
+    inputs = input_paths(args, INPUTS)
     require_files(inputs)
     cfg = stage_config(args, SECTION)
     names = dict(OUTPUTS, figure=FIGURE) if args.figure else OUTPUTS

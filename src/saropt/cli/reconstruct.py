@@ -4,11 +4,12 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from saropt.cli.common import (
+    add_input_files,
     add_common_options,
     cost_choices,
+    input_paths,
     output_paths,
     report,
     require_files,
@@ -20,19 +21,17 @@ HELP = "point cloud (LAZ, UTM) and DSM (GeoTIFF) from match's height map (Fig 17
 SECTION = "reconstruction"
 #: output files, named as the workflow names them under results/{area}/reconstruction/{cost}/
 OUTPUTS = {"points": "points.laz", "dsm": "dsm.tif", "summary": "summary.json"}
-#: (option, help) of the input files, all required
+#: (option, required, help) of the input files
 INPUTS = (
-    ("height", "match's height.tif (SAR geometry, m above the WGS84 ellipsoid)"),
-    ("valid", "match's valid.tif"),
-    ("sar_rpc", "the SAR RPC the height map was matched with"),
-    ("optical_rpc", "the optical RPC it was matched with (the two-ray check)"),
+    ("height", True, "match's height.tif (SAR geometry, m above the WGS84 ellipsoid)"),
+    ("valid", True, "match's valid.tif"),
+    ("sar_rpc", True, "the SAR RPC the height map was matched with"),
+    ("optical_rpc", True, "the optical RPC it was matched with (the two-ray check)"),
 )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    for name, text in INPUTS:
-        parser.add_argument("--" + name.replace("_", "-"), dest=name, type=Path,
-                            required=True, metavar="PATH", help=text)
+    add_input_files(parser, INPUTS)
     parser.add_argument("--cost", default="census", choices=cost_choices(),
                         help="the cost the height map was matched with, written into the "
                              "outputs (default: %(default)s)")
@@ -44,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> None:
     from saropt.reconstruction.files import reconstruct_files
 
-    inputs = {name: getattr(args, name) for name, _ in INPUTS}
+    inputs = input_paths(args, INPUTS)
     require_files(inputs)
     cfg = stage_config(args, SECTION)
     outputs = output_paths(args.out_dir, OUTPUTS)

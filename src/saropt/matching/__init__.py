@@ -9,6 +9,8 @@ Costs are uint16 on a normalised scale: 0 is a perfect match, `COST_SCALE` the w
 the cost given to hypotheses whose sample falls outside the other image or on nodata).
 """
 
+from saropt.lazy import lazy_api
+
 #: the package's names -> their modules, imported on first use (PEP 562), so that reading
 #: a constant of :mod:`saropt.matching.scale` does not compile the kernels
 _API = {
@@ -23,15 +25,4 @@ _API = {
 __all__ = sorted(_API)
 
 
-def __getattr__(name: str):
-    if name in _API:
-        import importlib
-
-        value = getattr(importlib.import_module(_API[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'saropt.matching' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(list(globals()) + __all__)
+__getattr__, __dir__ = lazy_api("saropt.matching", _API, globals())
