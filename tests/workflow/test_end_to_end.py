@@ -112,6 +112,37 @@ def test_tiny_scene_is_as_hard_as_real_pairs(tiny_run):
     assert change["objects"]["sar"]["cars"] > 0 and change["objects"]["optical"]["cars"] > 0
 
 
+def test_library_change_reruns_the_rules_that_import_it(tiny_run, tmp_path):
+    """Issue 17 item 6: a rule's ``params: code=`` is the digest of the saropt modules its
+    script imports (saropt.code_digest), so the finished tiny run, planned against a copy of
+    the library, plans nothing when the copy is the same and reruns ``evaluate`` (and what
+    follows it, not what precedes it) when a module only ``evaluate`` imports changed."""
+    import os
+
+    import saropt
+
+    copy = tmp_path / "src"
+    shutil.copytree(Path(saropt.__file__).parent, copy / "saropt",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "PYTHONPATH": str(copy)}
+    cmd = [sys.executable, "-m", "snakemake", "-n", "--snakefile", str(REPO_ROOT / "Snakefile"),
+           "--directory", str(tiny_run), "--configfile", str(REPO_ROOT / "config" / "config.yaml"),
+           "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}"]
+    same = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert same.returncode == 0, same.stdout + same.stderr
+    assert "Nothing to be done" in same.stdout + same.stderr, jobs_of(same.stdout)
+    module = copy / "saropt" / "evaluation" / "files.py"
+    module.write_text(module.read_text() + "\n# a change to the library code\n")
+    changed = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert changed.returncode == 0, changed.stdout + changed.stderr
+    jobs = jobs_of(changed.stdout)
+    assert jobs.get("evaluate"), jobs
+    assert "params" in (changed.stdout + changed.stderr).lower()
+    upstream = {"generate_scene", "preprocess", "fit_sar_rpc", "adjust_optical_rpc",
+                "analyse_epipolar", "scene_truth", "match", "reconstruct", "filter_srtm"}
+    assert not upstream & set(jobs), f"a change to evaluate's code reran upstream rules: {jobs}"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("area", ["munich", "berlin"])
 def test_shipped_areas_are_as_hard_as_real_pairs(area, tmp_path):

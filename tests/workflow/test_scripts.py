@@ -92,3 +92,17 @@ def test_run_rule_logs_the_traceback_and_reraises(tmp_path):
         run_rule(main, SimpleNamespace(log=[str(log)], rule="preprocess"))
     text = log.read_text()
     assert "preprocess failed" in text and "Traceback" in text and "sar.tif" in text
+
+
+def test_every_script_rule_reruns_when_its_library_code_changes():
+    """Issue 17 item 6: each rule running a script carries ``code=library_code(<its
+    script>)`` in its params (saropt.code_digest), so a change to the library code it imports
+    reruns it, as a change to the script does."""
+    missing = []
+    for path in RULE_FILES:
+        text = path.read_text()
+        for block in re.split(r"\n\s*(?:rule|checkpoint) \w+:", text)[1:]:
+            script = re.search(r'script:\s*\n\s*"\.\./scripts/([\w]+\.py)"', block)
+            if script and f'code=library_code("{script.group(1)}")' not in block:
+                missing.append(f"{path.name}: {script.group(1)}")
+    assert not missing, missing

@@ -35,6 +35,7 @@ rule adjust_optical_rpc:
             caption="../report/fig15.rst",
         ),
     params:
+        code=library_code("adjust_optical_rpc.py"),
         area=area_cfg,
         cfg=config["adjustment"],
     log:

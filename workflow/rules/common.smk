@@ -2,6 +2,7 @@
 import json
 from pathlib import Path
 
+from saropt.code_digest import library_digest
 from saropt.config import load_area, validate_config, write_resolved_config
 from saropt.scene.recipe import check_area
 
@@ -48,6 +49,13 @@ def repo_file(relative):
         return str(path.relative_to(Path.cwd()))
     except ValueError:
         return str(path)
+
+
+def library_code(script):
+    """``params: code=`` of a rule running workflow/scripts/{script}: the digest of the saropt
+    modules the script imports (:mod:`saropt.code_digest`), so a change to the library code a
+    rule uses reruns it (Snakemake's ``params`` trigger), as a change to the script does."""
+    return library_digest(Path(workflow.basedir) / "workflow" / "scripts" / script)
 
 
 def area_cfg(wildcards):

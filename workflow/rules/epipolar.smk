@@ -23,6 +23,7 @@ rule analyse_epipolar:
             caption="../report/epipolar.rst",
         ),
     params:
+        code=library_code("analyse_epipolar.py"),
         area=area_cfg,
         cfg=config["epipolar"],
     log:

@@ -8,6 +8,7 @@ rule filter_srtm:
     output:
         filtered="results/{area}/evaluation/{cost}/filtered.laz",
     params:
+        code=library_code("filter_srtm.py"),
         area=area_cfg,
         cfg=config["evaluation"],
     log:
@@ -34,6 +35,7 @@ rule evaluate:
         distances="results/{area}/evaluation/{cost}/distances.npz",
         summary="results/{area}/evaluation/{cost}/summary_part.json",
     params:
+        code=library_code("evaluate.py"),
         area=area_cfg,
         cfg=config["evaluation"],
     log:
@@ -64,6 +66,7 @@ rule plot_evaluation:
             caption="../report/evaluation.rst",
         ),
     params:
+        code=library_code("plot_evaluation.py"),
         area=area_cfg,
         cfg=config["evaluation"],
         costs=COSTS,

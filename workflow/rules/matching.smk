@@ -19,6 +19,7 @@ if not config["tiling"]["enabled"]:
             valid="results/{area}/matching/{cost}/valid.tif",
             summary="results/{area}/matching/{cost}/summary_part.json",
         params:
+            code=library_code("match.py"),
             area=area_cfg,
             cfg=config["matching"],
         log:

@@ -33,6 +33,7 @@ rule fill_dsm:
     output:
         dsm_filled="results/{area}/reconstruction/{cost}/dsm_filled.tif",
     params:
+        code=library_code("fill_dsm.py"),
         max_distance_m=config["reconstruction"]["fill_max_distance_m"],
     log:
         "logs/{area}/reconstruction/{cost}/fill_dsm.log",
@@ -61,6 +62,7 @@ rule orthorectify:
         optical="results/{area}/ortho/optical.tif",
         offsets="results/{area}/ortho/offsets.json",
     params:
+        code=library_code("orthorectify.py"),
         spacing_m=config["preprocess"]["pixel_spacing_m"],
     log:
         "logs/{area}/ortho/orthorectify.log",
@@ -79,6 +81,8 @@ rule point_cloud_ply:
         points="results/{area}/reconstruction/{cost}/points.laz",
     output:
         ply="results/{area}/reconstruction/{cost}/points.ply",
+    params:
+        code=library_code("point_cloud_ply.py"),
     log:
         "logs/{area}/reconstruction/{cost}/point_cloud_ply.log",
     threads: 1

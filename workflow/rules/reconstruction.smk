@@ -18,6 +18,7 @@ if not config["tiling"]["enabled"]:
             dsm="results/{area}/reconstruction/{cost}/dsm.tif",
             summary="results/{area}/reconstruction/{cost}/summary_part.json",
         params:
+            code=library_code("reconstruct.py"),
             area=area_cfg,
             cfg=RECONSTRUCT_CFG,
         log:

@@ -38,6 +38,8 @@ rule summarize_area:
         # seconds and peak memory of each stage: summary.json holds results only, so one
         # config gives a byte-identical summary.json
         runtime="results/{area}/runtime.json",
+    params:
+        code=library_code("summarize_area.py"),
     log:
         "logs/{area}/report/summarize_area.log",
     threads: 1
@@ -67,6 +69,7 @@ rule tables:
             for tid in TABLE_IDS
         },
     params:
+        code=library_code("make_tables.py"),
         areas=AREAS,
     log:
         "logs/report/tables.log",
@@ -95,6 +98,7 @@ rule validation_tables:
             caption="../report/validation.rst",
         ),
     params:
+        code=library_code("make_validation_tables.py"),
         cases=lambda wildcards: S2P_CASES,
     log:
         "logs/report/validation_tables.log",

@@ -17,6 +17,7 @@ rule fit_sar_rpc:
         ),
         summary="results/{area}/sar_rpc/summary_part.json",
     params:
+        code=library_code("fit_sar_rpc.py"),
         area=area_cfg,
         cfg=config["sar_rpc"],
     log:

@@ -20,6 +20,7 @@ rule generate_scene:
             caption="../report/scene.rst",
         ),
     params:
+        code=library_code("generate_scene.py"),
         area=area_cfg,
         cfg=config["scene"],
         preprocess=config["preprocess"],
@@ -55,6 +56,7 @@ rule preprocess:
         check_points="results/{area}/preprocess/check_points.csv",
         summary="results/{area}/preprocess/summary_part.json",
     params:
+        code=library_code("preprocess.py"),
         area=area_cfg,
         cfg=config["preprocess"],
     log:
@@ -87,6 +89,7 @@ rule scene_truth:
             caption="../report/scene.rst",
         ),
     params:
+        code=library_code("scene_truth.py"),
         area=area_cfg,
         cfg=config["scene"],
     log:

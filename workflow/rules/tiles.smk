@@ -77,6 +77,7 @@ checkpoint tile_layout:
     output:
         layout="results/{area}/tiles/layout.json",
     params:
+        code=library_code("tile_layout.py"),
         area=area_cfg,
         cfg=config["tiling"],
         matching=config["matching"],
@@ -106,6 +107,7 @@ if TILED:
             valid="results/{area}/tiles/matching/{cost}/{tile}/valid.tif",
             summary="results/{area}/tiles/matching/{cost}/{tile}/summary_part.json",
         params:
+            code=library_code("match_tile.py"),
             area=area_cfg,
             cfg=config["matching"],
             tiling=config["tiling"],
@@ -135,6 +137,7 @@ if TILED:
             valid="results/{area}/matching/{cost}/valid.tif",
             summary="results/{area}/matching/{cost}/summary_part.json",
         params:
+            code=library_code("merge_match_tiles.py"),
             area=area_cfg,
             cfg=config["matching"],
         log:
@@ -160,6 +163,7 @@ if TILED:
         output:
             points="results/{area}/tiles/reconstruction/{cost}/{tile}/points.npz",
         params:
+            code=library_code("reconstruct_tile.py"),
             area=area_cfg,
             cfg=RECONSTRUCT_CFG,
         log:
@@ -188,6 +192,7 @@ if TILED:
             dsm="results/{area}/reconstruction/{cost}/dsm.tif",
             summary="results/{area}/reconstruction/{cost}/summary_part.json",
         params:
+            code=library_code("merge_reconstruct_tiles.py"),
             area=area_cfg,
             cfg=RECONSTRUCT_CFG,
         log:

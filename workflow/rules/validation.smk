@@ -15,6 +15,7 @@ rule validate_sar_rpc:
         rpbs=expand("results/validation/{case}/sar.RPB", case=SAR_VALIDATION_CASES),
         table="results/validation/sar_rpc_real_orbits.csv",
     params:
+        code=library_code("validate_sar_rpc.py"),
         cases=SAR_VALIDATION_CASES,
         resource_dir=repo_file("resources/validation"),
         cfg=config["sar_rpc"],
@@ -58,6 +59,7 @@ rule validate_s2p_case:
     wildcard_constraints:
         case=s2p_case_pattern(S2P_PRESENT),
     params:
+        code=library_code("validate_s2p_case.py"),
         data_dir=S2P_DIR,
         cfg=config["validation"],
         matching=config["matching"],
@@ -80,6 +82,7 @@ rule s2p_case_absent:
     wildcard_constraints:
         case=s2p_case_pattern(S2P_ABSENT),
     params:
+        code=library_code("validate_s2p_case.py"),
         data_dir=S2P_DIR,
     log:
         "logs/validation/validate_s2p_{case}.log",
