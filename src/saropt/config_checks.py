@@ -146,16 +146,25 @@ def check_sar_product(area: dict[str, Any], *, source: str | os.PathLike = "area
     Raises :class:`ConfigError` naming the key when the file is of no known format, is a
     SICD that sarpy cannot read or that is no zero-Doppler image, differs from a declared
     ``products.sar_format`` (naming the format detected), or when ``products.sar`` is
-    missing (TerraSAR-X, SICD XML) or names another file than a SICD NITF. Fills
-    ``products.sar`` with the NITF when a SICD NITF holds the pixels and ``sar`` is omitted.
+    missing (TerraSAR-X, SICD XML, Sentinel-1) or names another file than a SICD NITF or
+    an ICEYE SLC HDF5 (an ICEYE GRD is refused, naming why). Fills ``products.sar`` with
+    the product when a SICD NITF or an ICEYE SLC holds the pixels and ``sar`` is omitted.
     """
     products = area.get("products")
     if not products or "sar_annotation" not in products:
         return
     from saropt.errors import ProductFormatError
     from saropt.io.sar_products import FORMAT_FAMILY
-    from saropt.io.sar_products import read_s1_stripmap
-    from saropt.io.sicd import SENTINEL1, SICD_NITF, SICD_XML, detect_sar_format, read_sicd
+    from saropt.io.sar_products import read_iceye, read_s1_stripmap
+    from saropt.io.sicd import (
+        ICEYE_GRD,
+        ICEYE_SLC,
+        SENTINEL1,
+        SICD_NITF,
+        SICD_XML,
+        detect_sar_format,
+        read_sicd,
+    )
 
     annotation = products["sar_annotation"]
     try:
@@ -164,6 +173,8 @@ def check_sar_product(area: dict[str, Any], *, source: str | os.PathLike = "area
             read_sicd(annotation, check=False)  # grid, algorithm, timing: no projection yet
         elif fmt == SENTINEL1:
             read_s1_stripmap(annotation)  # StripMap SLC only
+        elif fmt in (ICEYE_SLC, ICEYE_GRD):
+            read_iceye(annotation, fmt)  # SLC only
     except ProductFormatError as exc:
         raise ConfigError(str(exc), path=source, field="products.sar_annotation") from None
     declared = products.get("sar_format")
@@ -172,11 +183,12 @@ def check_sar_product(area: dict[str, Any], *, source: str | os.PathLike = "area
                           f"{FORMAT_FAMILY[fmt]} product (format detected: {fmt})",
                           path=source, field="products.sar_format")
     sar = products.get("sar")
-    if fmt == SICD_NITF:
+    if fmt in (SICD_NITF, ICEYE_SLC):
+        what = "SICD NITF" if fmt == SICD_NITF else "ICEYE SLC HDF5"
         if sar is None:
             products["sar"] = annotation
         elif not os.path.samefile(sar, annotation):
-            raise ConfigError(f"{sar} is not the SICD NITF {annotation}, which holds the pixels; "
+            raise ConfigError(f"{sar} is not the {what} {annotation}, which holds the pixels; "
                               "expected the same file (or omit products.sar)", path=source,
                               field="products.sar")
     elif sar is None:

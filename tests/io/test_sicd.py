@@ -148,7 +148,7 @@ def test_extension_and_content_must_agree(nitf, tmp_path):
 
 
 @pytest.mark.parametrize("content, match", [
-    (b"\x00\x01binary", "neither XML nor NITF"),
+    (b"\x00\x01binary", "neither XML, NITF, HDF5 nor TIFF"),
     (b"<?xml version='1.0'?><SIDD/>", "root <SIDD>"),
     (b"NITF02.10" + b"0" * 400, "NITF"),
 ])

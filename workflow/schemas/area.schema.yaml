@@ -65,8 +65,8 @@ properties:
         description: >-
           SAR image in slant-range geometry: the amplitude or complex GeoTIFF of a TerraSAR-X
           annotation; the complex GeoTIFF beside a SICD XML (NumRows x NumCols, rows along
-          range); for a SICD NITF the NITF itself (may be omitted: it holds the pixels).
-          Complex pixels become |s|.
+          range); for a SICD NITF or an ICEYE SLC HDF5 the product itself (may be omitted:
+          it holds the pixels). Complex pixels become |s|.
       sar_annotation:
         type: string
         description: >-
@@ -75,14 +75,16 @@ properties:
           XML) formed by RMA on the INCA grid (ImageFormAlgo RMA, RMA.ImageType INCA,
           Grid.Type RGZERO): a zero-Doppler image; or a Sentinel-1 StripMap SLC annotation
           (annotation/s1?-s[1-6]-slc-*.xml, the measurement GeoTIFF in sar; IW / EW bursts and
-          GRD are refused). Polar-format (PFA / RGAZIM) and other
+          GRD are refused); or an ICEYE SLC HDF5 (s_i / s_q pixels inside; the ICEYE GRD
+          GeoTIFF is refused: its ground-range columns cannot be carried by the preprocessing's
+          slant-range model). Polar-format (PFA / RGAZIM) and other
           SICD grids are refused naming what was found; an extension that disagrees with the
           content (.xml holding a NITF, .ntf holding XML) is refused.
       sar_format:
         type: string
-        enum: [terrasarx, sicd, sentinel1]
+        enum: [terrasarx, sicd, sentinel1, iceye]
         description: >-
-          optional - the format sar_annotation must be (terrasarx, sicd or sentinel1); when given, a
+          optional - the format sar_annotation must be (terrasarx, sicd, sentinel1 or iceye); when given, a
           product whose detected format differs is refused naming the format detected
       optical: {type: string, description: "optical image with RPC metadata (GeoTIFF / NITF)"}
       lidar: {type: string, description: "LiDAR point cloud (LAS / LAZ) with its CRS"}

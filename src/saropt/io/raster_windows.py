@@ -26,6 +26,11 @@ WINDOW_CACHE_MB = sizes.WINDOW_CACHE_MB  # saropt.streaming.sizes
 
 __all__ = ["WINDOW_CACHE_MB", "WindowReader", "raster_info"]
 
+#: rasterio band types with no numpy twin, and the numpy type rasterio reads them as:
+#: GDAL's CInt16 (the Sentinel-1 SLC measurement GeoTIFF's, "16 bit Signed Integer"
+#: complex samples) comes back as complex64 (measured with rasterio 1.4 / GDAL 3.10)
+READ_AS = {"complex_int16": "complex64"}
+
 
 def raster_info(path: str | os.PathLike) -> dict:
     """The ``meta`` dict of :func:`saropt.io.raster.read_raster` without reading the pixels
@@ -76,7 +81,8 @@ class WindowReader:
             raise InputError(f"band {self.band} requested, the file has {self._src.count}",
                              path=self.path, field="band")
         self.shape = (self._src.height, self._src.width)
-        self.dtype = np.dtype(self._src.dtypes[self.band - 1])
+        band_type = self._src.dtypes[self.band - 1]
+        self.dtype = np.dtype(READ_AS.get(band_type, band_type))
         return self
 
     def __exit__(self, *exc) -> None:

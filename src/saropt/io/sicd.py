@@ -34,6 +34,7 @@ log = logging.getLogger(__name__)
 
 #: the formats :func:`detect_sar_format` names
 TERRASARX, SICD_NITF, SICD_XML, SENTINEL1 = "terrasarx", "sicd-nitf", "sicd-xml", "sentinel1"
+ICEYE_SLC, ICEYE_GRD = "iceye-slc", "iceye-grd"
 #: file-type bytes that open a NITF 2.1 / NSIF 1.0 file
 NITF_MAGIC = (b"NITF02.10", b"NSIF01.00")
 #: extensions that promise a NITF, and those that promise XML
@@ -55,21 +56,33 @@ def _xml_root(path: Path) -> str | None:
 
 def detect_sar_format(path: str | os.PathLike) -> str:
     """The format of a SAR product file from its content: :data:`TERRASARX`,
-    :data:`SICD_NITF`, :data:`SICD_XML` or :data:`SENTINEL1` (a SAFE annotation XML).
+    :data:`SICD_NITF`, :data:`SICD_XML`, :data:`SENTINEL1` (a SAFE annotation XML),
+    :data:`ICEYE_SLC` (HDF5) or :data:`ICEYE_GRD` (GeoTIFF; detected to be refused by name,
+    :mod:`saropt.io.iceye_product`).
 
     Raises
     ------
     ProductFormatError
         the file is missing, is none of these (naming what it is: a NITF without SICD, an
-        XML whose root is ..., neither), or its extension promises another format.
+        XML whose root is ..., an HDF5 without the ICEYE datasets, a TIFF without ICEYE
+        tags, neither), or its extension promises another format.
     """
     p = Path(path)
     if not p.is_file():
-        raise ProductFormatError("file not found; expected a TerraSAR-X annotation XML or a "
-                                 "SICD (NITF or XML)", path=p)
+        raise ProductFormatError("file not found; expected a TerraSAR-X annotation XML, a "
+                                 "SICD (NITF or XML), a Sentinel-1 annotation XML or an "
+                                 "ICEYE SLC HDF5", path=p)
     with open(p, "rb") as f:
         head = f.read(9)
     suffix = p.suffix.lower()
+    from saropt.io.iceye_product import HDF5_MAGIC, TIFF_MAGIC, detect_iceye
+
+    if head[:8] == HDF5_MAGIC or head[:4] in TIFF_MAGIC:
+        fmt = ICEYE_SLC if detect_iceye(p, head) == "slc" else ICEYE_GRD
+        if suffix in NITF_SUFFIXES + XML_SUFFIXES:
+            raise ProductFormatError(f"the extension {suffix} says {suffix[1:].upper()} but "
+                                     f"the content is not (format detected: {fmt})", path=p)
+        return fmt
     if head in NITF_MAGIC:
         found = "NITF"
         from sarpy.io.complex.sicd import is_a
@@ -90,8 +103,9 @@ def detect_sar_format(path: str | os.PathLike) -> str:
         return fmt
     root = _xml_root(p)
     if root is None:
-        raise ProductFormatError("neither XML nor NITF; expected a TerraSAR-X annotation XML "
-                                 "(level1Product) or a SICD (NITF or XML)", path=p)
+        raise ProductFormatError("neither XML, NITF, HDF5 nor TIFF; expected a TerraSAR-X "
+                                 "annotation XML (level1Product), a SICD (NITF or XML), a "
+                                 "Sentinel-1 annotation XML or an ICEYE SLC HDF5", path=p)
     if root == "level1Product":
         fmt = TERRASARX
     elif root == "SICD":
