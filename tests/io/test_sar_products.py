@@ -9,7 +9,7 @@ import pytest
 
 from saropt.config_checks import check_sar_product
 from saropt.errors import ConfigError, ProductFormatError
-from saropt.io.sar_products import read_sar_product
+from saropt.io.sar_products import open_sar_rows, read_sar_product, sar_image_shape
 from saropt.io.sicd import SENTINEL1, TERRASARX, detect_sar_format
 from saropt.io.terrasarx import write_tsx_annotation
 from saropt.sensors.sar_synthetic import synthetic_model
@@ -68,3 +68,99 @@ def test_sentinel1_grd_is_refused():
                        "annotation", "s1b-iw-grd-vv-20211223t051122-20211223t051147-030148-039993-001.xml")
     with pytest.raises(ProductFormatError, match="mode IW GRD; only StripMap SLC"):
         read_sar_product(path)
+
+
+#: the real S3 grid through its model: against the annotated times (measured 0.0039 rows,
+#: 4e-6 columns) and against the annotated integer lines (0.140 rows: ESA's grid times are
+#: not exactly those of the lines, 70 us off at the first point) [px]
+S1_GRID_TIME_TOL_PX, S1_GRID_LINE_TOL_PX = 0.01, 0.15
+#: the written product's model against the model it was written from [px]: the
+#: microsecond times of the annotation move the first line by up to 0.5 us (0.5e-6 / the
+#: line interval below = 0.0033 rows); ranges are written to 16 digits
+S1_WRITTEN_ROW_TOL_PX = 0.5e-6 / 1.5e-4 + 1e-5
+S1_WRITTEN_COL_TOL_PX = 1e-6
+
+
+@pytest.mark.realdata
+def test_sentinel1_grid_residuals_against_lines_and_times():
+    from saropt.io.sentinel1 import grid_image_coordinates, read_s1_geolocation_grid
+
+    path = shared_file(*S1_S3)
+    model, _ = read_sar_product(path)
+    grid = read_s1_geolocation_grid(path)
+    row, col = model.project(grid["longitude"], grid["latitude"], grid["height"])
+    grow, gcol = grid_image_coordinates(model, grid)
+    assert np.abs(row - grow).max() < S1_GRID_TIME_TOL_PX
+    assert np.abs(col - gcol).max() < S1_GRID_TIME_TOL_PX
+    assert np.abs(row - grid["line"]).max() < S1_GRID_LINE_TOL_PX
+    assert np.abs(col - grid["pixel"]).max() < S1_GRID_TIME_TOL_PX
+
+
+def _element_paths(root) -> dict[str, list[str]]:
+    """Element path (root-relative, no indices) -> the child tags in their first order."""
+    out: dict[str, list[str]] = {}
+
+    def walk(node, path):
+        kids = out.setdefault(path, [])
+        for child in node:
+            if child.tag not in kids:
+                kids.append(child.tag)
+            walk(child, f"{path}/{child.tag}")
+    walk(root, root.tag)
+    return out
+
+
+@pytest.fixture
+def s1_written(tmp_path):
+    from tools.s1_writer import write_s1_product
+
+    model = synthetic_model(11.57, 48.14, 520.0, off_nadir_deg=24.0, rows=60, cols=50,
+                            line_interval=1.5e-4, range_pixel_spacing_m=0.6,
+                            wavelength_m=0.031, ascending=False)
+    amplitude = np.random.default_rng(5).gamma(2.0, 20.0, model.shape).astype(np.float32)
+    xml, tiff = write_s1_product(tmp_path, model, amplitude, height_m=520.0, seed=2)
+    return model, amplitude, xml, tiff
+
+
+@pytest.mark.realdata
+def test_written_sentinel1_annotation_has_the_real_structure(s1_written):
+    """Every element the writer emits is at a path of the real S3 SLC annotation, children
+    in the real order (a subsequence of it), and the measurement is CInt16 as ESA's."""
+    import xml.etree.ElementTree as ET
+
+    import rasterio
+
+    _, _, xml, tiff = s1_written
+    real = _element_paths(ET.parse(shared_file(*S1_S3)).getroot())
+    ours = _element_paths(ET.parse(xml).getroot())
+    assert not sorted(set(ours) - set(real)), "element paths the real annotation does not have"
+    for path, kids in ours.items():
+        order = [real[path].index(k) for k in kids]
+        assert order == sorted(order), f"{path}: children {kids} not in the real order"
+    assert xml.parent.name == "annotation" and tiff.parent.name == "measurement"
+    assert xml.parent.parent.suffix == ".SAFE" and xml.stem == tiff.stem
+    with rasterio.open(tiff) as ds:
+        assert ds.dtypes[0] == "complex_int16" and len(ds.gcps[0]) > 0
+
+
+def test_written_sentinel1_product_reads_back_as_its_model(s1_written, tmp_path):
+    from tools.s1_writer import dn_scale
+
+    model, amplitude, xml, tiff = s1_written
+    assert detect_sar_format(xml) == SENTINEL1
+    back, meta = read_sar_product(xml)
+    assert meta["imaging_mode"] == "S1" and meta["orbit_direction"] == "DESCENDING"
+    rr, cc = np.meshgrid(np.linspace(0, 59, 5), np.linspace(0, 49, 5), indexing="ij")
+    for h in (470.0, 520.0, 600.0):
+        lon, lat = model.localize(rr, cc, np.full(rr.shape, h))
+        row, col = back.project(lon, lat, np.full(rr.shape, h))
+        assert np.abs(row - rr).max() < S1_WRITTEN_ROW_TOL_PX
+        assert np.abs(col - cc).max() < S1_WRITTEN_COL_TOL_PX
+    assert sar_image_shape(tiff, meta) == model.shape
+    with open_sar_rows(tiff, meta) as rows:
+        dn = rows(0, model.shape[0])
+    scale = dn_scale(amplitude)
+    # I and Q rounded to integers: |error| <= sqrt(2) / 2 DN
+    assert np.abs(np.abs(dn) - amplitude * scale).max() <= 0.5 ** 0.5 + 1e-3
+    check_sar_product({"products": {"sar_annotation": str(xml), "sar": str(tiff),
+                                    "sar_format": "sentinel1"}}, source=tmp_path / "a.yaml")
