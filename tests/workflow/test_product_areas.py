@@ -1,0 +1,107 @@
+"""Issue 18 item 2 for Sentinel-1 and ICEYE: a format proven by round trip. The tiny
+synthetic area's SAR is written as a Sentinel-1 StripMap SLC-like SAFE (tools/s1_writer.py)
+and as an ICEYE SLC-like HDF5 (tools/iceye_writer.py), from the scene's rigorous model; a
+``kind: real`` area names each with the tiny scene's other products; its heights equal the
+synthetic path's (TerraSAR-X annotation) and its SAR RPC fits as Table 2 asks.
+
+Both formats write times to the microsecond, so the first line of the written model is the
+scene's to 0.5 us (0.0023 rows of the tiny scene, measured: ``model_difference_px``); the
+bounds below hold with that difference in."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import REPO_ROOT
+from tests.workflow.real_area_runs import (
+    COSTS,
+    HEIGHT_MEDIAN_TOL_M,
+    TABLE2_CHECK_MAX_PX,
+    compare_runs,
+    model_difference_px,
+    new_workdir,
+    run_area,
+    tiny_scene,
+    write_real_area,
+)
+
+pytestmark = [pytest.mark.workflow, pytest.mark.slow]
+
+#: the written product's model against the scene's [px]: 0.5 us of first-line rounding over
+#: the tiny scene's 120 us line interval (0.0042 rows at most); columns are exact
+MODEL_ROW_TOL_PX, MODEL_COL_TOL_PX = 0.5e-6 / 120e-6, 1e-5
+
+
+def s1_area(tiny_dir: Path, out_dir: Path) -> tuple[Path, dict]:
+    """The tiny SAR as a Sentinel-1 SLC-like SAFE and the real area ``tinys1`` naming it;
+    returns (area folder, the written model's difference from the scene's [px])."""
+    from saropt.io.sar_products import read_sar_product
+    from tools.s1_writer import write_s1_product
+
+    model, meta, amplitude, _ = tiny_scene(tiny_dir)
+    xml, tiff = write_s1_product(out_dir, model, amplitude,
+                                 height_m=float(meta["scene_average_height_m"]), seed=7,
+                                 orbit_pass=str(meta["orbit_direction"]))
+    diff = model_difference_px(model, read_sar_product(xml)[0])
+    area = write_real_area(tiny_dir, out_dir, "tinys1",
+                           {"sar_annotation": str(xml), "sar": str(tiff),
+                            "sar_format": "sentinel1"},
+                           "the tiny scene with its SAR as a Sentinel-1 StripMap SLC-like SAFE")
+    return area, diff
+
+
+def iceye_area(tiny_dir: Path, out_dir: Path) -> tuple[Path, dict]:
+    """The tiny SAR as an ICEYE SLC-like HDF5 and the real area ``tinyiceye`` naming it
+    (``products.sar`` omitted: the HDF5 holds the pixels)."""
+    from saropt.io.sar_products import read_sar_product
+    from tools.iceye_writer import write_iceye_product
+
+    model, meta, amplitude, _ = tiny_scene(tiny_dir)
+    h5 = write_iceye_product(out_dir / "tiny_sar.h5", model, amplitude,
+                             height_m=float(meta["scene_average_height_m"]), seed=7,
+                             polarisation=str(meta["polarisation"] or "HH"),
+                             orbit_direction=str(meta["orbit_direction"]))
+    diff = model_difference_px(model, read_sar_product(h5)[0])
+    area = write_real_area(tiny_dir, out_dir, "tinyiceye",
+                           {"sar_annotation": str(h5), "sar_format": "iceye"},
+                           "the tiny scene with its SAR as an ICEYE SLC-like HDF5")
+    return area, diff
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    tiny = new_workdir(tmp_path_factory, "tiny")
+    run_area(tiny, "tiny", REPO_ROOT / "config" / "areas")
+    yield tiny
+    shutil.rmtree(tiny, ignore_errors=True)
+
+
+def _check(tiny: Path, work: Path, area: str, diff: dict, fmt: str) -> dict:
+    figures = compare_runs(tiny, work, area)
+    figures["model_difference_px"] = diff
+    print(json.dumps({area: {k: v for k, v in figures.items() if k != "preprocess"}}, indent=1))
+    assert figures["preprocess"]["sar_format"] == fmt, figures["preprocess"]
+    assert diff["row_px"] < MODEL_ROW_TOL_PX and diff["col_px"] < MODEL_COL_TOL_PX, diff
+    for cost in COSTS:
+        assert figures[cost]["pixels_both"] > 0, figures
+        assert figures[cost]["median_abs_dz_m"] <= HEIGHT_MEDIAN_TOL_M, figures
+    assert figures[f"sar_rpc_{area}"]["check_max_px"] < TABLE2_CHECK_MAX_PX, figures
+    return figures
+
+
+def test_sentinel1_area_heights_equal_the_synthetic_path(tiny_run, tmp_path_factory):
+    work = new_workdir(tmp_path_factory, "tinys1")
+    area_dir, diff = s1_area(tiny_run, work / "areas")
+    run_area(work, "tinys1", area_dir)
+    _check(tiny_run, work, "tinys1", diff, "sentinel1")
+
+
+def test_iceye_area_heights_equal_the_synthetic_path(tiny_run, tmp_path_factory):
+    work = new_workdir(tmp_path_factory, "tinyiceye")
+    area_dir, diff = iceye_area(tiny_run, work / "areas")
+    run_area(work, "tinyiceye", area_dir)
+    _check(tiny_run, work, "tinyiceye", diff, "iceye-slc")
