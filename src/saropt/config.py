@@ -15,6 +15,7 @@ from typing import Any
 import jsonschema
 import yaml
 
+from saropt.area_products import check_product_files, resolve_products
 from saropt.config_checks import check_config, check_product_paths, check_sar_product, check_utm_zone
 from saropt.errors import ConfigError
 
@@ -179,15 +180,19 @@ def _merge(base: dict[str, Any], extra: dict[str, Any]) -> None:
 def load_area(path: str | os.PathLike, schema_path: str | os.PathLike) -> dict[str, Any]:
     """Read and validate one study-area file; its name is the file stem.
 
-    A real area's product paths are checked to exist, relative to the working directory.
+    A real area's product paths are checked to exist, relative to the working directory,
+    and its optional products and DEM to read (:mod:`saropt.area_products`; ``products.dem``
+    becomes ``products.srtm``).
     """
     path = Path(path)
     data = load_yaml(path)
     area = validate(data, schema_path, source=path) if Path(schema_path).is_file() else data
     area.setdefault("name", path.stem)
     check_utm_zone(area, source=path)
+    resolve_products(area, source=path)
     check_product_paths(area, source=path)
     check_sar_product(area, source=path)
+    check_product_files(area, source=path)
     return area
 
 

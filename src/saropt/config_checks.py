@@ -122,7 +122,7 @@ def check_utm_zone(area: dict[str, Any], *, source: str | os.PathLike = "area") 
 
 
 #: keys of ``products`` that are options, not paths
-PRODUCT_OPTIONS = ("sar_format",)
+PRODUCT_OPTIONS = ("sar_format", "dem_vertical_datum")
 
 
 def check_product_paths(area: dict[str, Any], *, source: str | os.PathLike = "area") -> None:

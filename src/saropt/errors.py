@@ -50,6 +50,15 @@ class ConfigError(InputError):
     """A configuration or study-area file that does not validate."""
 
 
+class TiePointError(InputError):
+    """Too few reliable tie points to adjust the optical RPC: ``found`` and ``needed``."""
+
+    def __init__(self, message: str, *, found: int, needed: int, path: Any = None,
+                 field: str | None = None):
+        self.found, self.needed = int(found), int(needed)
+        super().__init__(message, path=path, field=field)
+
+
 class OutputError(SaroptError, OSError):
     """A result file that could not be written (full disk, lost folder...): names the file
     and the cause; nothing half-written is left under the name."""

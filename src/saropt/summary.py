@@ -21,6 +21,9 @@ from saropt.errors import InputError
 #: summary keys that measure the run (time, memory), not its result: they go to
 #: ``runtime.json`` so that one config gives a byte-identical ``summary.json``
 RUNTIME_KEY = re.compile(r"(^seconds$|_seconds$|_peak_memory_mb$|^peak_memory_mb$)")
+#: summary key of the tables an area could not measure, ``{table id: reason}``
+#: (:func:`saropt.area_products.inputs_summary`: no LiDAR, no check points)
+NOT_MEASURED_KEY = "not_measured"
 
 
 def deep_merge(into: dict[str, Any], part: Mapping[str, Any], *, source: str = "", _path: str = "") -> dict:
@@ -128,9 +131,16 @@ def build_tables(
     prev_label = (previous or {}).get("label")
     prev = (previous or {}).get("values") or {}
     areas = list(summaries)
-    costs = sorted({c for s in summaries.values() for c in (lookup(s, "accuracy") or {})})
+    # the costs of the areas' accuracy and matching figures (an area without a LiDAR has
+    # no accuracy figures but its costs were matched)
+    costs = sorted({c for s in summaries.values() for section in ("accuracy", "matching")
+                    for c, v in (lookup(s, section) or {}).items() if isinstance(v, Mapping)})
     out = []
     for table in tables:
+        table_id = str(table.get("id") or _slug(table["title"]))
+        # an area that could not measure this table (no LiDAR, no check points) says why
+        reasons = {area: lookup(summaries[area], f"{NOT_MEASURED_KEY}.{table_id}")
+                   for area in areas}
         header = ["figure"]
         for area in areas:
             header += [area, f"{area} (paper)"]
@@ -148,14 +158,25 @@ def build_tables(
             for label, key, pkey in expanded:
                 cells = [label]
                 for area in areas:
-                    cells.append(_fmt(lookup(summaries[area], key)))
+                    reason = reasons[area]
+                    cells.append(str(reason) if reason else _fmt(lookup(summaries[area], key)))
                     pval = (paper.get(pkey) or {}).get(area) if pkey else None
                     cells.append(_fmt(pval))
                     if prev_label:
                         cells.append(_fmt((prev.get(key) or {}).get(area)))
                 rows.append(cells)
-        out.append(Table(id=str(table.get("id") or _slug(table["title"])), title=table["title"],
-                         header=header, rows=rows))
+        out.append(Table(id=table_id, title=table["title"], header=header, rows=rows))
+    return out
+
+
+def not_measured_notes(summaries: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """One paragraph per area whose summary says a table was not measured (and why)."""
+    out = []
+    for area, summary in summaries.items():
+        reasons = lookup(summary, NOT_MEASURED_KEY) or {}
+        if reasons:
+            listed = "; ".join(f"{tid}: {why}" for tid, why in sorted(reasons.items()))
+            out.append(f"{area}: {listed}. Those cells say so; no figure is made up.")
     return out
 
 

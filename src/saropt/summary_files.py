@@ -24,6 +24,7 @@ from saropt.io.atomic import write_text
 from saropt.summary import (
     build_tables,
     intro_paragraphs,
+    not_measured_notes,
     render_page_html,
     render_table_html,
     render_tables,
@@ -68,14 +69,16 @@ def write_tables_files(inputs: Mapping, outputs: Mapping, *, areas: list[str]) -
     summaries = {area: json.loads(Path(path).read_text())
                  for area, path in zip(areas, inputs["summaries"], strict=True)}
     paper, previous = layout.get("paper"), layout.get("previous")
+    missing = not_measured_notes(summaries)
     write_text(outputs["tables"], render_tables(summaries, layout["tables"], paper,
-                                                previous=previous, notes=layout.get("notes")))
+                                                previous=previous,
+                                                notes=list(layout.get("notes") or []) + missing))
     tables = build_tables(summaries, layout["tables"], paper, previous)
     html = dict(outputs["html"])
     if sorted(html) != sorted(t.id for t in tables):
         raise InputError(f"the HTML outputs {sorted(html)} are not the layout's tables "
                          f"{[t.id for t in tables]}", path=inputs["paper"], field="tables")
-    paragraphs = intro_paragraphs(previous)
+    paragraphs = intro_paragraphs(previous, missing)
     for table in tables:
         write_text(html[table.id], render_table_html(table, paragraphs))
     log.info("wrote %s and %d HTML tables for %s", outputs["tables"], len(tables), areas)

@@ -11,7 +11,8 @@ rule adjust_optical_rpc:
         optical="results/{area}/preprocess/optical.tif",
         tie_points="results/{area}/preprocess/tie_points.csv",
         check_points="results/{area}/preprocess/check_points.csv",
-        lidar=raw_product("lidar"),
+        # optional for a real area: without it, heights from the DEM (saropt.area_products)
+        lidar=raw_product("lidar", optional=True),
         srtm=raw_product("srtm"),
     output:
         rpc_json="results/{area}/adjustment/optical_adjusted.rpc.json",

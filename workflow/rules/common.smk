@@ -2,6 +2,7 @@
 import json
 from pathlib import Path
 
+from saropt.area_products import check_tie_point_sources, has_product, inputs_summary
 from saropt.config import load_area, validate_config, write_resolved_config
 from saropt.scene.recipe import check_area
 
@@ -27,6 +28,9 @@ AREA_CFG = {
 # Impossible geometry (sensors not seeing the same scene, inverted ranges) stops at start-up.
 for _name, _area in AREA_CFG.items():
     check_area(_area, source=Path(config["area_dir"]) / f"{_name}.yaml")
+    # an area without manual tie points needs the automatic ones
+    check_tie_point_sources(_area, config["adjustment"],
+                            source=Path(config["area_dir"]) / f"{_name}.yaml")
 COSTS = list(config["matching"]["costs"])
 # The reconstruct rules' own parameters: the keys of the products built from their outputs
 # (products.smk: the filled DSM, the PLY) are left out, so changing them reruns only those.
@@ -59,10 +63,18 @@ def is_synthetic(area):
     return AREA_CFG[area]["kind"] == "synthetic"
 
 
-def raw_product(key):
+def area_has(area, key):
+    """True when {area} has product ``key`` (synthetic areas generate every product; a real
+    area may leave out lidar, tie_points and check_points: saropt.area_products)."""
+    return has_product(AREA_CFG[area], key)
+
+
+def raw_product(key, optional=False):
     """Input function: a raw product of {area}; generated for synthetic areas, the user's file otherwise.
 
-    key is one of sar, sar_annotation, optical, lidar, srtm, tie_points, check_points.
+    key is one of sar, sar_annotation, optical, lidar, srtm, tie_points, check_points. A real
+    area's DEM is its ellipsoidal copy (rule prepare_dem). A product the area does not have
+    is no input where ``optional`` (the rule copes without it), else an error naming it.
     """
     generated = {
         "sar": "results/{area}/scene/sar.tif",
@@ -77,6 +89,13 @@ def raw_product(key):
     def _path(wildcards):
         if is_synthetic(wildcards.area):
             return generated[key].format(area=wildcards.area)
+        if key == "srtm":
+            return f"results/{wildcards.area}/preprocess/dem_ellipsoidal.tif"
+        if not area_has(wildcards.area, key):
+            if optional:
+                return []
+            raise ValueError(f"area {wildcards.area} has no products.{key} (its area file "
+                             f"leaves it out): this target needs it")
         return AREA_CFG[wildcards.area]["products"][key]
 
     return _path
@@ -107,9 +126,20 @@ def summary_parts(wildcards):
         parts += [
             f"results/{a}/matching/{cost}/summary_part.json",
             f"results/{a}/reconstruction/{cost}/summary_part.json",
-            f"results/{a}/evaluation/{cost}/summary_part.json",
         ]
+        # no LiDAR, no evaluation: summary.json says "not measured (no LiDAR)"
+        if area_has(a, "lidar"):
+            parts.append(f"results/{a}/evaluation/{cost}/summary_part.json")
     return parts
+
+
+def summary_figures(wildcards):
+    """The figure folders summarize_area waits for (no evaluation figures without a LiDAR)."""
+    a = wildcards.area
+    out = {"epipolar_figures": f"results/{a}/figures/epipolar"}
+    if area_has(a, "lidar"):
+        out["figures"] = f"results/{a}/figures/evaluation"
+    return out
 
 
 # The resolved config is written beside the results at start-up, for provenance.

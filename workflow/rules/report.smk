@@ -30,14 +30,16 @@ TABLE_CATEGORIES = {
 
 rule summarize_area:
     input:
+        unpack(summary_figures),
         parts=summary_parts,
-        figures="results/{area}/figures/evaluation",
-        epipolar_figures="results/{area}/figures/epipolar",
     output:
         summary="results/{area}/summary.json",
         # seconds and peak memory of each stage: summary.json holds results only, so one
         # config gives a byte-identical summary.json
         runtime="results/{area}/runtime.json",
+    params:
+        # which optional products the area has, and the tables not measured without them
+        inputs=lambda wildcards: inputs_summary(AREA_CFG[wildcards.area]),
     log:
         "logs/{area}/report/summarize_area.log",
     threads: 1

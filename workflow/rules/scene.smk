@@ -45,8 +45,9 @@ rule preprocess:
         sar=raw_product("sar"),
         sar_annotation=raw_product("sar_annotation"),
         optical=raw_product("optical"),
-        tie_points=raw_product("tie_points"),
-        check_points=raw_product("check_points"),
+        # optional for a real area: absent, the preprocessed file holds no point
+        tie_points=raw_product("tie_points", optional=True),
+        check_points=raw_product("check_points", optional=True),
     output:
         sar="results/{area}/preprocess/sar.tif",
         sar_annotation="results/{area}/preprocess/sar.xml",
@@ -68,6 +69,25 @@ rule preprocess:
         mem_mb=370,
     script:
         "../scripts/preprocess.py"
+
+
+rule prepare_dem:
+    """A real area's DEM (products.srtm or products.dem) as ellipsoidal heights, from the
+    vertical datum it is declared in (products.dem_vertical_datum, the file's, else EGM96)."""
+    input:
+        dem=lambda wildcards: AREA_CFG[wildcards.area]["products"]["srtm"],
+    output:
+        dem="results/{area}/preprocess/dem_ellipsoidal.tif",
+    params:
+        vertical_datum=lambda wildcards: AREA_CFG[wildcards.area]["products"]["dem_vertical_datum"],
+    log:
+        "logs/{area}/preprocess/prepare_dem.log",
+    threads: 1
+    resources:
+        # the DEM as float64 twice (heights and the undulation): a city's 1" DEM is a few MB
+        mem_mb=1000,
+    script:
+        "../scripts/prepare_dem.py"
 
 
 rule scene_truth:

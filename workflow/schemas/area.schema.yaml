@@ -58,7 +58,12 @@ properties:
     type: object
     additionalProperties: false
     description: real areas - the user's product files (paths relative to the working directory)
-    required: [sar_annotation, optical, lidar, srtm, tie_points, check_points]
+    # SAR + optical + DEM (srtm, or its alias dem) is a complete area; lidar, tie_points and
+    # check_points are optional, each with its fallback (saropt.area_products)
+    required: [sar_annotation, optical]
+    anyOf:
+      - required: [srtm]
+      - required: [dem]
     properties:
       sar:
         type: string
@@ -85,10 +90,41 @@ properties:
           optional - the format sar_annotation must be (terrasarx, sicd or sentinel1); when given, a
           product whose detected format differs is refused naming the format detected
       optical: {type: string, description: "optical image with RPC metadata (GeoTIFF / NITF)"}
-      lidar: {type: string, description: "LiDAR point cloud (LAS / LAZ) with its CRS"}
-      srtm: {type: string, description: "SRTM-like DEM (GeoTIFF / .hgt), datum declared"}
-      tie_points: {type: string, description: "tie point CSV (id,sar_row,sar_col,opt_row,opt_col)"}
-      check_points: {type: string, description: "check point CSV (same columns, with height_m)"}
+      lidar:
+        type: string
+        description: >-
+          optional - LiDAR point cloud (LAS / LAZ) with its CRS (or lidar_crs). Without it the
+          tie- and check-point heights come from the DEM (adjustment.height_source lidar
+          falls back to srtm for this area) and there is no evaluation stage: Tables 5-6
+          say "not measured (no LiDAR)"
+      srtm:
+        type: string
+        description: >-
+          the DEM (give this or dem): SRTM-like GeoTIFF / .hgt, or any GeoTIFF DEM
+          (Copernicus GLO-30 ...); its vertical datum from dem_vertical_datum, else from the
+          file (compound CRS, EPSG:4979, a VERTICAL_DATUM tag), else EGM96
+      dem:
+        type: string
+        description: alias of srtm (give one of them)
+      dem_vertical_datum:
+        type: string
+        enum: [egm96, egm2008, ellipsoid]
+        description: >-
+          optional - the vertical datum of the DEM's heights, overriding what the file says:
+          egm96 (SRTM; the shipped grid), egm2008 (Copernicus DEM; needs PROJ's grid
+          us_nga_egm08_25.tif installed offline, else refused at start-up) or ellipsoid
+          (WGS84 ellipsoidal heights). Absent: the file's declaration, else egm96
+      tie_points:
+        type: string
+        description: >-
+          optional - tie point CSV (id,sar_row,sar_col,opt_row,opt_col). Without it the
+          automatic tie points alone (adjustment.auto_tie_points must be true); too few
+          reliable ones stop the adjustment naming the number found and needed
+      check_points:
+        type: string
+        description: >-
+          optional - check point CSV (same columns, height_m optional). Without it Table 4
+          (check-point accuracy) is not measured for this area
   seed:
     type: integer
     minimum: 0

@@ -12,6 +12,11 @@ def main(snakemake):
     parts = []
     for path in snakemake.input.parts:
         parts.append((path, json.loads(Path(path).read_text())))
+    # the area's optional inputs and the tables not measured without them
+    params = getattr(snakemake, "params", None)
+    inputs = dict(getattr(params, "inputs", None) or {})
+    if inputs:
+        parts.append(("area inputs", inputs))
     summary = merge_parts(parts)
     summary, runtime = split_runtime({"area": snakemake.wildcards.area, **summary})
     write_json(snakemake.output.summary, summary)

@@ -26,6 +26,11 @@ log = logging.getLogger(__name__)
 AUTO_MIN_POINTS = 6
 AUTO_MIN_FRACTION = 0.2
 
+def auto_points_needed(n_matches: int) -> int:
+    """Consistent matches that make ``n_matches`` automatic tie points reliable [-]."""
+    return max(AUTO_MIN_POINTS, int(np.ceil(AUTO_MIN_FRACTION * n_matches)))
+
+
 def candidate_kwargs(cfg):
     """Arguments of the automatic tie-point candidates, shared by query_pixels and automatic.
 
@@ -63,6 +68,7 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None,
                          plane_surface=plane, plane_tol_m=float(tol) if plane else None,
                          min_score=float(cfg["auto_min_score"]), **kw)
     out = {"auto_candidates": tp.n_candidates, "auto_tie_points_found": len(tp),
+           "auto_tie_points_needed": auto_points_needed(len(tp)),
            "auto_similarity": similarity, "auto_plane_masks": plane is not None}
     try:
         pr, pc, _, _ = predict_in_optical(sar, opt, tp.sar_row, tp.sar_col, tp.height_m)
@@ -74,7 +80,7 @@ def automatic(sar_img, opt_img, sar, opt, cfg, surface, h0, ls, candidates=None,
         return out, None, None
     u = r.used
     # a bias 'found' by a handful of survivors of many mismatches is not trustworthy
-    reliable = r.n_used >= max(AUTO_MIN_POINTS, AUTO_MIN_FRACTION * len(tp))
+    reliable = r.n_used >= auto_points_needed(len(tp))
     out.update({
         "auto_status": "ok" if reliable else
         f"unreliable: {r.n_used} of {len(tp)} matches consistent",

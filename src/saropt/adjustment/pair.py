@@ -5,11 +5,17 @@ The SAR RPC is fixed. Tie points (manual, from the CSV) get heights (``height_so
 ``mean`` the area's mean; ``lidar`` / ``srtm`` where their SAR ray meets that surface, the
 root nearest to the SAR-optical triangulation, the mean where it meets none; ``column``
 the CSV's ``height_m``), and the optical bias (shift or affine) is estimated by iterative least
-squares with outlier removal. Check points with LiDAR heights give Table 4 (Eq. 44) before
-and after. Optionally, automatic tie points are found and adjusted the same way (robustly)
+squares with outlier removal. Check points give Table 4 (Eq. 44) before and after
+(:mod:`saropt.adjustment.check_points`: LiDAR heights, else the CSV's or the DEM's).
+Optionally, automatic tie points are found and adjusted the same way (robustly)
 and reported beside the manual result; when they are reliable (and ``auto_combine``) the
 written RPC comes from one adjustment of both groups, each weighted by its own sigma0.
-Nothing is written when the adjustment fails (too few tie points, no convergence).
+
+A real area may lack some inputs (:mod:`saropt.area_products`): without a LiDAR,
+``height_source: lidar`` resolves to ``srtm``; without manual tie points the automatic ones
+alone give the estimate (:class:`~saropt.errors.TiePointError` when too few are reliable);
+without check points Table 4 says "not measured". Nothing is written when the adjustment
+fails (too few tie points, no convergence).
 """
 
 from __future__ import annotations
@@ -19,18 +25,14 @@ import logging
 
 import numpy as np
 
-from saropt.adjustment.automatic import automatic, candidate_kwargs
-from saropt.adjustment.estimate import (
-    adjust_optical_rpc,
-    check_point_residuals,
-    combine_groups,
-    table3_rows,
-    table4_rows,
-)
+from saropt.adjustment.automatic import AUTO_MIN_POINTS, automatic, candidate_kwargs
+from saropt.adjustment.check_points import check_point_figures
+from saropt.adjustment.estimate import adjust_optical_rpc, combine_groups, table3_rows
 from saropt.adjustment.surface_heights import point_heights
 from saropt.adjustment.surfaces import load_surfaces, mean_height, query_pixels
 from saropt.adjustment.tiepoints.match import tie_point_candidates
-from saropt.errors import InputError
+from saropt.area_products import resolve_height_source
+from saropt.errors import InputError, TiePointError
 from saropt.io.atomic import write_json, write_text
 from saropt.io.points import read_points
 from saropt.io.raster import read_raster
@@ -46,10 +48,6 @@ log = logging.getLogger(__name__)
 #: rounds of (tie-point heights from the surface, adjustment) at most, and their stop [m]
 HEIGHT_ITERATIONS = 4
 HEIGHT_TOL_M = 0.01
-#: a check point's LiDAR height must lie this close to the height where the SAR and the
-#: adjusted optical rays intersect [m] (2 m: a gross-error bound, 5 px of SAR parallax;
-#: the triangulation itself is good to a few decimetres)
-CHECK_HEIGHT_TOL_M = 2.0
 #: tags of the delivered optical VRT (the preprocessed pixels with the adjusted RPC)
 ADJUSTED_RPC_TAGS = {RPC_ROLE_KEY: RPC_ROLE_ADJUSTED,
                      "RPC_NOTE": "block-adjusted optical RPC (optical_adjusted.rpc.json / .RPB) "
@@ -83,69 +81,41 @@ def adjust_pair(inputs: dict, outputs: dict, cfg: dict, area: dict | None = None
 
 def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, opt_meta):
     """:func:`run` with the images (arrays or window readers) and their ``meta`` dicts."""
+    area = area or {}
     sar = read_rpc(inputs["sar_rpc"])
     opt = opt_meta["rpc"]
     if opt is None:
         raise InputError("the optical image carries no RPC metadata", path=inputs["optical"],
                          field="RPC")
     shapes = {"sar_shape": sar_meta["shape"], "opt_shape": opt_meta["shape"]}
+    # either may hold no point: a real area without products.tie_points / check_points
     tie = read_points(inputs["tie_points"], **shapes)
     chk = read_points(inputs["check_points"], **shapes)
+    if len(tie) == 0 and not cfg["auto_tie_points"]:
+        raise InputError("no manual tie point and adjustment.auto_tie_points is false: "
+                         "nothing to adjust with", path=inputs["tie_points"], field="tie_points")
     cand = (tie_point_candidates(sar_img, **candidate_kwargs(cfg))
             if cfg["auto_tie_points"] else None)
     rows, cols = (None, None) if whole_lidar else query_pixels(tie, chk, cand, cfg)
     surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"), sar, rows, cols,
-                             lidar_crs=(area or {}).get("lidar_crs"))
-    h0 = mean_height(area or {}, surfaces)
-    src = cfg["height_source"]
+                             lidar_crs=area.get("lidar_crs"))
+    h0 = mean_height(area, surfaces)
+    # no LiDAR: adjustment.height_source lidar falls back to the DEM (a logged note)
+    src = resolve_height_source(cfg["height_source"], surfaces, area_name=area.get("name", ""))
     if src in ("lidar", "srtm") and src not in surfaces:
         raise InputError(f"height_source {src!r} but no {src} input", field="height_source")
-    surf, h_range = surfaces.get(src, (None, None))
-    given = None
-    if src == "column":
-        if "height_m" not in tie.extra:
-            raise InputError("height_source 'column' needs a height_m column",
-                             path=inputs["tie_points"], field="height_m")
-        given = tie.extra["height_m"]
     ls = {"model": cfg["model"],
           "threshold_px": float(cfg["outlier_threshold_px"]),
           "max_iter": int(cfg["max_iterations"]), "tol_px": float(cfg["tolerance_px"])}
-    # surface heights pick the ray-surface root nearest to the SAR-optical triangulation,
-    # which the optical bias shifts: adjust, re-triangulate with the adjusted model, re-pick
-    adjusted, h_prev = opt, None
-    for _ in range(HEIGHT_ITERATIONS):
-        h_tie, _ = point_heights(sar, adjusted, *tie.sar, *tie.opt, mean_height_m=h0,
-                                 surface=surf, h_range=h_range, given=given)
-        if h_prev is not None and np.max(np.abs(h_tie - h_prev)) < HEIGHT_TOL_M:
-            break
-        adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
-        h_prev = h_tie
-    # check points: LiDAR heights (paper 3.4), roots picked with the adjusted optical model;
-    # a height_m column only without a LiDAR
-    # a LiDAR root far from the (adjusted) SAR-optical intersection leaves the point out
-    lsurf, lrange = surfaces.get("lidar", (None, None))
-    h_chk, h_src = point_heights(sar, adjusted, *chk.sar, *chk.opt, mean_height_m=h0,
-                                 surface=lsurf, h_range=lrange, max_hint_diff_m=CHECK_HEIGHT_TOL_M,
-                                 given=None if lsurf is not None else chk.extra.get("height_m"))
-    n_unresolved = int(np.sum(h_src == "unresolved"))
-    n_given = len(chk)
-    if n_unresolved:
-        log.warning("%d check point(s) without a trustworthy LiDAR height left out: %s",
-                    n_unresolved, list(chk.ids[h_src == "unresolved"]))
-        chk, h_chk = chk.subset(h_src != "unresolved"), h_chk[h_src != "unresolved"]
-    if len(chk) == 0:
-        raise InputError(
-            f"no check point with a LiDAR height: {n_given} point(s) in this file (the "
-            f"preprocessed copy of the area's products.check_points, in the new images' pixels), "
-            f"{n_unresolved} without a trustworthy LiDAR height within {CHECK_HEIGHT_TOL_M} m of "
-            f"the SAR-optical intersection; expected at least one on the LiDAR",
-            path=inputs["check_points"])
+    res, adjusted = (manual_adjustment(sar, opt, tie, surfaces.get(src, (None, None)), src,
+                                       h0, ls, inputs["tie_points"])
+                     if len(tie) else (None, opt))
     summary = {
-        "model": res.model, "height_source": src, "mean_height_m": h0,
-        "tie_points_total": len(tie), "check_points": len(chk),
-        "check_points_without_height": n_unresolved,
-        "manual": _result_entry(res),
+        "model": cfg["model"], "height_source": src, "mean_height_m": h0,
+        "tie_points_total": len(tie), "manual": _result_entry(res) if res else None,
     }
+    if src != cfg["height_source"]:
+        summary["height_source_requested"] = cfg["height_source"]
     final, auto_plot, combined = res, None, None
     if cfg["auto_tie_points"]:
         # plane masks need the LiDAR around the templates (a second streamed read), or the
@@ -155,9 +125,13 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
             plane_lidar = surfaces["lidar"][0] if whole_lidar else inputs["lidar"]
         auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
                                               h0, ls, cand, plane_lidar=plane_lidar,
-                                              lidar_crs=(area or {}).get("lidar_crs"))
+                                              lidar_crs=area.get("lidar_crs"))
         summary.update(auto)
-        if cfg["auto_combine"] and auto_res is not None and auto["auto_status"] == "ok":
+        if res is None:
+            # no manual tie points: the automatic ones alone, when reliable
+            final = _automatic_only(auto, auto_res, area, inputs["tie_points"])
+            adjusted = final.adjusted(opt)
+        elif cfg["auto_combine"] and auto_res is not None and auto["auto_status"] == "ok":
             # manual and reliable automatic tie points in one adjustment, each group weighted
             # by its own a-posteriori sigma0
             mr, mc = tie.opt
@@ -167,17 +141,16 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
             combined = {"manual_sigma0_px": res.sigma0_px,
                         "auto_sigma0_px": auto_res[-1].sigma0_px,
                         "manual_used": res.n_used, "auto_used": auto_res[-1].n_used}
-    before = check_point_residuals(sar, opt, *chk.sar, *chk.opt, h_chk)
-    after = check_point_residuals(sar, adjusted, *chk.sar, *chk.opt, h_chk)
+    checks = check_point_figures(sar, opt, adjusted, chk, surfaces, h0, inputs["check_points"])
     summary.update({
-        "estimate": "manual + automatic tie points" if combined else "manual tie points",
+        "estimate": ("automatic tie points" if res is None else
+                     "manual + automatic tie points" if combined else "manual tie points"),
         "combined": combined,
         "bias_row_px": final.shift_row_px, "bias_col_px": final.shift_col_px,
         "bias_row_std_px": final.param("n0")[1], "bias_col_std_px": final.param("m0")[1],
         "sigma0_px": final.sigma0_px if combined is None else res.sigma0_px,
         "tie_points_used": final.n_used,
-        "check_rmse_before_m": before.stats()["rmse_m"],
-        "check_rmse_after_m": after.stats()["rmse_m"],
+        **checks.summary,
         "parameters": {n: {"value": float(v), "std": float(s)}
                        for n, v, s in zip(final.names, final.params, final.std)},
     })
@@ -189,22 +162,68 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
             summary["truth_bias_col_px"] = float(truth["col"])
             summary["bias_error_row_px"] = final.shift_row_px - float(truth["row"])
             summary["bias_error_col_px"] = final.shift_col_px - float(truth["col"])
-            summary["manual"]["bias_error_row_px"] = res.shift_row_px - float(truth["row"])
-            summary["manual"]["bias_error_col_px"] = res.shift_col_px - float(truth["col"])
+            if res is not None:
+                summary["manual"]["bias_error_row_px"] = res.shift_row_px - float(truth["row"])
+                summary["manual"]["bias_error_col_px"] = res.shift_col_px - float(truth["col"])
     # everything computed: now write
     write_rpc_json(outputs["rpc_json"], adjusted)
     write_rpb(outputs["rpb"], adjusted)
     if outputs.get("vrt"):
         write_rpc_vrt(outputs["vrt"], inputs["optical"], adjusted, tags=ADJUSTED_RPC_TAGS)
     write_text(outputs["table3"], rows_csv(table3_rows(final)))
-    write_text(outputs["table4"], rows_csv(table4_rows(before, after)))
-    plot_tie_point_residuals(outputs["figure"], opt_meta["shape"], tie.opt_row, tie.opt_col,
-                             res.before_row_px, res.before_col_px,
-                             *_manual_residuals(res, final, *tie.opt), res.used, auto=auto_plot,
-                             title=f"{(area or {}).get('name', '')} {res.model} adjustment")
+    write_text(outputs["table4"], rows_csv(checks.table4))
+    if res is not None:
+        manual = (tie.opt_row, tie.opt_col, res.before_row_px, res.before_col_px,
+                  *_manual_residuals(res, final, *tie.opt), res.used)
+    else:
+        empty = np.zeros(0)
+        manual = (empty, empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
+    plot_tie_point_residuals(outputs["figure"], opt_meta["shape"], *manual, auto=auto_plot,
+                             title=f"{area.get('name', '')} {final.model} adjustment")
     write_json(outputs["summary"], {"adjustment": summary})
     log.info("adjustment summary: %s", summary)
     return summary
+
+
+def manual_adjustment(sar, opt, tie, surface, src, h0, ls, path):
+    """The adjustment from the manual tie points: (result, adjusted optical model).
+
+    Tie-point heights from ``surface`` ((surface, h_range) of ``src``; ``column``: the
+    CSV's ``height_m``), re-picked with the adjusted model until they settle."""
+    surf, h_range = surface
+    given = None
+    if src == "column":
+        if "height_m" not in tie.extra:
+            raise InputError("height_source 'column' needs a height_m column", path=path,
+                             field="height_m")
+        given = tie.extra["height_m"]
+    # surface heights pick the ray-surface root nearest to the SAR-optical triangulation,
+    # which the optical bias shifts: adjust, re-triangulate with the adjusted model, re-pick
+    adjusted, h_prev = opt, None
+    for _ in range(HEIGHT_ITERATIONS):
+        h_tie, _ = point_heights(sar, adjusted, *tie.sar, *tie.opt, mean_height_m=h0,
+                                 surface=surf, h_range=h_range, given=given)
+        if h_prev is not None and np.max(np.abs(h_tie - h_prev)) < HEIGHT_TOL_M:
+            break
+        adjusted, res = adjust_optical_rpc(sar, opt, *tie.sar, *tie.opt, h_tie, **ls)
+        h_prev = h_tie
+    return res, adjusted
+
+
+def _automatic_only(auto: dict, auto_res, area: dict, path):
+    """The estimate of an area without manual tie points: the automatic one, or
+    :class:`TiePointError` when too few reliable automatic tie points remain."""
+    if auto_res is not None and auto.get("auto_status") == "ok":
+        return auto_res[-1]
+    found = int(auto.get("auto_tie_points_used", 0))
+    needed = int(auto.get("auto_tie_points_needed", AUTO_MIN_POINTS))
+    raise TiePointError(
+        f"area {area.get('name', '?')!r} has no manual tie points (products.tie_points left "
+        f"out) and too few reliable automatic ones: {found} consistent of "
+        f"{auto.get('auto_tie_points_found', 0)} matched ({auto.get('auto_candidates', 0)} SAR "
+        f"candidates), {needed} needed ({auto.get('auto_status')}); give a tie point CSV "
+        f"(products.tie_points), or raise adjustment.auto_candidates / auto_search_px",
+        found=found, needed=needed, path=path, field="tie_points")
 
 
 def _result_entry(res) -> dict:

@@ -2,23 +2,28 @@
 
 How a DEM declares its vertical datum (checked in this order)
 -------------------------------------------------------------
-1. ``vertical_datum=`` given by the caller ("egm96" or "ellipsoid") overrides the file.
+1. ``vertical_datum=`` given by the caller ("egm96", "egm2008" or "ellipsoid") overrides
+   the file (a real area's ``products.dem_vertical_datum``).
 2. SRTM ``.hgt`` tiles (GDAL driver SRTMHGT) are EGM96 heights by definition of SRTM.
 3. The CRS of a GeoTIFF: a compound CRS whose vertical part is "EGM96 height"
    (EPSG:5773, GeoTIFF ``VerticalCSTypeGeoKey`` = 5773), e.g. EPSG:9707 "WGS 84 + EGM96
    height" -> geoid heights, converted; a 3-D geographic CRS (EPSG:4979) or a compound CRS
-   with an ellipsoidal vertical part -> ellipsoidal heights, kept. A compound CRS with any
-   other vertical datum (EGM2008, NAVD88 ...) is refused: only EGM96 is shipped.
-4. A 2-D CRS with the default-domain metadata tag ``VERTICAL_DATUM`` = ``EGM96`` or
-   ``WGS84_ELLIPSOID`` (case-insensitive).
+   with an ellipsoidal vertical part -> ellipsoidal heights, kept; "EGM2008 height"
+   (EPSG:3855, Copernicus DEM GLO-30) -> EGM2008 heights. A compound CRS with any other
+   vertical datum (NAVD88 ...) is refused.
+4. A 2-D CRS with the default-domain metadata tag ``VERTICAL_DATUM`` = ``EGM96``,
+   ``EGM2008`` or ``WGS84_ELLIPSOID`` (case-insensitive).
 5. Otherwise :class:`~saropt.errors.InputError`: a DEM whose datum is not declared is
    never guessed.
 
 :func:`write_dem` writes the convention of 3 (float32, nodata -32768), which
 :func:`read_dem` reads back.
 
-Conversion: h_ellipsoid = H_egm96 + N(lon, lat), N from :func:`saropt.geoid.egm96_undulation`
-at each post's centre. Voids (nodata, SRTM -32768) become NaN.
+Conversion: h_ellipsoid = H + N(lon, lat) at each post's centre; EGM96's N from the shipped
+grid (:func:`saropt.geoid.egm96_undulation`), EGM2008's from PROJ's grid where one is
+installed offline (:func:`saropt.geoid_proj.proj_undulation`; none: an
+:class:`~saropt.errors.InputError` saying how to convert the DEM first, never an
+approximation). Voids (nodata, SRTM -32768) become NaN.
 """
 
 from __future__ import annotations
@@ -42,11 +47,17 @@ SRTM_VOID = -32768
 #: metadata tag that declares the vertical datum of a DEM whose CRS is 2-D
 DATUM_TAG = "VERTICAL_DATUM"
 EGM96 = "egm96"
+EGM2008 = "egm2008"
 ELLIPSOID = "ellipsoid"
-_TAG_VALUES = {"egm96": EGM96, "egm96_geoid": EGM96, "wgs84_ellipsoid": ELLIPSOID,
+#: the vertical datums a DEM may be declared in
+VERTICAL_DATUMS = (EGM96, EGM2008, ELLIPSOID)
+_TAG_VALUES = {"egm96": EGM96, "egm96_geoid": EGM96, "egm2008": EGM2008, "egm08": EGM2008,
+               "egm2008_geoid": EGM2008, "wgs84_ellipsoid": ELLIPSOID,
                "ellipsoid": ELLIPSOID, "ellipsoidal": ELLIPSOID}
 #: EPSG code of the vertical CRS "EGM96 height"
 EPSG_EGM96_HEIGHT = 5773
+#: EPSG code of the vertical CRS "EGM2008 height"
+EPSG_EGM2008_HEIGHT = 3855
 #: EPSG code of the compound CRS "WGS 84 + EGM96 height"
 EPSG_WGS84_EGM96 = 9707
 
@@ -71,7 +82,7 @@ def read_dem(path: str | os.PathLike, *, vertical_datum: str | None = None) -> D
     Parameters
     ----------
     path : GeoTIFF or SRTM .hgt (anything GDAL reads).
-    vertical_datum : "egm96" or "ellipsoid" to override what the file declares.
+    vertical_datum : "egm96", "egm2008" or "ellipsoid" to override what the file declares.
 
     Returns
     -------
@@ -102,12 +113,45 @@ def read_dem(path: str | os.PathLike, *, vertical_datum: str | None = None) -> D
     if nodata is not None:
         heights[raw == nodata] = np.nan
     heights[~np.isfinite(heights)] = np.nan
-    if datum == EGM96:
+    if datum != ELLIPSOID:
         lon, lat = _post_lonlat(transform, heights.shape, horizontal)
-        heights = heights + egm96_undulation(lon, lat)
+        heights = heights + undulation(datum, lon, lat, path=path)
     log.info("%s: %s heights (%s), %d voids%s", path, datum, crs.name,
-             int(np.isnan(heights).sum()), ", converted to ellipsoidal" if datum == EGM96 else "")
+             int(np.isnan(heights).sum()), ", converted to ellipsoidal" if datum != ELLIPSOID else "")
     return DEM(heights, transform, horizontal)
+
+
+def undulation(datum: str, lon, lat, *, path=None) -> np.ndarray:
+    """Geoid undulation N [m] of ``datum`` ("egm96", "egm2008") at lon, lat [deg]."""
+    if datum == EGM96:
+        return egm96_undulation(lon, lat)
+    from saropt.geoid_proj import proj_undulation
+
+    try:
+        return proj_undulation(EGM2008, lon, lat)
+    except InputError as exc:
+        raise InputError(exc.reason, path=path, field="vertical_datum") from None
+
+
+def declared_vertical_datum(path: str | os.PathLike) -> str | None:
+    """The vertical datum a DEM file declares (module docstring, rules 2-4), or None where
+    it declares none (an error is for the caller to raise)."""
+    import rasterio
+
+    try:
+        with rasterio.open(path) as src:
+            driver, wkt = src.driver, src.crs.to_wkt() if src.crs else None
+            tags = {k.upper(): v for k, v in src.tags().items()}
+    except Exception as exc:
+        raise InputError(f"cannot read DEM ({exc})", path=path) from exc
+    if wkt is None:
+        raise InputError("the DEM has no CRS", path=path, field="crs")
+    try:
+        return file_vertical_datum(pyproj.CRS.from_wkt(wkt), driver, tags, None, path)[0]
+    except InputError as exc:
+        if exc.field == "crs" and "does not declare" in exc.reason:
+            return None
+        raise
 
 
 def file_vertical_datum(crs: pyproj.CRS, driver: str, tags: dict, override, path):
@@ -117,9 +161,9 @@ def file_vertical_datum(crs: pyproj.CRS, driver: str, tags: dict, override, path
         horizontal = horizontal.to_2d()
     if override is not None:
         key = str(override).lower()
-        if key not in (EGM96, ELLIPSOID):
-            raise InputError(f"vertical_datum must be 'egm96' or 'ellipsoid', got {override!r}",
-                             path=path, field="vertical_datum")
+        if key not in VERTICAL_DATUMS:
+            raise InputError(f"vertical_datum must be one of {', '.join(VERTICAL_DATUMS)}, got "
+                             f"{override!r}", path=path, field="vertical_datum")
         return key, horizontal
     if driver == "SRTMHGT":
         return EGM96, horizontal
@@ -128,10 +172,14 @@ def file_vertical_datum(crs: pyproj.CRS, driver: str, tags: dict, override, path
         if vert.to_epsg() == EPSG_EGM96_HEIGHT or (vert.datum is not None and
                                                    "egm96" in vert.datum.name.lower()):
             return EGM96, horizontal
+        if vert.to_epsg() == EPSG_EGM2008_HEIGHT or (vert.datum is not None and
+                                                     "egm2008" in vert.datum.name.lower()):
+            return EGM2008, horizontal
         if vert.is_geographic or "ellipsoid" in vert.name.lower():
             return ELLIPSOID, horizontal
         raise InputError(f"vertical CRS {vert.name!r} is not supported; expected EGM96 height "
-                         f"(EPSG:{EPSG_EGM96_HEIGHT}) or ellipsoidal heights",
+                         f"(EPSG:{EPSG_EGM96_HEIGHT}), EGM2008 height (EPSG:"
+                         f"{EPSG_EGM2008_HEIGHT}) or ellipsoidal heights",
                          path=path, field="crs")
     if len(crs.axis_info) == 3:  # 3-D geographic: ellipsoidal heights
         return ELLIPSOID, horizontal
@@ -139,7 +187,7 @@ def file_vertical_datum(crs: pyproj.CRS, driver: str, tags: dict, override, path
     if tag is not None:
         key = _TAG_VALUES.get(tag.strip().lower())
         if key is None:
-            raise InputError(f"unknown vertical datum {tag!r}; expected EGM96 or "
+            raise InputError(f"unknown vertical datum {tag!r}; expected EGM96, EGM2008 or "
                              "WGS84_ELLIPSOID", path=path, field=DATUM_TAG)
         return key, horizontal
     raise InputError(
@@ -272,3 +320,13 @@ def write_dem(
     arr = np.where(np.isfinite(arr), arr, SRTM_VOID).astype(np.float32)
     return write_raster(path, arr, crs=out_crs.to_wkt(), transform=transform,
                         nodata=float(SRTM_VOID), tags=tags)
+
+
+def write_ellipsoidal_dem(src: str | os.PathLike, dst: str | os.PathLike, *,
+                          vertical_datum: str) -> DEM:
+    """Read a user's DEM in ``vertical_datum`` and write it as ellipsoidal heights (float32,
+    the DEM's own grid and horizontal CRS, declared as :func:`write_dem` declares them), so
+    every later reader sees one datum; returns the DEM read."""
+    dem = read_dem(src, vertical_datum=vertical_datum)
+    write_dem(dst, dem.heights, dem.transform, vertical_datum=ELLIPSOID, crs=dem.crs)
+    return dem

@@ -96,6 +96,12 @@ class PointTable:
         )
 
 
+def no_points() -> PointTable:
+    """A table of no point (an area without tie or check points)."""
+    empty = np.zeros(0)
+    return PointTable(np.zeros(0, dtype=str), empty, empty, empty, empty)
+
+
 def _column_kind(name: str) -> str | None:
     if name in REQUIRED_COLUMNS[1:] or name in OPTIONAL_NUMERIC_COLUMNS:
         return "number"

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from saropt.errors import InputError
 from saropt.io.atomic import write_json
-from saropt.io.points import read_points, write_points
+from saropt.io.points import no_points, read_points, write_points
 from saropt.io.raster_strips import RowReader, RowWriter, raster_info
 from saropt.io.sar_products import open_sar_rows, read_sar_product, sar_image_shape
 from saropt.io.terrasarx import write_tsx_annotation
@@ -43,7 +43,8 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     ----------
     inputs : paths ``sar`` (amplitude or complex GeoTIFF; or the SICD NITF), ``sar_annotation``
         (TerraSAR-X XML or SICD: :mod:`saropt.io.sar_products`), ``optical`` (GeoTIFF with RPC metadata), ``tie_points``, ``check_points`` (CSV,
-        pixel coordinates of the raw images).
+        pixel coordinates of the raw images; either may be missing or empty: an area
+        without them, whose outputs then hold no point).
     outputs : paths ``sar`` (filtered amplitude, float32), ``sar_annotation`` (the model of
         the resampled image), ``optical`` (the raw dtype when integer, else float32, with the
         resampled RPC), ``tie_points``, ``check_points`` (in the new images' pixels),
@@ -88,8 +89,9 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
     P.check_inside(opt_grid, opt_meta["shape"], "optical", inputs["optical"])
     sar_new = P.resampled_sar_model(sar_model, sar_grid)
     rpc_new = P.resampled_rpc(rpc, opt_grid)
-    tie = P.transform_points(_some_points(inputs["tie_points"], "tie"), sar_grid, opt_grid)
-    chk = P.transform_points(_some_points(inputs["check_points"], "check"), sar_grid, opt_grid)
+    tie = P.transform_points(_some_points(inputs.get("tie_points"), "tie"), sar_grid, opt_grid)
+    chk = P.transform_points(_some_points(inputs.get("check_points"), "check"), sar_grid,
+                             opt_grid)
 
     # both images by strips of whole output rows: the job holds a strip, not the area
     strip = S.strip_rows(shape[1])
@@ -132,7 +134,12 @@ def preprocess_pair(inputs: dict, outputs: dict, *, area: dict, cfg: dict) -> di
 
 
 def _some_points(path, what: str):
-    """The user's point file, refused when it holds no point (a header only)."""
+    """The user's point file, refused when it holds no point (a header only); an area
+    without one (``path`` empty: products.tie_points / check_points left out) gets a table
+    of no point, which the adjustment reads as "none given"."""
+    if not path:
+        log.info("no %s points given: the preprocessed file holds none", what)
+        return no_points()
     points = read_points(path)
     if len(points) == 0:
         raise InputError(f"no {what} point (a header only); expected at least one row", path=path)

@@ -1,0 +1,178 @@
+"""Which products a real study area brings, and what the workflow does without the optional
+ones (issue 18 items 3-5).
+
+A ``kind: real`` area needs a SAR product, an optical image with RPCs and a DEM
+(``products.srtm``, or its alias ``products.dem``: any GeoTIFF / .hgt DEM with a declared
+vertical datum, ``products.dem_vertical_datum``). The rest is optional, with these fallbacks:
+
+- no ``lidar``: tie-point and check-point heights come from the DEM (an
+  ``adjustment.height_source: lidar`` resolves to ``srtm`` for that area, with a logged
+  note); there is no evaluation stage (Tables 5-6 "not measured (no LiDAR)").
+- no ``tie_points``: the automatic tie points alone (``adjustment.auto_tie_points``); too
+  few reliable ones stop the adjustment with :class:`~saropt.errors.TiePointError`.
+- no ``check_points``: Table 4 is not measured for that area.
+
+Synthetic areas generate every product. :func:`resolve_products` and
+:func:`check_product_files` run at start-up (:func:`saropt.config.load_area`), so a missing
+or unreadable product stops the run before its first job, naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from typing import Any
+
+from saropt.errors import ConfigError, InputError
+
+log = logging.getLogger(__name__)
+
+#: the products a real area must have (the DEM under either of DEM_KEYS)
+REQUIRED_PRODUCTS = ("sar_annotation", "optical")
+#: the products a real area may leave out
+OPTIONAL_PRODUCTS = ("lidar", "tie_points", "check_points")
+#: the keys that name the DEM: ``srtm`` and its alias ``dem``
+DEM_KEYS = ("srtm", "dem")
+#: the key that declares the DEM's vertical datum, and its value where neither the key nor
+#: the file says (SRTM's datum)
+DEM_DATUM_KEY = "dem_vertical_datum"
+DEFAULT_DEM_DATUM = "egm96"
+#: why each table is not measured without a product: {product: {table id: reason}}
+NOT_MEASURED = {
+    "lidar": {"table5": "not measured (no LiDAR)", "table6": "not measured (no LiDAR)"},
+    "check_points": {"table4": "not measured (no check points)"},
+}
+
+
+def is_real(area: dict[str, Any]) -> bool:
+    return area.get("kind") == "real"
+
+
+def has_product(area: dict[str, Any], key: str) -> bool:
+    """True when the area has product ``key`` (a synthetic area generates every one)."""
+    if not is_real(area):
+        return True
+    return (area.get("products") or {}).get(key) is not None
+
+
+def resolve_products(area: dict[str, Any], *, source: str | os.PathLike = "area") -> dict:
+    """Map the DEM alias ``products.dem`` onto ``products.srtm`` in place; returns ``area``.
+
+    Raises :class:`ConfigError` when both or neither are given, or a required product is
+    missing (the schema says the same; this names the key for a dictionary that skipped it).
+    """
+    if not is_real(area):
+        return area
+    products = area.setdefault("products", {})
+    given = [k for k in DEM_KEYS if products.get(k) is not None]
+    if len(given) == 2:
+        raise ConfigError("both products.srtm and products.dem name a DEM; expected one of them",
+                          path=source, field="products.dem")
+    if not given:
+        raise ConfigError("missing; a real area needs a DEM (products.srtm or products.dem: a "
+                          "GeoTIFF / .hgt, vertical datum declared)", path=source,
+                          field="products.srtm")
+    if given == ["dem"]:
+        products["srtm"] = products.pop("dem")
+    for key in REQUIRED_PRODUCTS:
+        if products.get(key) is None:
+            raise ConfigError("missing; a real area needs it", path=source, field=f"products.{key}")
+    return area
+
+
+def dem_vertical_datum(area: dict[str, Any], *, source: str | os.PathLike = "area") -> str:
+    """The vertical datum of a real area's DEM: ``products.dem_vertical_datum``, else what the
+    file declares (:func:`saropt.io.dem.declared_vertical_datum`), else EGM96 (SRTM's), with
+    a logged note."""
+    from saropt.io.dem import declared_vertical_datum
+
+    products = area["products"]
+    if products.get(DEM_DATUM_KEY) is not None:
+        return str(products[DEM_DATUM_KEY])
+    try:
+        declared = declared_vertical_datum(products["srtm"])
+    except InputError as exc:
+        raise ConfigError(exc.reason, path=source, field="products.srtm") from None
+    if declared is None:
+        log.warning("%s: the DEM %s declares no vertical datum: %s assumed (SRTM's); set "
+                    "products.%s to say otherwise", source, products["srtm"], DEFAULT_DEM_DATUM,
+                    DEM_DATUM_KEY)
+        return DEFAULT_DEM_DATUM
+    return declared
+
+
+def check_product_files(area: dict[str, Any], *, source: str | os.PathLike = "area") -> None:
+    """Raise :class:`ConfigError` naming the key when a real area's optional product or DEM
+    cannot be read: a point CSV that does not parse or holds no point, a LiDAR whose header
+    does not read, a DEM with no CRS or a datum (EGM2008) whose geoid grid is not installed.
+    The paths exist (:func:`saropt.config_checks.check_product_paths` ran first). Fills
+    ``products.dem_vertical_datum`` with the datum resolved (:func:`dem_vertical_datum`)."""
+    if not is_real(area):
+        return
+    products = area["products"]
+    from saropt.io.points import read_points
+
+    for key in ("tie_points", "check_points"):
+        if products.get(key) is None:
+            continue
+        try:
+            n = len(read_points(products[key]))
+        except InputError as exc:
+            raise ConfigError(str(exc), path=source, field=f"products.{key}") from None
+        if n == 0:
+            raise ConfigError(f"{products[key]} holds no point (a header only); expected at "
+                              f"least one row, or leave products.{key} out", path=source,
+                              field=f"products.{key}")
+    if products.get("lidar") is not None:
+        import laspy
+
+        try:
+            with laspy.open(products["lidar"]) as las:
+                las.header.point_count  # noqa: B018 (the header is read)
+        except Exception as exc:
+            raise ConfigError(f"cannot read the LiDAR {products['lidar']} ({exc}); expected "
+                              "a LAS / LAZ file", path=source, field="products.lidar") from None
+    datum = products[DEM_DATUM_KEY] = dem_vertical_datum(area, source=source)
+    if datum == "egm2008":
+        from saropt.geoid_proj import find_proj_grid, proj_undulation
+
+        if find_proj_grid("egm2008") is None:
+            try:
+                proj_undulation("egm2008", 0.0, 0.0)
+            except InputError as exc:
+                raise ConfigError(exc.reason, path=source,
+                                  field=f"products.{DEM_DATUM_KEY}") from None
+
+
+def check_tie_point_sources(area: dict[str, Any], adjustment: dict[str, Any], *,
+                            source: str | os.PathLike = "area") -> None:
+    """Raise when an area would have no tie points at all: no ``products.tie_points`` and
+    ``adjustment.auto_tie_points`` off."""
+    if not has_product(area, "tie_points") and not adjustment.get("auto_tie_points"):
+        raise ConfigError("the area has no products.tie_points and adjustment.auto_tie_points "
+                          "is false: no tie points to adjust the optical RPC with; expected "
+                          "a tie point CSV or auto_tie_points: true", path=source,
+                          field="products.tie_points")
+
+
+def resolve_height_source(requested: str, surfaces, *, area_name: str = "") -> str:
+    """The adjustment's height source for an area: ``requested`` (``adjustment.height_source``)
+    where its surface is there; ``lidar`` without a LiDAR falls back to ``srtm`` (else the
+    mean height), with a logged note. ``surfaces``: the names present (``lidar``, ``srtm``)."""
+    if requested != "lidar" or "lidar" in surfaces:
+        return requested
+    fallback = "srtm" if "srtm" in surfaces else "mean"
+    log.info("%sno LiDAR: tie-point heights from %s instead of adjustment.height_source: lidar",
+             f"{area_name}: " if area_name else "", fallback)
+    return fallback
+
+
+def inputs_summary(area: dict[str, Any]) -> dict[str, Any]:
+    """The ``inputs`` and ``not_measured`` entries of an area's summary.json: which optional
+    products it has, and why a table is not measured (``{table id: reason}``)."""
+    present = {key: has_product(area, key) for key in OPTIONAL_PRODUCTS}
+    not_measured: dict[str, str] = {}
+    for key, tables in NOT_MEASURED.items():
+        if not present[key]:
+            not_measured.update(tables)
+    return {"inputs": present, "not_measured": not_measured}
