@@ -50,7 +50,8 @@ adjustment:
   # Bias model of the optical RPC in image space: shift (2 unknowns) or affine (6, Eq. 33).
   model: shift
   # Height at which SAR tie points are localized: mean (area mean height), srtm or lidar
-  # (where the SAR ray meets that surface), or column (the tie-point CSV's height_m).
+  # (where the SAR ray meets that surface), or column (the tie-point CSV's height_m). A real
+  # area without a LiDAR takes lidar as srtm (the DEM), with a logged note.
   height_source: lidar
   # Tie points whose residual exceeds this are dropped, iteratively [px].
   outlier_threshold_px: 3.0
@@ -88,6 +89,11 @@ adjustment:
   # When the automatic tie points are reliable, estimate the bias from manual and automatic
   # ones together, each group weighted by its own a-posteriori sigma0 (false: manual only).
   auto_combine: true
+  # A real area without manual tie points (products.tie_points left out) is adjusted with
+  # the automatic ones alone; when too few of them are reliable the run stops naming the
+  # numbers found and needed. true keeps the vendor RPC unadjusted instead (Table 3 says
+  # "not adjusted"), with a warning: for an optical RPC known to be good enough.
+  vendor_rpc_fallback: false
 
 # --- epipolar: paper 2.2, 3.3, Figs 9-14 ---------------------------------------------------------
 epipolar:

@@ -62,12 +62,11 @@ def test_sensors_not_seeing_the_same_scene(tmp_path):
 
 
 def test_real_area_with_a_missing_product(tmp_path):
-    products = {k: str(tmp_path / f"{k}.dat") for k in
-                ("sar", "sar_annotation", "optical", "lidar", "srtm", "tie_points", "check_points")}
-    for p in products.values():
-        open(p, "w").close()
-    # the SAR annotation's format is detected at start-up: a real (small) TerraSAR-X one
-    products["sar_annotation"] = str(REPO_ROOT / "tests" / "data" / "tsx_level1product_small.xml")
+    from tests.real_area_files import write_products
+
+    # the SAR annotation's format is detected at start-up (a real, small TerraSAR-X one), the
+    # point files, the LiDAR header and the DEM's datum read
+    products = write_products(tmp_path / "products")
     data = {"kind": "real", "centre": {"lon": 11.5, "lat": 48.1}, "mean_height_m": 570.0,
             "products": dict(products)}
     area = load_area(_write(tmp_path, data, "real"), SCHEMA)

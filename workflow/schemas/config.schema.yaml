@@ -59,7 +59,7 @@ properties:
     description: paper 2.3, 3.4 (Tables 3-4) optical RPC block adjustment
     properties:
       model: {type: string, enum: [shift, affine], default: shift, description: "image-space bias model"}
-      height_source: {type: string, enum: [mean, srtm, lidar, column], default: lidar, description: "height of the SAR tie points (column: the CSV's height_m)"}
+      height_source: {type: string, enum: [mean, srtm, lidar, column], default: lidar, description: "height of the SAR tie points (column: the CSV's height_m; lidar in an area without a LiDAR: srtm)"}
       outlier_threshold_px: {type: number, exclusiveMinimum: 0, maximum: 100, default: 3.0, description: "tie-point rejection threshold [px]"}
       max_iterations: {type: integer, minimum: 1, maximum: 1000, default: 20, description: "least-squares iterations"}
       tolerance_px: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0e-6, description: "convergence threshold on the update [px]"}
@@ -73,6 +73,8 @@ properties:
       auto_plane_tol_m: {type: number, minimum: 0, maximum: 100, default: 2.0, description: "census: template pixels within this of the hypothesis plane are compared [m] (0 off)"}
       auto_min_score: {type: number, minimum: -1, maximum: 100, default: 0.2, description: "lowest similarity score of an automatic tie point's peak"}
       auto_combine: {type: boolean, default: true, description: "estimate from manual and reliable automatic tie points together"}
+      vendor_rpc_fallback: {type: boolean, default: false, description: "an area with no manual tie points and too few reliable automatic ones keeps the vendor RPC unadjusted (Table 3 'not adjusted'), with a warning; false stops with an error naming the numbers"}
+      vendor_rpc_fallback: {type: boolean, default: false, description: "an area with no manual tie points and too few reliable automatic ones keeps the vendor RPC unadjusted (Table 3 'not adjusted'), with a warning; false stops with an error naming the numbers"}
 
   epipolar:
     type: object

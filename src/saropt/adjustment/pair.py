@@ -40,6 +40,7 @@ from saropt.io.raster_windows import WindowReader, raster_info
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
 from saropt.io.vrt import RPC_ROLE_ADJUSTED, RPC_ROLE_KEY, write_rpc_vrt
 from saropt.plots.adjustment import plot_tie_point_residuals
+from saropt.summary import NOT_MEASURED_KEY
 from saropt.io.rpc_readers import read_rpc
 from saropt.io.tables import rows_csv
 
@@ -48,6 +49,8 @@ log = logging.getLogger(__name__)
 #: rounds of (tie-point heights from the surface, adjustment) at most, and their stop [m]
 HEIGHT_ITERATIONS = 4
 HEIGHT_TOL_M = 0.01
+#: Table 3 and the summary of an area left unadjusted (adjustment.vendor_rpc_fallback)
+NOT_ADJUSTED_NOTE = "not adjusted (too few reliable tie points): the vendor RPC"
 #: tags of the delivered optical VRT (the preprocessed pixels with the adjusted RPC)
 ADJUSTED_RPC_TAGS = {RPC_ROLE_KEY: RPC_ROLE_ADJUSTED,
                      "RPC_NOTE": "block-adjusted optical RPC (optical_adjusted.rpc.json / .RPB) "
@@ -129,8 +132,9 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
         summary.update(auto)
         if res is None:
             # no manual tie points: the automatic ones alone, when reliable
-            final = _automatic_only(auto, auto_res, area, inputs["tie_points"])
-            adjusted = final.adjusted(opt)
+            final = _automatic_only(auto, auto_res, area, inputs["tie_points"],
+                                    fallback=bool(cfg.get("vendor_rpc_fallback")))
+            adjusted = opt if final is None else final.adjusted(opt)
         elif cfg["auto_combine"] and auto_res is not None and auto["auto_status"] == "ok":
             # manual and reliable automatic tie points in one adjustment, each group weighted
             # by its own a-posteriori sigma0
@@ -142,6 +146,8 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
                         "auto_sigma0_px": auto_res[-1].sigma0_px,
                         "manual_used": res.n_used, "auto_used": auto_res[-1].n_used}
     checks = check_point_figures(sar, opt, adjusted, chk, surfaces, h0, inputs["check_points"])
+    if final is None:
+        return _write_unadjusted(inputs, outputs, summary, checks, opt, opt_meta, auto_plot, area)
     summary.update({
         "estimate": ("automatic tie points" if res is None else
                      "manual + automatic tie points" if combined else "manual tie points"),
@@ -210,20 +216,50 @@ def manual_adjustment(sar, opt, tie, surface, src, h0, ls, path):
     return res, adjusted
 
 
-def _automatic_only(auto: dict, auto_res, area: dict, path):
-    """The estimate of an area without manual tie points: the automatic one, or
-    :class:`TiePointError` when too few reliable automatic tie points remain."""
+def _automatic_only(auto: dict, auto_res, area: dict, path, *, fallback: bool = False):
+    """The estimate of an area without manual tie points: the automatic one; when too few
+    reliable automatic tie points remain, None with ``fallback`` (the vendor RPC is kept,
+    a warning logged), else :class:`TiePointError`."""
     if auto_res is not None and auto.get("auto_status") == "ok":
         return auto_res[-1]
     found = int(auto.get("auto_tie_points_used", 0))
     needed = int(auto.get("auto_tie_points_needed", AUTO_MIN_POINTS))
+    if fallback:
+        log.warning("area %r: no manual tie points and %d reliable automatic ones of %d needed: "
+                    "the vendor RPC is kept unadjusted (adjustment.vendor_rpc_fallback)",
+                    area.get("name", "?"), found, needed)
+        return None
     raise TiePointError(
         f"area {area.get('name', '?')!r} has no manual tie points (products.tie_points left "
         f"out) and too few reliable automatic ones: {found} consistent of "
         f"{auto.get('auto_tie_points_found', 0)} matched ({auto.get('auto_candidates', 0)} SAR "
         f"candidates), {needed} needed ({auto.get('auto_status')}); give a tie point CSV "
-        f"(products.tie_points), or raise adjustment.auto_candidates / auto_search_px",
+        f"(products.tie_points), raise adjustment.auto_candidates / auto_search_px, or set "
+        f"adjustment.vendor_rpc_fallback: true to keep the vendor RPC unadjusted",
         found=found, needed=needed, path=path, field="tie_points")
+
+
+def _write_unadjusted(inputs, outputs, summary, checks, opt, opt_meta, auto_plot, area):
+    """Write the outputs of an area whose optical RPC stays the vendor's (no reliable tie
+    points, ``vendor_rpc_fallback``): Table 3 and the summary say "not adjusted"."""
+    summary.update({"estimate": NOT_ADJUSTED_NOTE, "combined": None, "bias_row_px": None,
+                    "bias_col_px": None, "bias_row_std_px": None, "bias_col_std_px": None,
+                    "sigma0_px": None, "tie_points_used": 0, **checks.summary,
+                    "parameters": {}})
+    write_rpc_json(outputs["rpc_json"], opt)
+    write_rpb(outputs["rpb"], opt)
+    if outputs.get("vrt"):
+        write_rpc_vrt(outputs["vrt"], inputs["optical"], opt, tags=ADJUSTED_RPC_TAGS)
+    write_text(outputs["table3"], rows_csv([{"parameter": NOT_ADJUSTED_NOTE}]))
+    write_text(outputs["table4"], rows_csv(checks.table4))
+    empty = np.zeros(0)
+    plot_tie_point_residuals(outputs["figure"], opt_meta["shape"], empty, empty, empty, empty,
+                             empty, empty, np.zeros(0, dtype=bool), auto=auto_plot,
+                             title=f"{area.get('name', '')}: {NOT_ADJUSTED_NOTE}")
+    write_json(outputs["summary"], {"adjustment": summary,
+                                    NOT_MEASURED_KEY: {"table3": NOT_ADJUSTED_NOTE}})
+    log.info("adjustment summary: %s", summary)
+    return summary
 
 
 def _result_entry(res) -> dict:
