@@ -112,3 +112,28 @@ def test_validation_tables_one_row_per_dsm_and_per_pair_of_a_triplet():
         ["triplet", "compared", "img_02 + img_03", "2.321"],
         ["other", "data_absent", "no s2p DSM in x/other", "—"]]
     assert s2p.rows[1][-2:] == ["491341", "491340"]
+
+
+def test_an_area_without_lidar_or_check_points_says_not_measured():
+    """Issue 18 item 3: a real area without a LiDAR has no accuracy figures (its costs come
+    from its matching figures), one without check points no Table 4; their cells say why
+    and the notes list them, nothing is made up."""
+    from saropt.summary import not_measured_notes
+
+    bare = {"matching": {"census": {"valid_fraction": 0.4}},
+            "adjustment": {"check_rmse_before_m": None},
+            "not_measured": {"table4": "not measured (no check points)",
+                             "table5": "not measured (no LiDAR)",
+                             "table6": "not measured (no LiDAR)"}}
+    tables = {t.id: t for t in build_tables({"real": bare}, LAYOUT["tables"], LAYOUT["paper"])}
+    for tid, reason in bare["not_measured"].items():
+        assert tables[tid].rows, tid
+        assert all(row[1] == reason for row in tables[tid].rows), tables[tid].rows
+    assert tables["table6"].rows[0][0].startswith("census:")
+    assert tables["epipolar"].rows[0][1] == "—"  # measured tables keep their cells
+    both = {t.id: t for t in build_tables({"munich": SUMMARY, "real": bare}, LAYOUT["tables"])}
+    row = both["table6"].rows[0]  # census points: munich's figure, real's reason
+    assert row[1] == "21877" and row[3] == "not measured (no LiDAR)"
+    notes = not_measured_notes({"munich": SUMMARY, "real": bare})
+    assert len(notes) == 1 and notes[0].startswith("real: table4: not measured")
+    assert "not measured (no LiDAR)" in render_table_html(tables["table5"])
