@@ -65,19 +65,20 @@ def minimal_run(tmp_path_factory):
     strict = snakemake(work, "--cores", "2", f"results/{AREA}/adjustment/summary_part.json",
                        "--configfile", config, str(_override(work)), *args,
                        timeout=E2E_TIMEOUT_S)
+    log = work / "logs" / AREA / "adjustment" / "adjust_optical_rpc.log"
+    strict_log = log.read_text() if log.is_file() else ""  # the next run writes it anew
     # with it: everything
     done = snakemake(work, "--cores", "2", "--configfile", config,
                      str(_override(work, vendor_rpc_fallback=True)), *args,
                      timeout=E2E_TIMEOUT_S)
     if done.returncode != 0:
         pytest.fail(f"{AREA} run failed:\n{done.stderr[-6000:]}\n{_logs(work)[-6000:]}")
-    return work, strict
+    return work, (strict.returncode, strict_log)
 
 
 def test_too_few_automatic_tie_points_stop_naming_the_numbers(minimal_run):
-    work, strict = minimal_run
-    assert strict.returncode != 0
-    log = (work / "logs" / AREA / "adjustment" / "adjust_optical_rpc.log").read_text()
+    _, (returncode, log) = minimal_run
+    assert returncode != 0
     assert "TiePointError" in log and "6 needed" in log and "products.tie_points" in log, log
 
 
