@@ -74,7 +74,6 @@ properties:
       auto_min_score: {type: number, minimum: -1, maximum: 100, default: 0.2, description: "lowest similarity score of an automatic tie point's peak"}
       auto_combine: {type: boolean, default: true, description: "estimate from manual and reliable automatic tie points together"}
       vendor_rpc_fallback: {type: boolean, default: false, description: "an area with no manual tie points and too few reliable automatic ones keeps the vendor RPC unadjusted (Table 3 'not adjusted'), with a warning; false stops with an error naming the numbers"}
-      vendor_rpc_fallback: {type: boolean, default: false, description: "an area with no manual tie points and too few reliable automatic ones keeps the vendor RPC unadjusted (Table 3 'not adjusted'), with a warning; false stops with an error naming the numbers"}
 
   epipolar:
     type: object
