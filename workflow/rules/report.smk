@@ -30,9 +30,8 @@ TABLE_CATEGORIES = {
 
 rule summarize_area:
     input:
+        unpack(summary_figures),
         parts=summary_parts,
-        figures="results/{area}/figures/evaluation",
-        epipolar_figures="results/{area}/figures/epipolar",
     output:
         summary="results/{area}/summary.json",
         # seconds and peak memory of each stage: summary.json holds results only, so one
@@ -40,6 +39,8 @@ rule summarize_area:
         runtime="results/{area}/runtime.json",
     params:
         code=library_code("summarize_area.py"),
+        # which optional products the area has, and the tables not measured without them
+        inputs=lambda wildcards: inputs_summary(AREA_CFG[wildcards.area]),
     log:
         "logs/{area}/report/summarize_area.log",
     threads: 1
