@@ -34,6 +34,8 @@ TOY_TIMEOUT_S = 300
 TINY_TIMEOUT_S = 1800
 #: tile size giving 6 tiles on the tiny area [px]
 TINY_TILE_PX = 128
+#: what both tiny runs make: the summary, which every stage's figures feed
+TINY_TARGET = "results/tiny/summary.json"
 #: relative difference allowed between Slurm and local summary figures: the same code on
 #: the same machine; only thread scheduling inside numba kernels can reorder float sums
 SUMMARY_RTOL = 1e-9
@@ -175,7 +177,12 @@ def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
         "areas": ["tiny"], "area_dir": str(tmp_path / "code" / "config" / "areas"),
         "matching": {"costs": ["census"]}, "tiling": {"tile_size_px": TINY_TILE_PX}}))
     snakefile, env = snapshot_code(tmp_path / "code")  # both runs: the same code
-    common = ("--configfile", str(snakefile.parent / "config" / "config.yaml"), str(overlay))
+    # and the same numba cache, so the second run does not compile the kernels again
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba_cache")
+    # the summary only: every stage's figures, without the products and figures after them
+    # (orthoimages, filled DSM, report tables), which the Slurm run would not test further
+    common = ("--configfile", str(snakefile.parent / "config" / "config.yaml"), str(overlay),
+              "--", TINY_TARGET)
     local_dir, slurm_dir = tmp_path / "local", tmp_path / "slurm"
     res = run_snakemake(local_dir, "--cores", "2", *common, snakefile=snakefile, timeout_s=TINY_TIMEOUT_S, env=env)
     if res.returncode != 0:
