@@ -56,9 +56,10 @@ def repo_file(relative):
 
 
 def library_code(script):
-    """``params: code=`` of a rule running workflow/scripts/{script}: the digest of the saropt
-    modules the script imports (:mod:`saropt.code_digest`), so a change to the library code a
-    rule uses reruns it (Snakemake's ``params`` trigger), as a change to the script does."""
+    """The ``params: code=`` entry of the rules that run workflow/scripts/{script}, the
+    digest of the saropt modules the script imports (:mod:`saropt.code_digest`), so a change
+    to the library code reruns the rules that use it (Snakemake's ``params`` trigger), as a
+    script change does."""
     return library_digest(Path(workflow.basedir) / "workflow" / "scripts" / script)
 
 
