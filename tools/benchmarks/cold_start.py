@@ -7,8 +7,10 @@ numba cache: every kernel compiles), runs ``snakemake --cores 2`` there with tha
 ``src`` first on ``PYTHONPATH`` and its own ``NUMBA_CACHE_DIR``, then removes ``results``
 and runs again (warm: the kernels load from the cache). Each rule process appends its
 start-up, ``main`` and numba-compile seconds (:mod:`saropt.io.rule_profile`); the script
-prints one table per run (per rule: jobs, summed process start-up, main, compile) and the
-wall time of each run. ``--areas default`` runs the shipped default areas (config.yaml's).
+prints one table per run (per rule: jobs, summed process start-up, main, compile wall and
+compile CPU seconds) and the wall time of each run, and with ``--kernels N`` the N kernels
+with the most exclusive compile CPU seconds (summed over the jobs, per rule).
+``--areas default`` runs the shipped default areas (config.yaml's).
 """
 
 from __future__ import annotations
@@ -42,22 +44,41 @@ def run(clone: Path, areas: str, profile: Path) -> float:
 
 
 def table(profile: Path, wall: float, title: str) -> str:
-    rows: dict[str, list[float]] = defaultdict(lambda: [0, 0.0, 0.0, 0.0])
-    for line in profile.read_text().splitlines():
-        r = json.loads(line)
+    rows: dict[str, list[float]] = defaultdict(lambda: [0, 0.0, 0.0, 0.0, 0.0])
+    for r in records(profile):
         acc = rows[r["rule"]]
         acc[0] += 1
         acc[1] += r["startup_s"]
         acc[2] += r["main_s"]
         acc[3] += r["compile_s"]
+        acc[4] += r.get("compile_cpu_s", float("nan"))
     out = [f"## {title}: {wall:.0f} s wall", "",
-           "| rule | jobs | start-up [s] | main [s] | of which numba compile [s] |",
-           "|---|---:|---:|---:|---:|"]
-    tot = [0, 0.0, 0.0, 0.0]
-    for rule, (n, st, mn, cp) in sorted(rows.items(), key=lambda kv: -kv[1][2]):
-        out.append(f"| {rule} | {n} | {st:.1f} | {mn:.1f} | {cp:.1f} |")
-        tot = [tot[0] + n, tot[1] + st, tot[2] + mn, tot[3] + cp]
-    out.append(f"| **all** | {tot[0]} | {tot[1]:.1f} | {tot[2]:.1f} | {tot[3]:.1f} |")
+           "| rule | jobs | start-up [s] | main [s] | of which numba compile [s] | compile CPU [s] |",
+           "|---|---:|---:|---:|---:|---:|"]
+    tot = [0, 0.0, 0.0, 0.0, 0.0]
+    for rule, acc in sorted(rows.items(), key=lambda kv: -kv[1][2]):
+        n, st, mn, cp, cpu = acc
+        out.append(f"| {rule} | {n:.0f} | {st:.1f} | {mn:.1f} | {cp:.1f} | {cpu:.1f} |")
+        tot = [t + a for t, a in zip(tot, acc)]
+    out.append(f"| **all** | {tot[0]:.0f} | {tot[1]:.1f} | {tot[2]:.1f} | {tot[3]:.1f} | {tot[4]:.1f} |")
+    return "\n".join(out)
+
+
+def records(profile: Path) -> list[dict]:
+    return [json.loads(line) for line in profile.read_text().splitlines()]
+
+
+def kernel_table(profile: Path, top: int) -> str:
+    """The ``top`` kernels by exclusive compile CPU seconds, summed per rule over its jobs."""
+    acc: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0, 0.0])
+    for r in records(profile):
+        for name, (n, cpu) in r.get("kernels", {}).items():
+            a = acc[(r["rule"], name)]
+            a[0] += n
+            a[1] += cpu
+    out = ["| rule | kernel | specialisations | exclusive compile CPU [s] |", "|---|---|---:|---:|"]
+    for (rule, name), (n, cpu) in sorted(acc.items(), key=lambda kv: -kv[1][1])[:top]:
+        out.append(f"| {rule} | `{name.removeprefix('saropt.')}` | {n:.0f} | {cpu:.1f} |")
     return "\n".join(out)
 
 
@@ -66,6 +87,7 @@ def main(argv=None) -> None:
     ap.add_argument("--areas", default="tiny", help="an area name, or 'default' for config.yaml's")
     ap.add_argument("--runs", default="cold,warm", help="cold, warm or both (comma-separated)")
     ap.add_argument("--keep", type=Path, help="clone into this folder and keep it")
+    ap.add_argument("--kernels", type=int, default=0, help="print the N costliest kernels")
     args = ap.parse_args(argv)
     base = args.keep or Path(tempfile.mkdtemp(prefix="saropt_cold_"))
     clone = base / "saropt"
@@ -81,6 +103,8 @@ def main(argv=None) -> None:
         shutil.rmtree(clone / ".snakemake", ignore_errors=True)
         wall = run(clone, args.areas, profile)
         print(table(profile, wall, f"{args.areas}, {kind}"), "\n", flush=True)
+        if args.kernels:
+            print(kernel_table(profile, args.kernels), "\n", flush=True)
     if args.keep is None:
         shutil.rmtree(base, ignore_errors=True)
 
