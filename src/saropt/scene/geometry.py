@@ -102,7 +102,8 @@ def _monomials(u, v, w):
                      u * u * w, v * v * w, w ** 3], axis=-1)
 
 
-@njit(cache=True, inline="always")
+# one signature (issue 19): integer or float32 coordinates convert exactly to float64
+@njit("float64(float64[::1], float64[::1], float64[::1], float64, float64, float64)", cache=True)
 def poly_eval(c, off, sc, x, y, z):
     """Evaluate a cubic :class:`LocalPolynomial` output (coeffs c (20,)) at one point."""
     u = (x - off[0]) / sc[0]

@@ -137,56 +137,68 @@ def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_s
             rows, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u, posting,
             sky, out, hit, store_hit):
     z_max = dsm.max() + 1.0
-    nrows, ncols = dsm.shape
+    # the parallel loop only calls the serial row kernel: numba's parfor passes then see a
+    # one-call body instead of the whole renderer (their compile time grows with the body)
     for r in prange(rows):
-        for c in range(cols):
-            rr = r + row0
-            cc = c + col0
-            it = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_top)
-            jt = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_top)
-            ib = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_bot)
-            jb = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_bot)
-            i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
-            if store_hit:
-                hit[r, c, 0] = i
-                hit[r, c, 1] = j
-                hit[r, c, 2] = z
-            if not ok:
-                out[r, c] = 0.1
-                continue
-            gx = (bilinear(dsm, i, j + 0.5) - bilinear(dsm, i, j - 0.5)) / posting
-            gy = (bilinear(dsm, i - 0.5, j) - bilinear(dsm, i + 0.5, j)) / posting
-            nn = np.sqrt(gx * gx + gy * gy + 1.0)
-            ne, nno, nu = -gx / nn, -gy / nn, 1.0 / nn
-            ii = min(max(int(i + 0.5), 0), nrows - 1)
-            jj = min(max(int(j + 0.5), 0), ncols - 1)
-            if nu < WALL_NZ:
-                # facade: the building of the highest neighbouring cell, window rows
-                best = -1e9
-                bid = 0
-                for a in range(-1, 2):
-                    for b in range(-1, 2):
-                        ia = min(max(ii + a, 0), nrows - 1)
-                        jb2 = min(max(jj + b, 0), ncols - 1)
-                        if dsm[ia, jb2] > best:
-                            best = dsm[ia, jb2]
-                            bid = building[ia, jb2]
-                rho = facade[bid]
-                hh = z - bilinear(ground, i, j)
-                fl = (hh % FLOOR_HEIGHT_M) / FLOOR_HEIGHT_M
-                along = ((i * ne - j * nno) * posting) % WINDOW_PITCH_M
-                if fl > 0.35 and fl < 0.8 and along < 0.55 * WINDOW_PITCH_M and hh > 1.0:
-                    rho = WINDOW_REFLECTANCE + 0.04 * hash_uniform(bid, int(hh / FLOOR_HEIGHT_M),
-                                                                    int(along))
-            else:
-                rho = refl[ii, jj]
-            cos_s = ne * sun_e + nno * sun_n + nu * sun_u
-            direct = 0.0
-            if cos_s > 0.0:
-                if not occluded(dsm, zmax_map, i, j, z + 0.05, sun_di, sun_dj, sun_rise, z_max,
-                                SHADOW_EPS_M):
-                    direct = cos_s
-            out[r, c] = rho * (direct + sky * (0.6 + 0.4 * nu))
+        _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc,
+                    z_top, z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n,
+                    sun_u, posting, sky, z_max, out, hit, store_hit)
+
+
+@njit(cache=True)
+def _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top,
+                z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u,
+                posting, sky, z_max, out, hit, store_hit):
+    """Image row r of :func:`_render`."""
+    nrows, ncols = dsm.shape
+    for c in range(cols):
+        rr = r + row0
+        cc = c + col0
+        it = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_top)
+        jt = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_top)
+        ib = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_bot)
+        jb = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_bot)
+        i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
+        if store_hit:
+            hit[r, c, 0] = i
+            hit[r, c, 1] = j
+            hit[r, c, 2] = z
+        if not ok:
+            out[r, c] = 0.1
+            continue
+        gx = (bilinear(dsm, i, j + 0.5) - bilinear(dsm, i, j - 0.5)) / posting
+        gy = (bilinear(dsm, i - 0.5, j) - bilinear(dsm, i + 0.5, j)) / posting
+        nn = np.sqrt(gx * gx + gy * gy + 1.0)
+        ne, nno, nu = -gx / nn, -gy / nn, 1.0 / nn
+        ii = min(max(int(i + 0.5), 0), nrows - 1)
+        jj = min(max(int(j + 0.5), 0), ncols - 1)
+        if nu < WALL_NZ:
+            # facade: the building of the highest neighbouring cell, window rows
+            best = -1e9
+            bid = 0
+            for a in range(-1, 2):
+                for b in range(-1, 2):
+                    ia = min(max(ii + a, 0), nrows - 1)
+                    jb2 = min(max(jj + b, 0), ncols - 1)
+                    if dsm[ia, jb2] > best:
+                        best = dsm[ia, jb2]
+                        bid = building[ia, jb2]
+            rho = facade[bid]
+            hh = z - bilinear(ground, i, j)
+            fl = (hh % FLOOR_HEIGHT_M) / FLOOR_HEIGHT_M
+            along = ((i * ne - j * nno) * posting) % WINDOW_PITCH_M
+            if fl > 0.35 and fl < 0.8 and along < 0.55 * WINDOW_PITCH_M and hh > 1.0:
+                rho = WINDOW_REFLECTANCE + 0.04 * hash_uniform(bid, int(hh / FLOOR_HEIGHT_M),
+                                                                int(along))
+        else:
+            rho = refl[ii, jj]
+        cos_s = ne * sun_e + nno * sun_n + nu * sun_u
+        direct = 0.0
+        if cos_s > 0.0:
+            if not occluded(dsm, zmax_map, i, j, z + 0.05, sun_di, sun_dj, sun_rise, z_max,
+                            SHADOW_EPS_M):
+                direct = cos_s
+        out[r, c] = rho * (direct + sky * (0.6 + 0.4 * nu))
 
 
 def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *,

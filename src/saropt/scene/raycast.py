@@ -15,11 +15,19 @@ from numba import njit
 #: horizontal step of the line-of-sight marches [cells]
 MARCH_STEP_CELLS = 0.5
 
-
-@njit(cache=True, inline="always")
-def bilinear(a, i, j):
-    """Bilinear sample of 2-D array a at fractional (i, j), clamped at the border."""
-    return wbilinear(a, 0, 0, a.shape[0], a.shape[1], i, j)
+# One explicit signature per kernel and array kind the renderers pass (issue 19): compiled
+# once (at import, or loaded from the cache) instead of once per caller's argument types,
+# integer literals included; grid coordinates and heights are float64 (an integer or
+# float32 argument converts exactly), DSM and local-maximum maps float32 C-contiguous.
+_DSM = "float32[:, ::1]"
+_ZMAX = "float32[:, :, ::1]"
+_GRID = "float32[:, ::1], int64, int64, int64, int64, float64, float64"
+#: a float32 DSM block, or a float64 strided grid (the SAR's look-vector grid)
+_BILINEAR_SIGS = [f"float64({a}, float64, float64)" for a in (_DSM, "float64[:, :]")]
+_WBILINEAR_SIGS = [f"float64({a}, int64, int64, int64, int64, float64, float64)"
+                   for a in (_DSM, "float64[:, :]")]
+_MARCH = "float64, float64, float64, float64, float64, float64, float64, float64"
+_RAY = "float64, float64, float64, float64, float64, float64"
 
 
 #: radii of the two local-maximum maps that let marches skip empty space [cells]
@@ -44,7 +52,7 @@ def local_max_map(dsm: np.ndarray) -> np.ndarray:
 # the kernels on a block of the grid (offset (oi, oj), full grid (rows, cols)): every
 # coordinate in the full grid's frame, only the array reads offset; the whole-grid kernels
 # are these at offset 0 (saropt.scene.raycast_window)
-@njit(cache=True, inline="always")
+@njit(_WBILINEAR_SIGS, cache=True)
 def wbilinear(a, oi, oj, rows, cols, i, j):
     """Bilinear sample at fractional (i, j) of a (rows, cols) grid, clamped at its border,
     read from the grid's block ``a`` at offset (oi, oj) (:mod:`saropt.scene.raycast_window`)."""
@@ -70,14 +78,20 @@ def wbilinear(a, oi, oj, rows, cols, i, j):
             + fi * ((1 - fj) * a[i0 + 1, j0] + fj * a[i0 + 1, j0 + 1]))
 
 
-@njit(cache=True, inline="always")
+@njit(_BILINEAR_SIGS, cache=True)
+def bilinear(a, i, j):
+    """Bilinear sample of 2-D array a at fractional (i, j), clamped at the border."""
+    return wbilinear(a, 0, 0, a.shape[0], a.shape[1], i, j)
+
+
+@njit(f"float32({_GRID})", cache=True)
 def wnear(a, oi, oj, rows, cols, i, j):
     ii = min(max(int(i + 0.5), 0), rows - 1)
     jj = min(max(int(j + 0.5), 0), cols - 1)
     return a[ii - oi, jj - oj]
 
 
-@njit(cache=True)
+@njit(f"boolean({_DSM}, {_ZMAX}, int64, int64, int64, int64, {_MARCH})", cache=True)
 def woccluded(dsm, zmax_map, oi, oj, rows, cols, i, j, z, di, dj, rise, z_max, eps):
     """:func:`occluded` on a block at offset (oi, oj) of a (rows, cols) grid."""
     hor = np.sqrt(di * di + dj * dj)
@@ -106,7 +120,8 @@ def woccluded(dsm, zmax_map, oi, oj, rows, cols, i, j, z, di, dj, rise, z_max, e
             return True
 
 
-@njit(cache=True)
+@njit(f"Tuple((float64, float64, float64, boolean))({_DSM}, {_ZMAX}, int64, int64, int64, "
+      f"int64, {_RAY})", cache=True)
 def wfirst_hit(dsm, zmax_map, oi, oj, rows, cols, i_top, j_top, z_top, i_bot, j_bot, z_bot):
     """:func:`first_hit` on a block at offset (oi, oj) of a (rows, cols) grid."""
     n = int(max(abs(i_bot - i_top), abs(j_bot - j_top)) / MARCH_STEP_CELLS) + 2
@@ -157,7 +172,7 @@ def wfirst_hit(dsm, zmax_map, oi, oj, rows, cols, i_top, j_top, z_top, i_bot, j_
     return i_bot, j_bot, z_bot, False
 
 
-@njit(cache=True)
+@njit(f"boolean({_DSM}, {_ZMAX}, {_MARCH})", cache=True)
 def occluded(dsm, zmax_map, i, j, z, di, dj, rise, z_max, eps):
     """True if the line from (i, j, z) towards a distant source hits the DSM.
 
@@ -170,7 +185,7 @@ def occluded(dsm, zmax_map, i, j, z, di, dj, rise, z_max, eps):
                      z_max, eps)
 
 
-@njit(cache=True)
+@njit(f"Tuple((float64, float64, float64, boolean))({_DSM}, {_ZMAX}, {_RAY})", cache=True)
 def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
     """First intersection of the straight ray (top -> bottom) with the DSM surface.
 
@@ -180,7 +195,7 @@ def first_hit(dsm, zmax_map, i_top, j_top, z_top, i_bot, j_bot, z_bot):
                       i_bot, j_bot, z_bot)
 
 
-@njit(cache=True, inline="always")
+@njit("float64(int64, int64, int64)", cache=True)
 def hash_uniform(a, b, c):
     """Deterministic uniform [0, 1) number from three integers (splitmix64-style)."""
     x = np.uint64(a) * np.uint64(0x9E3779B97F4A7C15)

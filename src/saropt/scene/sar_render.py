@@ -85,7 +85,7 @@ PSF_HALF_TAPS = 4
 NESZ = 10 ** (-19 / 10)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _splat(acc, r, c, v):
     rows, cols = acc.shape
     if r < 0.0 or c < 0.0 or r > rows - 1.0 or c > cols - 1.0:
@@ -108,124 +108,135 @@ def _splat(acc, r, c, v):
 def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr, obj_col,
             obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim,
             visible, crown_power, crown_depth):
-    rows, cols = dsm.shape
+    # the parallel loop only calls the serial chunk kernel: numba's parfor passes then see a
+    # one-call body instead of the whole renderer (their compile time grows with the body)
+    rows = dsm.shape[0]
     z_max = dsm.max() + 1.0
     chunk = (rows + n_chunks - 1) // n_chunks
-    ni, nj = look.shape[0], look.shape[1]
     for k in prange(n_chunks):
-        acc = dist[k]
-        are = pre[k]
-        aim = pim[k]
-        for i in range(k * chunk, min((k + 1) * chunk, rows)):
-            cur = obj_ptr[i]
-            end = obj_ptr[i + 1]
-            for j in range(cols):
-                # the clutter object centred on this cell, if any (row-sorted lists)
-                orcs = 0.0
-                if cur < end and obj_col[cur] == j:
-                    orcs = obj_val[cur]
-                    cur += 1
-                # line of sight to the sensor (bilinear on the coarse look grid)
-                gi = i / (rows - 1.0) * (ni - 1.0)
-                gj = j / (cols - 1.0) * (nj - 1.0)
-                le = bilinear(look[:, :, 0], gi, gj)
-                ln = bilinear(look[:, :, 1], gi, gj)
-                lu = bilinear(look[:, :, 2], gi, gj)
-                hor = np.sqrt(le * le + ln * ln)
-                di = -ln / hor * MARCH_STEP_CELLS
-                dj = le / hor * MARCH_STEP_CELLS
-                rise = lu / hor * MARCH_STEP_CELLS * posting
-                z = dsm[i, j]
-                vis = not occluded(dsm, zmax_map, i, j, z + 0.05, di, dj, rise, z_max,
-                                   SHADOW_EPS_M)
-                visible[i, j] = vis
-                mat = material[i, j]
-                if vis:
-                    ip = min(i + 1, rows - 1)
-                    im = max(i - 1, 0)
-                    jp = min(j + 1, cols - 1)
-                    jm = max(j - 1, 0)
-                    gx = (dsm[i, jp] - dsm[i, jm]) / ((jp - jm) * posting)
-                    gy = (dsm[im, j] - dsm[ip, j]) / ((ip - im) * posting)
-                    nn = np.sqrt(gx * gx + gy * gy + 1.0)
-                    cos_l = (-gx * le - gy * ln + lu) / nn
-                    if cos_l > 0.0:
-                        s = sig_k[mat] * cos_l ** sig_p[mat] * texture[i, j] * posting * posting * nn
-                        if mat == C.TREE:
-                            s *= crown_power
-                            depth = crown_depth * (z - ground[i, j])
-                            for t in range(TREE_LAYERS):
-                                zt = z - depth * t / TREE_LAYERS
-                                r = poly_eval(fc[0], foff, fsc, i, j, zt)
-                                c = poly_eval(fc[1], foff, fsc, i, j, zt)
-                                _splat(acc, r, c, s / TREE_LAYERS)
-                        else:
-                            r = poly_eval(fc[0], foff, fsc, i, j, z)
-                            c = poly_eval(fc[1], foff, fsc, i, j, z)
-                            _splat(acc, r, c, s)
-                            prob = METAL_POINT_PROB if mat == C.ROOF_METAL else (
-                                ROOF_POINT_PROB if building[i, j] > 0 else GROUND_POINT_PROB)
-                            a = 0.0
-                            if hash_uniform(i, j, 7) < prob:
-                                a = np.sqrt(CLUTTER_POINT_RCS * (0.1 - np.log(
-                                    1e-6 + hash_uniform(i, j, 9))))
-                            if orcs > 0.0:
-                                a = np.sqrt(a * a + orcs)
-                            if a > 0.0:
-                                ph = 2 * np.pi * hash_uniform(i, j, 8)
-                                _splat(are, r, c, a * np.cos(ph))
-                                _splat(aim, r, c, a * np.sin(ph))
-                # walls facing the sensor, towards each lower 4-neighbour
-                for q in range(4):
-                    oi = (0, 0, 1, -1)[q]
-                    oj = (1, -1, 0, 0)[q]
-                    ii = i + oi
-                    jj = j + oj
-                    if ii < 0 or jj < 0 or ii >= rows or jj >= cols:
-                        continue
-                    z_low = dsm[ii, jj]
-                    if z - z_low < WALL_MIN_M:
-                        continue
-                    we = float(oj)
-                    wn = float(-oi)
-                    cos_w = we * le + wn * ln
-                    if cos_w <= 0.0:
-                        continue
-                    ie = i + 0.5 * oi
-                    je = j + 0.5 * oj
-                    bid = building[i, j]
-                    base = ground[ii, jj]
-                    nk = int((z - z_low) / WALL_DZ_M) + 1
-                    dz = (z - z_low) / nk
-                    sw = WALL_K * cos_w ** WALL_P * wall_tex[bid] * posting * dz
-                    for t in range(nk):
-                        zk = z_low + (t + 0.5) * dz
-                        if occluded(dsm, zmax_map, ie, je, zk, di, dj, rise, z_max,
-                                    SHADOW_EPS_M):
-                            continue
-                        r = poly_eval(fc[0], foff, fsc, ie, je, zk)
-                        c = poly_eval(fc[1], foff, fsc, ie, je, zk)
-                        _splat(acc, r, c, sw)
-                        if ((zk - base) % FLOOR_HEIGHT_M) < dz and zk - base > 2.0:
-                            if hash_uniform(i * 4 + q, j, t) < FACADE_POINT_PROB:
-                                a = np.sqrt(FACADE_POINT_RCS * (0.2 + 2 * hash_uniform(i, j, t + 99)))
-                                ph = 2 * np.pi * hash_uniform(j, i * 4 + q, t)
-                                _splat(are, r, c, a * np.cos(ph))
-                                _splat(aim, r, c, a * np.sin(ph))
-                    # double bounce at the wall foot (ground in front must be visible)
-                    zf = z_low + 0.05
-                    if not occluded(dsm, zmax_map, ie, je, zf, di, dj, rise, z_max,
-                                    SHADOW_EPS_M):
-                        align = cos_w / hor
-                        gain = np.exp(-(1.0 - align) / DOUBLE_BOUNCE_WIDTH)
-                        p_db = DOUBLE_BOUNCE_K * (z - z_low) * posting * gain
-                        if p_db > 1e-6:
-                            r = poly_eval(fc[0], foff, fsc, ie, je, z_low)
-                            c = poly_eval(fc[1], foff, fsc, ie, je, z_low)
-                            a = np.sqrt(p_db)
-                            ph = 2 * np.pi * hash_uniform(i * 4 + q, j, 12345)
+        _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr,
+                     obj_col, obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, z_max,
+                     k * chunk, min((k + 1) * chunk, rows), dist[k], pre[k], pim[k], visible,
+                     crown_power, crown_depth)
+
+
+@njit(cache=True)
+def _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr,
+                 obj_col, obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, z_max, i0, i1,
+                 acc, are, aim, visible, crown_power, crown_depth):
+    """DSM rows i0..i1 of :func:`_render` into one chunk's accumulators (acc, are, aim)."""
+    rows, cols = dsm.shape
+    ni, nj = look.shape[0], look.shape[1]
+    for i in range(i0, i1):
+        cur = obj_ptr[i]
+        end = obj_ptr[i + 1]
+        for j in range(cols):
+            # the clutter object centred on this cell, if any (row-sorted lists)
+            orcs = 0.0
+            if cur < end and obj_col[cur] == j:
+                orcs = obj_val[cur]
+                cur += 1
+            # line of sight to the sensor (bilinear on the coarse look grid)
+            gi = i / (rows - 1.0) * (ni - 1.0)
+            gj = j / (cols - 1.0) * (nj - 1.0)
+            le = bilinear(look[:, :, 0], gi, gj)
+            ln = bilinear(look[:, :, 1], gi, gj)
+            lu = bilinear(look[:, :, 2], gi, gj)
+            hor = np.sqrt(le * le + ln * ln)
+            di = -ln / hor * MARCH_STEP_CELLS
+            dj = le / hor * MARCH_STEP_CELLS
+            rise = lu / hor * MARCH_STEP_CELLS * posting
+            z = dsm[i, j]
+            vis = not occluded(dsm, zmax_map, i, j, z + 0.05, di, dj, rise, z_max,
+                               SHADOW_EPS_M)
+            visible[i, j] = vis
+            mat = material[i, j]
+            if vis:
+                ip = min(i + 1, rows - 1)
+                im = max(i - 1, 0)
+                jp = min(j + 1, cols - 1)
+                jm = max(j - 1, 0)
+                gx = (dsm[i, jp] - dsm[i, jm]) / ((jp - jm) * posting)
+                gy = (dsm[im, j] - dsm[ip, j]) / ((ip - im) * posting)
+                nn = np.sqrt(gx * gx + gy * gy + 1.0)
+                cos_l = (-gx * le - gy * ln + lu) / nn
+                if cos_l > 0.0:
+                    s = sig_k[mat] * cos_l ** sig_p[mat] * texture[i, j] * posting * posting * nn
+                    if mat == C.TREE:
+                        s *= crown_power
+                        depth = crown_depth * (z - ground[i, j])
+                        for t in range(TREE_LAYERS):
+                            zt = z - depth * t / TREE_LAYERS
+                            r = poly_eval(fc[0], foff, fsc, i, j, zt)
+                            c = poly_eval(fc[1], foff, fsc, i, j, zt)
+                            _splat(acc, r, c, s / TREE_LAYERS)
+                    else:
+                        r = poly_eval(fc[0], foff, fsc, i, j, z)
+                        c = poly_eval(fc[1], foff, fsc, i, j, z)
+                        _splat(acc, r, c, s)
+                        prob = METAL_POINT_PROB if mat == C.ROOF_METAL else (
+                            ROOF_POINT_PROB if building[i, j] > 0 else GROUND_POINT_PROB)
+                        a = 0.0
+                        if hash_uniform(i, j, 7) < prob:
+                            a = np.sqrt(CLUTTER_POINT_RCS * (0.1 - np.log(
+                                1e-6 + hash_uniform(i, j, 9))))
+                        if orcs > 0.0:
+                            a = np.sqrt(a * a + orcs)
+                        if a > 0.0:
+                            ph = 2 * np.pi * hash_uniform(i, j, 8)
                             _splat(are, r, c, a * np.cos(ph))
                             _splat(aim, r, c, a * np.sin(ph))
+            # walls facing the sensor, towards each lower 4-neighbour
+            for q in range(4):
+                oi = (0, 0, 1, -1)[q]
+                oj = (1, -1, 0, 0)[q]
+                ii = i + oi
+                jj = j + oj
+                if ii < 0 or jj < 0 or ii >= rows or jj >= cols:
+                    continue
+                z_low = dsm[ii, jj]
+                if z - z_low < WALL_MIN_M:
+                    continue
+                we = float(oj)
+                wn = float(-oi)
+                cos_w = we * le + wn * ln
+                if cos_w <= 0.0:
+                    continue
+                ie = i + 0.5 * oi
+                je = j + 0.5 * oj
+                bid = building[i, j]
+                base = ground[ii, jj]
+                nk = int((z - z_low) / WALL_DZ_M) + 1
+                dz = (z - z_low) / nk
+                sw = WALL_K * cos_w ** WALL_P * wall_tex[bid] * posting * dz
+                for t in range(nk):
+                    zk = z_low + (t + 0.5) * dz
+                    if occluded(dsm, zmax_map, ie, je, zk, di, dj, rise, z_max,
+                                SHADOW_EPS_M):
+                        continue
+                    r = poly_eval(fc[0], foff, fsc, ie, je, zk)
+                    c = poly_eval(fc[1], foff, fsc, ie, je, zk)
+                    _splat(acc, r, c, sw)
+                    if ((zk - base) % FLOOR_HEIGHT_M) < dz and zk - base > 2.0:
+                        if hash_uniform(i * 4 + q, j, t) < FACADE_POINT_PROB:
+                            a = np.sqrt(FACADE_POINT_RCS * (0.2 + 2 * hash_uniform(i, j, t + 99)))
+                            ph = 2 * np.pi * hash_uniform(j, i * 4 + q, t)
+                            _splat(are, r, c, a * np.cos(ph))
+                            _splat(aim, r, c, a * np.sin(ph))
+                # double bounce at the wall foot (ground in front must be visible)
+                zf = z_low + 0.05
+                if not occluded(dsm, zmax_map, ie, je, zf, di, dj, rise, z_max,
+                                SHADOW_EPS_M):
+                    align = cos_w / hor
+                    gain = np.exp(-(1.0 - align) / DOUBLE_BOUNCE_WIDTH)
+                    p_db = DOUBLE_BOUNCE_K * (z - z_low) * posting * gain
+                    if p_db > 1e-6:
+                        r = poly_eval(fc[0], foff, fsc, ie, je, z_low)
+                        c = poly_eval(fc[1], foff, fsc, ie, je, z_low)
+                        a = np.sqrt(p_db)
+                        ph = 2 * np.pi * hash_uniform(i * 4 + q, j, 12345)
+                        _splat(are, r, c, a * np.cos(ph))
+                        _splat(aim, r, c, a * np.sin(ph))
 
 
 def _psf_kernel() -> np.ndarray:

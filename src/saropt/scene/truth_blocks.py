@@ -66,53 +66,65 @@ def coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc,
     sees is its point (out_h), imaged in the optical image (out_opt) where that sees it too
     (out_mask). :func:`saropt.scene.truth_reference.optical_in_sar` runs it on the whole DSM at
     offset 0."""
-    rows, cols = out_opt.shape
+    # the parallel loop only calls the serial row kernel: numba's parfor passes then see a
+    # one-call body instead of the whole walk (their compile time grows with the body)
+    for rb in prange(out_opt.shape[0]):
+        _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, rb, r0, c0, ic, ioff, isc, z_top,
+                        z_bot, z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt,
+                        out_mask, out_h, out_n)
+
+
+@njit(cache=True)
+def _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, rb, r0, c0, ic, ioff, isc, z_top,
+                    z_bot, z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt, out_mask,
+                    out_h, out_n):
+    """Row rb of the block outputs of :func:`coregister_block`."""
+    cols = out_opt.shape[1]
     orows, ocols = optical.shape
-    for rb in prange(rows):
-        r = r0 + rb
-        for cb in range(cols):
-            c = c0 + cb
-            it = poly_eval(ic[0], ioff, isc, r, c, z_top)
-            jt = poly_eval(ic[1], ioff, isc, r, c, z_top)
-            ib = poly_eval(ic[0], ioff, isc, r, c, z_bot)
-            jb = poly_eval(ic[1], ioff, isc, r, c, z_bot)
-            out_opt[rb, cb] = np.nan
-            out_h[rb, cb] = np.nan
-            out_mask[rb, cb] = 0
-            out_n[rb, cb] = 0
-            span = max(abs(ib - it), abs(jb - jt))
-            df = MARCH_STEP_CELLS / max(span, 1.0)
-            f0, found, zs, is_, js = 0.0, False, 0.0, 0.0, 0.0
-            while f0 < 1.0:
-                i0 = it + f0 * (ib - it)
-                j0 = jt + f0 * (jb - jt)
-                z0 = z_top + f0 * (z_bot - z_top)
-                i, j, z, ok = wfirst_hit(dsm, zmax_map, oi, oj, grows, gcols, i0, j0, z0, ib, jb,
-                                         z_bot)
-                if not ok:
-                    break
-                out_n[rb, cb] += 1
-                if not found and not woccluded(dsm, zmax_map, oi, oj, grows, gcols, i, j,
-                                               z + 0.05, sar_dir[0], sar_dir[1], sar_dir[2],
-                                               z_max, VIS_EPS_M):
-                    found, zs, is_, js = True, z, i, j
-                if z_top == z_bot:
-                    break
-                fh = (z_top - z) / (z_top - z_bot)
-                f0 = _exit_fraction_w(dsm, oi, oj, grows, gcols, fh, it, jt, z_top, ib, jb,
-                                      z_bot, df)
-            if not found:
-                continue
-            out_h[rb, cb] = zs
-            orr = poly_eval(fc[0], foff, fsc, is_, js, zs)
-            occ = poly_eval(fc[1], foff, fsc, is_, js, zs)
-            if orr < 0.0 or occ < 0.0 or orr > orows - 1.0 or occ > ocols - 1.0:
-                continue
-            out_opt[rb, cb] = wbilinear(optical, 0, 0, orows, ocols, orr, occ)
-            if woccluded(dsm, zmax_map, oi, oj, grows, gcols, is_, js, zs + 0.05, opt_dir[0],
-                         opt_dir[1], opt_dir[2], z_max, VIS_EPS_M):
-                continue
-            out_mask[rb, cb] = 1
+    r = r0 + rb
+    for cb in range(cols):
+        c = c0 + cb
+        it = poly_eval(ic[0], ioff, isc, r, c, z_top)
+        jt = poly_eval(ic[1], ioff, isc, r, c, z_top)
+        ib = poly_eval(ic[0], ioff, isc, r, c, z_bot)
+        jb = poly_eval(ic[1], ioff, isc, r, c, z_bot)
+        out_opt[rb, cb] = np.nan
+        out_h[rb, cb] = np.nan
+        out_mask[rb, cb] = 0
+        out_n[rb, cb] = 0
+        span = max(abs(ib - it), abs(jb - jt))
+        df = MARCH_STEP_CELLS / max(span, 1.0)
+        f0, found, zs, is_, js = 0.0, False, 0.0, 0.0, 0.0
+        while f0 < 1.0:
+            i0 = it + f0 * (ib - it)
+            j0 = jt + f0 * (jb - jt)
+            z0 = z_top + f0 * (z_bot - z_top)
+            i, j, z, ok = wfirst_hit(dsm, zmax_map, oi, oj, grows, gcols, i0, j0, z0, ib, jb,
+                                     z_bot)
+            if not ok:
+                break
+            out_n[rb, cb] += 1
+            if not found and not woccluded(dsm, zmax_map, oi, oj, grows, gcols, i, j,
+                                           z + 0.05, sar_dir[0], sar_dir[1], sar_dir[2],
+                                           z_max, VIS_EPS_M):
+                found, zs, is_, js = True, z, i, j
+            if z_top == z_bot:
+                break
+            fh = (z_top - z) / (z_top - z_bot)
+            f0 = _exit_fraction_w(dsm, oi, oj, grows, gcols, fh, it, jt, z_top, ib, jb,
+                                  z_bot, df)
+        if not found:
+            continue
+        out_h[rb, cb] = zs
+        orr = poly_eval(fc[0], foff, fsc, is_, js, zs)
+        occ = poly_eval(fc[1], foff, fsc, is_, js, zs)
+        if orr < 0.0 or occ < 0.0 or orr > orows - 1.0 or occ > ocols - 1.0:
+            continue
+        out_opt[rb, cb] = wbilinear(optical, 0, 0, orows, ocols, orr, occ)
+        if woccluded(dsm, zmax_map, oi, oj, grows, gcols, is_, js, zs + 0.05, opt_dir[0],
+                     opt_dir[1], opt_dir[2], z_max, VIS_EPS_M):
+            continue
+        out_mask[rb, cb] = 1
 
 
 def _block_samples(r0: int, r1: int, c0: int, c1: int):
