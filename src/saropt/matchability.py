@@ -44,6 +44,7 @@ from numba import njit, prange
 from saropt.errors import InputError
 from saropt.matching.census import census_transform, popcount64
 from saropt.matching.structural import StructuralParams, structural_descriptor
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 logger = logging.getLogger(__name__)
 
@@ -230,51 +231,63 @@ def _cost_volumes_kernel(sar_code, opt_code, sar_bin, opt_bin, mask, corners, wi
     """
     n = corners.shape[0]
     side = 2 * search + 1
-    nb = MI_BINS
     census = np.empty((n, side, side), np.float64)
     mi = np.empty((n, side, side), np.float64)
+    # the parallel loop only calls the serial per-window kernel (numba's parfor passes then
+    # see a one-call body, issue 19); np.int64: one specialisation (the parallel body sees
+    # the index as uint64)
     for k in prange(n):
-        r0 = corners[k, 0]
-        c0 = corners[k, 1]
-        ii, jj, m = _masked_pixels(mask, r0, c0, window)
-        code = np.empty(m, np.uint64)
-        abin = np.empty(m, np.int64)
-        ha = np.zeros(nb, np.int64)
-        for t in range(m):
-            code[t] = sar_code[ii[t], jj[t]]
-            abin[t] = sar_bin[ii[t], jj[t]] * nb
-            ha[sar_bin[ii[t], jj[t]]] += 1
-        if m == 0:
-            census[k] = np.nan
-            mi[k] = np.nan
-            continue
-        base = nlog2n[m]
-        for q in range(nb):
-            base -= nlog2n[ha[q]]
-        joint = np.empty(nb * nb, np.int64)
-        hb = np.empty(nb, np.int64)
-        for a in range(side):
-            dr = a - search
-            for b in range(side):
-                dc = b - search
-                joint[:] = 0
-                hb[:] = 0
-                ham = 0
-                for t in range(m):
-                    rr = ii[t] + dr
-                    cc = jj[t] + dc
-                    ham += popcount64(code[t] ^ opt_code[rr, cc])
-                    ob = opt_bin[rr, cc]
-                    joint[abin[t] + ob] += 1
-                    hb[ob] += 1
-                s = base
-                for q in range(nb * nb):
-                    s += nlog2n[joint[q]]
-                for q in range(nb):
-                    s -= nlog2n[hb[q]]
-                census[k, a, b] = ham / m
-                mi[k, a, b] = s / m
+        _window_volumes(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
+                        nlog2n, np.int64(k), census, mi)
     return census, mi
+
+
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+def _window_volumes(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
+                    nlog2n, k, census, mi):
+    """Window k of :func:`_cost_volumes_kernel` into census[k] and mi[k]."""
+    side = 2 * search + 1
+    nb = MI_BINS
+    r0 = corners[k, 0]
+    c0 = corners[k, 1]
+    ii, jj, m = _masked_pixels(mask, r0, c0, window)
+    code = np.empty(m, np.uint64)
+    abin = np.empty(m, np.int64)
+    ha = np.zeros(nb, np.int64)
+    for t in range(m):
+        code[t] = sar_code[ii[t], jj[t]]
+        abin[t] = sar_bin[ii[t], jj[t]] * nb
+        ha[sar_bin[ii[t], jj[t]]] += 1
+    if m == 0:
+        census[k] = np.nan
+        mi[k] = np.nan
+        return
+    base = nlog2n[m]
+    for q in range(nb):
+        base -= nlog2n[ha[q]]
+    joint = np.empty(nb * nb, np.int64)
+    hb = np.empty(nb, np.int64)
+    for a in range(side):
+        dr = a - search
+        for b in range(side):
+            dc = b - search
+            joint[:] = 0
+            hb[:] = 0
+            ham = 0
+            for t in range(m):
+                rr = ii[t] + dr
+                cc = jj[t] + dc
+                ham += popcount64(code[t] ^ opt_code[rr, cc])
+                ob = opt_bin[rr, cc]
+                joint[abin[t] + ob] += 1
+                hb[ob] += 1
+            s = base
+            for q in range(nb * nb):
+                s += nlog2n[joint[q]]
+            for q in range(nb):
+                s -= nlog2n[hb[q]]
+            census[k, a, b] = ham / m
+            mi[k, a, b] = s / m
 
 
 def cost_volumes(sar8: np.ndarray, opt8: np.ndarray, mask: np.ndarray, corners: np.ndarray,

@@ -14,6 +14,7 @@ from numba import njit, prange, types
 from numba.extending import intrinsic
 
 from saropt.errors import InputError
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 #: largest census window (rows, cols): 7 rows x 9 cols = 62 neighbour bits in a uint64
 MAX_CENSUS_WINDOW = (7, 9)
@@ -70,33 +71,43 @@ def _shift_in(code, other, centre):
 
 
 @njit(parallel=True, cache=True)
-def _census_kernel(img, rows, cols):
-    """Census codes; interior rows are built one window cell at a time over the whole
-    row (the column loop innermost, so it vectorises), borders with clamped indices."""
-    h, w = img.shape
-    out = np.zeros((h, w), np.uint64)
+def _census_kernel(img, rows, cols, out):
+    """Census codes into out ((H, W) uint64 zeros, allocated by the caller: an np.zeros
+    here would be one more parallel loop to compile); interior rows are built one window
+    cell at a time over the whole row (the column loop innermost, so it vectorises),
+    borders with clamped indices."""
+    h = img.shape[0]
     hr = rows // 2
     hc = cols // 2
+    # the parallel loop only calls the serial row kernel (numba's parfor passes then see a
+    # one-call body, issue 19); np.int64: one specialisation (the parallel body sees the
+    # index as uint64)
     for r in prange(h):
-        o = out[r]
-        if r - hr >= 0 and r + hr < h and w > 2 * hc:
-            c0 = hc
-            c1 = w - hc
-            centre = img[r]
-            for i in range(-hr, hr + 1):
-                src = img[r + i]
-                for j in range(-hc, hc + 1):
-                    if i == 0 and j == 0:
-                        continue
-                    _shift_in(o[c0:c1], src[c0 + j:c1 + j], centre[c0:c1])
-            for c in range(0, c0):
-                o[c] = _census_clamped(img, r, c, hr, hc)
-            for c in range(c1, w):
-                o[c] = _census_clamped(img, r, c, hr, hc)
-        else:
-            for c in range(w):
-                o[c] = _census_clamped(img, r, c, hr, hc)
+        _census_row(img, out[r], np.int64(r), hr, hc)
     return out
+
+
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+def _census_row(img, o, r, hr, hc):
+    """Row r of :func:`_census_kernel` into o."""
+    h, w = img.shape
+    if r - hr >= 0 and r + hr < h and w > 2 * hc:
+        c0 = hc
+        c1 = w - hc
+        centre = img[r]
+        for i in range(-hr, hr + 1):
+            src = img[r + i]
+            for j in range(-hc, hc + 1):
+                if i == 0 and j == 0:
+                    continue
+                _shift_in(o[c0:c1], src[c0 + j:c1 + j], centre[c0:c1])
+        for c in range(0, c0):
+            o[c] = _census_clamped(img, r, c, hr, hc)
+        for c in range(c1, w):
+            o[c] = _census_clamped(img, r, c, hr, hc)
+    else:
+        for c in range(w):
+            o[c] = _census_clamped(img, r, c, hr, hc)
 
 
 def census_transform(image: np.ndarray, window=(5, 5)) -> np.ndarray:
@@ -113,7 +124,7 @@ def census_transform(image: np.ndarray, window=(5, 5)) -> np.ndarray:
     """
     rows, cols = check_census_window(window)
     img = np.ascontiguousarray(image, dtype=np.float32)
-    return _census_kernel(img, rows, cols)
+    return _census_kernel(img, rows, cols, np.zeros(img.shape, np.uint64))
 
 
 def hamming_lut(nbits: int, scale: int) -> np.ndarray:

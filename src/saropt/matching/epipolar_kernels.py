@@ -11,6 +11,7 @@ from numba import njit, prange
 
 from saropt.matching.census import popcount64
 from saropt.matching.costs import COST_SCALE
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 
 @njit(inline="always")
@@ -29,28 +30,38 @@ def warp_slice(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_va
     """The other image sampled (bilinear) at every reference pixel's position for
     hypothesis k (height h0 + k * step); out_valid False outside the image or where any of
     the four samples is nodata or the position is unknown (NaN)."""
-    h, w = h0.shape
+    # the parallel loops of this module only call a serial kernel per row or hypothesis
+    # (numba's parfor passes then see a one-call body, issue 19); np.int64: one
+    # specialisation (the parallel body sees the index as uint64)
+    for r in prange(h0.shape[0]):
+        _warp_row(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid,
+                  np.int64(r))
+
+
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+def _warp_row(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid, r):
+    """Row r of :func:`warp_slice`."""
+    w = h0.shape[1]
     ho, wo = other.shape
-    for r in prange(h):
-        for c in range(w):
-            t = (h0[r, c] + k * step - h_mid) / h_half
-            y, x = _position(coef, r, c, t)
-            out[r, c] = 0.0
-            out_valid[r, c] = False
-            if not (y >= 0.0 and x >= 0.0 and y <= ho - 1.0 and x <= wo - 1.0):
-                continue
-            y0 = min(int(y), ho - 2) if ho > 1 else 0
-            x0 = min(int(x), wo - 2) if wo > 1 else 0
-            y1 = min(y0 + 1, ho - 1)
-            x1 = min(x0 + 1, wo - 1)
-            if not (other_valid[y0, x0] and other_valid[y0, x1] and other_valid[y1, x0]
-                    and other_valid[y1, x1]):
-                continue
-            fy = y - y0
-            fx = x - x0
-            out[r, c] = ((1 - fy) * ((1 - fx) * other[y0, x0] + fx * other[y0, x1])
-                         + fy * ((1 - fx) * other[y1, x0] + fx * other[y1, x1]))
-            out_valid[r, c] = True
+    for c in range(w):
+        t = (h0[r, c] + k * step - h_mid) / h_half
+        y, x = _position(coef, r, c, t)
+        out[r, c] = 0.0
+        out_valid[r, c] = False
+        if not (y >= 0.0 and x >= 0.0 and y <= ho - 1.0 and x <= wo - 1.0):
+            continue
+        y0 = min(int(y), ho - 2) if ho > 1 else 0
+        x0 = min(int(x), wo - 2) if wo > 1 else 0
+        y1 = min(y0 + 1, ho - 1)
+        x1 = min(x0 + 1, wo - 1)
+        if not (other_valid[y0, x0] and other_valid[y0, x1] and other_valid[y1, x0]
+                and other_valid[y1, x1]):
+            continue
+        fy = y - y0
+        fx = x - x0
+        out[r, c] = ((1 - fy) * ((1 - fx) * other[y0, x0] + fx * other[y0, x1])
+                     + fy * ((1 - fx) * other[y1, x0] + fx * other[y1, x1]))
+        out_valid[r, c] = True
 
 
 @njit(cache=True)
@@ -86,41 +97,50 @@ def epipolar_cost_volume(coef, h0, step, h_mid, h_half, other, other_valid, cref
     win_rows x win_cols, replicate border) compared with the reference census ``cref``
     and its MI bin looked up with the reference bin ``bref`` in ``table`` (Eq. 43 mix
     with weights w_mi, w_census)."""
+    for k in prange(out.shape[2]):
+        _cost_slice(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref, ref_valid,
+                    win_rows, win_cols, lut, table, w_mi, w_census, q_offset, q_scale, nbins,
+                    out, np.int64(k))
+
+
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+def _cost_slice(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref, ref_valid,
+                win_rows, win_cols, lut, table, w_mi, w_census, q_offset, q_scale, nbins, out,
+                k):
+    """Hypothesis k of :func:`epipolar_cost_volume`: out[:, :, k]."""
     h, w = h0.shape
-    nd = out.shape[2]
     hr = win_rows // 2
     hc = win_cols // 2
-    for k in prange(nd):
-        img = np.empty((h, w), np.float32)
-        ok = np.empty((h, w), np.bool_)
-        _warp_serial(coef, h0, float(k), step, h_mid, h_half, other, other_valid, img, ok)
-        for r in range(h):
-            for c in range(w):
-                if not ref_valid[r, c]:
-                    out[r, c, k] = 0
-                    continue
-                if not ok[r, c]:
-                    out[r, c, k] = COST_SCALE
-                    continue
-                v = 0.0
-                centre = img[r, c]
-                if w_census > 0.0:
-                    code = np.uint64(0)
-                    for i in range(-hr, hr + 1):
-                        rr = min(max(r + i, 0), h - 1)
-                        for j in range(-hc, hc + 1):
-                            if i == 0 and j == 0:
-                                continue
-                            cc = min(max(c + j, 0), w - 1)
-                            code = code << np.uint64(1)
-                            if img[rr, cc] < centre:
-                                code = code | np.uint64(1)
-                    v += w_census * lut[popcount64(code ^ cref[r, c])]
-                if w_mi > 0.0:
-                    b = np.rint((centre - q_offset) * q_scale)
-                    b = min(max(b, 0.0), nbins - 1.0)
-                    v += w_mi * table[bref[r, c], int(b)]
-                out[r, c, k] = np.uint16(v + 0.5)
+    img = np.empty((h, w), np.float32)
+    ok = np.empty((h, w), np.bool_)
+    _warp_serial(coef, h0, float(k), step, h_mid, h_half, other, other_valid, img, ok)
+    for r in range(h):
+        for c in range(w):
+            if not ref_valid[r, c]:
+                out[r, c, k] = 0
+                continue
+            if not ok[r, c]:
+                out[r, c, k] = COST_SCALE
+                continue
+            v = 0.0
+            centre = img[r, c]
+            if w_census > 0.0:
+                code = np.uint64(0)
+                for i in range(-hr, hr + 1):
+                    rr = min(max(r + i, 0), h - 1)
+                    for j in range(-hc, hc + 1):
+                        if i == 0 and j == 0:
+                            continue
+                        cc = min(max(c + j, 0), w - 1)
+                        code = code << np.uint64(1)
+                        if img[rr, cc] < centre:
+                            code = code | np.uint64(1)
+                v += w_census * lut[popcount64(code ^ cref[r, c])]
+            if w_mi > 0.0:
+                b = np.rint((centre - q_offset) * q_scale)
+                b = min(max(b, 0.0), nbins - 1.0)
+                v += w_mi * table[bref[r, c], int(b)]
+            out[r, c, k] = np.uint16(v + 0.5)
 
 
 @njit(cache=True)
@@ -146,21 +166,34 @@ def other_view_heights(total, coef, h0, step, h_mid, h_half, ho, wo):
     return height
 
 
-@njit(parallel=True, cache=True)
 def consistent_heights(index, coef, h0, step, h_mid, h_half, other_height, threshold):
-    h, w = index.shape
-    ho, wo = other_height.shape
-    ok = np.zeros((h, w), np.bool_)
-    for r in prange(h):
-        for c in range(w):
-            i = index[r, c]
-            if np.isnan(i):
-                continue
-            hk = h0[r, c] + np.floor(i + 0.5) * step
-            y, x = _position(coef, r, c, (hk - h_mid) / h_half)
-            if not (y > -0.5 and x > -0.5 and y < ho - 0.5 and x < wo - 0.5):
-                continue
-            e = other_height[int(y + 0.5), int(x + 0.5)]
-            if not np.isnan(e) and abs(e - (h0[r, c] + i * step)) <= threshold * step:
-                ok[r, c] = True
+    """(H, W) bool: the pixels whose height (fractional hypothesis ``index``, NaN where
+    none) agrees within ``threshold`` hypothesis steps with the height the other view's
+    matching gave the pixel it lands on (nearest pixel of ``other_height``)."""
+    ok = np.zeros(index.shape, np.bool_)  # here, not in the kernel: one parallel loop less
+    _consistent_rows(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok)
     return ok
+
+
+@njit(parallel=True, cache=True)
+def _consistent_rows(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok):
+    for r in prange(index.shape[0]):
+        _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok,
+                        np.int64(r))
+
+
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+def _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok, r):
+    w = index.shape[1]
+    ho, wo = other_height.shape
+    for c in range(w):
+        i = index[r, c]
+        if np.isnan(i):
+            continue
+        hk = h0[r, c] + np.floor(i + 0.5) * step
+        y, x = _position(coef, r, c, (hk - h_mid) / h_half)
+        if not (y > -0.5 and x > -0.5 and y < ho - 0.5 and x < wo - 0.5):
+            continue
+        e = other_height[int(y + 0.5), int(x + 0.5)]
+        if not np.isnan(e) and abs(e - (h0[r, c] + i * step)) <= threshold * step:
+            ok[r, c] = True

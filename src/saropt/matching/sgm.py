@@ -39,6 +39,7 @@ from numba import njit, prange
 
 from saropt.errors import InputError
 from saropt.matching.scale import UINT16_MAX
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 PATHS_8 = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))
 PATHS_16 = PATHS_8 + ((1, 2), (1, -2), (-1, 2), (-1, -2), (2, 1), (2, -1), (-2, 1), (-2, -1))
@@ -168,20 +169,26 @@ def _two_passes(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins
     """
     h = cost.shape[0]
     half = h // 2
-    for t in prange(2):
-        if t == 0:
-            _raster_rows(cost, out, dirs_f, True, p1, p2, adaptive, guide, ring_f, mins_f,
-                         0, half, False, cmax)
-        else:
-            _raster_rows(cost, out, dirs_b, False, p1, p2, adaptive, guide, ring_b, mins_b,
-                         0, h - half, False, cmax)
-    for t in prange(2):
-        if t == 0:
-            _raster_rows(cost, out, dirs_f, True, p1, p2, adaptive, guide, ring_f, mins_f,
-                         half, h, True, cmax)
-        else:
-            _raster_rows(cost, out, dirs_b, False, p1, p2, adaptive, guide, ring_b, mins_b,
-                         h - half, h, True, cmax)
+    for phase in range(2):
+        for t in prange(2):
+            _pass_part(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f,
+                       ring_b, mins_b, cmax, t == 0, phase == 1, half)
+
+
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+def _pass_part(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f, ring_b,
+               mins_b, cmax, forward, second, half):
+    """One thread's share of a phase of :func:`_two_passes`. The flags are runtime values,
+    not literals: ``_raster_rows`` compiles once, not once per (forward, phase) (issue 19)."""
+    h = cost.shape[0]
+    if forward:
+        step0, step1 = (half, h) if second else (0, half)
+        _raster_rows(cost, out, dirs_f, forward, p1, p2, adaptive, guide, ring_f, mins_f,
+                     step0, step1, second, cmax)
+    else:
+        step0, step1 = (h - half, h) if second else (0, h - half)
+        _raster_rows(cost, out, dirs_b, forward, p1, p2, adaptive, guide, ring_b, mins_b,
+                     step0, step1, second, cmax)
 
 
 def split_directions(dirs):

@@ -26,6 +26,7 @@ from saropt.scene.epochs import CAR, FURNITURE, ROOF_OBJECT, object_noise
 from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 from saropt.streaming.windows import strips
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 log = logging.getLogger(__name__)
 
@@ -135,17 +136,20 @@ def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
 @njit(cache=True, parallel=True)
 def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top, z_bot,
             rows, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u, posting,
-            sky, out, hit, store_hit):
-    z_max = dsm.max() + 1.0
+            sky, out, hit, store_hit, z_max):
     # the parallel loop only calls the serial row kernel: numba's parfor passes then see a
-    # one-call body instead of the whole renderer (their compile time grows with the body)
+    # one-call body instead of the whole renderer (their compile time grows with the body;
+    # z_max, the DSM's top + 1 m, comes from the caller: a reduction here would be one more
+    # parallel loop);
+    # np.int64: the parallel body sees the loop index as uint64, the typing pass before it as
+    # int64, which would compile the row kernel twice
     for r in prange(rows):
         _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc,
-                    z_top, z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n,
+                    z_top, z_bot, np.int64(r), cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n,
                     sun_u, posting, sky, z_max, out, hit, store_hit)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
 def _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top,
                 z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u,
                 posting, sky, z_max, out, hit, store_hit):
@@ -230,7 +234,8 @@ def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *
         zmax_map = local_max_map(city.dsm)
     _render(city.dsm, zmax_map, city.ground, reflect, city.building, facade, inv_poly.coeffs,  # type: ignore[call-arg]  # numba
             inv_poly.offset, inv_poly.scale, z_top, z_bot, rows, cols, r0, c0, *sun_march,
-            *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit, hit_map)
+            *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit, hit_map,
+            z_top)
     rng = np.random.default_rng([seed, 12])
     img = out
     img *= np.float32(gain_dn)

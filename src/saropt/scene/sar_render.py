@@ -33,6 +33,7 @@ from saropt.scene.raycast import (
     occluded,
 )
 from saropt.scene.sar_scatter import Scatterers, scatterer_maps
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 log = logging.getLogger(__name__)
 
@@ -107,11 +108,12 @@ def _splat(acc, r, c, v):
 @njit(cache=True, parallel=True)
 def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr, obj_col,
             obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim,
-            visible, crown_power, crown_depth):
+            visible, crown_power, crown_depth, z_max):
     # the parallel loop only calls the serial chunk kernel: numba's parfor passes then see a
-    # one-call body instead of the whole renderer (their compile time grows with the body)
+    # one-call body instead of the whole renderer (their compile time grows with the body);
+    # z_max (the DSM's top + 1 m) comes from the caller: a reduction here would be one more
+    # parallel loop to compile (issue 19)
     rows = dsm.shape[0]
-    z_max = dsm.max() + 1.0
     chunk = (rows + n_chunks - 1) // n_chunks
     for k in prange(n_chunks):
         _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr,
@@ -120,7 +122,7 @@ def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_pt
                      crown_power, crown_depth)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
 def _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr,
                  obj_col, obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, z_max, i0, i1,
                  acc, are, aim, visible, crown_power, crown_depth):
@@ -285,7 +287,7 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
             city.material, city.building, scatterers.texture, scatterers.wall_tex,
             scatterers.obj_ptr, scatterers.obj_col, scatterers.obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
             np.ascontiguousarray(look_grid, np.float64), SIGMA0_K, SIGMA0_P, p, n_chunks,
-            dist, pre, pim, visible, crown_power, crown_depth)
+            dist, pre, pim, visible, crown_power, crown_depth, float(city.dsm.max()) + 1.0)
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
     del dist, pre, pim

@@ -33,6 +33,7 @@ from saropt.scene.raycast_window import (
 )
 from saropt.scene.truth_geometry import VIS_EPS_M, truth_maps
 from saropt.streaming.windows import blocks
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 log = logging.getLogger(__name__)
 
@@ -67,14 +68,16 @@ def coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc,
     (out_mask). :func:`saropt.scene.truth_reference.optical_in_sar` runs it on the whole DSM at
     offset 0."""
     # the parallel loop only calls the serial row kernel: numba's parfor passes then see a
-    # one-call body instead of the whole walk (their compile time grows with the body)
+    # one-call body instead of the whole walk (their compile time grows with the body);
+    # np.int64: the parallel body sees the loop index as uint64, the typing pass before it as
+    # int64, which would compile the row kernel twice
     for rb in prange(out_opt.shape[0]):
-        _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, rb, r0, c0, ic, ioff, isc, z_top,
+        _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, np.int64(rb), r0, c0, ic, ioff, isc, z_top,
                         z_bot, z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt,
                         out_mask, out_h, out_n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
 def _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, rb, r0, c0, ic, ioff, isc, z_top,
                     z_bot, z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt, out_mask,
                     out_h, out_n):

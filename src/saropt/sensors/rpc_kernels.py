@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+from saropt.numba_options import PARALLEL_BODY_ERRORS
 
 
 def monomials(L, P, H):
@@ -51,7 +52,7 @@ def rpc_poly(coeffs: np.ndarray, mons) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- numba kernels
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _poly_and_grad(c, L, P, H):
     """Value and d/dL, d/dP of one RPC00B polynomial at a scalar point."""
     LP, LH, PH = L * P, L * H, P * H
@@ -78,25 +79,33 @@ def newton_kernel(coef, r, c, H, L0, P0, line_scale, samp_scale, stop_px, max_it
     L = np.empty(n)
     P = np.empty(n)
     err = np.empty(n)
+    # the parallel loop only calls the serial per-point kernel: numba's parfor passes then
+    # see a one-call body (their compile time grows with the body, issue 19)
     for i in prange(n):
-        x, y, z = L0[i], P0[i], H[i]
-        e = np.inf
-        for _ in range(max_iter + 1):
-            nl, nl_l, nl_p = _poly_and_grad(coef[0], x, y, z)
-            dl, dl_l, dl_p = _poly_and_grad(coef[1], x, y, z)
-            ns, ns_l, ns_p = _poly_and_grad(coef[2], x, y, z)
-            ds, ds_l, ds_p = _poly_and_grad(coef[3], x, y, z)
-            fr = nl / dl - r[i]
-            fc = ns / ds - c[i]
-            e = np.sqrt((fr * line_scale) ** 2 + (fc * samp_scale) ** 2)
-            if not np.isfinite(e) or e < stop_px:
-                break
-            j11 = (nl_l * dl - nl * dl_l) / (dl * dl)
-            j12 = (nl_p * dl - nl * dl_p) / (dl * dl)
-            j21 = (ns_l * ds - ns * ds_l) / (ds * ds)
-            j22 = (ns_p * ds - ns * ds_p) / (ds * ds)
-            det = j11 * j22 - j12 * j21
-            x -= (j22 * fr - j12 * fc) / det
-            y -= (-j21 * fr + j11 * fc) / det
-        L[i], P[i], err[i] = x, y, e
+        L[i], P[i], err[i] = _newton_point(coef, r[i], c[i], L0[i], P0[i], H[i], line_scale,
+                                           samp_scale, stop_px, max_iter)
     return L, P, err
+
+
+@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+def _newton_point(coef, r, c, x, y, z, line_scale, samp_scale, stop_px, max_iter):
+    """One point of :func:`newton_kernel`: (L, P, err_px) from the start (x, y) at height z."""
+    e = np.inf
+    for _ in range(max_iter + 1):
+        nl, nl_l, nl_p = _poly_and_grad(coef[0], x, y, z)
+        dl, dl_l, dl_p = _poly_and_grad(coef[1], x, y, z)
+        ns, ns_l, ns_p = _poly_and_grad(coef[2], x, y, z)
+        ds, ds_l, ds_p = _poly_and_grad(coef[3], x, y, z)
+        fr = nl / dl - r
+        fc = ns / ds - c
+        e = np.sqrt((fr * line_scale) ** 2 + (fc * samp_scale) ** 2)
+        if not np.isfinite(e) or e < stop_px:
+            break
+        j11 = (nl_l * dl - nl * dl_l) / (dl * dl)
+        j12 = (nl_p * dl - nl * dl_p) / (dl * dl)
+        j21 = (ns_l * ds - ns * ds_l) / (ds * ds)
+        j22 = (ns_p * ds - ns * ds_p) / (ds * ds)
+        det = j11 * j22 - j12 * j21
+        x -= (j22 * fr - j12 * fc) / det
+        y -= (-j21 * fr + j11 * fc) / det
+    return x, y, e
