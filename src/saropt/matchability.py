@@ -44,7 +44,7 @@ from numba import njit, prange
 from saropt.errors import InputError
 from saropt.matching.census import census_transform, popcount64
 from saropt.matching.structural import StructuralParams, structural_descriptor
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 logger = logging.getLogger(__name__)
 
@@ -219,7 +219,6 @@ def _masked_pixels(mask, r0, c0, window):
     return ii, jj, m
 
 
-@njit(parallel=True, cache=True)
 def _cost_volumes_kernel(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
                          nlog2n):
     """Census mean Hamming distance and MI [bits] of every window at every offset.
@@ -233,16 +232,21 @@ def _cost_volumes_kernel(sar_code, opt_code, sar_bin, opt_bin, mask, corners, wi
     side = 2 * search + 1
     census = np.empty((n, side, side), np.float64)
     mi = np.empty((n, side, side), np.float64)
-    # the parallel loop only calls the serial per-window kernel (numba's parfor passes then
-    # see a one-call body, issue 19); np.int64: one specialisation (the parallel body sees
-    # the index as uint64)
-    for k in prange(n):
-        _window_volumes(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
-                        nlog2n, np.int64(k), census, mi)
+    run_chunks(_windows_volumes, n, sar_code, opt_code, sar_bin, opt_bin, mask, corners,
+               int(window), int(search), nlog2n, census, mi)
     return census, mi
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _windows_volumes(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
+                     nlog2n, census, mi, k0, k1):
+    """Windows k0..k1 of :func:`_cost_volumes_kernel` (in parallel: each on its own)."""
+    for k in range(k0, k1):
+        _window_volumes(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
+                        nlog2n, k, census, mi)
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _window_volumes(sar_code, opt_code, sar_bin, opt_bin, mask, corners, window, search,
                     nlog2n, k, census, mi):
     """Window k of :func:`_cost_volumes_kernel` into census[k] and mi[k]."""

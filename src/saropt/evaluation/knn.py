@@ -28,11 +28,12 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from scipy.spatial import cKDTree
 
 from saropt.streaming import sizes
 from saropt.errors import InputError
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 log = logging.getLogger(__name__)
 
@@ -132,17 +133,19 @@ def _null_vector(a00, a11, a22, a01, a02, a12, lam):
     return vx / n, vy / n, vz / n
 
 
-@njit(cache=True, parallel=True)
-def _planes_kernel(nbr: np.ndarray, centroid: np.ndarray, normal: np.ndarray) -> None:
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _planes_kernel(nbr: np.ndarray, centroid: np.ndarray, normal: np.ndarray, i0: int,
+                   i1: int) -> None:
     """Numba version of :func:`fit_planes`: closed-form symmetric 3x3 eigen-decomposition.
 
     Eigenvalues by Smith's trigonometric formula (Smith 1961, CACM 4(4) p. 168); the
     eigenvector of the smallest one as the longest cross product of two rows of
     (C - lambda_min I). When the two smallest eigenvalues coincide (collinear neighbours) the
     plane normal is any vector orthogonal to the line: the one closest to vertical is taken.
+    Neighbour sets i0..i1 (:func:`fit_planes_fast` runs ranges in parallel).
     """
-    n, k, _ = nbr.shape
-    for i in prange(n):
+    k = nbr.shape[1]
+    for i in range(i0, i1):
         cx = cy = cz = 0.0
         for j in range(k):
             cx += nbr[i, j, 0]
@@ -200,7 +203,7 @@ def fit_planes_fast(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     nbr = np.ascontiguousarray(nbr, dtype=np.float64)
     centroid = np.empty((nbr.shape[0], 3))
     normal = np.empty((nbr.shape[0], 3))
-    _planes_kernel(nbr, centroid, normal)
+    run_chunks(_planes_kernel, nbr.shape[0], nbr, centroid, normal)
     return centroid, normal
 
 

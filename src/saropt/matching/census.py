@@ -10,11 +10,11 @@ strings, at most ``rows * cols - 1`` (62 for the largest window, 9 wide x 7 high
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange, types
+from numba import njit, types
 from numba.extending import intrinsic
 
 from saropt.errors import InputError
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 #: largest census window (rows, cols): 7 rows x 9 cols = 62 neighbour bits in a uint64
 MAX_CENSUS_WINDOW = (7, 9)
@@ -70,26 +70,18 @@ def _shift_in(code, other, centre):
                                                else np.uint64(0))
 
 
-@njit(parallel=True, cache=True)
-def _census_kernel(img, rows, cols, out):
-    """Census codes into out ((H, W) uint64 zeros, allocated by the caller: an np.zeros
-    here would be one more parallel loop to compile); interior rows are built one window
-    cell at a time over the whole row (the column loop innermost, so it vectorises),
-    borders with clamped indices."""
-    h = img.shape[0]
-    hr = rows // 2
-    hc = cols // 2
-    # the parallel loop only calls the serial row kernel (numba's parfor passes then see a
-    # one-call body, issue 19); np.int64: one specialisation (the parallel body sees the
-    # index as uint64)
-    for r in prange(h):
-        _census_row(img, out[r], np.int64(r), hr, hc)
-    return out
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _census_rows(img, hr, hc, out, r0, r1):
+    """Census codes of rows r0..r1 into out ((H, W) uint64 zeros); interior rows are built
+    one window cell at a time over the whole row (the column loop innermost, so it
+    vectorises), borders with clamped indices. Rows in parallel: :func:`census_transform`."""
+    for r in range(r0, r1):
+        _census_row(img, out[r], r, hr, hc)
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _census_row(img, o, r, hr, hc):
-    """Row r of :func:`_census_kernel` into o."""
+    """Row r of the census codes into o."""
     h, w = img.shape
     if r - hr >= 0 and r + hr < h and w > 2 * hc:
         c0 = hc
@@ -124,7 +116,9 @@ def census_transform(image: np.ndarray, window=(5, 5)) -> np.ndarray:
     """
     rows, cols = check_census_window(window)
     img = np.ascontiguousarray(image, dtype=np.float32)
-    return _census_kernel(img, rows, cols, np.zeros(img.shape, np.uint64))
+    out = np.zeros(img.shape, np.uint64)
+    run_chunks(_census_rows, img.shape[0], img, rows // 2, cols // 2, out)
+    return out
 
 
 def hamming_lut(nbits: int, scale: int) -> np.ndarray:

@@ -7,11 +7,11 @@ pixel (coefficients from `saropt.matching.projection_grid`), evaluated by Horner
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from saropt.matching.census import popcount64
 from saropt.matching.costs import COST_SCALE
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 
 @njit(inline="always")
@@ -25,20 +25,23 @@ def _position(coef, r, c, t):
     return pr, pc
 
 
-@njit(parallel=True, cache=True)
 def warp_slice(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid):
     """The other image sampled (bilinear) at every reference pixel's position for
     hypothesis k (height h0 + k * step); out_valid False outside the image or where any of
-    the four samples is nodata or the position is unknown (NaN)."""
-    # the parallel loops of this module only call a serial kernel per row or hypothesis
-    # (numba's parfor passes then see a one-call body, issue 19); np.int64: one
-    # specialisation (the parallel body sees the index as uint64)
-    for r in prange(h0.shape[0]):
-        _warp_row(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid,
-                  np.int64(r))
+    the four samples is nodata or the position is unknown (NaN). Rows in parallel: the
+    parallel loops of this module are Python threads over serial kernels
+    (:mod:`saropt.parallel`, issue 19)."""
+    run_chunks(_warp_rows, h0.shape[0], coef, h0, float(k), float(step), float(h_mid),
+               float(h_half), other, other_valid, out, out_valid)
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _warp_rows(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid, r0, r1):
+    for r in range(r0, r1):
+        _warp_row(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid, r)
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _warp_row(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_valid, r):
     """Row r of :func:`warp_slice`."""
     w = h0.shape[1]
@@ -88,7 +91,6 @@ def _warp_serial(coef, h0, k, step, h_mid, h_half, other, other_valid, out, out_
             out_valid[r, c] = True
 
 
-@njit(parallel=True, cache=True)
 def epipolar_cost_volume(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref,
                          ref_valid, win_rows, win_cols, lut, table, w_mi, w_census,
                          q_offset, q_scale, nbins, out):
@@ -97,13 +99,23 @@ def epipolar_cost_volume(coef, h0, step, h_mid, h_half, other, other_valid, cref
     win_rows x win_cols, replicate border) compared with the reference census ``cref``
     and its MI bin looked up with the reference bin ``bref`` in ``table`` (Eq. 43 mix
     with weights w_mi, w_census)."""
-    for k in prange(out.shape[2]):
+    run_chunks(_cost_slices, out.shape[2], coef, h0, float(step), float(h_mid), float(h_half),
+               other, other_valid, cref, bref, ref_valid, int(win_rows), int(win_cols), lut,
+               table, float(w_mi), float(w_census), float(q_offset), float(q_scale),
+               int(nbins), out)
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _cost_slices(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref, ref_valid,
+                 win_rows, win_cols, lut, table, w_mi, w_census, q_offset, q_scale, nbins, out,
+                 k0, k1):
+    for k in range(k0, k1):
         _cost_slice(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref, ref_valid,
                     win_rows, win_cols, lut, table, w_mi, w_census, q_offset, q_scale, nbins,
-                    out, np.int64(k))
+                    out, k)
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _cost_slice(coef, h0, step, h_mid, h_half, other, other_valid, cref, bref, ref_valid,
                 win_rows, win_cols, lut, table, w_mi, w_census, q_offset, q_scale, nbins, out,
                 k):
@@ -171,18 +183,18 @@ def consistent_heights(index, coef, h0, step, h_mid, h_half, other_height, thres
     none) agrees within ``threshold`` hypothesis steps with the height the other view's
     matching gave the pixel it lands on (nearest pixel of ``other_height``)."""
     ok = np.zeros(index.shape, np.bool_)  # here, not in the kernel: one parallel loop less
-    _consistent_rows(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok)
+    run_chunks(_consistent_rows, index.shape[0], index, coef, h0, float(step), float(h_mid),
+               float(h_half), other_height, float(threshold), ok)
     return ok
 
 
-@njit(parallel=True, cache=True)
-def _consistent_rows(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok):
-    for r in prange(index.shape[0]):
-        _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok,
-                        np.int64(r))
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _consistent_rows(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok, r0, r1):
+    for r in range(r0, r1):
+        _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok, r)
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok, r):
     w = index.shape[1]
     ho, wo = other_height.shape

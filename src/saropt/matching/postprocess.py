@@ -8,6 +8,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from numba import njit, prange
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 #: left-right check threshold [px] (Hirschmueller 2008 uses 1)
 LR_THRESHOLD_PX = 1.0
@@ -15,14 +16,20 @@ LR_THRESHOLD_PX = 1.0
 SPECKLE_SCALE = 16
 
 
-@njit(parallel=True, cache=True)
 def wta(total):
     """Winner-takes-all: (H, W) int32 index of the lowest S per pixel (first on ties),
-    and (H, W) int32 that lowest S."""
+    and (H, W) int32 that lowest S. Rows in parallel (:func:`saropt.parallel.run_chunks`)."""
     h, w, nd = total.shape
     idx = np.empty((h, w), np.int32)
     best = np.empty((h, w), np.int32)
-    for r in prange(h):
+    run_chunks(_wta_rows, h, total, idx, best)
+    return idx, best
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _wta_rows(total, idx, best, r0, r1):
+    h, w, nd = total.shape
+    for r in range(r0, r1):
         for c in range(w):
             b = np.int32(total[r, c, 0])
             bi = 0
@@ -33,10 +40,8 @@ def wta(total):
                     bi = k
             idx[r, c] = bi
             best[r, c] = b
-    return idx, best
 
 
-@njit(parallel=True, cache=True)
 def subpixel_quadratic(total, idx):
     """Quadratic (parabola) refinement of a WTA index.
 
@@ -47,7 +52,14 @@ def subpixel_quadratic(total, idx):
     """
     h, w, nd = total.shape
     out = np.empty((h, w), np.float32)
-    for r in prange(h):
+    run_chunks(_subpixel_rows, h, total, idx, out)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _subpixel_rows(total, idx, out, r0, r1):
+    h, w, nd = total.shape
+    for r in range(r0, r1):
         for c in range(w):
             k = idx[r, c]
             off = 0.0
@@ -60,7 +72,6 @@ def subpixel_quadratic(total, idx):
                     off = (a - d) / (2.0 * den)
                     off = min(max(off, -0.5), 0.5)
             out[r, c] = k + off
-    return out
 
 
 @njit(parallel=True, cache=True)

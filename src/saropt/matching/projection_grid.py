@@ -24,10 +24,11 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from saropt.errors import InputError
 from saropt.sensors.base import SensorModel
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 log = logging.getLogger(__name__)
 
@@ -68,16 +69,22 @@ def exact_positions(ref: SensorModel, other: SensorModel, rows, cols, heights):
     return np.asarray(orow, float), np.asarray(ocol, float)
 
 
-@njit(parallel=True, cache=True)
 def _interp_coeffs(node_coef, spacing, nrows_node, ncols_node, rows, cols):
     """Bilinear interpolation of node coefficients (nR, nC, m, 2) at the separable set of
     reference coordinates rows (H,) x cols (W,); nodes at multiples of ``spacing`` with
-    the last node clamped to the image border (node_rows given by nrows_node)."""
-    h = rows.shape[0]
+    the last node clamped to the image border (node_rows given by nrows_node). Rows in
+    parallel (:func:`saropt.parallel.run_chunks`)."""
+    out = np.empty((rows.shape[0], cols.shape[0], node_coef.shape[2], 2), np.float32)
+    run_chunks(_interp_rows, rows.shape[0], node_coef, float(spacing), nrows_node, ncols_node,
+               rows, cols, out)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _interp_rows(node_coef, spacing, nrows_node, ncols_node, rows, cols, out, i_first, i_end):
     w = cols.shape[0]
     m = node_coef.shape[2]
-    out = np.empty((h, w, m, 2), np.float32)
-    for i in prange(h):
+    for i in range(i_first, i_end):
         fr = rows[i] / spacing
         i0 = min(max(int(np.floor(fr)), 0), nrows_node.shape[0] - 2)
         ur = (rows[i] - nrows_node[i0]) / (nrows_node[i0 + 1] - nrows_node[i0])
@@ -92,7 +99,6 @@ def _interp_coeffs(node_coef, spacing, nrows_node, ncols_node, rows, cols):
                          + ur * (1 - uc) * node_coef[i0 + 1, j0, a, b]
                          + ur * uc * node_coef[i0 + 1, j0 + 1, a, b])
                     out[i, j, a, b] = v
-    return out
 
 
 def _nodes(n: int, spacing: int) -> np.ndarray:

@@ -35,11 +35,11 @@ element is what the speed depends on (0-based 1-D slices in the inner loops, see
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from saropt.errors import InputError
 from saropt.matching.scale import UINT16_MAX
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from saropt.parallel import run_tasks
 
 PATHS_8 = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))
 PATHS_16 = PATHS_8 + ((1, 2), (1, -2), (-1, 2), (-1, -2), (2, 1), (2, -1), (-2, 1), (-2, -1))
@@ -86,7 +86,7 @@ def _path_step(prev, cur, cst, acc, q1, jump, pmin):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _raster_rows(cost, out, dirs, forward, p1, p2, adaptive, guide, ring, mins, step0, step1,
                  add, cmax):
     """Scan steps step0..step1-1 of a raster pass over all paths of ``dirs`` (one thread).
@@ -157,25 +157,24 @@ def _ring(dirs, w, nd, p1):
     return ring, mins
 
 
-@njit(parallel=True, cache=True)
 def _two_passes(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f, ring_b,
                 mins_b, cmax):
     """Forward and backward raster passes on two threads into ONE output volume.
 
     Phase 1: the forward pass writes the top half, the backward pass the bottom half;
-    phase 2 (after the implicit barrier at the end of the first parallel loop): each
-    continues into the other half and adds to what the other pass wrote there. No pixel
-    is touched by both threads at once, and no second volume is needed.
+    phase 2 (after both finished): each continues into the other half and adds to what the
+    other pass wrote there. No pixel is touched by both threads at once, and no second
+    volume is needed. The threads are Python threads over the GIL-free scan kernel
+    (:mod:`saropt.parallel`: no numba parallel loop to compile, issue 19).
     """
-    h = cost.shape[0]
-    half = h // 2
-    for phase in range(2):
-        for t in prange(2):
-            _pass_part(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f,
-                       ring_b, mins_b, cmax, t == 0, phase == 1, half)
+    half = cost.shape[0] // 2
+    args = (cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f, ring_b, mins_b,
+            cmax)
+    for second in (False, True):
+        run_tasks(_pass_part, [(*args, True, second, half), (*args, False, second, half)])
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True)
 def _pass_part(cost, out, dirs_f, dirs_b, p1, p2, adaptive, guide, ring_f, mins_f, ring_b,
                mins_b, cmax, forward, second, half):
     """One thread's share of a phase of :func:`_two_passes`. The flags are runtime values,

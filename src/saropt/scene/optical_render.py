@@ -16,7 +16,7 @@ import logging
 
 import cv2
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from scipy.special import erf
 
 from saropt.streaming import sizes
@@ -26,7 +26,7 @@ from saropt.scene.epochs import CAR, FURNITURE, ROOF_OBJECT, object_noise
 from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 from saropt.streaming.windows import strips
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 log = logging.getLogger(__name__)
 
@@ -133,27 +133,23 @@ def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
     return np.clip(refl, 0.005, 0.95, out=refl), facade
 
 
-@njit(cache=True, parallel=True)
-def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top, z_bot,
-            rows, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u, posting,
-            sky, out, hit, store_hit, z_max):
-    # the parallel loop only calls the serial row kernel: numba's parfor passes then see a
-    # one-call body instead of the whole renderer (their compile time grows with the body;
-    # z_max, the DSM's top + 1 m, comes from the caller: a reduction here would be one more
-    # parallel loop);
-    # np.int64: the parallel body sees the loop index as uint64, the typing pass before it as
-    # int64, which would compile the row kernel twice
-    for r in prange(rows):
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _render_rows(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top,
+                 z_bot, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u,
+                 posting, sky, z_max, out, hit, store_hit, r_first, r_end):
+    """Rows r_first..r_end of the rendered window ``out`` (and of ``hit`` when store_hit);
+    every pixel on its own (:func:`render_optical` runs ranges in parallel)."""
+    for r in range(r_first, r_end):
         _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc,
-                    z_top, z_bot, np.int64(r), cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n,
+                    z_top, z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n,
                     sun_u, posting, sky, z_max, out, hit, store_hit)
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top,
                 z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u,
                 posting, sky, z_max, out, hit, store_hit):
-    """Image row r of :func:`_render`."""
+    """Image row r of the window."""
     nrows, ncols = dsm.shape
     for c in range(cols):
         rr = r + row0
@@ -232,10 +228,10 @@ def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *
     hit = np.zeros((rows, cols, 3) if hit_map else (1, 1, 3), np.float64)
     if zmax_map is None:
         zmax_map = local_max_map(city.dsm)
-    _render(city.dsm, zmax_map, city.ground, reflect, city.building, facade, inv_poly.coeffs,  # type: ignore[call-arg]  # numba
-            inv_poly.offset, inv_poly.scale, z_top, z_bot, rows, cols, r0, c0, *sun_march,
-            *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit, hit_map,
-            z_top)
+    run_chunks(_render_rows, rows, city.dsm, zmax_map, city.ground, reflect, city.building,
+               facade, inv_poly.coeffs, inv_poly.offset, inv_poly.scale, z_top, z_bot, cols, r0,
+               c0, *sun_march, *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION,
+               z_top, out, hit, hit_map)
     rng = np.random.default_rng([seed, 12])
     img = out
     img *= np.float32(gain_dn)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import njit
 
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
@@ -33,7 +33,7 @@ from saropt.scene.raycast import (
     occluded,
 )
 from saropt.scene.sar_scatter import Scatterers, scatterer_maps
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_tasks, threads_now
 
 log = logging.getLogger(__name__)
 
@@ -105,28 +105,14 @@ def _splat(acc, r, c, v):
     acc[r0 + 1, c0 + 1] += fr * fc * v
 
 
-@njit(cache=True, parallel=True)
-def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr, obj_col,
-            obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim,
-            visible, crown_power, crown_depth, z_max):
-    # the parallel loop only calls the serial chunk kernel: numba's parfor passes then see a
-    # one-call body instead of the whole renderer (their compile time grows with the body);
-    # z_max (the DSM's top + 1 m) comes from the caller: a reduction here would be one more
-    # parallel loop to compile (issue 19)
-    rows = dsm.shape[0]
-    chunk = (rows + n_chunks - 1) // n_chunks
-    for k in prange(n_chunks):
-        _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr,
-                     obj_col, obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, z_max,
-                     k * chunk, min((k + 1) * chunk, rows), dist[k], pre[k], pim[k], visible,
-                     crown_power, crown_depth)
-
-
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr,
                  obj_col, obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, z_max, i0, i1,
                  acc, are, aim, visible, crown_power, crown_depth):
-    """DSM rows i0..i1 of :func:`_render` into one chunk's accumulators (acc, are, aim)."""
+    """DSM rows i0..i1 into one chunk's accumulators (acc, are, aim: (rows, cols) float32
+    of the SAR image) and their cells of ``visible``; z_max is the DSM's top + 1 m. One
+    chunk per thread (:func:`render_sar`), summed in chunk order: the same image for any
+    thread schedule."""
     rows, cols = dsm.shape
     ni, nj = look.shape[0], look.shape[1]
     for i in range(i0, i1):
@@ -278,16 +264,21 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     p = city.grid.posting_m
     leaf = city.epoch is None or city.epoch.leaf_on
     crown_power, crown_depth = LEAF_ON_CROWN if leaf else LEAF_OFF_CROWN
-    n_chunks = max(get_num_threads(), 1)
+    n_chunks = threads_now()
     dist = np.zeros((n_chunks, *shape), np.float32)
     pre = np.zeros((n_chunks, *shape), np.float32)
     pim = np.zeros((n_chunks, *shape), np.float32)
     visible = np.zeros(city.dsm.shape, np.bool_)
-    _render(city.dsm, local_max_map(city.dsm) if zmax_map is None else zmax_map, city.ground,
-            city.material, city.building, scatterers.texture, scatterers.wall_tex,
-            scatterers.obj_ptr, scatterers.obj_col, scatterers.obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
-            np.ascontiguousarray(look_grid, np.float64), SIGMA0_K, SIGMA0_P, p, n_chunks,
-            dist, pre, pim, visible, crown_power, crown_depth, float(city.dsm.max()) + 1.0)
+    rows = city.dsm.shape[0]
+    chunk = (rows + n_chunks - 1) // n_chunks
+    common = (city.dsm, local_max_map(city.dsm) if zmax_map is None else zmax_map, city.ground,
+              city.material, city.building, scatterers.texture, scatterers.wall_tex,
+              scatterers.obj_ptr, scatterers.obj_col, scatterers.obj_rcs, fwd_poly.coeffs,
+              fwd_poly.offset, fwd_poly.scale, np.ascontiguousarray(look_grid, np.float64),
+              SIGMA0_K, SIGMA0_P, p, float(city.dsm.max()) + 1.0)
+    run_tasks(_render_rows, [(*common, k * chunk, min((k + 1) * chunk, rows), dist[k], pre[k],
+                              pim[k], visible, crown_power, crown_depth)
+                             for k in range(n_chunks)], n_chunks)
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
     del dist, pre, pim

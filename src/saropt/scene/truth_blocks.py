@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from saropt.streaming import sizes
 from saropt.scene.geometry import poly_eval
@@ -33,7 +33,7 @@ from saropt.scene.raycast_window import (
 )
 from saropt.scene.truth_geometry import VIS_EPS_M, truth_maps
 from saropt.streaming.windows import blocks
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +57,6 @@ def _exit_fraction_w(dsm, oi, oj, rows, cols, f0, it, jt, zt, ib, jb, zb, df):
     return 1.0
 
 
-@njit(cache=True, parallel=True)
 def coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc, z_top, z_bot,
                       z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt, out_mask, out_h,
                       out_n):
@@ -67,17 +66,23 @@ def coregister_block(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc,
     sees is its point (out_h), imaged in the optical image (out_opt) where that sees it too
     (out_mask). :func:`saropt.scene.truth_reference.optical_in_sar` runs it on the whole DSM at
     offset 0."""
-    # the parallel loop only calls the serial row kernel: numba's parfor passes then see a
-    # one-call body instead of the whole walk (their compile time grows with the body);
-    # np.int64: the parallel body sees the loop index as uint64, the typing pass before it as
-    # int64, which would compile the row kernel twice
-    for rb in prange(out_opt.shape[0]):
-        _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, np.int64(rb), r0, c0, ic, ioff, isc, z_top,
+    run_chunks(_coregister_rows, out_opt.shape[0], dsm, zmax_map, oi, oj, grows, gcols, r0, c0,
+               ic, ioff, isc, z_top, z_bot, z_max, sar_dir, opt_dir, fc, foff, fsc, optical,
+               out_opt, out_mask, out_h, out_n)
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _coregister_rows(dsm, zmax_map, oi, oj, grows, gcols, r0, c0, ic, ioff, isc, z_top, z_bot,
+                     z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt, out_mask, out_h,
+                     out_n, rb_first, rb_end):
+    """Rows rb_first..rb_end of the block outputs (each pixel on its own)."""
+    for rb in range(rb_first, rb_end):
+        _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, rb, r0, c0, ic, ioff, isc, z_top,
                         z_bot, z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt,
                         out_mask, out_h, out_n)
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _coregister_row(dsm, zmax_map, oi, oj, grows, gcols, rb, r0, c0, ic, ioff, isc, z_top,
                     z_bot, z_max, sar_dir, opt_dir, fc, foff, fsc, optical, out_opt, out_mask,
                     out_h, out_n):

@@ -15,9 +15,10 @@ A point that does not converge gets NaN; the caller raises with its index.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from saropt.geodesy import SPEED_OF_LIGHT, WGS84_A, WGS84_B, WGS84_E2, WGS84_EP2
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 
 @njit(cache=True, inline="always")
@@ -64,14 +65,25 @@ def _doppler(dop_c, dop_ref, dop_scale, rng):
     return f
 
 
-@njit(cache=True, parallel=True)
 def zero_doppler_kernel(x, y, z, t_start, t_lo, t_hi, times, mid, half, pos_c, vel_c, order,
                         single, wavelength, dop_c, dop_ref, dop_scale, dt_tol, max_iter):
-    """Zero-Doppler (or Doppler-centroid) time [s] and slant range [m] of ECEF points."""
+    """Zero-Doppler (or Doppler-centroid) time [s] and slant range [m] of ECEF points, the
+    points in parallel (:func:`saropt.parallel.run_chunks`)."""
     n = x.size
     t_out = np.empty(n)
     r_out = np.empty(n)
-    for i in prange(n):
+    run_chunks(_zero_doppler_points, n, x, y, z, t_start, t_lo, t_hi, times, mid, half, pos_c,
+               vel_c, order, single, wavelength, dop_c, dop_ref, dop_scale, dt_tol, max_iter,
+               t_out, r_out)
+    return t_out, r_out
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _zero_doppler_points(x, y, z, t_start, t_lo, t_hi, times, mid, half, pos_c, vel_c, order,
+                         single, wavelength, dop_c, dop_ref, dop_scale, dt_tol, max_iter,
+                         t_out, r_out, i0, i1):
+    """Points i0..i1 of :func:`zero_doppler_kernel` into t_out, r_out."""
+    for i in range(i0, i1):
         st = np.empty(9)
         t = t_start
         ok = False
@@ -98,7 +110,6 @@ def zero_doppler_kernel(x, y, z, t_start, t_lo, t_hi, times, mid, half, pos_c, v
         dx, dy, dz = x[i] - st[0], y[i] - st[1], z[i] - st[2]
         t_out[i] = t
         r_out[i] = np.sqrt(dx * dx + dy * dy + dz * dz)
-    return t_out, r_out
 
 
 @njit(cache=True, inline="always")
@@ -117,13 +128,24 @@ def _height(x, y, z):
     return p * cl + z * sl - WGS84_A * WGS84_A / nn
 
 
-@njit(cache=True, parallel=True)
 def localize_kernel(t_arr, rng_arr, h_arr, times, mid, half, pos_c, vel_c, order, single,
                     wavelength, dop_c, dop_ref, dop_scale, look_sign, height_tol, max_iter):
-    """ECEF (x, y, z) [m] of (azimuth time, slant range, height) points; NaN if not found."""
+    """ECEF (x, y, z) [m] of (azimuth time, slant range, height) points; NaN if not found.
+    The points in parallel (:func:`saropt.parallel.run_chunks`)."""
     n = t_arr.size
     out = np.empty((n, 3))
-    for i in prange(n):
+    run_chunks(_localize_points, n, t_arr, rng_arr, h_arr, times, mid, half, pos_c, vel_c,
+               order, single, wavelength, dop_c, dop_ref, dop_scale, look_sign, height_tol,
+               max_iter, out)
+    return out
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _localize_points(t_arr, rng_arr, h_arr, times, mid, half, pos_c, vel_c, order, single,
+                     wavelength, dop_c, dop_ref, dop_scale, look_sign, height_tol, max_iter, out,
+                     i0, i1):
+    """Points i0..i1 of :func:`localize_kernel` into out."""
+    for i in range(i0, i1):
         st = np.empty(9)
         _state(times, mid, half, pos_c, vel_c, order, single, t_arr[i], st)
         sx, sy, sz, vx, vy, vz = st[0], st[1], st[2], st[3], st[4], st[5]
@@ -188,4 +210,3 @@ def localize_kernel(t_arr, rng_arr, h_arr, times, mid, half, pos_c, vel_c, order
             out[i, 0] = tx
             out[i, 1] = ty
             out[i, 2] = tz
-    return out

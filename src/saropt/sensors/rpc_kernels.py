@@ -12,8 +12,8 @@ per-point twin of :meth:`saropt.sensors.rpc.RPCModel._newton` (tests compare the
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
-from saropt.numba_options import PARALLEL_BODY_ERRORS
+from numba import njit
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 
 def monomials(L, P, H):
@@ -68,9 +68,9 @@ def _poly_and_grad(c, L, P, H):
     return v, dl, dp
 
 
-@njit(cache=True, parallel=True)
 def newton_kernel(coef, r, c, H, L0, P0, line_scale, samp_scale, stop_px, max_iter):
-    """Per-point Newton localization (the numba twin of :meth:`RPCModel._newton`).
+    """Per-point Newton localization (the numba twin of :meth:`RPCModel._newton`), the
+    points in parallel (:func:`saropt.parallel.run_chunks`).
 
     coef : (4, 20) line num, line den, samp num, samp den. Returns (L, P, err_px) where
     err_px is the reprojection error [px] of the returned point.
@@ -79,15 +79,21 @@ def newton_kernel(coef, r, c, H, L0, P0, line_scale, samp_scale, stop_px, max_it
     L = np.empty(n)
     P = np.empty(n)
     err = np.empty(n)
-    # the parallel loop only calls the serial per-point kernel: numba's parfor passes then
-    # see a one-call body (their compile time grows with the body, issue 19)
-    for i in prange(n):
-        L[i], P[i], err[i] = _newton_point(coef, r[i], c[i], L0[i], P0[i], H[i], line_scale,
-                                           samp_scale, stop_px, max_iter)
+    run_chunks(_newton_points, n, coef, r, c, H, L0, P0, float(line_scale), float(samp_scale),
+               float(stop_px), int(max_iter), L, P, err)
     return L, P, err
 
 
-@njit(cache=True, error_model=PARALLEL_BODY_ERRORS)
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _newton_points(coef, r, c, H, L0, P0, line_scale, samp_scale, stop_px, max_iter, L, P, err,
+                   i0, i1):
+    """Points i0..i1 of :func:`newton_kernel` into L, P, err."""
+    for i in range(i0, i1):
+        L[i], P[i], err[i] = _newton_point(coef, r[i], c[i], L0[i], P0[i], H[i], line_scale,
+                                           samp_scale, stop_px, max_iter)
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
 def _newton_point(coef, r, c, x, y, z, line_scale, samp_scale, stop_px, max_iter):
     """One point of :func:`newton_kernel`: (L, P, err_px) from the start (x, y) at height z."""
     e = np.inf

@@ -12,6 +12,10 @@ from __future__ import annotations
 CHUNK_VALUES = 1 << 20
 
 # --------------------------------- image blocks, strips and pixel chunks [px, rows, cells]
+#: contiguous ranges per thread of a parallel loop (rows, points, windows, hypotheses) run by
+#: saropt.parallel.run_chunks: more than one balances uneven rows; results do not depend on
+#: it [-] (saropt.parallel.CHUNKS_PER_THREAD)
+PARALLEL_CHUNKS_PER_THREAD = 4
 #: side of the blocks in which the structural cost's local nodata fill is computed (only
 #: blocks holding an invalid pixel, each with the Gaussian's reach around it) [px]
 #: (saropt.matching.structural.FILL_BLOCK_PX)
