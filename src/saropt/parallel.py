@@ -13,14 +13,14 @@ element is computed by the same arithmetic whatever the threads and ranges.
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Final, Sequence
 
 from saropt.streaming import sizes
 
 #: error model of a kernel that was the body of a parallel loop: numba compiles a ``prange``
 #: body with the "numpy" model (a division by zero gives inf or NaN, no exception), so the
 #: serial kernel keeps it and returns what the loop did
-PARALLEL_BODY_ERRORS = "numpy"
+PARALLEL_BODY_ERRORS: Final = "numpy"
 CHUNKS_PER_THREAD = sizes.PARALLEL_CHUNKS_PER_THREAD  # saropt.streaming.sizes
 
 
