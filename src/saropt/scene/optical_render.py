@@ -16,7 +16,7 @@ import logging
 
 import cv2
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from scipy.special import erf
 
 from saropt.streaming import sizes
@@ -26,6 +26,7 @@ from saropt.scene.epochs import CAR, FURNITURE, ROOF_OBJECT, object_noise
 from saropt.scene.raycast import bilinear, first_hit, hash_uniform, local_max_map, occluded
 from saropt.scene.terrain import multiscale_noise
 from saropt.streaming.windows import strips
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_chunks
 
 log = logging.getLogger(__name__)
 
@@ -132,61 +133,72 @@ def reflectance_map(city, seed: int, *, strip_rows: int = STRIP_ROWS
     return np.clip(refl, 0.005, 0.95, out=refl), facade
 
 
-@njit(cache=True, parallel=True)
-def _render(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top, z_bot,
-            rows, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u, posting,
-            sky, out, hit, store_hit):
-    z_max = dsm.max() + 1.0
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _render_rows(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top,
+                 z_bot, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u,
+                 posting, sky, z_max, out, hit, store_hit, r_first, r_end):
+    """Rows r_first..r_end of the rendered window ``out`` (and of ``hit`` when store_hit);
+    every pixel on its own (:func:`render_optical` runs ranges in parallel)."""
+    for r in range(r_first, r_end):
+        _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc,
+                    z_top, z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n,
+                    sun_u, posting, sky, z_max, out, hit, store_hit)
+
+
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _render_row(dsm, zmax_map, ground, refl, building, facade, inv_c, inv_off, inv_sc, z_top,
+                z_bot, r, cols, row0, col0, sun_di, sun_dj, sun_rise, sun_e, sun_n, sun_u,
+                posting, sky, z_max, out, hit, store_hit):
+    """Image row r of the window."""
     nrows, ncols = dsm.shape
-    for r in prange(rows):
-        for c in range(cols):
-            rr = r + row0
-            cc = c + col0
-            it = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_top)
-            jt = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_top)
-            ib = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_bot)
-            jb = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_bot)
-            i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
-            if store_hit:
-                hit[r, c, 0] = i
-                hit[r, c, 1] = j
-                hit[r, c, 2] = z
-            if not ok:
-                out[r, c] = 0.1
-                continue
-            gx = (bilinear(dsm, i, j + 0.5) - bilinear(dsm, i, j - 0.5)) / posting
-            gy = (bilinear(dsm, i - 0.5, j) - bilinear(dsm, i + 0.5, j)) / posting
-            nn = np.sqrt(gx * gx + gy * gy + 1.0)
-            ne, nno, nu = -gx / nn, -gy / nn, 1.0 / nn
-            ii = min(max(int(i + 0.5), 0), nrows - 1)
-            jj = min(max(int(j + 0.5), 0), ncols - 1)
-            if nu < WALL_NZ:
-                # facade: the building of the highest neighbouring cell, window rows
-                best = -1e9
-                bid = 0
-                for a in range(-1, 2):
-                    for b in range(-1, 2):
-                        ia = min(max(ii + a, 0), nrows - 1)
-                        jb2 = min(max(jj + b, 0), ncols - 1)
-                        if dsm[ia, jb2] > best:
-                            best = dsm[ia, jb2]
-                            bid = building[ia, jb2]
-                rho = facade[bid]
-                hh = z - bilinear(ground, i, j)
-                fl = (hh % FLOOR_HEIGHT_M) / FLOOR_HEIGHT_M
-                along = ((i * ne - j * nno) * posting) % WINDOW_PITCH_M
-                if fl > 0.35 and fl < 0.8 and along < 0.55 * WINDOW_PITCH_M and hh > 1.0:
-                    rho = WINDOW_REFLECTANCE + 0.04 * hash_uniform(bid, int(hh / FLOOR_HEIGHT_M),
-                                                                    int(along))
-            else:
-                rho = refl[ii, jj]
-            cos_s = ne * sun_e + nno * sun_n + nu * sun_u
-            direct = 0.0
-            if cos_s > 0.0:
-                if not occluded(dsm, zmax_map, i, j, z + 0.05, sun_di, sun_dj, sun_rise, z_max,
-                                SHADOW_EPS_M):
-                    direct = cos_s
-            out[r, c] = rho * (direct + sky * (0.6 + 0.4 * nu))
+    for c in range(cols):
+        rr = r + row0
+        cc = c + col0
+        it = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_top)
+        jt = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_top)
+        ib = poly_eval(inv_c[0], inv_off, inv_sc, rr, cc, z_bot)
+        jb = poly_eval(inv_c[1], inv_off, inv_sc, rr, cc, z_bot)
+        i, j, z, ok = first_hit(dsm, zmax_map, it, jt, z_top, ib, jb, z_bot)
+        if store_hit:
+            hit[r, c, 0] = i
+            hit[r, c, 1] = j
+            hit[r, c, 2] = z
+        if not ok:
+            out[r, c] = 0.1
+            continue
+        gx = (bilinear(dsm, i, j + 0.5) - bilinear(dsm, i, j - 0.5)) / posting
+        gy = (bilinear(dsm, i - 0.5, j) - bilinear(dsm, i + 0.5, j)) / posting
+        nn = np.sqrt(gx * gx + gy * gy + 1.0)
+        ne, nno, nu = -gx / nn, -gy / nn, 1.0 / nn
+        ii = min(max(int(i + 0.5), 0), nrows - 1)
+        jj = min(max(int(j + 0.5), 0), ncols - 1)
+        if nu < WALL_NZ:
+            # facade: the building of the highest neighbouring cell, window rows
+            best = -1e9
+            bid = 0
+            for a in range(-1, 2):
+                for b in range(-1, 2):
+                    ia = min(max(ii + a, 0), nrows - 1)
+                    jb2 = min(max(jj + b, 0), ncols - 1)
+                    if dsm[ia, jb2] > best:
+                        best = dsm[ia, jb2]
+                        bid = building[ia, jb2]
+            rho = facade[bid]
+            hh = z - bilinear(ground, i, j)
+            fl = (hh % FLOOR_HEIGHT_M) / FLOOR_HEIGHT_M
+            along = ((i * ne - j * nno) * posting) % WINDOW_PITCH_M
+            if fl > 0.35 and fl < 0.8 and along < 0.55 * WINDOW_PITCH_M and hh > 1.0:
+                rho = WINDOW_REFLECTANCE + 0.04 * hash_uniform(bid, int(hh / FLOOR_HEIGHT_M),
+                                                                int(along))
+        else:
+            rho = refl[ii, jj]
+        cos_s = ne * sun_e + nno * sun_n + nu * sun_u
+        direct = 0.0
+        if cos_s > 0.0:
+            if not occluded(dsm, zmax_map, i, j, z + 0.05, sun_di, sun_dj, sun_rise, z_max,
+                            SHADOW_EPS_M):
+                direct = cos_s
+        out[r, c] = rho * (direct + sky * (0.6 + 0.4 * nu))
 
 
 def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *,
@@ -216,9 +228,10 @@ def render_optical(city, reflect, facade, inv_poly, shape, sun_enu, sun_march, *
     hit = np.zeros((rows, cols, 3) if hit_map else (1, 1, 3), np.float64)
     if zmax_map is None:
         zmax_map = local_max_map(city.dsm)
-    _render(city.dsm, zmax_map, city.ground, reflect, city.building, facade, inv_poly.coeffs,  # type: ignore[call-arg]  # numba
-            inv_poly.offset, inv_poly.scale, z_top, z_bot, rows, cols, r0, c0, *sun_march,
-            *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION, out, hit, hit_map)
+    run_chunks(_render_rows, rows, city.dsm, zmax_map, city.ground, reflect, city.building,
+               facade, inv_poly.coeffs, inv_poly.offset, inv_poly.scale, z_top, z_bot, cols, r0,
+               c0, *sun_march, *(float(x) for x in sun_enu), city.grid.posting_m, SKY_FRACTION,
+               z_top, out, hit, hit_map)
     rng = np.random.default_rng([seed, 12])
     img = out
     img *= np.float32(gain_dn)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import njit
 
 from saropt.scene import city as C
 from saropt.scene.geometry import poly_eval
@@ -33,6 +33,7 @@ from saropt.scene.raycast import (
     occluded,
 )
 from saropt.scene.sar_scatter import Scatterers, scatterer_maps
+from saropt.parallel import PARALLEL_BODY_ERRORS, run_tasks, threads_now
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +86,7 @@ PSF_HALF_TAPS = 4
 NESZ = 10 ** (-19 / 10)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _splat(acc, r, c, v):
     rows, cols = acc.shape
     if r < 0.0 or c < 0.0 or r > rows - 1.0 or c > cols - 1.0:
@@ -104,128 +105,126 @@ def _splat(acc, r, c, v):
     acc[r0 + 1, c0 + 1] += fr * fc * v
 
 
-@njit(cache=True, parallel=True)
-def _render(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr, obj_col,
-            obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, n_chunks, dist, pre, pim,
-            visible, crown_power, crown_depth):
+@njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
+def _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, obj_ptr,
+                 obj_col, obj_val, fc, foff, fsc, look, sig_k, sig_p, posting, z_max, i0, i1,
+                 acc, are, aim, visible, crown_power, crown_depth):
+    """DSM rows i0..i1 into one chunk's accumulators (acc, are, aim: (rows, cols) float32
+    of the SAR image) and their cells of ``visible``; z_max is the DSM's top + 1 m. One
+    chunk per thread (:func:`render_sar`), summed in chunk order: the same image for any
+    thread schedule."""
     rows, cols = dsm.shape
-    z_max = dsm.max() + 1.0
-    chunk = (rows + n_chunks - 1) // n_chunks
     ni, nj = look.shape[0], look.shape[1]
-    for k in prange(n_chunks):
-        acc = dist[k]
-        are = pre[k]
-        aim = pim[k]
-        for i in range(k * chunk, min((k + 1) * chunk, rows)):
-            cur = obj_ptr[i]
-            end = obj_ptr[i + 1]
-            for j in range(cols):
-                # the clutter object centred on this cell, if any (row-sorted lists)
-                orcs = 0.0
-                if cur < end and obj_col[cur] == j:
-                    orcs = obj_val[cur]
-                    cur += 1
-                # line of sight to the sensor (bilinear on the coarse look grid)
-                gi = i / (rows - 1.0) * (ni - 1.0)
-                gj = j / (cols - 1.0) * (nj - 1.0)
-                le = bilinear(look[:, :, 0], gi, gj)
-                ln = bilinear(look[:, :, 1], gi, gj)
-                lu = bilinear(look[:, :, 2], gi, gj)
-                hor = np.sqrt(le * le + ln * ln)
-                di = -ln / hor * MARCH_STEP_CELLS
-                dj = le / hor * MARCH_STEP_CELLS
-                rise = lu / hor * MARCH_STEP_CELLS * posting
-                z = dsm[i, j]
-                vis = not occluded(dsm, zmax_map, i, j, z + 0.05, di, dj, rise, z_max,
-                                   SHADOW_EPS_M)
-                visible[i, j] = vis
-                mat = material[i, j]
-                if vis:
-                    ip = min(i + 1, rows - 1)
-                    im = max(i - 1, 0)
-                    jp = min(j + 1, cols - 1)
-                    jm = max(j - 1, 0)
-                    gx = (dsm[i, jp] - dsm[i, jm]) / ((jp - jm) * posting)
-                    gy = (dsm[im, j] - dsm[ip, j]) / ((ip - im) * posting)
-                    nn = np.sqrt(gx * gx + gy * gy + 1.0)
-                    cos_l = (-gx * le - gy * ln + lu) / nn
-                    if cos_l > 0.0:
-                        s = sig_k[mat] * cos_l ** sig_p[mat] * texture[i, j] * posting * posting * nn
-                        if mat == C.TREE:
-                            s *= crown_power
-                            depth = crown_depth * (z - ground[i, j])
-                            for t in range(TREE_LAYERS):
-                                zt = z - depth * t / TREE_LAYERS
-                                r = poly_eval(fc[0], foff, fsc, i, j, zt)
-                                c = poly_eval(fc[1], foff, fsc, i, j, zt)
-                                _splat(acc, r, c, s / TREE_LAYERS)
-                        else:
-                            r = poly_eval(fc[0], foff, fsc, i, j, z)
-                            c = poly_eval(fc[1], foff, fsc, i, j, z)
-                            _splat(acc, r, c, s)
-                            prob = METAL_POINT_PROB if mat == C.ROOF_METAL else (
-                                ROOF_POINT_PROB if building[i, j] > 0 else GROUND_POINT_PROB)
-                            a = 0.0
-                            if hash_uniform(i, j, 7) < prob:
-                                a = np.sqrt(CLUTTER_POINT_RCS * (0.1 - np.log(
-                                    1e-6 + hash_uniform(i, j, 9))))
-                            if orcs > 0.0:
-                                a = np.sqrt(a * a + orcs)
-                            if a > 0.0:
-                                ph = 2 * np.pi * hash_uniform(i, j, 8)
-                                _splat(are, r, c, a * np.cos(ph))
-                                _splat(aim, r, c, a * np.sin(ph))
-                # walls facing the sensor, towards each lower 4-neighbour
-                for q in range(4):
-                    oi = (0, 0, 1, -1)[q]
-                    oj = (1, -1, 0, 0)[q]
-                    ii = i + oi
-                    jj = j + oj
-                    if ii < 0 or jj < 0 or ii >= rows or jj >= cols:
-                        continue
-                    z_low = dsm[ii, jj]
-                    if z - z_low < WALL_MIN_M:
-                        continue
-                    we = float(oj)
-                    wn = float(-oi)
-                    cos_w = we * le + wn * ln
-                    if cos_w <= 0.0:
-                        continue
-                    ie = i + 0.5 * oi
-                    je = j + 0.5 * oj
-                    bid = building[i, j]
-                    base = ground[ii, jj]
-                    nk = int((z - z_low) / WALL_DZ_M) + 1
-                    dz = (z - z_low) / nk
-                    sw = WALL_K * cos_w ** WALL_P * wall_tex[bid] * posting * dz
-                    for t in range(nk):
-                        zk = z_low + (t + 0.5) * dz
-                        if occluded(dsm, zmax_map, ie, je, zk, di, dj, rise, z_max,
-                                    SHADOW_EPS_M):
-                            continue
-                        r = poly_eval(fc[0], foff, fsc, ie, je, zk)
-                        c = poly_eval(fc[1], foff, fsc, ie, je, zk)
-                        _splat(acc, r, c, sw)
-                        if ((zk - base) % FLOOR_HEIGHT_M) < dz and zk - base > 2.0:
-                            if hash_uniform(i * 4 + q, j, t) < FACADE_POINT_PROB:
-                                a = np.sqrt(FACADE_POINT_RCS * (0.2 + 2 * hash_uniform(i, j, t + 99)))
-                                ph = 2 * np.pi * hash_uniform(j, i * 4 + q, t)
-                                _splat(are, r, c, a * np.cos(ph))
-                                _splat(aim, r, c, a * np.sin(ph))
-                    # double bounce at the wall foot (ground in front must be visible)
-                    zf = z_low + 0.05
-                    if not occluded(dsm, zmax_map, ie, je, zf, di, dj, rise, z_max,
-                                    SHADOW_EPS_M):
-                        align = cos_w / hor
-                        gain = np.exp(-(1.0 - align) / DOUBLE_BOUNCE_WIDTH)
-                        p_db = DOUBLE_BOUNCE_K * (z - z_low) * posting * gain
-                        if p_db > 1e-6:
-                            r = poly_eval(fc[0], foff, fsc, ie, je, z_low)
-                            c = poly_eval(fc[1], foff, fsc, ie, je, z_low)
-                            a = np.sqrt(p_db)
-                            ph = 2 * np.pi * hash_uniform(i * 4 + q, j, 12345)
+    for i in range(i0, i1):
+        cur = obj_ptr[i]
+        end = obj_ptr[i + 1]
+        for j in range(cols):
+            # the clutter object centred on this cell, if any (row-sorted lists)
+            orcs = 0.0
+            if cur < end and obj_col[cur] == j:
+                orcs = obj_val[cur]
+                cur += 1
+            # line of sight to the sensor (bilinear on the coarse look grid)
+            gi = i / (rows - 1.0) * (ni - 1.0)
+            gj = j / (cols - 1.0) * (nj - 1.0)
+            le = bilinear(look[:, :, 0], gi, gj)
+            ln = bilinear(look[:, :, 1], gi, gj)
+            lu = bilinear(look[:, :, 2], gi, gj)
+            hor = np.sqrt(le * le + ln * ln)
+            di = -ln / hor * MARCH_STEP_CELLS
+            dj = le / hor * MARCH_STEP_CELLS
+            rise = lu / hor * MARCH_STEP_CELLS * posting
+            z = dsm[i, j]
+            vis = not occluded(dsm, zmax_map, i, j, z + 0.05, di, dj, rise, z_max,
+                               SHADOW_EPS_M)
+            visible[i, j] = vis
+            mat = material[i, j]
+            if vis:
+                ip = min(i + 1, rows - 1)
+                im = max(i - 1, 0)
+                jp = min(j + 1, cols - 1)
+                jm = max(j - 1, 0)
+                gx = (dsm[i, jp] - dsm[i, jm]) / ((jp - jm) * posting)
+                gy = (dsm[im, j] - dsm[ip, j]) / ((ip - im) * posting)
+                nn = np.sqrt(gx * gx + gy * gy + 1.0)
+                cos_l = (-gx * le - gy * ln + lu) / nn
+                if cos_l > 0.0:
+                    s = sig_k[mat] * cos_l ** sig_p[mat] * texture[i, j] * posting * posting * nn
+                    if mat == C.TREE:
+                        s *= crown_power
+                        depth = crown_depth * (z - ground[i, j])
+                        for t in range(TREE_LAYERS):
+                            zt = z - depth * t / TREE_LAYERS
+                            r = poly_eval(fc[0], foff, fsc, i, j, zt)
+                            c = poly_eval(fc[1], foff, fsc, i, j, zt)
+                            _splat(acc, r, c, s / TREE_LAYERS)
+                    else:
+                        r = poly_eval(fc[0], foff, fsc, i, j, z)
+                        c = poly_eval(fc[1], foff, fsc, i, j, z)
+                        _splat(acc, r, c, s)
+                        prob = METAL_POINT_PROB if mat == C.ROOF_METAL else (
+                            ROOF_POINT_PROB if building[i, j] > 0 else GROUND_POINT_PROB)
+                        a = 0.0
+                        if hash_uniform(i, j, 7) < prob:
+                            a = np.sqrt(CLUTTER_POINT_RCS * (0.1 - np.log(
+                                1e-6 + hash_uniform(i, j, 9))))
+                        if orcs > 0.0:
+                            a = np.sqrt(a * a + orcs)
+                        if a > 0.0:
+                            ph = 2 * np.pi * hash_uniform(i, j, 8)
                             _splat(are, r, c, a * np.cos(ph))
                             _splat(aim, r, c, a * np.sin(ph))
+            # walls facing the sensor, towards each lower 4-neighbour
+            for q in range(4):
+                oi = (0, 0, 1, -1)[q]
+                oj = (1, -1, 0, 0)[q]
+                ii = i + oi
+                jj = j + oj
+                if ii < 0 or jj < 0 or ii >= rows or jj >= cols:
+                    continue
+                z_low = dsm[ii, jj]
+                if z - z_low < WALL_MIN_M:
+                    continue
+                we = float(oj)
+                wn = float(-oi)
+                cos_w = we * le + wn * ln
+                if cos_w <= 0.0:
+                    continue
+                ie = i + 0.5 * oi
+                je = j + 0.5 * oj
+                bid = building[i, j]
+                base = ground[ii, jj]
+                nk = int((z - z_low) / WALL_DZ_M) + 1
+                dz = (z - z_low) / nk
+                sw = WALL_K * cos_w ** WALL_P * wall_tex[bid] * posting * dz
+                for t in range(nk):
+                    zk = z_low + (t + 0.5) * dz
+                    if occluded(dsm, zmax_map, ie, je, zk, di, dj, rise, z_max,
+                                SHADOW_EPS_M):
+                        continue
+                    r = poly_eval(fc[0], foff, fsc, ie, je, zk)
+                    c = poly_eval(fc[1], foff, fsc, ie, je, zk)
+                    _splat(acc, r, c, sw)
+                    if ((zk - base) % FLOOR_HEIGHT_M) < dz and zk - base > 2.0:
+                        if hash_uniform(i * 4 + q, j, t) < FACADE_POINT_PROB:
+                            a = np.sqrt(FACADE_POINT_RCS * (0.2 + 2 * hash_uniform(i, j, t + 99)))
+                            ph = 2 * np.pi * hash_uniform(j, i * 4 + q, t)
+                            _splat(are, r, c, a * np.cos(ph))
+                            _splat(aim, r, c, a * np.sin(ph))
+                # double bounce at the wall foot (ground in front must be visible)
+                zf = z_low + 0.05
+                if not occluded(dsm, zmax_map, ie, je, zf, di, dj, rise, z_max,
+                                SHADOW_EPS_M):
+                    align = cos_w / hor
+                    gain = np.exp(-(1.0 - align) / DOUBLE_BOUNCE_WIDTH)
+                    p_db = DOUBLE_BOUNCE_K * (z - z_low) * posting * gain
+                    if p_db > 1e-6:
+                        r = poly_eval(fc[0], foff, fsc, ie, je, z_low)
+                        c = poly_eval(fc[1], foff, fsc, ie, je, z_low)
+                        a = np.sqrt(p_db)
+                        ph = 2 * np.pi * hash_uniform(i * 4 + q, j, 12345)
+                        _splat(are, r, c, a * np.cos(ph))
+                        _splat(aim, r, c, a * np.sin(ph))
 
 
 def _psf_kernel() -> np.ndarray:
@@ -265,16 +264,21 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     p = city.grid.posting_m
     leaf = city.epoch is None or city.epoch.leaf_on
     crown_power, crown_depth = LEAF_ON_CROWN if leaf else LEAF_OFF_CROWN
-    n_chunks = max(get_num_threads(), 1)
+    n_chunks = threads_now()
     dist = np.zeros((n_chunks, *shape), np.float32)
     pre = np.zeros((n_chunks, *shape), np.float32)
     pim = np.zeros((n_chunks, *shape), np.float32)
     visible = np.zeros(city.dsm.shape, np.bool_)
-    _render(city.dsm, local_max_map(city.dsm) if zmax_map is None else zmax_map, city.ground,
-            city.material, city.building, scatterers.texture, scatterers.wall_tex,
-            scatterers.obj_ptr, scatterers.obj_col, scatterers.obj_rcs, fwd_poly.coeffs, fwd_poly.offset, fwd_poly.scale,
-            np.ascontiguousarray(look_grid, np.float64), SIGMA0_K, SIGMA0_P, p, n_chunks,
-            dist, pre, pim, visible, crown_power, crown_depth)
+    rows = city.dsm.shape[0]
+    chunk = (rows + n_chunks - 1) // n_chunks
+    common = (city.dsm, local_max_map(city.dsm) if zmax_map is None else zmax_map, city.ground,
+              city.material, city.building, scatterers.texture, scatterers.wall_tex,
+              scatterers.obj_ptr, scatterers.obj_col, scatterers.obj_rcs, fwd_poly.coeffs,
+              fwd_poly.offset, fwd_poly.scale, np.ascontiguousarray(look_grid, np.float64),
+              SIGMA0_K, SIGMA0_P, p, float(city.dsm.max()) + 1.0)
+    run_tasks(_render_rows, [(*common, k * chunk, min((k + 1) * chunk, rows), dist[k], pre[k],
+                              pim[k], visible, crown_power, crown_depth)
+                             for k in range(n_chunks)], n_chunks)
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
     del dist, pre, pim
