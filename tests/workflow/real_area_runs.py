@@ -29,10 +29,11 @@ def targets(area: str) -> list[str]:
                f"results/{area}/preprocess/summary_part.json"])
 
 
-def run_area(workdir: Path, area: str, area_dir: Path) -> None:
-    """Run the compared targets of ``area`` (its file in ``area_dir``) in ``workdir``."""
+def run_area(workdir: Path, area: str, area_dir: Path, *, timeout_s: float = E2E_TIMEOUT_S) -> None:
+    """Run the compared targets of ``area`` (its file in ``area_dir``) in ``workdir`` on 2
+    cores, failing the test after ``timeout_s`` [s]."""
     res = snakemake(workdir, "--cores", "2", *targets(area), "--config", f"areas=[{area}]",
-                    f"area_dir={area_dir}", timeout=E2E_TIMEOUT_S)
+                    f"area_dir={area_dir}", timeout=timeout_s)
     if res.returncode != 0:
         logs = "\n".join(p.read_text()[-3000:] for p in (workdir / "logs").rglob("*.log"))
         pytest.fail(f"{area} run failed:\n{res.stderr[-6000:]}\n{logs[-6000:]}")
@@ -47,21 +48,28 @@ def new_workdir(tmp_path_factory, name: str) -> Path:
 
 def tiny_scene(tiny_dir: Path):
     """(model, meta, amplitude, scene folder) of the tiny run's SAR."""
+    return synthetic_scene(tiny_dir, "tiny")
+
+
+def synthetic_scene(run_dir: Path, area: str):
+    """(model, meta, amplitude, scene folder) of the SAR of synthetic ``area`` run in
+    ``run_dir`` (its TerraSAR-X-like annotation and amplitude GeoTIFF)."""
     from saropt.io.raster import read_raster
     from saropt.io.terrasarx import read_tsx_annotation
 
-    scene = tiny_dir / "results" / "tiny" / "scene"
+    scene = run_dir / "results" / area / "scene"
     model, meta = read_tsx_annotation(scene / "sar.xml")
     amplitude, _ = read_raster(scene / "sar.tif")
     return model, meta, amplitude, scene
 
 
-def write_real_area(tiny_dir: Path, out_dir: Path, name: str, sar: dict, description: str) -> Path:
+def write_real_area(tiny_dir: Path, out_dir: Path, name: str, sar: dict, description: str, *,
+                    source: str = "tiny") -> Path:
     """A ``kind: real`` area file ``out_dir/<name>.yaml`` with the SAR product keys ``sar``
-    (sar_annotation, sar_format, maybe sar) and the tiny scene's other products; returns
-    ``out_dir``."""
-    scene = tiny_dir / "results" / "tiny" / "scene"
-    tiny = yaml.safe_load((REPO_ROOT / "config" / "areas" / "tiny.yaml").read_text())
+    (sar_annotation, sar_format, maybe sar) and the other products of the synthetic area
+    ``source`` (config/areas/<source>.yaml) run in ``tiny_dir``; returns ``out_dir``."""
+    scene = tiny_dir / "results" / source / "scene"
+    tiny = yaml.safe_load((REPO_ROOT / "config" / "areas" / f"{source}.yaml").read_text())
     area = {"kind": "real", "description": description,
             **{k: tiny[k] for k in ("centre", "mean_height_m", "utm_epsg")},
             "study": {k: tiny["study"][k] for k in ("rows", "cols")},
@@ -73,13 +81,14 @@ def write_real_area(tiny_dir: Path, out_dir: Path, name: str, sar: dict, descrip
     return out_dir
 
 
-def compare_runs(tiny_dir: Path, other_dir: Path, area: str) -> dict:
-    """Height and SAR RPC figures of the tiny run and ``area``'s (the numbers tests bound)."""
+def compare_runs(tiny_dir: Path, other_dir: Path, area: str, *, source: str = "tiny") -> dict:
+    """Height and SAR RPC figures of the synthetic ``source`` run (in ``tiny_dir``) and
+    ``area``'s (in ``other_dir``): the numbers tests bound."""
     from saropt.io.raster import read_raster
 
     out: dict = {}
     for cost in COSTS:
-        a, _ = read_raster(tiny_dir / f"results/tiny/matching/{cost}/height.tif")
+        a, _ = read_raster(tiny_dir / f"results/{source}/matching/{cost}/height.tif")
         b, _ = read_raster(other_dir / f"results/{area}/matching/{cost}/height.tif")
         both = np.isfinite(a) & np.isfinite(b)
         d = np.abs(a[both] - b[both])
@@ -88,7 +97,7 @@ def compare_runs(tiny_dir: Path, other_dir: Path, area: str) -> dict:
                      "median_abs_dz_m": float(np.median(d)),
                      "p99_abs_dz_m": float(np.percentile(d, 99)),
                      "identical_fraction": float(np.mean(d == 0))}
-    for name, root in (("tiny", tiny_dir), (area, other_dir)):
+    for name, root in ((source, tiny_dir), (area, other_dir)):
         rpc = json.loads((root / f"results/{name}/sar_rpc/summary_part.json").read_text())["sar_rpc"]
         out[f"sar_rpc_{name}"] = {k: rpc[k] for k in ("check_max_px", "check_row_std_px",
                                                       "check_col_std_px")}

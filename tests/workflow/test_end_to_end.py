@@ -60,18 +60,8 @@ def test_unknown_config_key_stops_the_run(tmp_path):
     assert "matching.pathz" in res.stdout + res.stderr
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    workdir = tmp_path_factory.mktemp("tiny_run")
-    res = snakemake(
-        workdir, "--cores", "2",
-        "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",
-        timeout=E2E_TIMEOUT_S,
-    )
-    if res.returncode != 0:
-        logs = "\n".join(p.read_text()[-3000:] for p in (workdir / "logs").rglob("*.log"))
-        pytest.fail(f"tiny end-to-end run failed:\n{res.stderr[-6000:]}\n{logs[-6000:]}")
-    return workdir
+# the tiny area run (fixture ``tiny_run``) is session-scoped in tests/workflow/conftest.py,
+# shared with the SICD round trip (tests/workflow/test_sicd_area.py)
 
 
 def test_tiny_end_to_end_summary(tiny_run):

@@ -1,68 +1,109 @@
-"""Issue 18 item 2: a SICD in a real area, proven by round trip. The tiny synthetic area's
-SAR is written as a SICD NITF with sarpy's writer (tools/sicd_writer.py, the scene's
-rigorous geometry); a ``kind: real`` area names it and the tiny scene's optical, SRTM,
-LiDAR, tie and check points; its heights equal the synthetic path's (TerraSAR-X
-annotation) and its SAR RPC fits as Table 2 asks."""
+"""Issue 18 item 2: a SICD in a real area, proven by round trip. A synthetic area's SAR is
+written as a SICD NITF with sarpy's writer (tools/sicd_writer.py, the scene's rigorous
+geometry); a ``kind: real`` area names it and the synthetic scene's optical, SRTM, LiDAR,
+tie and check points; its heights equal the synthetic path's (TerraSAR-X annotation) and
+its SAR RPC fits as Table 2 asks.
+
+The tiny area's round trip is in the fast suite (CI): it reuses the session's tiny run
+(fixture ``tiny_run``, tests/workflow/conftest.py), so it adds only the SICD area's own run.
+Munich's (config/areas/munich.yaml, 1000 x 1500 px) is the slow test: the synthetic Munich
+run of the compared targets only, then the SICD area made from its scene."""
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
 import pytest
 
+from saropt.io.sicd import SICD_NITF
 from tests.conftest import REPO_ROOT
 from tests.workflow.real_area_runs import (
     COSTS,
     HEIGHT_MEDIAN_TOL_M,
     TABLE2_CHECK_MAX_PX,
+    model_difference_px,
     new_workdir,
     run_area,
-    tiny_scene,
+    synthetic_scene,
     write_real_area,
 )
 from tests.workflow.real_area_runs import compare_runs as _compare
+from tests.workflow.test_end_to_end import E2E_TIMEOUT_S
 
-pytestmark = [pytest.mark.workflow, pytest.mark.slow]
+pytestmark = pytest.mark.workflow
+
+#: sarpy's own SICD projection against saropt's model of the same SICD [px] (preprocess's
+#: ``sicd_sarpy_check``: image-to-ground and ground-to-image)
+SARPY_CHECK_TOL_PX = 0.01
+#: wall-clock limit of each Munich run (the synthetic compared targets, then the SICD area's)
+#: on 2 cores [s]; each took about ... on the shared 2-core machine
+MUNICH_RUN_TIMEOUT_S = 3600
 
 
-def sicd_area(tiny_dir: Path, out_dir: Path) -> Path:
-    """Write the tiny scene's SAR as a SICD NITF and a real area file naming it; returns the
-    area folder (holding ``tinysicd.yaml``)."""
+def sicd_area(run_dir: Path, out_dir: Path, *, source: str = "tiny",
+              name: str = "tinysicd") -> tuple[Path, dict]:
+    """Write the SAR of synthetic area ``source`` (run in ``run_dir``) as a SICD NITF and a
+    real area file ``name``.yaml naming it; returns (the area folder, the read-back model's
+    largest row / col difference from the scene's [px]: ``model_difference_px``)."""
+    from saropt.io.sar_products import read_sar_product
     from tools.sicd_writer import write_sicd
 
-    model, meta, amplitude, _ = tiny_scene(tiny_dir)
+    model, meta, amplitude, _ = synthetic_scene(run_dir, source)
     out_dir.mkdir(parents=True, exist_ok=True)
-    nitf = out_dir / "tiny_sar.nitf"
+    nitf = out_dir / f"{source}_sar.nitf"
     write_sicd(nitf, model, amplitude, scp_height_m=float(meta["scene_average_height_m"]), seed=7)
-    return write_real_area(tiny_dir, out_dir, "tinysicd",
+    diff = model_difference_px(model, read_sar_product(nitf)[0])
+    area = write_real_area(run_dir, out_dir, name,
                            {"sar_annotation": str(nitf), "sar_format": "sicd"},
-                           "the tiny scene with its SAR as a SICD NITF")
+                           f"the {source} scene with its SAR as a SICD NITF", source=source)
+    return area, diff
 
 
-def compare_runs(tiny_dir: Path, sicd_dir: Path) -> dict:
-    """Height and SAR RPC figures of the two runs (the numbers the test bounds)."""
-    out = _compare(tiny_dir, sicd_dir, "tinysicd")
-    out["sicd_sarpy_check"] = out.pop("preprocess").get("sicd_sarpy_check")
+def run_sicd_round_trip(synthetic_dir: Path, work: Path, *, source: str, name: str,
+                        timeout_s: float = E2E_TIMEOUT_S) -> dict:
+    """The SICD area ``name`` made from ``source``'s scene (run in ``synthetic_dir``), run in
+    ``work``; returns the figures the tests bound (:func:`check_round_trip`)."""
+    area_dir, diff = sicd_area(synthetic_dir, work / "areas", source=source, name=name)
+    run_area(work, name, area_dir, timeout_s=timeout_s)
+    out = _compare(synthetic_dir, work, name, source=source)
+    preprocess = out.pop("preprocess")
+    out["sar_format"] = preprocess["sar_format"]
+    out["sicd_sarpy_check"] = preprocess.get("sicd_sarpy_check")
+    out["model_difference_px"] = diff
+    print(json.dumps({name: out}, indent=1))
     return out
 
 
-@pytest.fixture(scope="module")
-def two_runs(tmp_path_factory):
-    tiny = new_workdir(tmp_path_factory, "tiny")
-    run_area(tiny, "tiny", REPO_ROOT / "config" / "areas")
-    sicd = new_workdir(tmp_path_factory, "tinysicd")
-    area_dir = sicd_area(tiny, sicd / "areas")
-    run_area(sicd, "tinysicd", area_dir)
-    yield tiny, sicd
-    shutil.rmtree(tiny, ignore_errors=True)
-
-
-def test_sicd_area_heights_equal_the_synthetic_path(two_runs):
-    figures = compare_runs(*two_runs)
+def check_round_trip(figures: dict, name: str) -> None:
+    """The issue's criterion: every cost's median |dz| over the pixels matched in both runs
+    within HEIGHT_MEDIAN_TOL_M, the SAR RPC fit within Table 2, sarpy agreeing with saropt."""
+    assert figures["sar_format"] == SICD_NITF, figures
     for cost in COSTS:
         assert figures[cost]["pixels_both"] > 0, figures
-        assert figures[cost]["median_abs_dz_m"] <= HEIGHT_MEDIAN_TOL_M, figures
-    assert figures["sar_rpc_tinysicd"]["check_max_px"] < TABLE2_CHECK_MAX_PX, figures
+        assert figures[cost]["median_abs_dz_m"] <= HEIGHT_MEDIAN_TOL_M, (cost, figures)
+    assert figures[f"sar_rpc_{name}"]["check_max_px"] < TABLE2_CHECK_MAX_PX, figures
     assert max(figures["sicd_sarpy_check"]["image_to_ground_px"],
-               figures["sicd_sarpy_check"]["ground_to_image_px"]) < 0.01, figures
+               figures["sicd_sarpy_check"]["ground_to_image_px"]) < SARPY_CHECK_TOL_PX, figures
+
+
+def test_sicd_area_heights_equal_the_synthetic_path(tiny_run, tmp_path_factory):
+    """The tiny area (CI): the session's tiny run against its SICD area's."""
+    work = new_workdir(tmp_path_factory, "tinysicd")
+    figures = run_sicd_round_trip(tiny_run, work, source="tiny", name="tinysicd")
+    check_round_trip(figures, "tinysicd")
+    shutil.rmtree(work, ignore_errors=True)
+
+
+@pytest.mark.slow
+def test_munich_sicd_area_heights_equal_the_synthetic_path(tmp_path_factory):
+    """Munich: the synthetic run's compared targets, then the SICD area made from its scene."""
+    munich = new_workdir(tmp_path_factory, "munich")
+    run_area(munich, "munich", REPO_ROOT / "config" / "areas", timeout_s=MUNICH_RUN_TIMEOUT_S)
+    work = new_workdir(tmp_path_factory, "munichsicd")
+    figures = run_sicd_round_trip(munich, work, source="munich", name="munichsicd",
+                                  timeout_s=MUNICH_RUN_TIMEOUT_S)
+    check_round_trip(figures, "munichsicd")
+    shutil.rmtree(munich, ignore_errors=True)
+    shutil.rmtree(work, ignore_errors=True)
