@@ -1,7 +1,7 @@
-"""Shared helpers of the round-trip area tests (issue 18 item 2): the tiny synthetic area's
-SAR written as a real product (SICD, Sentinel-1, ICEYE), a ``kind: real`` area naming it
-and the tiny scene's optical, SRTM, LiDAR, tie and check points, the two runs and the
-figures that compare them."""
+"""Shared helpers of the round-trip area tests (issue 18 item 2): a synthetic area's SAR
+(the tiny area's; Munich's in the slow SICD test) written as a real product (SICD,
+Sentinel-1, ICEYE), a ``kind: real`` area naming it and the synthetic scene's optical,
+SRTM, LiDAR, tie and check points, the two runs and the figures that compare them."""
 
 from __future__ import annotations
 

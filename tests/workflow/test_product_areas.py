@@ -20,12 +20,10 @@ those measured figures with margin, not the issue's."""
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import pytest
 
-from tests.conftest import REPO_ROOT
 from tests.workflow.real_area_runs import (
     COSTS,
     HEIGHT_MEDIAN_TOL_M,
@@ -85,12 +83,8 @@ def iceye_area(tiny_dir: Path, out_dir: Path) -> tuple[Path, dict]:
     return area, diff
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    tiny = new_workdir(tmp_path_factory, "tiny")
-    run_area(tiny, "tiny", REPO_ROOT / "config" / "areas")
-    yield tiny
-    shutil.rmtree(tiny, ignore_errors=True)
+# the tiny run is the session's (fixture ``tiny_run``, tests/workflow/conftest.py): shared
+# with the end-to-end and SICD tests when they run in the same session
 
 
 def _check(tiny: Path, work: Path, area: str, diff: dict, fmt: str) -> dict:
