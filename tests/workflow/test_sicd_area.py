@@ -7,7 +7,22 @@ its SAR RPC fits as Table 2 asks.
 The tiny area's round trip is in the fast suite (CI): it reuses the session's tiny run
 (fixture ``tiny_run``, tests/workflow/conftest.py), so it adds only the SICD area's own run.
 Munich's (config/areas/munich.yaml, 1000 x 1500 px) is the slow test: the synthetic Munich
-run of the compared targets only, then the SICD area made from its scene."""
+run of the compared targets only, then the SICD area made from its scene.
+
+Measured (Dec 20 2026, shared 2-core machine), median |dz| over pixels matched in both runs
+(share of those pixels with identical heights), SAR RPC check-point max:
+
+- tiny: MI 0.0031 m (4.5 %), census 0 m (99.4 %), MI + census 0.0042 m (3.9 %); RPC 4.1e-8 px;
+  the SICD area's run adds 40 s to the fast suite;
+- Munich: MI 0.00073 m (14.8 %), census 0 m (99.5 %), MI + census 0.00037 m (9.3 %); RPC
+  4.2e-7 px; 7 min 23 s wall for both runs (4 min 23 s the synthetic one).
+
+The SICD is float complex with the scene's exact times: the read-back model is the scene's
+to 6e-7 px (the ARPPoly fit, tools/sicd_writer.py), and the amplitude differs only by the
+float32 rounding of |re + i im| (complex64 pixels), which flips a few census bits (0.5-0.6 %
+of pixels move) and shifts MI's histograms a little (half the pixels move by less than 3 mm,
+1 % by more than 0.11 m tiny / 0.32 m Munich), well inside the issue's 0.01 m median, unlike
+the Sentinel-1 int16 samples (tests/workflow/test_product_areas.py)."""
 
 from __future__ import annotations
 
@@ -37,8 +52,11 @@ pytestmark = pytest.mark.workflow
 #: sarpy's own SICD projection against saropt's model of the same SICD [px] (preprocess's
 #: ``sicd_sarpy_check``: image-to-ground and ground-to-image)
 SARPY_CHECK_TOL_PX = 0.01
+#: the SICD's model read back by saropt against the scene's [px] (measured 5.7e-7 rows tiny,
+#: 1.4e-7 Munich: the degree-5 ARPPoly fit to the orbit; the times are written exactly)
+SICD_MODEL_TOL_PX = 1e-5
 #: wall-clock limit of each Munich run (the synthetic compared targets, then the SICD area's)
-#: on 2 cores [s]; each took about ... on the shared 2-core machine
+#: on 2 cores [s]; measured 4 min 23 s and 3 min on the shared 2-core machine
 MUNICH_RUN_TIMEOUT_S = 3600
 
 
@@ -78,8 +96,10 @@ def run_sicd_round_trip(synthetic_dir: Path, work: Path, *, source: str, name: s
 
 def check_round_trip(figures: dict, name: str) -> None:
     """The issue's criterion: every cost's median |dz| over the pixels matched in both runs
-    within HEIGHT_MEDIAN_TOL_M, the SAR RPC fit within Table 2, sarpy agreeing with saropt."""
+    within HEIGHT_MEDIAN_TOL_M, the SAR RPC fit within Table 2, sarpy agreeing with saropt,
+    the SICD's model the scene's."""
     assert figures["sar_format"] == SICD_NITF, figures
+    assert max(figures["model_difference_px"].values()) < SICD_MODEL_TOL_PX, figures
     for cost in COSTS:
         assert figures[cost]["pixels_both"] > 0, figures
         assert figures[cost]["median_abs_dz_m"] <= HEIGHT_MEDIAN_TOL_M, (cost, figures)
