@@ -3,8 +3,8 @@ LiDAR, no tie points, no check points) runs to a DSM, a LAZ and the HTML tables.
 synthetic area's SAR is written as a SICD NITF (tools/sicd_writer.py, as in
 test_sicd_area.py); the area names it, the tiny scene's optical image and its SRTM.
 
-The tiny scene's 200 x 300 px hold too few SAR corners for reliable automatic tie points
-(one match of 36 candidates): without a fallback the adjustment stops naming the numbers
+The automatic tie points fail on the tiny scene (one match of 36 candidates), as they do
+on Munich and Berlin (4 of 200, none kept by the outlier rejection): without a fallback the adjustment stops naming the numbers
 found and needed; with ``adjustment.vendor_rpc_fallback`` the vendor RPC is kept and every
 table the area cannot measure says so."""
 
