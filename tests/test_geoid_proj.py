@@ -61,8 +61,10 @@ def test_ellipsoidal_copy_of_an_egm96_dem(tmp_path):
     write_dem(tmp_path / "srtm.tif", h, tr)
     write_ellipsoidal_dem(tmp_path / "srtm.tif", tmp_path / "ell.tif", vertical_datum="egm96")
     assert declared_vertical_datum(tmp_path / "ell.tif") == "ellipsoid"
-    np.testing.assert_allclose(read_dem(tmp_path / "ell.tif").heights,
-                               read_dem(tmp_path / "srtm.tif").heights, atol=FLOAT32_TOL_M)
+    # exactly the heights a reader converting the original on the fly gets (float64 copy:
+    # a real area reads the values the synthetic path reads)
+    np.testing.assert_array_equal(read_dem(tmp_path / "ell.tif").heights,
+                                  read_dem(tmp_path / "srtm.tif").heights)
     # the same DEM declared ellipsoidal by the area: kept as it is
     write_ellipsoidal_dem(tmp_path / "srtm.tif", tmp_path / "kept.tif", vertical_datum="ellipsoid")
     np.testing.assert_allclose(read_dem(tmp_path / "kept.tif").heights, h, atol=FLOAT32_TOL_M)

@@ -285,8 +285,9 @@ def write_dem(
     *,
     vertical_datum: str = EGM96,
     crs=4326,
+    dtype=np.float32,
 ) -> Path:
-    """Write a DEM as a float32 GeoTIFF whose CRS declares its vertical datum.
+    """Write a DEM as a GeoTIFF (float32 unless ``dtype``) whose CRS declares its vertical datum.
 
     Parameters
     ----------
@@ -297,6 +298,7 @@ def write_dem(
         with crs=4326 that is EPSG:9707) or "ellipsoid" (a 3-D geographic CRS, EPSG:4979,
         when crs=4326; otherwise the 2-D CRS with tag VERTICAL_DATUM=WGS84_ELLIPSOID).
     crs : horizontal CRS (EPSG code or anything pyproj reads).
+    dtype : the sample type written (float32: SRTM's precision and more).
     """
     from saropt.io.raster import write_raster
 
@@ -317,16 +319,22 @@ def write_dem(
     arr = np.asarray(heights, dtype=np.float64)
     if arr.ndim != 2:
         raise InputError(f"heights must be 2-D, got shape {arr.shape}", path=path, field="heights")
-    arr = np.where(np.isfinite(arr), arr, SRTM_VOID).astype(np.float32)
+    arr = np.where(np.isfinite(arr), arr, SRTM_VOID).astype(dtype)
     return write_raster(path, arr, crs=out_crs.to_wkt(), transform=transform,
                         nodata=float(SRTM_VOID), tags=tags)
 
 
 def write_ellipsoidal_dem(src: str | os.PathLike, dst: str | os.PathLike, *,
                           vertical_datum: str) -> DEM:
-    """Read a user's DEM in ``vertical_datum`` and write it as ellipsoidal heights (float32,
-    the DEM's own grid and horizontal CRS, declared as :func:`write_dem` declares them), so
-    every later reader sees one datum; returns the DEM read."""
+    """Read a user's DEM in ``vertical_datum`` and write it as ellipsoidal heights (the DEM's
+    own grid and horizontal CRS, declared as :func:`write_dem` declares them), so every later
+    reader sees one datum; returns the DEM read.
+
+    The copy is float64: the heights exactly as converted, the values a reader converting
+    the original on the fly gets. Rounded to float32 (3e-5 m at 500 m) they moved the tiny
+    SICD round trip's MI heights by 0.07 m median (MI on the tiny scene reacts to any input
+    change), beyond the round trip's 0.01 m criterion, which the float64 copy meets."""
     dem = read_dem(src, vertical_datum=vertical_datum)
-    write_dem(dst, dem.heights, dem.transform, vertical_datum=ELLIPSOID, crs=dem.crs)
+    write_dem(dst, dem.heights, dem.transform, vertical_datum=ELLIPSOID, crs=dem.crs,
+              dtype=np.float64)
     return dem
