@@ -29,7 +29,7 @@ COST = "census"
 
 def _minimal_area(tiny_dir: Path, out_dir: Path) -> Path:
     """The SICD area of test_sicd_area.py less its LiDAR, tie and check points."""
-    area_dir = sicd_area(tiny_dir, out_dir)
+    area_dir, _ = sicd_area(tiny_dir, out_dir)
     area = yaml.safe_load((area_dir / "tinysicd.yaml").read_text())
     for key in ("lidar", "tie_points", "check_points"):
         del area["products"][key]
