@@ -5,11 +5,17 @@ config of its tie-point search (:data:`CFG`), noisy manual tie / check points
 
 from __future__ import annotations
 
+import json
+
 import cv2
 import numpy as np
 import pytest
 
-from saropt.io.points import PointTable
+from saropt.geodesy import lonlat_to_utm, utm_epsg
+from saropt.io.las import write_points as write_las
+from saropt.io.points import PointTable, write_points
+from saropt.io.raster import write_raster
+from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.sensors.rpc import RPCModel
 from tests.conftest import config_section
@@ -123,3 +129,34 @@ def adjust_outputs(d):
     return {"rpc_json": d / "adj.rpc.json", "rpb": d / "adj.RPB", "table3": d / "t3.csv",
             "table4": d / "t4.csv", "summary": d / "adj_summary.json",
             "figure": d / "fig15.png"}
+
+
+#: issue target of the automatic tie points' shift [px]
+AUTO_TARGET_PX = 0.2
+
+
+@pytest.fixture(scope="module")
+def scene(pair, tmp_path_factory):
+    """A small written scene of the pair (SAR RPC, both images, 8 tie and 20 check points,
+    a flat LiDAR, the injected bias): ``(folder, adjust_pair's inputs)``."""
+    sar, opt, sar_img, opt_img = pair
+    d = tmp_path_factory.mktemp("scene")
+    rng = np.random.default_rng(7)
+    truth = BiasCorrectedModel(opt, ImageBias.shift(*TRUE_SHIFT))
+    write_rpc_json(d / "sar.rpc.json", sar)
+    write_raster(d / "sar.tif", sar_img)
+    write_raster(d / "optical.tif", opt_img, rpc=opt)
+    write_points(d / "tie.csv", noisy_points(sar, truth, 8, rng, "t"))
+    write_points(d / "check.csv", noisy_points(sar, truth, 20, rng, "c"))
+    epsg = utm_epsg(LON0, LAT0)
+    x0, y0 = lonlat_to_utm(LON0, LAT0, epsg)
+    g = np.arange(-200.0, 200.0, 0.7)
+    xx, yy = np.meshgrid(x0 + g, y0 + g)
+    write_las(d / "lidar.laz", np.column_stack([xx.ravel(), yy.ravel(),
+                                                np.full(xx.size, H0)]), epsg=epsg)
+    (d / "truth.json").write_text(json.dumps(
+        {"optical_rpc_bias_px": {"row": TRUE_SHIFT[0], "col": TRUE_SHIFT[1]}}))
+    inputs = {"sar_rpc": d / "sar.rpc.json", "sar": d / "sar.tif", "optical": d / "optical.tif",
+              "tie_points": d / "tie.csv", "check_points": d / "check.csv",
+              "lidar": d / "lidar.laz", "srtm": None, "truth": d / "truth.json"}
+    return d, inputs

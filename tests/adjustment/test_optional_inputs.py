@@ -17,7 +17,7 @@ from saropt.io.dem import write_dem
 from saropt.io.points import no_points, write_points
 from saropt.io.rpc_readers import read_rpc
 from tests.adjustment.conftest import CFG, H0, LAT0, LON0, TRUE_SHIFT, adjust_outputs
-from tests.adjustment.test_pair import AUTO_TARGET_PX, scene  # noqa: F401 (the fixture)
+from tests.adjustment.conftest import AUTO_TARGET_PX
 
 #: DEM posting of the flat test DEM [deg] (1 arc-second) and its half extent [posts]
 ARCSEC = 1.0 / 3600.0

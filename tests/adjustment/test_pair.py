@@ -11,45 +11,15 @@ import pytest
 from saropt.adjustment.pair import adjust_pair
 from saropt.epipolar_files import analyse_epipolar_files
 from saropt.errors import ConvergenceError, InputError
-from saropt.geodesy import lonlat_to_utm, utm_epsg
-from saropt.io.las import write_points as write_las
-from saropt.io.points import write_points
-from saropt.io.raster import write_raster
 from saropt.io.rpc_writers import write_rpc_json
 from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.io.rpc_readers import read_rpc
 from saropt.sensors.rpc import RPCModel
-from tests.adjustment.conftest import CFG, H0, LAT0, LON0, TRUE_SHIFT, adjust_outputs, noisy_points
+from tests.adjustment.conftest import AUTO_TARGET_PX, CFG, H0, LAT0, LON0, TRUE_SHIFT, adjust_outputs
 
-#: issue targets [px]: manual shift, automatic shift
+#: issue targets [px]: manual shift (the automatic one: AUTO_TARGET_PX, conftest)
 SHIFT_TARGET_PX = 0.1
-AUTO_TARGET_PX = 0.2
 EPI_CFG = {"height_min_m": -50.0, "height_max_m": 150.0, "height_step_m": 10.0}
-
-
-@pytest.fixture(scope="module")
-def scene(pair, tmp_path_factory):
-    sar, opt, sar_img, opt_img = pair
-    d = tmp_path_factory.mktemp("scene")
-    rng = np.random.default_rng(7)
-    truth = BiasCorrectedModel(opt, ImageBias.shift(*TRUE_SHIFT))
-    write_rpc_json(d / "sar.rpc.json", sar)
-    write_raster(d / "sar.tif", sar_img)
-    write_raster(d / "optical.tif", opt_img, rpc=opt)
-    write_points(d / "tie.csv", noisy_points(sar, truth, 8, rng, "t"))
-    write_points(d / "check.csv", noisy_points(sar, truth, 20, rng, "c"))
-    epsg = utm_epsg(LON0, LAT0)
-    x0, y0 = lonlat_to_utm(LON0, LAT0, epsg)
-    g = np.arange(-200.0, 200.0, 0.7)
-    xx, yy = np.meshgrid(x0 + g, y0 + g)
-    write_las(d / "lidar.laz", np.column_stack([xx.ravel(), yy.ravel(),
-                                                np.full(xx.size, H0)]), epsg=epsg)
-    (d / "truth.json").write_text(json.dumps(
-        {"optical_rpc_bias_px": {"row": TRUE_SHIFT[0], "col": TRUE_SHIFT[1]}}))
-    inputs = {"sar_rpc": d / "sar.rpc.json", "sar": d / "sar.tif", "optical": d / "optical.tif",
-              "tie_points": d / "tie.csv", "check_points": d / "check.csv",
-              "lidar": d / "lidar.laz", "srtm": None, "truth": d / "truth.json"}
-    return d, inputs
 
 
 def test_adjust_script_finds_the_bias(scene):
@@ -155,7 +125,6 @@ def test_adjust_script_affine_export(scene, tmp_path):
                                           {"mean_height_m": H0})
     assert s["model"] == "affine" and set(s["parameters"]) == {"m0", "m1", "m2", "n0", "n1", "n2"}
     assert abs(s["bias_col_px"] - TRUE_SHIFT[1]) < 0.5  # 8 points for 6 unknowns: loose
-    from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 
     p = s["parameters"]
     bias = ImageBias.affine(*(p[k]["value"] for k in ("m0", "m1", "m2", "n0", "n1", "n2")))

@@ -1,15 +1,42 @@
-"""Workflow-layer fixtures: the tiny synthetic area's run, made once per session and shared by
+"""Workflow-layer helpers (a snakemake call on the repository's workflow, the job counts of a
+dry run) and fixtures: the tiny synthetic area's run, made once per session and shared by
 every test that reads a finished tiny run (tests/workflow/test_end_to_end.py, the SICD and
 product round trips), so the fast suite pays for it once."""
 
 from __future__ import annotations
 
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from tests.conftest import REPO_ROOT
-from tests.workflow.test_end_to_end import E2E_TIMEOUT_S, snakemake
+
+#: wall-clock limit of the tiny end-to-end run [s]; it takes about a minute on 2 cores
+E2E_TIMEOUT_S = 900
+
+
+def snakemake(workdir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    cmd = [
+        sys.executable, "-m", "snakemake",
+        "--snakefile", str(REPO_ROOT / "Snakefile"),
+        "--directory", str(workdir),
+        "--configfile", str(REPO_ROOT / "config" / "config.yaml"),
+        *args,
+    ]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+def jobs_of(dry_run_output: str) -> dict[str, int]:
+    """Parse snakemake's 'Job stats' table into {rule: count}."""
+    jobs = {}
+    for line in dry_run_output.splitlines():
+        m = re.match(r"^([a-z_0-9]+)\s+(\d+)$", line.strip())
+        if m and m.group(1) not in ("total",):
+            jobs[m.group(1)] = int(m.group(2))
+    return jobs
 
 
 @pytest.fixture(scope="session")

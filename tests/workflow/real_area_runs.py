@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from tests.conftest import REPO_ROOT
-from tests.workflow.test_end_to_end import E2E_TIMEOUT_S, snakemake
+from tests.workflow.conftest import E2E_TIMEOUT_S, snakemake
 
 #: the two runs' median height difference over pixels matched in both [m] (the issue's figure)
 HEIGHT_MEDIAN_TOL_M = 0.01
@@ -119,3 +119,22 @@ def model_difference_px(model, other, heights_m=(520.0, 570.0, 640.0), n: int = 
         drow = max(drow, float(np.abs(row - rr).max()))
         dcol = max(dcol, float(np.abs(col - cc).max()))
     return {"row_px": drow, "col_px": dcol}
+
+
+def sicd_area(run_dir: Path, out_dir: Path, *, source: str = "tiny",
+              name: str = "tinysicd") -> tuple[Path, dict]:
+    """Write the SAR of synthetic area ``source`` (run in ``run_dir``) as a SICD NITF and a
+    real area file ``name``.yaml naming it; returns (the area folder, the read-back model's
+    largest row / col difference from the scene's [px]: ``model_difference_px``)."""
+    from saropt.io.sar_products import read_sar_product
+    from tools.sicd_writer import write_sicd
+
+    model, meta, amplitude, _ = synthetic_scene(run_dir, source)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    nitf = out_dir / f"{source}_sar.nitf"
+    write_sicd(nitf, model, amplitude, scp_height_m=float(meta["scene_average_height_m"]), seed=7)
+    diff = model_difference_px(model, read_sar_product(nitf)[0])
+    area = write_real_area(run_dir, out_dir, name,
+                           {"sar_annotation": str(nitf), "sar_format": "sicd"},
+                           f"the {source} scene with its SAR as a SICD NITF", source=source)
+    return area, diff

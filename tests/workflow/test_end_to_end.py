@@ -13,33 +13,9 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import REPO_ROOT
+from tests.workflow.conftest import E2E_TIMEOUT_S, jobs_of, snakemake
 
 pytestmark = pytest.mark.workflow
-
-#: wall-clock limit of the tiny end-to-end run [s]; it takes about a minute on 2 cores
-E2E_TIMEOUT_S = 900
-
-
-def snakemake(workdir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    cmd = [
-        sys.executable, "-m", "snakemake",
-        "--snakefile", str(REPO_ROOT / "Snakefile"),
-        "--directory", str(workdir),
-        "--configfile", str(REPO_ROOT / "config" / "config.yaml"),
-        *args,
-    ]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-
-
-def jobs_of(dry_run_output: str) -> dict[str, int]:
-    """Parse snakemake's 'Job stats' table into {rule: count}."""
-    jobs = {}
-    for line in dry_run_output.splitlines():
-        m = re.match(r"^([a-z_0-9]+)\s+(\d+)$", line.strip())
-        if m and m.group(1) not in ("total",):
-            jobs[m.group(1)] = int(m.group(2))
-    return jobs
-
 
 def test_dry_run_default_workflow(tmp_path):
     res = snakemake(tmp_path, "-n", "--config", f"area_dir={REPO_ROOT / 'config' / 'areas'}")

@@ -121,3 +121,20 @@ def test_public_api_names_resolve_and_import_lazily():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert int(out.stdout) >= 12
+
+
+def test_no_test_file_imports_another():
+    """The test tree's rule (README "Tests"): shared builders live in a package's
+    ``conftest.py`` or a helper module, never in a ``test_*.py`` another file imports (pytest
+    would collect its tests twice over and a fixture change would ripple unseen)."""
+    import ast
+
+    tests_root = REPO_ROOT / "tests"
+    offenders = []
+    for path in sorted(tests_root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            offenders += [f"{path.relative_to(REPO_ROOT)}: {n}" for n in names
+                          if n.startswith("tests.") and n.rsplit(".", 1)[-1].startswith("test_")]
+    assert not offenders, offenders

@@ -17,8 +17,8 @@ import pytest
 import yaml
 
 from tests.conftest import REPO_ROOT
-from tests.workflow.test_end_to_end import E2E_TIMEOUT_S, snakemake
-from tests.workflow.test_sicd_area import sicd_area
+from tests.workflow.conftest import E2E_TIMEOUT_S, snakemake
+from tests.workflow.real_area_runs import sicd_area
 
 pytestmark = [pytest.mark.workflow, pytest.mark.slow]
 

@@ -15,7 +15,7 @@ import yaml
 
 from tests.conftest import REPO_ROOT
 from tests.real_area_files import real_area, write_products
-from tests.workflow.test_end_to_end import snakemake
+from tests.workflow.conftest import snakemake
 
 pytestmark = pytest.mark.workflow
 

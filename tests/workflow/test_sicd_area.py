@@ -38,14 +38,12 @@ from tests.workflow.real_area_runs import (
     COSTS,
     HEIGHT_MEDIAN_TOL_M,
     TABLE2_CHECK_MAX_PX,
-    model_difference_px,
     new_workdir,
     run_area,
-    synthetic_scene,
-    write_real_area,
+    sicd_area,
 )
 from tests.workflow.real_area_runs import compare_runs as _compare
-from tests.workflow.test_end_to_end import E2E_TIMEOUT_S
+from tests.workflow.conftest import E2E_TIMEOUT_S
 
 pytestmark = pytest.mark.workflow
 
@@ -58,25 +56,6 @@ SICD_MODEL_TOL_PX = 1e-5
 #: wall-clock limit of each Munich run (the synthetic compared targets, then the SICD area's)
 #: on 2 cores [s]; measured 4 min 23 s and 3 min on the shared 2-core machine
 MUNICH_RUN_TIMEOUT_S = 3600
-
-
-def sicd_area(run_dir: Path, out_dir: Path, *, source: str = "tiny",
-              name: str = "tinysicd") -> tuple[Path, dict]:
-    """Write the SAR of synthetic area ``source`` (run in ``run_dir``) as a SICD NITF and a
-    real area file ``name``.yaml naming it; returns (the area folder, the read-back model's
-    largest row / col difference from the scene's [px]: ``model_difference_px``)."""
-    from saropt.io.sar_products import read_sar_product
-    from tools.sicd_writer import write_sicd
-
-    model, meta, amplitude, _ = synthetic_scene(run_dir, source)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    nitf = out_dir / f"{source}_sar.nitf"
-    write_sicd(nitf, model, amplitude, scp_height_m=float(meta["scene_average_height_m"]), seed=7)
-    diff = model_difference_px(model, read_sar_product(nitf)[0])
-    area = write_real_area(run_dir, out_dir, name,
-                           {"sar_annotation": str(nitf), "sar_format": "sicd"},
-                           f"the {source} scene with its SAR as a SICD NITF", source=source)
-    return area, diff
 
 
 def run_sicd_round_trip(synthetic_dir: Path, work: Path, *, source: str, name: str,
