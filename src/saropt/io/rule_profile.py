@@ -3,7 +3,9 @@
 With the environment variable :data:`PROFILE_ENV` naming a file, every rule script run
 through :func:`saropt.io.logs.run_rule` appends one JSON line to it: the rule, its
 wildcards, the seconds from the process start to ``main`` (interpreter and Snakemake's
-script preamble), the seconds in ``main``, and of those the seconds numba spent compiling
+script preamble), when ``main`` started (``start_epoch``, Unix seconds: the jobs'
+timeline), the seconds in ``main`` (wall, and CPU of all the process's threads as
+``main_cpu_s``), and of those the seconds numba spent compiling
 (numba's own ``numba:compile`` event, which does not fire for kernels loaded from the
 cache), as wall seconds (``compile_s``) and as CPU seconds of the compiling thread
 (``compile_cpu_s``: what other processes on a loaded machine do not inflate), and per
@@ -90,14 +92,18 @@ def profiled(rule: str, wildcards: dict) -> Iterator[None]:
         yield
         return
     startup = _process_age_s()
+    start_epoch = time.time()
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     try:
         with compile_times() as times:
             yield
     finally:
         record = {"rule": rule, "wildcards": {k: str(v) for k, v in wildcards.items()},
                   "startup_s": round(startup, 3),
+                  "start_epoch": round(start_epoch, 3),
                   "main_s": round(time.perf_counter() - t0, 3),
+                  "main_cpu_s": round(time.process_time() - cpu0, 3),
                   "compile_s": round(times.wall_s, 3),
                   "compile_cpu_s": round(times.cpu_s, 3),
                   "kernels": dict(sorted(times.kernels.items(), key=lambda kv: -kv[1][1]))}
