@@ -227,3 +227,27 @@ def test_rendered_lawn_has_single_look_speckle_statistics(sensors):
     assert stats["homogeneous_windows"] > 30
     # median CV of 9 x 9 windows: Rayleigh 0.523, slightly low for a small correlated sample
     assert stats["homogeneous_cv"] == pytest.approx(CV_RAYLEIGH, abs=0.05)
+
+
+def test_sar_image_is_the_same_for_any_thread_count(sensors):
+    """The renderer sums fixed row chunks (sizes.SAR_RENDER_CHUNKS) in order, so a rule run
+    with --cores 1 renders the bits a 2- or 4-thread run does (it used to split by threads)."""
+    import numba
+
+    from saropt.scene.sar_render import render_sar
+
+    sar, _ = sensors
+    city = _flat_city()
+    fwd = forward_poly(sar, city.grid, (H0 - 1, H0 + BOX_HEIGHT_M + 1))
+    lg = look_grid(sar, city.grid, H0)
+    before = numba.get_num_threads()
+    images = []
+    try:
+        for threads in (1, 2, min(4, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            images.append(render_sar(city, fwd, lg, sar.shape, seed=3))
+    finally:
+        numba.set_num_threads(before)
+    for amp, visible, stats in images[1:]:
+        assert np.array_equal(amp, images[0][0]) and np.array_equal(visible, images[0][1])
+        assert stats == images[0][2]

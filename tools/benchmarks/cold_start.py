@@ -82,6 +82,39 @@ def kernel_table(profile: Path, top: int) -> str:
     return "\n".join(out)
 
 
+def timeline_table(profile: Path, wall: float) -> str:
+    """How the jobs used the two cores: per rule the summed wall and CPU seconds of ``main``
+    (CPU over wall: the cores a job kept busy), and the share of the run's wall time with
+    0, 1 and 2 or more jobs in ``main`` at once."""
+    recs = [r for r in records(profile) if "start_epoch" in r]
+    if not recs:
+        return "(no start times in the profile: an older rule_profile)"
+    acc: dict[str, list[float]] = defaultdict(lambda: [0, 0.0, 0.0])
+    for r in recs:
+        a = acc[r["rule"]]
+        a[0] += 1
+        a[1] += r["main_s"]
+        a[2] += r.get("main_cpu_s", float("nan"))
+    out = ["| rule | jobs | main wall [s] | main CPU [s] | CPU / wall |", "|---|---:|---:|---:|---:|"]
+    for rule, (n, w, c) in sorted(acc.items(), key=lambda kv: -kv[1][1]):
+        out.append(f"| {rule} | {n:.0f} | {w:.1f} | {c:.1f} | {c / w if w else 0:.2f} |")
+    t0 = min(r["start_epoch"] for r in recs)
+    events = sorted([(r["start_epoch"] - t0, 1) for r in recs] +
+                    [(r["start_epoch"] - t0 + r["main_s"], -1) for r in recs])
+    busy = defaultdict(float)
+    level, last = 0, 0.0
+    for t, step in events:
+        busy[min(level, 2)] += t - last
+        level, last = level + step, t
+    span = max(last, 1e-9)
+    cpu = sum(r.get("main_cpu_s", 0.0) for r in recs)
+    out += ["", f"jobs in main at once, share of the {span:.0f} s from the first job's start to "
+            f"the last one's end (run wall {wall:.0f} s): none {busy[0] / span:.0%}, one "
+            f"{busy[1] / span:.0%}, two or more {busy[2] / span:.0%}; CPU of all jobs' main "
+            f"{cpu:.0f} s = {cpu / (2 * span):.0%} of 2 cores over that span"]
+    return "\n".join(out)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--areas", default="tiny", help="an area name, or 'default' for config.yaml's")
@@ -105,6 +138,7 @@ def main(argv=None) -> None:
         print(table(profile, wall, f"{args.areas}, {kind}"), "\n", flush=True)
         if args.kernels:
             print(kernel_table(profile, args.kernels), "\n", flush=True)
+        print(timeline_table(profile, wall), "\n", flush=True)
     if args.keep is None:
         shutil.rmtree(base, ignore_errors=True)
 

@@ -33,6 +33,27 @@ for _name, _area in AREA_CFG.items():
     check_tie_point_sources(_area, config["adjustment"],
                             source=Path(config["area_dir"]) / f"{_name}.yaml")
 COSTS = list(config["matching"]["costs"])
+
+
+def _run_cores():
+    """The run's --cores (2 where Snakemake gives none, e.g. on a cluster executor)."""
+    cores = getattr(workflow, "cores", None)
+    return cores if isinstance(cores, int) and cores > 0 else 2
+
+
+# Threads of the jobs that each area runs once, one after the other (scene, preprocess,
+# truth): the run's cores shared by the areas, whose chains run side by side, at most 2
+# (these rules keep 1.2-1.4 cores busy at 2 threads: tools/benchmarks/cold_start.py). On 2
+# cores with both default areas every job has 1 thread and two always run at once; a 2-thread
+# job beside 1-thread ones waited until both cores were free (issue 19: 62 % of the default
+# run's time had one job running). The outputs do not depend on the thread count.
+AREA_THREADS = max(1, min(2, _run_cores() // max(len(AREAS), 1)))
+# Job priorities (higher first among the jobs ready at once): the chain that ends each
+# area's evaluation before the products and figures beside it, so that the run does not
+# end on one area's evaluation alone.
+PRIORITY_MATCHING = 40
+PRIORITY_RECONSTRUCTION = 30
+PRIORITY_EVALUATION = 20
 # The reconstruct rules' own parameters: the keys of the products built from their outputs
 # (products.smk: the filled DSM, the PLY) are left out, so changing them reruns only those.
 RECONSTRUCT_CFG = {k: v for k, v in config["reconstruction"].items()

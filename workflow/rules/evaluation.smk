@@ -16,6 +16,7 @@ rule filter_srtm:
     benchmark:
         "benchmarks/{area}/evaluation/{cost}/filter_srtm.tsv"
     threads: 1
+    priority: PRIORITY_EVALUATION
     resources:
         # max RSS of filter_srtm.py, two streamed passes over 250 k-point chunks: 260-261 MB
         # at 1.5 Mpx, 263-267 MB at 6 Mpx: flat, 267 MB + 25 %
@@ -43,6 +44,7 @@ rule evaluate:
     benchmark:
         "benchmarks/{area}/evaluation/{cost}/evaluate.tsv"
     threads: 1
+    priority: PRIORITY_EVALUATION
     # blockwise: the LiDAR and both clouds binned into 250 m blocks, results reassembled from
     # disk (saropt.evaluation.stream): peak RSS 366-369 MB on Munich, 371-373 MB on a 4x
     # area: flat, 373 MB + 25 %

@@ -26,7 +26,8 @@ if not config["tiling"]["enabled"]:
             "logs/{area}/matching/{cost}/match.log",
         benchmark:
             "benchmarks/{area}/matching/{cost}/match.tsv"
-        threads: 2
+        threads: AREA_THREADS
+        priority: PRIORITY_MATCHING
         resources:
             mem_mb=2500,
         script:

@@ -26,6 +26,7 @@ if not config["tiling"]["enabled"]:
         benchmark:
             "benchmarks/{area}/reconstruction/{cost}/reconstruct.tsv"
         threads: 1
+        priority: PRIORITY_RECONSTRUCTION
         resources:
             mem_mb=2000,
         script:

@@ -28,7 +28,7 @@ rule generate_scene:
         "logs/{area}/scene/generate_scene.log",
     benchmark:
         "benchmarks/{area}/scene/generate_scene.tsv"
-    threads: 2
+    threads: AREA_THREADS
     resources:
         # max RSS (tools/benchmarks/scale_4x.py): 844 MB for a 1000 x 1500 px study area, 1919 MB
         # for 2000 x 3000 px: the city grid is held whole (about 240 MB per Mpx of the SAR
@@ -64,7 +64,7 @@ rule preprocess:
         "logs/{area}/preprocess/preprocess.log",
     benchmark:
         "benchmarks/{area}/preprocess/preprocess.tsv"
-    threads: 2
+    threads: AREA_THREADS
     resources:
         # max RSS of the preprocessing by row strips: 276-282 MB at 1.5 Mpx, 286-292 MB at
         # 6 Mpx: flat, 292 MB + 25 %
@@ -117,7 +117,7 @@ rule scene_truth:
         "logs/{area}/scene/scene_truth.log",
     benchmark:
         "benchmarks/{area}/scene/scene_truth.tsv"
-    threads: 2
+    threads: AREA_THREADS
     resources:
         mem_mb=2000,
     script:

@@ -115,7 +115,8 @@ if TILED:
             "logs/{area}/matching/{cost}/tiles/{tile}.log",
         benchmark:
             "benchmarks/{area}/matching/{cost}/tiles/{tile}.tsv"
-        threads: 2
+        threads: 1  # many tiles per area run side by side (CPU / wall 1.5 at 2 threads)
+        priority: PRIORITY_MATCHING
         resources:
             mem_mb=match_tile_mem_mb,
         script:
@@ -145,6 +146,7 @@ if TILED:
         benchmark:
             "benchmarks/{area}/matching/{cost}/match.tsv"
         threads: 1
+        priority: PRIORITY_MATCHING
         resources:
             # max RSS of merge_match_tiles.py in strips of 256 rows (errors against the truth to a
             # temporary file): 303 MB at 1.5 Mpx, 321 MB at 6 Mpx (it grows with the image
@@ -171,6 +173,7 @@ if TILED:
         benchmark:
             "benchmarks/{area}/reconstruction/{cost}/tiles/{tile}.tsv"
         threads: 1
+        priority: PRIORITY_RECONSTRUCTION
         resources:
             mem_mb=reconstruct_tile_mem_mb,
         script:
@@ -200,6 +203,7 @@ if TILED:
         benchmark:
             "benchmarks/{area}/reconstruction/{cost}/reconstruct.tsv"
         threads: 1
+        priority: PRIORITY_RECONSTRUCTION
         resources:
             # max RSS of merge_reconstruct_tiles.py, streamed (tiles to a temporary folder, then
             # bands of SAR rows; DSM binned by blocks): 247-253 MB at 1.5 Mpx, 251-256 MB at

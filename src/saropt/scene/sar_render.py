@@ -34,6 +34,7 @@ from saropt.scene.raycast import (
 )
 from saropt.scene.sar_scatter import Scatterers, scatterer_maps
 from saropt.parallel import PARALLEL_BODY_ERRORS, run_tasks, threads_now
+from saropt.streaming import sizes
 
 log = logging.getLogger(__name__)
 
@@ -84,6 +85,7 @@ PSF_OVERSAMPLING = 1.2
 PSF_HALF_TAPS = 4
 #: noise-equivalent sigma0 (-19 dB) [-]
 NESZ = 10 ** (-19 / 10)
+ACCUMULATOR_CHUNKS = sizes.SAR_RENDER_CHUNKS  # saropt.streaming.sizes
 
 
 @njit(cache=True)
@@ -111,8 +113,8 @@ def _render_rows(dsm, zmax_map, ground, material, building, texture, wall_tex, o
                  acc, are, aim, visible, crown_power, crown_depth):
     """DSM rows i0..i1 into one chunk's accumulators (acc, are, aim: (rows, cols) float32
     of the SAR image) and their cells of ``visible``; z_max is the DSM's top + 1 m. One
-    chunk per thread (:func:`render_sar`), summed in chunk order: the same image for any
-    thread schedule."""
+    chunk of ACCUMULATOR_CHUNKS (:func:`render_sar`), summed in chunk order: the same image
+    for any thread count and schedule."""
     rows, cols = dsm.shape
     ni, nj = look.shape[0], look.shape[1]
     for i in range(i0, i1):
@@ -264,7 +266,7 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
     p = city.grid.posting_m
     leaf = city.epoch is None or city.epoch.leaf_on
     crown_power, crown_depth = LEAF_ON_CROWN if leaf else LEAF_OFF_CROWN
-    n_chunks = threads_now()
+    n_chunks = ACCUMULATOR_CHUNKS
     dist = np.zeros((n_chunks, *shape), np.float32)
     pre = np.zeros((n_chunks, *shape), np.float32)
     pim = np.zeros((n_chunks, *shape), np.float32)
@@ -278,7 +280,7 @@ def render_sar(city, fwd_poly, look_grid, shape, *, seed: int, calibration: floa
               SIGMA0_K, SIGMA0_P, p, float(city.dsm.max()) + 1.0)
     run_tasks(_render_rows, [(*common, k * chunk, min((k + 1) * chunk, rows), dist[k], pre[k],
                               pim[k], visible, crown_power, crown_depth)
-                             for k in range(n_chunks)], n_chunks)
+                             for k in range(n_chunks)], min(threads_now(), n_chunks))
     intensity = dist.sum(0)
     points = pre.sum(0) + 1j * pim.sum(0)
     del dist, pre, pim

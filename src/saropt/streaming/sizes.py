@@ -16,6 +16,12 @@ CHUNK_VALUES = 1 << 20
 #: saropt.parallel.run_chunks: more than one balances uneven rows; results do not depend on
 #: it [-] (saropt.parallel.CHUNKS_PER_THREAD)
 PARALLEL_CHUNKS_PER_THREAD = 4
+#: row chunks of the DSM the SAR renderer splits into, each summed into its own float32
+#: accumulators and the chunks added in order: a fixed count, so that the image is the same
+#: for any thread count (it used to be the thread count: a --cores 1 run rendered other
+#: bits); two threads at most work in parallel, memory is 3 x this x the image's float32
+#: [-] (saropt.scene.sar_render.ACCUMULATOR_CHUNKS)
+SAR_RENDER_CHUNKS = 2
 #: side of the blocks in which the structural cost's local nodata fill is computed (only
 #: blocks holding an invalid pixel, each with the Gaussian's reach around it) [px]
 #: (saropt.matching.structural.FILL_BLOCK_PX)
