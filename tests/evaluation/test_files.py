@@ -17,7 +17,7 @@ from tests.conftest import SCRIPTS, config_section, load_script, snakemake_like
 
 from saropt.io.crs import horizontal_epsg
 from saropt.errors import InputError
-from saropt.evaluation.files import evaluate_files
+from saropt.evaluation.files import bin_lidar_files, evaluate_files
 from saropt.evaluation.filter_files import filter_srtm_files
 from saropt.geodesy import lonlat_to_utm
 from saropt.geoid import egm96_undulation
@@ -254,6 +254,8 @@ def test_rule_scripts_write_the_library_files(evaluated, tmp_path):
     run("filter_srtm", {"points": out / "points.laz", "srtm": tmp / "srtm.tif"},
         {"filtered": out / "filtered.laz"})
     run("evaluate", *_eval_io(out, tmp / "lidar.laz", tmp / "srtm.tif", out))
+    run("bin_lidar", {"lidar": tmp / "lidar.laz"}, {"blocks": tmp_path / "lidar_blocks"})
+    assert (tmp_path / "lidar_blocks" / "lidar.index.json").is_file()
     costs = ["census", "mi"]
     inputs = _plot_inputs(tmp, costs)
     run("plot_evaluation", inputs, {"figures": tmp_path / "figures"}, costs=costs)
@@ -267,3 +269,43 @@ def test_rule_scripts_write_the_library_files(evaluated, tmp_path):
     for png in want:
         assert (tmp_path / "figures" / png.name).read_bytes() == png.read_bytes(), png.name
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith("evaluate_lidar_")] == []
+
+
+def test_lidar_binned_once_gives_the_same_evaluation(evaluated, tmp_path):
+    """Rule bin_lidar's store (the area's LiDAR binned once for every cost) gives each cost's
+    evaluate job the outputs it writes binning the LiDAR itself, byte for byte; a store in
+    another CRS or block size is not used (the LiDAR is binned again: the same bytes)."""
+    tmp, _, _ = evaluated
+    blocks = tmp_path / "lidar_blocks"
+    meta = bin_lidar_files({"lidar": tmp / "lidar.laz"}, {"blocks": blocks}, cfg=CFG, area={})
+    assert horizontal_epsg(meta["crs_wkt"]) == EPSG  # the UTM zone of the LiDAR's centre
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".lidar_blocks")]
+    other = tmp_path / "lidar_blocks_25832"
+    bin_lidar_files({"lidar": tmp / "lidar.laz"}, {"blocks": other}, cfg=CFG,
+                    area={"utm_epsg": 25832})
+    coarse = tmp_path / "lidar_blocks_coarse"
+    bin_lidar_files({"lidar": tmp / "lidar.laz"}, {"blocks": coarse},
+                    cfg={**CFG, "block_size_m": 2 * CFG["block_size_m"]}, area={})
+    for cost in ("census", "mi"):
+        for store in (blocks, other, coarse):
+            out = tmp_path / cost / store.name
+            out.mkdir(parents=True)
+            inputs, outputs = _eval_io(tmp / cost, tmp / "lidar.laz", tmp / "srtm.tif", out)
+            evaluate_files({**inputs, "lidar_blocks": store}, outputs, cfg=CFG, area={}, cost=cost)
+            for name in ("accuracy.json", "distances.npz", "summary_part.json"):
+                assert (out / name).read_bytes() == (tmp / cost / name).read_bytes(), (cost, store, name)
+
+
+def test_a_damaged_lidar_store_is_a_clear_error(evaluated, tmp_path):
+    tmp, _, _ = evaluated
+    blocks = tmp_path / "lidar_blocks"
+    bin_lidar_files({"lidar": tmp / "lidar.laz"}, {"blocks": blocks}, cfg=CFG, area={})
+    inputs, outputs = _eval_io(tmp / "census", tmp / "lidar.laz", tmp / "srtm.tif", tmp_path)
+    victim = sorted(blocks.glob("lidar_*_*.f8"))[0]
+    victim.write_bytes(victim.read_bytes()[:-8])
+    with pytest.raises(InputError, match=f"{victim.name}.*index says"):
+        evaluate_files({**inputs, "lidar_blocks": blocks}, outputs, cfg=CFG, area={}, cost="census")
+    (blocks / "lidar.index.json").write_text("{")
+    with pytest.raises(InputError, match="lidar.index.json.*malformed"):
+        evaluate_files({**inputs, "lidar_blocks": blocks}, outputs, cfg=CFG, area={}, cost="census")
+    assert not (tmp_path / "accuracy.json").exists()

@@ -26,7 +26,7 @@ COMBINATIONS = list(itertools.product((False, True), repeat=3))
 DEM_VARIANTS = [("dem_alias", "dem", None, "egm96"), ("dem_ellipsoid", "dem", "ellipsoid", None),
                 ("dem_undeclared", "srtm", None, None)]
 #: the rules of the evaluation stage (LiDAR only)
-EVALUATION_RULES = {"filter_srtm", "evaluate", "plot_evaluation"}
+EVALUATION_RULES = {"bin_lidar", "filter_srtm", "evaluate", "plot_evaluation"}
 
 
 def combination_name(lidar: bool, tie: bool, check: bool) -> str:
@@ -93,7 +93,8 @@ def test_no_lidar_no_evaluation(planned):
     for name, (lidar, _tie, _check) in areas.items():
         evaluation = {r: n for r, n in jobs[name].items() if r in EVALUATION_RULES}
         if lidar:
-            assert evaluation == {"filter_srtm": 3, "evaluate": 3, "plot_evaluation": 1}, name
+            assert evaluation == {"bin_lidar": 1, "filter_srtm": 3, "evaluate": 3,
+                                  "plot_evaluation": 1}, name
         else:
             assert evaluation == {}, (name, evaluation)
 

@@ -25,11 +25,37 @@ rule filter_srtm:
         "../scripts/filter_srtm.py"
 
 
+rule bin_lidar:
+    """The area's LiDAR binned once into the evaluation's ground blocks, for every cost's
+    evaluate job (which bins it again only if the cloud's CRS is another); removed when they
+    are done."""
+    input:
+        lidar=raw_product("lidar"),
+    output:
+        blocks=temp(directory("results/{area}/evaluation/lidar_blocks")),
+    params:
+        code=library_code("bin_lidar.py"),
+        area=area_cfg,
+        cfg=config["evaluation"],
+    log:
+        "logs/{area}/evaluation/bin_lidar.log",
+    benchmark:
+        "benchmarks/{area}/evaluation/bin_lidar.tsv"
+    threads: 1
+    priority: PRIORITY_EVALUATION
+    resources:
+        # the LiDAR streamed in chunks into the block files: as evaluate's binning pass
+        mem_mb=470,
+    script:
+        "../scripts/bin_lidar.py"
+
+
 rule evaluate:
     input:
         points="results/{area}/reconstruction/{cost}/points.laz",
         filtered="results/{area}/evaluation/{cost}/filtered.laz",
         lidar=raw_product("lidar"),
+        lidar_blocks="results/{area}/evaluation/lidar_blocks",
         srtm=raw_product("srtm"),
     output:
         accuracy="results/{area}/evaluation/{cost}/accuracy.json",

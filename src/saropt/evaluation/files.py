@@ -2,8 +2,8 @@
 evaluate, the distances to the LiDAR's local planes of the original cloud, the
 SRTM-filtered cloud and SRTM itself.
 
-No cloud is held whole: one pass over each file in chunks bins the LiDAR, the
-reconstructed cloud (with each point's SRTM height and index) and the SRTM-filtered cloud
+No cloud is held whole: one pass over each file in chunks bins the LiDAR (rule bin_lidar
+does it once for all the area's costs, :func:`bin_lidar_files`), the reconstructed cloud (with each point's SRTM height and index) and the SRTM-filtered cloud
 into per-block files in a temporary folder (removed afterwards); the evaluation runs block
 by block and its figures are computed from the results on disk
 (:mod:`saropt.evaluation.stream`), and distances.npz is streamed from them, so the memory is
@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
 import numpy as np
+import pyproj
 
 from saropt.streaming import sizes
 from saropt.evaluation.api import reproject_points
@@ -26,12 +28,12 @@ from saropt.evaluation.stream import (
     POINT_COLUMNS,
     streamed_accuracy_report,
 )
-from saropt.geodesy import transform_xy
+from saropt.geodesy import transform_xy, utm_epsg
 from saropt.io.atomic import atomic_path, write_json
-from saropt.io.crs import horizontal_epsg
+from saropt.io.crs import ellipsoidal_crs, horizontal_epsg
 from saropt.io.dem import read_dem, sample_dem
-from saropt.io.las import read_point_chunks
-from saropt.io.point_bins import ScratchFolder, write_npz
+from saropt.io.las import header_crs, read_point_chunks
+from saropt.io.point_bins import PointBlockStore, ScratchFolder, write_npz
 
 log = logging.getLogger(__name__)
 
@@ -43,16 +45,92 @@ SUMMARY_SETS = ("original", "filtered", "srtm", "original_cloudcompare")
 SUMMARY_QUANTILES = ("q25", "q50", "q75", "mean")
 
 
-def bin_lidar(scratch, path, crs, lidar_crs, block_size_m):
+def bin_lidar(scratch, path, crs, lidar_crs, block_size_m, prefix="block"):
     """The LiDAR at ``path`` reprojected to ``crs``, binned into a PointBlockStore."""
     # a LiDAR file without a CRS needs the area's lidar_crs; feet are converted on reading
     lcrs, _, chunks = read_point_chunks(path, crs=lidar_crs)
-    store = scratch.store("block", block_size_m)
+    store = scratch.store(prefix, block_size_m)
     for chunk in chunks:
         store.add(reproject_points(chunk, lcrs, crs))
     log.info("binned %d LiDAR points into %d blocks of %.0f m (%.0f MB in %s)", store.count,
              len(store.counts), block_size_m, store.nbytes() / 1e6, scratch.folder)
     return store
+
+
+#: prefix of the binned LiDAR's block files in the folder bin_lidar_files writes
+LIDAR_PREFIX = "lidar"
+#: permissions of that folder (a plain mkdir's under the usual umask)
+BLOCKS_FOLDER_MODE = 0o755
+
+
+def lidar_block_crs(path, area: dict) -> pyproj.CRS:
+    """The CRS the LiDAR at ``path`` is binned in for an area's evaluation: the clouds' CRS
+    when the area fixes it (``utm_epsg``), else the UTM zone of the LiDAR's box centre
+    (the clouds take the zone of their median point: the same one unless the area straddles
+    a zone border, where :func:`evaluate_files` bins the LiDAR again), with ellipsoidal
+    heights."""
+    if area.get("utm_epsg"):
+        return ellipsoidal_crs(int(area["utm_epsg"]))
+    import laspy
+
+    with laspy.open(path) as reader:
+        header = reader.header
+        lcrs = header_crs(header, area.get("lidar_crs"), Path(path))
+        cx, cy = (header.mins[:2] + header.maxs[:2]) / 2
+    lon, lat = transform_xy([cx], [cy], lcrs, 4326)
+    return ellipsoidal_crs(utm_epsg(float(lon[0]), float(lat[0])))
+
+
+def bin_lidar_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict) -> dict:
+    """Bin an area's LiDAR once for all its costs' evaluations (rule bin_lidar).
+
+    Parameters
+    ----------
+    inputs : path ``lidar`` (LAS / LAZ; reprojected to :func:`lidar_block_crs`).
+    outputs : path ``blocks``: a folder, written whole or not at all, holding the
+        :class:`saropt.io.point_bins.PointBlockStore` block files and its index, whose
+        ``meta`` holds the CRS (``crs_wkt``) and the source file.
+    cfg : the validated ``evaluation`` config (``block_size_m``).
+    area : the area config (``utm_epsg``, ``lidar_crs``).
+
+    Returns
+    -------
+    dict
+        The index's meta.
+    """
+    dest = Path(outputs["blocks"])
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    if dest.exists():
+        shutil.rmtree(dest)
+    crs = lidar_block_crs(inputs["lidar"], area)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
+    os.chmod(tmp, BLOCKS_FOLDER_MODE)  # mkdtemp makes 0700
+    try:
+        store = bin_lidar(ScratchFolder(tmp), inputs["lidar"], crs, area.get("lidar_crs"),
+                          float(cfg["block_size_m"]), prefix=LIDAR_PREFIX)
+        meta = {"crs_wkt": crs.to_wkt(), "source": str(inputs["lidar"])}
+        store.save_index(meta)
+        os.replace(tmp, dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return meta
+
+
+def binned_lidar(scratch, inputs: dict, crs, area: dict, block_size_m: float):
+    """The LiDAR binned in ``crs``: the store rule bin_lidar wrote (``inputs["lidar_blocks"]``)
+    when it has that CRS and block size, else binned here from ``inputs["lidar"]``."""
+    folder = inputs.get("lidar_blocks")
+    if folder:
+        store, meta = PointBlockStore.open(folder, prefix=LIDAR_PREFIX)
+        same_crs = pyproj.CRS.from_wkt(meta["crs_wkt"]).equals(crs)
+        if same_crs and store.block_size_m == block_size_m:
+            log.info("LiDAR: %d points binned by bin_lidar in %s", store.count, folder)
+            return store
+        log.warning("the LiDAR in %s is binned in %s / %.0f m blocks, the cloud is in %s / "
+                    "%.0f m: binning it again", folder, pyproj.CRS.from_wkt(meta["crs_wkt"]).name,
+                    store.block_size_m, crs.name, block_size_m)
+    return bin_lidar(scratch, inputs["lidar"], crs, area.get("lidar_crs"), block_size_m)
 
 
 def srtm_heights(dem, xyz, crs):
@@ -98,7 +176,9 @@ def evaluate_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: 
     inputs : paths ``points`` (the reconstructed cloud, LAS / LAZ with a projected CRS in
         metres, ellipsoidal heights, optional ``sar_row`` / ``sar_col``), ``filtered`` (the
         SRTM-filtered cloud), ``lidar`` (the reference; reprojected to the cloud's CRS) and
-        ``srtm`` (the DEM, read by :func:`saropt.io.dem.read_dem`).
+        ``srtm`` (the DEM, read by :func:`saropt.io.dem.read_dem`); optional
+        ``lidar_blocks``, the LiDAR binned by :func:`bin_lidar_files` (used when its CRS and
+        block size are the cloud's, else the LiDAR is binned again here).
     outputs : paths ``accuracy`` (the report, JSON), ``distances`` (npz: ``xyz`` (N, 3) and
         ``sar_row`` / ``sar_col`` (N,) of the cloud in file order, empty when absent, and the
         arrays of :func:`saropt.evaluation.stream.streamed_accuracy_report`) and ``summary``
@@ -132,7 +212,7 @@ def evaluate_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: 
         crs, points, kept = bin_points(scratch, inputs["points"], read_dem(inputs["srtm"]),
                                        block_size_m)
         filtered = bin_filtered(scratch, inputs["filtered"], crs, block_size_m)
-        lidar = bin_lidar(scratch, inputs["lidar"], crs, area.get("lidar_crs"), block_size_m)
+        lidar = binned_lidar(scratch, inputs, crs, area, block_size_m)
         report, arrays = streamed_accuracy_report(
             points, filtered, lidar, scratch, k=cfg["knn"],
             near_threshold_m=cfg["near_threshold_m"], workers=workers)

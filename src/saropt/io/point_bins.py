@@ -19,6 +19,7 @@ scratch-bin store, :class:`saropt.io.scratch_bins.ScratchBins`.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import zipfile
@@ -38,6 +39,9 @@ log = logging.getLogger(__name__)
 VALUE_BYTES = 8
 POINT_BYTES = 3 * VALUE_BYTES
 NPZ_WRITE_ROWS = sizes.NPZ_WRITE_ROWS  # saropt.streaming.sizes
+#: name ending and format tag of a store's index file (PointBlockStore.save_index)
+INDEX_SUFFIX = ".index.json"
+INDEX_FORMAT = "saropt-point-blocks-1"
 
 
 class PointBlockStore:
@@ -131,6 +135,57 @@ class PointBlockStore:
     def nbytes(self) -> int:
         """Bytes the block files take on disk."""
         return VALUE_BYTES * self.columns * self.count
+
+    def index_path(self) -> Path:
+        """The index file :meth:`save_index` writes beside the block files."""
+        return self.folder / f"{self.prefix}{INDEX_SUFFIX}"
+
+    def save_index(self, meta: Mapping) -> Path:
+        """Write the store's index (block size, columns, per-block counts, bounds) and
+        ``meta`` (JSON values, e.g. the points' CRS) beside the block files, so that
+        :meth:`open` reads the store back in another process."""
+        index = {"format": INDEX_FORMAT, "block_size_m": self.block_size_m,
+                 "columns": self.columns, "count": self.count,
+                 "counts": [[i, j, n] for (i, j), n in sorted(self.counts.items())],
+                 "mins": self.mins.tolist(), "maxs": self.maxs.tolist(), "meta": dict(meta)}
+        path = self.index_path()
+        tmp = path.with_name(path.name + ".part")
+        tmp.write_text(json.dumps(index, allow_nan=True) + "\n")
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def open(cls, folder: str | os.PathLike, prefix: str = "block") -> tuple["PointBlockStore", dict]:
+        """(store, meta) of a store another process wrote and indexed (:meth:`save_index`),
+        read-only. Every block file's size is checked against the index."""
+        path = Path(folder) / f"{prefix}{INDEX_SUFFIX}"
+        try:
+            index = json.loads(path.read_text())
+            if index.get("format") != INDEX_FORMAT:
+                raise InputError(f"expected format {INDEX_FORMAT!r}, got {index.get('format')!r}",
+                                 path=path, field="format")
+            store = cls(folder, index["block_size_m"], index["columns"], prefix=prefix)
+            for i, j, n in index["counts"]:
+                store.counts[(int(i), int(j))] = int(n)
+            store._bins.count = int(index["count"])
+            store.mins, store.maxs = np.asarray(index["mins"], float), np.asarray(index["maxs"], float)
+            meta = dict(index["meta"])
+        except OSError as exc:
+            raise InputError(f"block store index cannot be read ({exc.strerror})", path=path) from exc
+        except (ValueError, KeyError, TypeError) as exc:
+            raise InputError(f"malformed block store index ({type(exc).__name__}: {exc})",
+                             path=path) from exc
+        if sum(store.counts.values()) != store.count:
+            raise InputError(f"block counts sum to {sum(store.counts.values())}, index says "
+                             f"{store.count}", path=path, field="count")
+        row = VALUE_BYTES * store.columns
+        for key, n in store.counts.items():
+            block = store._bins.path(key)
+            size = block.stat().st_size if block.is_file() else -1
+            if size != n * row:
+                raise InputError(f"block file has {size} bytes, the index says {n} points of "
+                                 f"{row} bytes", path=block)
+        return store, meta
 
 
 class RawColumn:
