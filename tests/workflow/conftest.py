@@ -54,3 +54,11 @@ def tiny_run(tmp_path_factory) -> Path:
         logs = "\n".join(p.read_text()[-3000:] for p in (workdir / "logs").rglob("*.log"))
         pytest.fail(f"tiny end-to-end run failed:\n{res.stderr[-6000:]}\n{logs[-6000:]}")
     return workdir
+
+
+def pytest_collection_modifyitems(config, items):
+    """With pytest-xdist (`-n 2 --dist loadgroup`, as .ci/run runs the fast suite), every
+    test that reads the tiny run goes to one worker, so the session fixture runs once."""
+    for item in items:
+        if "tiny_run" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("tiny_run"))

@@ -29,6 +29,30 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 
+#: single-thread yardstick of the machine's speed, measured before and after each run: this
+#: shared machine's speed varies by 2-3x within minutes (its neighbours' load: the same
+#: fit_sar_rpc job took 0.8 and 2.8 CPU seconds in two runs of one hour), so a wall time is
+#: quoted with it; 0.25 s on the idle machine [repetitions]
+CALIBRATION_REPEATS = 5
+
+
+def calibration_s() -> float:
+    """Median seconds of a fixed single-thread workload (a numpy sort and a Python loop)."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    a = rng.random(2_000_000)
+    times = []
+    for _ in range(CALIBRATION_REPEATS):
+        t0 = time.perf_counter()
+        np.sort(a)
+        total = 0
+        for i in range(1_000_000):
+            total += i * i % 7
+        times.append(time.perf_counter() - t0)
+    return sorted(times)[len(times) // 2]
+
+
 def run(clone: Path, areas: str, profile: Path) -> float:
     env = dict(os.environ, PYTHONPATH=str(clone / "src"), NUMBA_CACHE_DIR=str(clone / ".numba_cache"),
                SAROPT_RULE_PROFILE=str(profile))
@@ -134,8 +158,12 @@ def main(argv=None) -> None:
         profile.unlink(missing_ok=True)
         shutil.rmtree(clone / "results", ignore_errors=True)
         shutil.rmtree(clone / ".snakemake", ignore_errors=True)
+        before = calibration_s()
         wall = run(clone, args.areas, profile)
+        after = calibration_s()
         print(table(profile, wall, f"{args.areas}, {kind}"), "\n", flush=True)
+        print(f"machine yardstick (calibration_s, idle 0.25 s): {before:.2f} s before the run, "
+              f"{after:.2f} s after\n", flush=True)
         if args.kernels:
             print(kernel_table(profile, args.kernels), "\n", flush=True)
         print(timeline_table(profile, wall), "\n", flush=True)

@@ -44,6 +44,7 @@ rule adjust_optical_rpc:
     benchmark:
         "benchmarks/{area}/adjustment/adjust_optical_rpc.tsv"
     threads: 1
+    priority: PRIORITY_UPSTREAM
     resources:
         # the LiDAR is streamed and only the points near the searched SAR rays are kept
         # (tie, check and candidate pixels), so the peak does not grow with the area:

@@ -48,12 +48,17 @@ def _run_cores():
 # job beside 1-thread ones waited until both cores were free (issue 19: 62 % of the default
 # run's time had one job running). The outputs do not depend on the thread count.
 AREA_THREADS = max(1, min(2, _run_cores() // max(len(AREAS), 1)))
-# Job priorities (higher first among the jobs ready at once): the chain that ends each
-# area's evaluation before the products and figures beside it, so that the run does not
-# end on one area's evaluation alone.
+# Job priorities (higher first among the jobs ready at once), falling along each area's
+# chain to its evaluation (preprocess, RPCs, tiles > matching > reconstruction > evaluation),
+# so that a later stage of one area never holds back an earlier one of the other; the
+# LiDAR's binning fills a free core before the evaluation needs it; the products, figures
+# and summaries beside the chain (priority 0) fill the rest. Without them the default run
+# ended on one area's evaluation alone (issue 19).
+PRIORITY_UPSTREAM = 50
 PRIORITY_MATCHING = 40
 PRIORITY_RECONSTRUCTION = 30
 PRIORITY_EVALUATION = 20
+PRIORITY_LIDAR_BLOCKS = 10
 # The reconstruct rules' own parameters: the keys of the products built from their outputs
 # (products.smk: the filled DSM, the PLY) are left out, so changing them reruns only those.
 RECONSTRUCT_CFG = {k: v for k, v in config["reconstruction"].items()

@@ -42,7 +42,7 @@ rule bin_lidar:
     benchmark:
         "benchmarks/{area}/evaluation/bin_lidar.tsv"
     threads: 1
-    priority: PRIORITY_EVALUATION
+    priority: PRIORITY_LIDAR_BLOCKS
     resources:
         # the LiDAR streamed in chunks into the block files: as evaluate's binning pass
         mem_mb=470,

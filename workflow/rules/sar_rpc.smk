@@ -25,6 +25,7 @@ rule fit_sar_rpc:
     benchmark:
         "benchmarks/{area}/sar_rpc/fit_sar_rpc.tsv"
     threads: 1
+    priority: PRIORITY_UPSTREAM
     resources:
         mem_mb=1000,
     script:

@@ -65,6 +65,7 @@ rule preprocess:
     benchmark:
         "benchmarks/{area}/preprocess/preprocess.tsv"
     threads: AREA_THREADS
+    priority: PRIORITY_UPSTREAM
     resources:
         # max RSS of the preprocessing by row strips: 276-282 MB at 1.5 Mpx, 286-292 MB at
         # 6 Mpx: flat, 292 MB + 25 %
@@ -86,6 +87,7 @@ rule prepare_dem:
     log:
         "logs/{area}/preprocess/prepare_dem.log",
     threads: 1
+    priority: PRIORITY_UPSTREAM
     resources:
         # the DEM as float64 twice (heights and the undulation): a city's 1" DEM is a few MB
         mem_mb=1000,

@@ -84,6 +84,7 @@ checkpoint tile_layout:
     log:
         "logs/{area}/tiles/tile_layout.log",
     threads: 1
+    priority: PRIORITY_UPSTREAM
     resources:
         mem_mb=500,
     script:
