@@ -13,6 +13,21 @@ from types import SimpleNamespace
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+#: numba's compiled kernels, kept between test runs and shared by checkouts (CI's fresh
+#: clone included), keyed on each kernel's library code (saropt.numba_cache); set before
+#: saropt is first imported, and inherited by the rule processes the tests start. Set
+#: SAROPT_NUMBA_CACHE_DIR to move it, or to "" for numba's own cache in the checkout.
+NUMBA_CACHE_DIR = os.environ.setdefault(
+    "SAROPT_NUMBA_CACHE_DIR",
+    str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "saropt" / "numba"))
+
+
+def pytest_sessionstart(session):
+    """Old code versions' kernels go from the shared cache (once, not in xdist workers)."""
+    if NUMBA_CACHE_DIR and not hasattr(session.config, "workerinput"):
+        from saropt.numba_cache import prune
+
+        prune(NUMBA_CACHE_DIR)
 #: real public validation data beside the checkout; override with SAROPT_SHARED_DATA
 SHARED_DATA = Path(os.environ.get("SAROPT_SHARED_DATA", REPO_ROOT.parent / "shared" / "data"))
 

@@ -8,6 +8,11 @@ triangulation and evaluation against LiDAR.
 """
 
 from saropt.lazy import lazy_api
+from saropt.numba_cache import install as _install_numba_cache
+
+# numba's cache keyed on each kernel's library code, when SAROPT_NUMBA_CACHE_DIR is set
+# (saropt.numba_cache): before any kernel module is imported
+_install_numba_cache()
 
 __version__ = "0.1.0"
 

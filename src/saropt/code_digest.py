@@ -168,3 +168,29 @@ def library_digest(script: str | os.PathLike, package: str = "saropt",
     for name, path in library_modules(script, package, root).items():
         sha.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     return sha.hexdigest()[:DIGEST_HEX_DIGITS]
+
+
+def module_digest(name: str, package: str = "saropt",
+                  root: str | os.PathLike | None = None) -> str:
+    """Digest of module ``name`` (dotted, in ``package``) and of the ``package`` modules it
+    imports, directly or not (names and bytes): what a numba kernel compiled from it can
+    depend on (the kernels it calls, the constants it reads), for
+    :mod:`saropt.numba_cache`."""
+    pkg_root = Path(root) if root is not None else package_root(package)
+    file = _module_file(name, package, pkg_root)
+    if file is None:
+        raise ModuleNotFoundError(f"module {name!r} not found under {pkg_root}")
+    seen: dict[str, Path] = {name: file}
+    todo: list[tuple[str | None, Path]] = [(name, file)]
+    while todo:
+        current, path = todo.pop()
+        for dep in _direct(current, path, package, pkg_root):
+            if dep not in seen:
+                dep_file = _module_file(dep, package, pkg_root)
+                assert dep_file is not None
+                seen[dep] = dep_file
+                todo.append((dep, dep_file))
+    sha = hashlib.sha256()
+    for dep, path in sorted(seen.items()):
+        sha.update(dep.encode() + b"\0" + path.read_bytes() + b"\0")
+    return sha.hexdigest()[:DIGEST_HEX_DIGITS]

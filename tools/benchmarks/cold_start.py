@@ -54,8 +54,9 @@ def calibration_s() -> float:
 
 
 def run(clone: Path, areas: str, profile: Path) -> float:
+    # the clone's own, empty numba cache: not the shared one of saropt.numba_cache
     env = dict(os.environ, PYTHONPATH=str(clone / "src"), NUMBA_CACHE_DIR=str(clone / ".numba_cache"),
-               SAROPT_RULE_PROFILE=str(profile))
+               SAROPT_NUMBA_CACHE_DIR="", SAROPT_RULE_PROFILE=str(profile))
     cmd = [sys.executable, "-m", "snakemake", "--cores", "2", "--quiet"]
     if areas != "default":
         cmd += ["--config", f"areas=[{areas}]"]
