@@ -54,7 +54,7 @@ def install() -> bool:
 
         base = caching._CacheLocator
         # the class holding the locator list: CacheImpl since numba 0.61, _CacheImpl before
-        impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+        impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
         impl._locator_classes  # noqa: B018  (numba internals: checked, not assumed)
     except (ImportError, AttributeError) as exc:  # another numba: its own cache, said once
         log.warning("%s ignored: this numba has no cache-locator hook (%s)", CACHE_ENV, exc)
