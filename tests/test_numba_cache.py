@@ -38,7 +38,8 @@ def _copy_src(dst: Path) -> Path:
 
 
 def _probe(src: Path, cache: Path | None) -> list[str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "SAROPT_NUMBA_CACHE_DIR")}
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CACHE_DIR", "SAROPT_NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
     env["PYTHONPATH"] = str(src)
     if cache is not None:
         env["SAROPT_NUMBA_CACHE_DIR"] = str(cache)
@@ -79,3 +80,17 @@ def test_without_the_variable_numba_keeps_its_own_cache(tmp_path):
     src = _copy_src(tmp_path)
     assert _probe(src, None)
     assert list((src / "saropt" / "scene" / "__pycache__").glob("geometry.*.nbi"))
+
+
+def test_a_kernel_outside_saropt_keeps_numbas_own_cache(tmp_path):
+    """The locator named to numba hands every other package's kernel to numba's locators."""
+    (tmp_path / "other.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef f(x):\n    return x + 1\n")
+    env = {**os.environ, "SAROPT_NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([str(SRC), str(tmp_path)])}
+    env.pop("NUMBA_CACHE_DIR", None)
+    env.pop("NUMBA_CACHE_LOCATOR_CLASSES", None)
+    res = subprocess.run([sys.executable, "-c", "import saropt, other; print(other.f(1))"],
+                         capture_output=True, text=True, env=env, timeout=300, cwd=tmp_path)
+    assert res.returncode == 0 and res.stdout.strip() == "2", res.stderr[-3000:]
+    assert list((tmp_path / "__pycache__").glob("other.f-*.nbi"))

@@ -8,11 +8,28 @@ triangulation and evaluation against LiDAR.
 """
 
 from saropt.lazy import lazy_api
-from saropt.numba_cache import install as _install_numba_cache
 
-# numba's cache keyed on each kernel's library code, when SAROPT_NUMBA_CACHE_DIR is set
-# (saropt.numba_cache): before any kernel module is imported
-_install_numba_cache()
+
+def _numba_cache_locator() -> None:
+    """With SAROPT_NUMBA_CACHE_DIR set, numba caches saropt's kernels by their library code
+    (:mod:`saropt.numba_cache`): named to numba before it is imported (its
+    ``NUMBA_CACHE_LOCATOR_CLASSES`` setting, so ``import saropt`` does not import numba),
+    or added to its locators if it is loaded already."""
+    import os
+    import sys
+
+    if not os.environ.get("SAROPT_NUMBA_CACHE_DIR"):
+        return
+    if "numba" in sys.modules:
+        from saropt.numba_cache import install
+
+        install()
+    elif not os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
+        # the one locator named: it hands any other function to numba's own
+        os.environ["NUMBA_CACHE_LOCATOR_CLASSES"] = "saropt.numba_cache.LibraryCacheLocator"
+
+
+_numba_cache_locator()
 
 __version__ = "0.1.0"
 

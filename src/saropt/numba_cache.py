@@ -7,14 +7,16 @@ clone that cannot happen (nothing is cached yet), which is also why a fresh clon
 checks out, compiles every kernel again: the cache lives in the clone's ``__pycache__``, or
 under ``NUMBA_CACHE_DIR`` in a folder named after the clone's absolute path.
 
-With the environment variable :data:`CACHE_ENV` naming a folder, :func:`install` (called on
-``import saropt``) puts :class:`LibraryCacheLocator` first among numba's cache locators for
-the kernels of saropt: a kernel of module ``m`` is cached in ``{folder}/{m}-{digest}``,
+With the environment variable :data:`CACHE_ENV` naming a folder, ``import saropt`` names
+:class:`LibraryCacheLocator` to numba (its ``NUMBA_CACHE_LOCATOR_CLASSES`` setting, read when
+numba is imported; :func:`install` where numba was imported first) for the kernels of
+saropt: a kernel of module ``m`` is cached in ``{folder}/{m}-{digest}``,
 ``digest`` covering ``m`` and every saropt module it imports, directly or not
 (:func:`saropt.code_digest.module_digest`). So a change to any of them compiles the kernel
 again, an unchanged kernel loads from the cache in any checkout (two clones of one commit
 share it), and two versions of the code never share a file. Without the variable nothing
-changes (numba's own locators, no import of numba here). ``.ci/run`` sets it; a user may.
+changes (numba's own locators). The tests set it by default (``tests/conftest.py``); a user
+may.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ import logging
 import os
 from functools import lru_cache
 from pathlib import Path
+
+from numba.core import caching
 
 log = logging.getLogger(__name__)
 
@@ -42,68 +46,65 @@ def _digest(module: str) -> str | None:
         return None
 
 
-def install() -> bool:
-    """Put :class:`LibraryCacheLocator` first among numba's cache locators when
-    :data:`CACHE_ENV` is set; returns whether it is installed. Must run before the kernels'
-    modules are imported (numba picks a kernel's locator when it decorates it)."""
-    root = os.environ.get(CACHE_ENV)
-    if not root:
-        return False
-    try:
-        from numba.core import caching
-
-        base = caching._CacheLocator
-        # the class holding the locator list: CacheImpl since numba 0.61, _CacheImpl before
-        impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
-        impl._locator_classes  # noqa: B018  (numba internals: checked, not assumed)
-    except (ImportError, AttributeError) as exc:  # another numba: its own cache, said once
-        log.warning("%s ignored: this numba has no cache-locator hook (%s)", CACHE_ENV, exc)
-        return False
-    locator = _locator_class(base)
-    if not any(getattr(c, "_saropt", False) for c in impl._locator_classes):
-        impl._locator_classes.insert(0, locator)
-    return True
+def _numba_locators() -> list:
+    """numba's own cache locators, in its order (the class holding the list: CacheImpl
+    since numba 0.61, _CacheImpl before)."""
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
+    return [c for c in impl._locator_classes if c is not LibraryCacheLocator]
 
 
-@lru_cache(maxsize=None)
-def _locator_class(base):
-    class LibraryCacheLocator(base):
-        """A saropt kernel's cache folder: ``{CACHE_ENV}/{module}-{digest}``."""
+class LibraryCacheLocator(caching._CacheLocator):
+    """A saropt kernel's cache folder: ``{SAROPT_NUMBA_CACHE_DIR}/{module}-{digest}``; any
+    other function gets the locator numba would give it.
 
-        _saropt = True
+    numba takes it from its ``NUMBA_CACHE_LOCATOR_CLASSES`` setting (set by ``import
+    saropt`` before numba is imported) or from its locator list (:func:`install`)."""
 
-        def __init__(self, py_func, py_file, folder: Path, digest: str):
-            self._py_file = py_file
-            self._lineno = py_func.__code__.co_firstlineno
-            self._cache_path = str(folder)
-            self._digest = digest
+    def __init__(self, py_func, py_file, folder: Path, digest: str):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = str(folder)
+        self._digest = digest
 
-        def get_cache_path(self):
-            return self._cache_path
+    def get_cache_path(self):
+        return self._cache_path
 
-        def get_source_stamp(self):
-            return self._digest
+    def get_source_stamp(self):
+        return self._digest
 
-        def get_disambiguator(self):
-            return str(self._lineno)
+    def get_disambiguator(self):
+        return str(self._lineno)
 
-        @classmethod
-        def from_function(cls, py_func, py_file):
-            module = getattr(py_func, "__module__", "") or ""
-            root = os.environ.get(CACHE_ENV)
-            if not root or not module.startswith(PACKAGE + ".") or not os.path.exists(py_file):
-                return None  # numba's next locator
-            digest = _digest(module)
-            if digest is None:
-                return None
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        module = getattr(py_func, "__module__", "") or ""
+        root = os.environ.get(CACHE_ENV)
+        digest = _digest(module) if root and module.startswith(PACKAGE + ".") \
+            and os.path.exists(py_file) else None
+        if digest is not None:
             self = cls(py_func, py_file, Path(root) / f"{module}-{digest}", digest)
             try:
                 self.ensure_cache_path()
+                return self
             except OSError:
-                return None
-            return self
+                pass
+        for other in _numba_locators():  # not ours: numba's own choice
+            locator = other.from_function(py_func, py_file)
+            if locator is not None:
+                return locator
+        return None
 
-    return LibraryCacheLocator
+
+def install() -> bool:
+    """Put :class:`LibraryCacheLocator` first among numba's cache locators (for a numba
+    imported before saropt); returns whether it is there. Kernels decorated before this
+    keep numba's own locator."""
+    if not os.environ.get(CACHE_ENV):
+        return False
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
+    if LibraryCacheLocator not in impl._locator_classes:
+        impl._locator_classes.insert(0, LibraryCacheLocator)
+    return True
 
 
 #: a kernel folder not written for this long is removed by :func:`prune` [days]

@@ -36,8 +36,11 @@ COSTS = list(config["matching"]["costs"])
 
 
 def _run_cores():
-    """The run's --cores (2 where Snakemake gives none, e.g. on a cluster executor)."""
-    cores = getattr(workflow, "cores", None)
+    """The run's --cores (2 where Snakemake gives none: a cluster executor, --report)."""
+    try:
+        cores = workflow.cores  # raises when no --cores was given
+    except Exception:
+        cores = None
     return cores if isinstance(cores, int) and cores > 0 else 2
 
 
