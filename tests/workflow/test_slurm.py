@@ -39,6 +39,10 @@ TINY_TARGET = "results/tiny/summary.json"
 #: relative difference allowed between Slurm and local summary figures: the same code on
 #: the same machine; only thread scheduling inside numba kernels can reorder float sums
 SUMMARY_RTOL = 1e-9
+#: the test runs poll Slurm every this many seconds (Snakemake's default, 10 s, kept by the
+#: shipped profile for real clusters, made every job of the tiny run's chain wait ~5 s for
+#: its end to be seen); the one-node cluster here answers squeue at once [s]
+STATUS_CHECK_S = "2"
 
 
 def _slurm_running() -> bool:
@@ -131,7 +135,8 @@ def test_toy_workflow_runs_as_slurm_jobs(slurm, tmp_path):
     """profiles/slurm submits each rule as its own Slurm job and sees them finish."""
     snakefile = tmp_path / "Snakefile"
     snakefile.write_text(TOY_SNAKEFILE)
-    res = run_snakemake(tmp_path, "--profile", str(SLURM_PROFILE), snakefile=snakefile, timeout_s=TOY_TIMEOUT_S)
+    res = run_snakemake(tmp_path, "--profile", str(SLURM_PROFILE), "--seconds-between-status-checks",
+                        STATUS_CHECK_S, snakefile=snakefile, timeout_s=TOY_TIMEOUT_S)
     assert res.returncode == 0, (res.stdout + res.stderr)[-4000:]
     ids = [line.split("=", 1)[1] for line in (tmp_path / "results" / "b.txt").read_text().split()]
     assert len(ids) == 2 and all(i.isdigit() for i in ids) and ids[0] != ids[1], ids
@@ -177,7 +182,8 @@ def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
         "areas": ["tiny"], "area_dir": str(tmp_path / "code" / "config" / "areas"),
         "matching": {"costs": ["census"]}, "tiling": {"tile_size_px": TINY_TILE_PX}}))
     snakefile, env = snapshot_code(tmp_path / "code")  # both runs: the same code
-    # and the same numba cache, so the second run does not compile the kernels again
+    # and the same numba cache, so the second run does not compile the kernels again (the
+    # shared one of saropt.numba_cache, which tests/conftest.py sets; else this one)
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba_cache")
     # the summary only: every stage's figures, without the products and figures after them
     # (orthoimages, filled DSM, report tables), which the Slurm run would not test further
@@ -190,7 +196,8 @@ def test_tiny_area_on_slurm_equals_local(slurm, tmp_path):
         if "NotImplementedError" in res.stdout + res.stderr + logs:
             pytest.skip("the tiny area does not run end to end yet (a rule script is a placeholder)")
         pytest.fail(f"local run of the tiny area failed:\n{(res.stdout + res.stderr)[-4000:]}")
-    res = run_snakemake(slurm_dir, "--profile", str(SLURM_PROFILE), *common,
+    res = run_snakemake(slurm_dir, "--profile", str(SLURM_PROFILE), "--seconds-between-status-checks",
+                        STATUS_CHECK_S, *common,
                         snakefile=snakefile, timeout_s=TINY_TIMEOUT_S, env=env)
     assert res.returncode == 0, (res.stdout + res.stderr)[-6000:]
     # every job went through sbatch (the plugin logs each submission), tiles among them
