@@ -54,14 +54,18 @@ AREA_THREADS = max(1, min(2, _run_cores() // max(len(AREAS), 1)))
 # Job priorities (higher first among the jobs ready at once), falling along each area's
 # chain to its evaluation (preprocess, RPCs, tiles > matching > reconstruction > evaluation),
 # so that a later stage of one area never holds back an earlier one of the other; the
-# LiDAR's binning fills a free core before the evaluation needs it; the products, figures
-# and summaries beside the chain (priority 0) fill the rest. Without them the default run
-# ended on one area's evaluation alone (issue 19).
+# LiDAR's binning fills a free core before the evaluation needs it; of the products,
+# figures and summaries beside the chain, the long ones go first (the scene truth, the
+# evaluation's figures, the filled DSM and the orthoimages through it: 7-16 s a job) and
+# the short ones (epipolar analysis, summaries: priority 0) fill the rest. Without them
+# the default run ended on one area's evaluation alone, and the tiny one on its scene
+# truth (issue 19).
 PRIORITY_UPSTREAM = 50
 PRIORITY_MATCHING = 40
 PRIORITY_RECONSTRUCTION = 30
 PRIORITY_EVALUATION = 20
 PRIORITY_LIDAR_BLOCKS = 10
+PRIORITY_LONG_LEAVES = 5
 # The reconstruct rules' own parameters: the keys of the products built from their outputs
 # (products.smk: the filled DSM, the PLY) are left out, so changing them reruns only those.
 RECONSTRUCT_CFG = {k: v for k, v in config["reconstruction"].items()

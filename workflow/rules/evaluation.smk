@@ -101,6 +101,7 @@ rule plot_evaluation:
     log:
         "logs/{area}/evaluation/plot_evaluation.log",
     threads: 1
+    priority: PRIORITY_LONG_LEAVES
     resources:
         mem_mb=2000,
     script:

@@ -40,6 +40,7 @@ rule fill_dsm:
     benchmark:
         "benchmarks/{area}/reconstruction/{cost}/fill_dsm.tsv"
     threads: 1
+    priority: PRIORITY_LONG_LEAVES + 1
     resources:
         # the DSM grid a few times over (float64 bands, two FFT convolutions) and one chunk
         # of points: well under 1 GB for the default areas
@@ -69,6 +70,7 @@ rule orthorectify:
     benchmark:
         "benchmarks/{area}/ortho/orthorectify.tsv"
     threads: 1
+    priority: PRIORITY_LONG_LEAVES
     resources:
         # both images and the grid's coordinates as float64 arrays
         mem_mb=2000,

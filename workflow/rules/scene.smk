@@ -120,6 +120,7 @@ rule scene_truth:
     benchmark:
         "benchmarks/{area}/scene/scene_truth.tsv"
     threads: AREA_THREADS
+    priority: PRIORITY_LONG_LEAVES
     resources:
         mem_mb=2000,
     script:
