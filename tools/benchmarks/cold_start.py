@@ -29,26 +29,25 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 
-#: single-thread yardstick of the machine's speed, measured before and after each run: this
-#: shared machine's speed varies by 2-3x within minutes (its neighbours' load: the same
-#: fit_sar_rpc job took 0.8 and 2.8 CPU seconds in two runs of one hour), so a wall time is
-#: quoted with it; 0.25 s on the idle machine [repetitions]
-CALIBRATION_REPEATS = 5
+#: yardstick of the machine's speed, measured before and after each run: this shared
+#: machine's speed varies by 2-3x within minutes (its neighbours' load: the same
+#: fit_sar_rpc job took 0.8 and 3.1 CPU seconds in two runs of one hour), so a wall time is
+#: quoted with it. What a rule job does most: start Python and import the heavy libraries
+#: (numba, scipy.spatial, rasterio), then stream memory [repetitions]
+CALIBRATION_REPEATS = 3
 
 
 def calibration_s() -> float:
-    """Median seconds of a fixed single-thread workload (a numpy sort and a Python loop)."""
+    """Median seconds of a fixed job-like workload: a fresh interpreter importing numba,
+    scipy.spatial and rasterio, and a 200 MB numpy copy and sum."""
     import numpy as np
 
-    rng = np.random.default_rng(0)
-    a = rng.random(2_000_000)
     times = []
     for _ in range(CALIBRATION_REPEATS):
         t0 = time.perf_counter()
-        np.sort(a)
-        total = 0
-        for i in range(1_000_000):
-            total += i * i % 7
+        subprocess.run([sys.executable, "-c", "import numba, scipy.spatial, rasterio"], check=True)
+        a = np.ones(25_000_000)
+        float((a * 2.0).sum())
         times.append(time.perf_counter() - t0)
     return sorted(times)[len(times) // 2]
 
@@ -163,7 +162,7 @@ def main(argv=None) -> None:
         wall = run(clone, args.areas, profile)
         after = calibration_s()
         print(table(profile, wall, f"{args.areas}, {kind}"), "\n", flush=True)
-        print(f"machine yardstick (calibration_s, idle 0.25 s): {before:.2f} s before the run, "
+        print(f"machine yardstick (calibration_s): {before:.2f} s before the run, "
               f"{after:.2f} s after\n", flush=True)
         if args.kernels:
             print(kernel_table(profile, args.kernels), "\n", flush=True)
