@@ -1,15 +1,15 @@
 """pytest plugin: the numba compile time of each test, in the test process (issue 19 item 4).
 
-    python -m pytest -p tools.benchmarks.test_compile_profile -m "not slow" \
+    python -m pytest -p tools.benchmarks.compile_profile_plugin -m "not slow" \
         --compile-profile compile.jsonl
 
 Appends one JSON line per test to the file: its node id, wall seconds, the CPU seconds of
 numba's outermost compilations in this process (``compile_cpu_s``; compilations in rule
 subprocesses the test starts are not seen) and per kernel the specialisations compiled and
 their exclusive compile CPU seconds (:class:`saropt.io.rule_profile.KernelCompileTimes`).
-Run it in a fresh clone with an empty ``NUMBA_CACHE_DIR`` to see what CI compiles; then
+Run it with ``SAROPT_NUMBA_CACHE_DIR`` naming an empty folder to see what CI compiles; then
 
-    python tools/benchmarks/test_compile_profile.py compile.jsonl [N]
+    python tools/benchmarks/compile_profile_plugin.py compile.jsonl [N]
 
 prints the N costliest kernels (specialisations, compile CPU, the tests that compiled them)
 and the test files by compile CPU.
