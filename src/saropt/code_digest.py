@@ -143,31 +143,42 @@ def _direct_version(current: str | None, path: Path, package: str, root: Path,
     return tuple(found)
 
 
-def library_modules(script: str | os.PathLike, package: str = "saropt",
-                    root: str | os.PathLike | None = None) -> dict[str, Path]:
-    """The modules of ``package`` that running ``script`` imports: dotted name -> file."""
-    pkg_root = Path(root) if root is not None else package_root(package)
-    seen: dict[str, Path] = {}
-    todo: list[tuple[str | None, Path]] = [(None, Path(script))]
+def _closure(current: str | None, path: Path, package: str, root: Path,
+             seen: dict[str, Path]) -> dict[str, Path]:
+    """``seen`` plus every ``package`` module that module ``current`` (file ``path``; None: a
+    script) imports, directly or not: dotted name -> file, sorted."""
+    todo: list[tuple[str | None, Path]] = [(current, path)]
     while todo:
         current, path = todo.pop()
-        for name in _direct(current, path, package, pkg_root):
+        for name in _direct(current, path, package, root):
             if name not in seen:
-                file = _module_file(name, package, pkg_root)
+                file = _module_file(name, package, root)
                 assert file is not None
                 seen[name] = file
                 todo.append((name, file))
     return dict(sorted(seen.items()))
 
 
+def _digest(modules: dict[str, Path]) -> str:
+    """Digest of the modules' names and bytes."""
+    sha = hashlib.sha256()
+    for name, path in modules.items():
+        sha.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return sha.hexdigest()[:DIGEST_HEX_DIGITS]
+
+
+def library_modules(script: str | os.PathLike, package: str = "saropt",
+                    root: str | os.PathLike | None = None) -> dict[str, Path]:
+    """The modules of ``package`` that running ``script`` imports: dotted name -> file."""
+    pkg_root = Path(root) if root is not None else package_root(package)
+    return _closure(None, Path(script), package, pkg_root, {})
+
+
 def library_digest(script: str | os.PathLike, package: str = "saropt",
                    root: str | os.PathLike | None = None) -> str:
     """Digest of the ``package`` modules ``script`` imports (names and bytes), for a rule's
     ``params: code=``: it changes when any of them changes, and only then."""
-    sha = hashlib.sha256()
-    for name, path in library_modules(script, package, root).items():
-        sha.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
-    return sha.hexdigest()[:DIGEST_HEX_DIGITS]
+    return _digest(library_modules(script, package, root))
 
 
 def module_digest(name: str, package: str = "saropt",
@@ -180,17 +191,4 @@ def module_digest(name: str, package: str = "saropt",
     file = _module_file(name, package, pkg_root)
     if file is None:
         raise ModuleNotFoundError(f"module {name!r} not found under {pkg_root}")
-    seen: dict[str, Path] = {name: file}
-    todo: list[tuple[str | None, Path]] = [(name, file)]
-    while todo:
-        current, path = todo.pop()
-        for dep in _direct(current, path, package, pkg_root):
-            if dep not in seen:
-                dep_file = _module_file(dep, package, pkg_root)
-                assert dep_file is not None
-                seen[dep] = dep_file
-                todo.append((dep, dep_file))
-    sha = hashlib.sha256()
-    for dep, path in sorted(seen.items()):
-        sha.update(dep.encode() + b"\0" + path.read_bytes() + b"\0")
-    return sha.hexdigest()[:DIGEST_HEX_DIGITS]
+    return _digest(_closure(name, file, package, pkg_root, {name: file}))

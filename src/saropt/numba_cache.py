@@ -46,11 +46,16 @@ def _digest(module: str) -> str | None:
         return None
 
 
-def _numba_locators() -> list:
-    """numba's own cache locators, in its order (the class holding the list: CacheImpl
-    since numba 0.61, _CacheImpl before)."""
+def _locator_list() -> list:
+    """numba's list of cache locator classes (held by CacheImpl since numba 0.61, by
+    _CacheImpl before)."""
     impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
-    return [c for c in impl._locator_classes if c is not LibraryCacheLocator]
+    return impl._locator_classes
+
+
+def _numba_locators() -> list:
+    """numba's own cache locators, in its order."""
+    return [c for c in _locator_list() if c is not LibraryCacheLocator]
 
 
 class LibraryCacheLocator(caching._CacheLocator):
@@ -101,9 +106,9 @@ def install() -> bool:
     keep numba's own locator."""
     if not os.environ.get(CACHE_ENV):
         return False
-    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
-    if LibraryCacheLocator not in impl._locator_classes:
-        impl._locator_classes.insert(0, LibraryCacheLocator)
+    locators = _locator_list()
+    if LibraryCacheLocator not in locators:
+        locators.insert(0, LibraryCacheLocator)
     return True
 
 

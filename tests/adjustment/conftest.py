@@ -135,13 +135,11 @@ def adjust_outputs(d):
 AUTO_TARGET_PX = 0.2
 
 
-@pytest.fixture(scope="module")
-def scene(pair, tmp_path_factory):
-    """A small written scene of the pair (SAR RPC, both images, 8 tie and 20 check points,
-    a flat LiDAR, the injected bias): ``(folder, adjust_pair's inputs)``."""
+def write_scene_files(d, pair, *, seed: int, lidar_step_m: float) -> None:
+    """The pair's SAR RPC, both images, 8 tie and 20 check points (noise from ``seed``) and
+    a flat LiDAR every ``lidar_step_m`` over 400 x 400 m, written to folder ``d``."""
     sar, opt, sar_img, opt_img = pair
-    d = tmp_path_factory.mktemp("scene")
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(seed)
     truth = BiasCorrectedModel(opt, ImageBias.shift(*TRUE_SHIFT))
     write_rpc_json(d / "sar.rpc.json", sar)
     write_raster(d / "sar.tif", sar_img)
@@ -150,10 +148,18 @@ def scene(pair, tmp_path_factory):
     write_points(d / "check.csv", noisy_points(sar, truth, 20, rng, "c"))
     epsg = utm_epsg(LON0, LAT0)
     x0, y0 = lonlat_to_utm(LON0, LAT0, epsg)
-    g = np.arange(-200.0, 200.0, 0.7)
+    g = np.arange(-200.0, 200.0, lidar_step_m)
     xx, yy = np.meshgrid(x0 + g, y0 + g)
     write_las(d / "lidar.laz", np.column_stack([xx.ravel(), yy.ravel(),
                                                 np.full(xx.size, H0)]), epsg=epsg)
+
+
+@pytest.fixture(scope="module")
+def scene(pair, tmp_path_factory):
+    """A small written scene of the pair (SAR RPC, both images, 8 tie and 20 check points,
+    a flat LiDAR, the injected bias): ``(folder, adjust_pair's inputs)``."""
+    d = tmp_path_factory.mktemp("scene")
+    write_scene_files(d, pair, seed=7, lidar_step_m=0.7)
     (d / "truth.json").write_text(json.dumps(
         {"optical_rpc_bias_px": {"row": TRUE_SHIFT[0], "col": TRUE_SHIFT[1]}}))
     inputs = {"sar_rpc": d / "sar.rpc.json", "sar": d / "sar.tif", "optical": d / "optical.tif",

@@ -100,8 +100,6 @@ def bin_lidar_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict) -> di
     """
     dest = Path(outputs["blocks"])
     dest.parent.mkdir(parents=True, exist_ok=True)
-    if dest.exists():
-        shutil.rmtree(dest)
     crs = lidar_block_crs(inputs["lidar"], area)
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
     os.chmod(tmp, BLOCKS_FOLDER_MODE)  # mkdtemp makes 0700
@@ -110,6 +108,8 @@ def bin_lidar_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict) -> di
                           float(cfg["block_size_m"]), prefix=LIDAR_PREFIX)
         meta = {"crs_wkt": crs.to_wkt(), "source": str(inputs["lidar"])}
         store.save_index(meta)
+        if dest.exists():  # an earlier store goes only once the new one is complete
+            shutil.rmtree(dest)
         os.replace(tmp, dest)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -123,13 +123,13 @@ def binned_lidar(scratch, inputs: dict, crs, area: dict, block_size_m: float):
     folder = inputs.get("lidar_blocks")
     if folder:
         store, meta = PointBlockStore.open(folder, prefix=LIDAR_PREFIX)
-        same_crs = pyproj.CRS.from_wkt(meta["crs_wkt"]).equals(crs)
-        if same_crs and store.block_size_m == block_size_m:
+        store_crs = pyproj.CRS.from_wkt(meta["crs_wkt"])
+        if store_crs.equals(crs) and store.block_size_m == block_size_m:
             log.info("LiDAR: %d points binned by bin_lidar in %s", store.count, folder)
             return store
         log.warning("the LiDAR in %s is binned in %s / %.0f m blocks, the cloud is in %s / "
-                    "%.0f m: binning it again", folder, pyproj.CRS.from_wkt(meta["crs_wkt"]).name,
-                    store.block_size_m, crs.name, block_size_m)
+                    "%.0f m: binning it again", folder, store_crs.name, store.block_size_m,
+                    crs.name, block_size_m)
     return bin_lidar(scratch, inputs["lidar"], crs, area.get("lidar_crs"), block_size_m)
 
 

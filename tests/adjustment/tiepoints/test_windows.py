@@ -12,13 +12,8 @@ import pytest
 
 from saropt.adjustment.tiepoints.corners import block_corners, corner_response, select_spaced
 from saropt.errors import InputError
-from saropt.geodesy import lonlat_to_utm, utm_epsg
-from saropt.io.las import write_points as write_las
-from saropt.io.points import write_points
 from saropt.io.raster import read_raster, write_raster
 from saropt.io.raster_windows import WindowReader
-from saropt.io.rpc_writers import write_rpc_json
-from saropt.sensors.bias import BiasCorrectedModel, ImageBias
 from saropt.adjustment.tiepoints.similarity import smooth_log_amplitude
 from saropt.adjustment.tiepoints.windows import (
     ArrayReader,
@@ -31,12 +26,9 @@ from saropt.adjustment.tiepoints.match import find_tie_points, sar_corners, tie_
 from tests.adjustment.conftest import (
     CFG,
     H0,
-    LAT0,
-    LON0,
-    TRUE_SHIFT,
     adjust_outputs,
     make_census_pair,
-    noisy_points,
+    write_scene_files,
 )
 from tests.conftest import REPO_ROOT
 
@@ -210,20 +202,7 @@ def test_find_tie_points_from_readers_equals_whole_images(pair, census_pair,
 
 
 def test_adjust_script_same_outputs_from_windows(pair, tmp_path):
-    sar, opt, sar_img, opt_img = pair
-    rng = np.random.default_rng(SEED)
-    truth = BiasCorrectedModel(opt, ImageBias.shift(*TRUE_SHIFT))
-    write_rpc_json(tmp_path / "sar.rpc.json", sar)
-    write_raster(tmp_path / "sar.tif", sar_img)
-    write_raster(tmp_path / "optical.tif", opt_img, rpc=opt)
-    write_points(tmp_path / "tie.csv", noisy_points(sar, truth, 8, rng, "t"))
-    write_points(tmp_path / "check.csv", noisy_points(sar, truth, 20, rng, "c"))
-    epsg = utm_epsg(LON0, LAT0)
-    x0, y0 = lonlat_to_utm(LON0, LAT0, epsg)
-    g = np.arange(-200.0, 200.0, 1.5)
-    xx, yy = np.meshgrid(x0 + g, y0 + g)
-    write_las(tmp_path / "lidar.laz", np.column_stack([xx.ravel(), yy.ravel(),
-                                                       np.full(xx.size, H0)]), epsg=epsg)
+    write_scene_files(tmp_path, pair, seed=SEED, lidar_step_m=1.5)
     inputs = {"sar_rpc": tmp_path / "sar.rpc.json", "sar": tmp_path / "sar.tif",
               "optical": tmp_path / "optical.tif", "tie_points": tmp_path / "tie.csv",
               "check_points": tmp_path / "check.csv", "lidar": tmp_path / "lidar.laz",
