@@ -133,11 +133,11 @@ matching:
   paths: 16
   # Hierarchy levels of hierarchical matching (paper: 4).
   levels: 4
-  # SGM penalty for a one-step jump, on the normalised cost scale [-] (chosen by
-  # measurement: docs/studies/speckle-filter-and-sgm-penalties.md).
-  p1: 0.3
+  # SGM penalty for a one-step jump, on the normalised cost scale [-] (re-chosen with the
+  # cost filter on the parameter area: docs/studies/matching-error-budget.md).
+  p1: 0.6
   # SGM penalty for larger jumps, on the normalised cost scale [-] (16 paths allow < 3).
-  p2: 2.0
+  p2: 2.8
   # Adapt P2 to the reference intensity gradient.
   p2_adaptive: false
   # Left-right consistency check.
@@ -148,6 +148,17 @@ matching:
   subpixel: true
   # Minimum connected region size [px]; 0 disables the filter (the paper switched it off).
   min_region_px: 0
+  # Cost-volume filter: every hypothesis' cost is averaged over this square window before
+  # SGM [px, odd; 0 = off]. A single pixel's SAR-optical cost hardly prefers the true height;
+  # chosen on the parameter area (config/areas/param.yaml): 21 px halves the kept cloud's
+  # median height error on open ground, but blurs roof edges (docs/studies/
+  # matching-error-budget.md). Lower it for pairs with a reliable per-pixel cost.
+  cost_filter_px: 21
+  # Lowest combined confidence of a kept match (matching/{cost}/confidence.tif,
+  # saropt.matching.confidence) [0..1]; valid.tif, the LAZ and the DSM keep only the pixels at
+  # or above it, height.tif keeps every consistent height. 0 keeps every consistent match.
+  # 0.75 kept about 22 % of the parameter area's SAR pixels.
+  confidence_min: 0.75
   # Random seed of the coarsest-level MI initialisation [-].
   seed: 2018
 

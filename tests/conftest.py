@@ -69,7 +69,7 @@ def config_section(section: str, **overrides) -> dict:
 #: SGM parameters the matching tests on small synthetic images were written for (8 paths, one
 #: level, a 5 x 5 census window, their penalties and seed: the library's defaults before
 #: those became the shipped run's, issue 14); pass them to keep a test's expected values
-SMALL_SGM = dict(paths=8, levels=1, census_window=(5, 5), p1=0.35, p2=1.4, seed=0)
+SMALL_SGM = dict(paths=8, levels=1, census_window=(5, 5), p1=0.35, p2=1.4, seed=0, cost_filter_px=0)
 
 
 # ----------------------------------------------------------------------------- rule scripts

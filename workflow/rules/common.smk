@@ -164,6 +164,7 @@ def summary_parts(wildcards):
     ]
     if is_synthetic(a):
         parts.append(f"results/{a}/scene/summary_part.json")
+        parts.append(f"results/{a}/evaluation/error_budget/summary_part.json")
     for cost in COSTS:
         parts += [
             f"results/{a}/matching/{cost}/summary_part.json",

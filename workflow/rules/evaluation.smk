@@ -106,3 +106,40 @@ rule plot_evaluation:
         mem_mb=2000,
     script:
         "../scripts/plot_evaluation.py"
+
+
+def error_budget_inputs(wildcards):
+    """The truth in SAR geometry and every cost's height, valid and confidence rasters."""
+    a = wildcards.area
+    out = {"truth": f"results/{a}/scene/truth_optical_in_sar.tif"}
+    for cost in COSTS:
+        for key in ("height", "valid", "confidence"):
+            out[f"{key}_{cost}"] = f"results/{a}/matching/{cost}/{key}.tif"
+    return out
+
+
+rule error_budget:
+    """The matcher's error budget by class and the accuracy-completeness curve of its
+    confidence against the truth (synthetic areas only: issue 26)."""
+    input:
+        unpack(error_budget_inputs),
+    output:
+        summary="results/{area}/evaluation/error_budget/summary_part.json",
+        figure=report(
+            "results/{area}/figures/accuracy_completeness.png",
+            category="3.5 Accuracy",
+            caption="../report/error_budget.rst",
+        ),
+    params:
+        code=library_code("error_budget.py"),
+        costs=COSTS,
+    log:
+        "logs/{area}/evaluation/error_budget.log",
+    benchmark:
+        "benchmarks/{area}/evaluation/error_budget.tsv"
+    threads: 1
+    priority: PRIORITY_LONG_LEAVES
+    resources:
+        mem_mb=1500,
+    script:
+        "../scripts/error_budget.py"

@@ -17,6 +17,7 @@ if not config["tiling"]["enabled"]:
             height="results/{area}/matching/{cost}/height.tif",
             disparity="results/{area}/matching/{cost}/disparity.tif",
             valid="results/{area}/matching/{cost}/valid.tif",
+            confidence="results/{area}/matching/{cost}/confidence.tif",
             summary="results/{area}/matching/{cost}/summary_part.json",
         params:
             code=library_code("match.py"),

@@ -9,6 +9,7 @@ if not config["tiling"]["enabled"]:
         input:
             height="results/{area}/matching/{cost}/height.tif",
             valid="results/{area}/matching/{cost}/valid.tif",
+            confidence="results/{area}/matching/{cost}/confidence.tif",
             sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
             optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
             # the points' LAS intensity: the SAR amplitude of their source pixels

@@ -106,6 +106,7 @@ if TILED:
             height="results/{area}/tiles/matching/{cost}/{tile}/height.tif",
             disparity="results/{area}/tiles/matching/{cost}/{tile}/disparity.tif",
             valid="results/{area}/tiles/matching/{cost}/{tile}/valid.tif",
+            confidence="results/{area}/tiles/matching/{cost}/{tile}/confidence.tif",
             summary="results/{area}/tiles/matching/{cost}/{tile}/summary_part.json",
         params:
             code=library_code("match_tile.py"),
@@ -132,11 +133,13 @@ if TILED:
             height=per_tile("results/{area}/tiles/matching/{cost}/{tile}/height.tif"),
             disparity=per_tile("results/{area}/tiles/matching/{cost}/{tile}/disparity.tif"),
             valid=per_tile("results/{area}/tiles/matching/{cost}/{tile}/valid.tif"),
+            confidence=per_tile("results/{area}/tiles/matching/{cost}/{tile}/confidence.tif"),
             summaries=per_tile("results/{area}/tiles/matching/{cost}/{tile}/summary_part.json"),
         output:
             height="results/{area}/matching/{cost}/height.tif",
             disparity="results/{area}/matching/{cost}/disparity.tif",
             valid="results/{area}/matching/{cost}/valid.tif",
+            confidence="results/{area}/matching/{cost}/confidence.tif",
             summary="results/{area}/matching/{cost}/summary_part.json",
         params:
             code=library_code("merge_match_tiles.py"),
@@ -161,6 +164,7 @@ if TILED:
             layout="results/{area}/tiles/layout.json",
             height="results/{area}/matching/{cost}/height.tif",
             valid="results/{area}/matching/{cost}/valid.tif",
+            confidence="results/{area}/matching/{cost}/confidence.tif",
             sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
             optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
         output:
@@ -186,6 +190,7 @@ if TILED:
             layout="results/{area}/tiles/layout.json",
             height="results/{area}/matching/{cost}/height.tif",
             valid="results/{area}/matching/{cost}/valid.tif",
+            confidence="results/{area}/matching/{cost}/confidence.tif",
             sar_rpc="results/{area}/sar_rpc/sar.rpc.json",
             optical_rpc="results/{area}/adjustment/optical_adjusted.rpc.json",
             points=per_tile("results/{area}/tiles/reconstruction/{cost}/{tile}/points.npz"),

@@ -114,13 +114,15 @@ properties:
         description: census window (rows, cols) [px], odd, up to 7 rows x 9 cols
       paths: {type: integer, enum: [8, 16], default: 16, description: "SGM aggregation paths"}
       levels: {type: integer, minimum: 1, maximum: 4, default: 4, description: "hierarchy levels"}
-      p1: {type: number, minimum: 0, default: 0.3, description: "SGM small-jump penalty (normalised cost)"}
-      p2: {type: number, minimum: 0, default: 2.0, description: "SGM large-jump penalty (normalised cost)"}
+      p1: {type: number, minimum: 0, default: 0.6, description: "SGM small-jump penalty (normalised cost)"}
+      p2: {type: number, minimum: 0, default: 2.8, description: "SGM large-jump penalty (normalised cost)"}
       p2_adaptive: {type: boolean, default: false, description: "adapt P2 to the intensity gradient"}
       lr_check: {type: boolean, default: true, description: "left-right consistency check"}
       lr_threshold: {type: number, minimum: 0, maximum: 10, default: 1.0, description: "left-right threshold [steps]"}
       subpixel: {type: boolean, default: true, description: "quadratic subpixel refinement"}
       min_region_px: {type: integer, minimum: 0, default: 0, description: "minimum region size filter, 0 = off"}
+      cost_filter_px: {type: integer, minimum: 0, maximum: 63, default: 21, description: "box mean of every cost slice before SGM [px], odd, 0 = off"}
+      confidence_min: {type: number, minimum: 0, maximum: 1, default: 0.75, description: "lowest combined confidence of a kept match [-], 0 = keep every consistent match"}
       seed: {type: integer, minimum: 0, default: 2018, description: "seed of the coarsest-level MI initialisation"}
 
   tiling:
@@ -172,7 +174,7 @@ properties:
       s2p_pair_matching:
         type: object
         additionalProperties: false
-        default: {method: epipolar, correct_pointing: true, cost: census, paths: 8, levels: 1, p1: 0.5, p2: 3.0, lr_threshold: 1.5}
+        default: {method: epipolar, correct_pointing: true, cost: census, paths: 8, levels: 1, p1: 0.5, p2: 3.0, lr_threshold: 1.5, cost_filter_px: 0}
         description: "dense matching of every pair of the s2p cases: keys of `matching` that differ for this optical pair, plus the method; a key left out takes its default here, census_window and alpha (no default) the matching section's"
         properties:
           method: {type: string, enum: [epipolar, rectified], default: epipolar, description: "epipolar curves in the reference geometry (the paper) or a local rectification (cross-check)"}
@@ -189,4 +191,5 @@ properties:
           p1: {type: number, minimum: 0, default: 0.5, description: "SGM small-jump penalty (normalised cost)"}
           p2: {type: number, minimum: 0, default: 3.0, description: "SGM large-jump penalty (normalised cost)"}
           lr_threshold: {type: number, minimum: 0, maximum: 10, default: 1.5, description: "left-right threshold [steps]"}
+          cost_filter_px: {type: integer, minimum: 0, maximum: 63, default: 0, description: "box mean of the cost slices [px], 0 = off (an optical pair's per-pixel cost needs none)"}
           alpha: {type: number, minimum: 0, maximum: 1, description: "weight of MI in mi_census; absent: matching.alpha"}

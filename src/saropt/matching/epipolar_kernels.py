@@ -182,20 +182,30 @@ def consistent_heights(index, coef, h0, step, h_mid, h_half, other_height, thres
     """(H, W) bool: the pixels whose height (fractional hypothesis ``index``, NaN where
     none) agrees within ``threshold`` hypothesis steps with the height the other view's
     matching gave the pixel it lands on (nearest pixel of ``other_height``)."""
-    ok = np.zeros(index.shape, np.bool_)  # here, not in the kernel: one parallel loop less
-    run_chunks(_consistent_rows, index.shape[0], index, coef, h0, float(step), float(h_mid),
-               float(h_half), other_height, float(threshold), ok)
-    return ok
+    dist = left_right_distance(index, coef, h0, step, h_mid, h_half, other_height)
+    with np.errstate(invalid="ignore"):
+        return dist <= threshold
+
+
+def left_right_distance(index, coef, h0, step, h_mid, h_half, other_height):
+    """(H, W) float32: |height of the pixel (fractional hypothesis ``index``) - the height
+    the other view's matching gave the pixel it lands on| in hypothesis steps; NaN where
+    ``index`` is NaN, the pixel lands outside the other image or no other-view height
+    exists there."""
+    dist = np.full(index.shape, np.nan, np.float32)  # here, not in the kernel: one parallel loop less
+    run_chunks(_distance_rows, index.shape[0], index, coef, h0, float(step), float(h_mid),
+               float(h_half), other_height, dist)
+    return dist
 
 
 @njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
-def _consistent_rows(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok, r0, r1):
+def _distance_rows(index, coef, h0, step, h_mid, h_half, other_height, dist, r0, r1):
     for r in range(r0, r1):
-        _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok, r)
+        _distance_row(index, coef, h0, step, h_mid, h_half, other_height, dist, r)
 
 
 @njit(cache=True, nogil=True, error_model=PARALLEL_BODY_ERRORS)
-def _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshold, ok, r):
+def _distance_row(index, coef, h0, step, h_mid, h_half, other_height, dist, r):
     w = index.shape[1]
     ho, wo = other_height.shape
     for c in range(w):
@@ -207,5 +217,5 @@ def _consistent_row(index, coef, h0, step, h_mid, h_half, other_height, threshol
         if not (y > -0.5 and x > -0.5 and y < ho - 0.5 and x < wo - 0.5):
             continue
         e = other_height[int(y + 0.5), int(x + 0.5)]
-        if not np.isnan(e) and abs(e - (h0[r, c] + i * step)) <= threshold * step:
-            ok[r, c] = True
+        if not np.isnan(e):
+            dist[r, c] = abs(e - (h0[r, c] + i * step)) / step

@@ -34,10 +34,11 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.matching import mi
+from saropt.matching.confidence import Confidence
 from saropt.matching.census import census_transform, check_census_window, hamming_lut
 from saropt.matching.costs import COST_SCALE
 from saropt.matching.epipolar_kernels import (
-    consistent_heights,
+    left_right_distance,
     other_view_heights,
     epipolar_cost_volume,
     warp_slice,
@@ -150,6 +151,13 @@ class EpipolarLevel(LevelProblem):
                                              float(COST_SCALE))
         return cost
 
+    def winner_inside(self, index):
+        out = np.empty(self.shape, np.float32)
+        ok = np.empty(self.shape, np.bool_)
+        warp_slice(self.coef, self.h0 + index.astype(np.float64) * self.step, 0.0, self.step,
+                   self.h_mid, self.h_half, self.other, self.other_valid, out, ok)
+        return ok
+
     def mi_pairs(self, index):
         k = np.where(np.isfinite(index), index, 0.0)
         out = np.empty(self.shape, np.float32)
@@ -164,8 +172,10 @@ class EpipolarLevel(LevelProblem):
         ho, wo = self.other.shape
         other_h = other_view_heights(total, self.coef, self.h0, self.step, self.h_mid,
                                       self.h_half, ho, wo)
-        return consistent_heights(index, self.coef, self.h0, self.step, self.h_mid, self.h_half,
-                           other_h, float(threshold_px))
+        self.lr_distance = left_right_distance(index, self.coef, self.h0, self.step, self.h_mid,
+                                               self.h_half, other_h)
+        with np.errstate(invalid="ignore"):
+            return self.lr_distance <= float(threshold_px)
 
 
 @dataclass
@@ -178,6 +188,8 @@ class EpipolarMatch:
     valid : bool.
     base_height : float64 search centre [m]; step_m : height step [m]; n_hyp : hypotheses.
     grid : the projection grid (its measured max_error_px, spacing).
+    confidence : the finest level's :class:`~saropt.matching.confidence.Confidence`
+        (NaN where no height), None where the finest level did not compute it.
     """
 
     height: np.ndarray
@@ -188,6 +200,7 @@ class EpipolarMatch:
     n_hyp: int
     px_per_m: float
     grid: ProjectionGrid
+    confidence: Confidence | None = None
 
     def info(self) -> dict:
         return {"step_m": self.step_m, "hypotheses": self.n_hyp,
@@ -312,7 +325,8 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
     valid = np.isfinite(index)
     height = np.where(valid, h0 + index * step, np.nan).astype(np.float32)
     disparity = np.where(valid, (index - half_n) * step_px, np.nan).astype(np.float32)
-    return EpipolarMatch(height, disparity, valid, base, float(step), n_hyp, px_per_m, grid)
+    return EpipolarMatch(height, disparity, valid, base, float(step), n_hyp, px_per_m, grid,
+                         levels[0].confidence)
 
 
 def params_from_config(cfg: dict, cost: str) -> SGMParams:
@@ -332,6 +346,7 @@ def params_from_config(cfg: dict, cost: str) -> SGMParams:
                      adaptive_p2=bool(cfg["p2_adaptive"]), lr_check=bool(cfg["lr_check"]),
                      lr_threshold_px=float(cfg["lr_threshold"]), subpixel=bool(cfg["subpixel"]),
                      min_region=int(cfg["min_region_px"]), seed=int(cfg["seed"]),
+                     cost_filter_px=int(cfg["cost_filter_px"]),
                      structural_weight=float(cfg["structural_weight"]),
                      structural=StructuralParams(
                          spatial_sigma_px=float(cfg["structural_sigma_px"]),

@@ -3,9 +3,11 @@
 :func:`match_files` reads the preprocessed SAR and optical images and their (fitted /
 adjusted) RPCs, takes the search centre from SRTM (``height_source: srtm``) or the area's
 mean height, runs :func:`~saropt.matching.epipolar_volume.match_epipolar` with one cost, and
-writes, in SAR geometry: ``height`` (float32, m above the ellipsoid, NaN none),
-``disparity`` (float32, optical px along the curve from the search centre), ``valid``
-(uint8), ``summary`` (``{"matching": {cost: {...}}}``, with the height error against
+writes, in SAR geometry: ``height`` (float32, m above the ellipsoid, every left-right
+consistent height, NaN none), ``disparity`` (float32, optical px along the curve from the
+search centre), ``confidence`` (float32, the combined score of
+:mod:`saropt.matching.confidence`, 0..1, NaN where no height), ``valid`` (uint8: consistent
+and at least ``confidence_min`` confident, the pixels reconstruction keeps), ``summary`` (``{"matching": {cost: {...}}}``, with the height error against
 ``truth_dsm`` when given) and, optionally, ``figure``.
 """
 
@@ -104,16 +106,28 @@ def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str
     m = match_epipolar(sar, optical, sar_rpc, opt_rpc, base_height=base,
                        halfrange_m=float(cfg["height_halfrange_m"]), params=params,
                        ref_valid=sar_valid, other_valid=opt_valid, px_per_m=px_per_m)
+    consistent = m.valid
+    score = (m.confidence.score if m.confidence is not None
+             else np.where(consistent, 1.0, np.nan).astype(np.float32))
+    cmin = float(cfg.get("confidence_min", 0.0))
+    with np.errstate(invalid="ignore"):
+        m.valid = consistent & (score >= cmin) if cmin > 0 else consistent
     tags = {"COST": cost, "VERTICAL_DATUM": "WGS84_ELLIPSOID"}
     write_raster(outputs["height"], m.height, nodata=np.nan, rpc=sar_rpc, tags=dict(tags, UNITS="m"))
     write_raster(outputs["disparity"], m.disparity, nodata=np.nan, rpc=sar_rpc,
                  tags=dict(tags, UNITS="optical px along the epipolar curve"))
-    write_raster(outputs["valid"], m.valid.astype(np.uint8), rpc=sar_rpc, tags=tags)
+    write_raster(outputs["valid"], m.valid.astype(np.uint8), rpc=sar_rpc,
+                 tags=dict(tags, CONFIDENCE_MIN=f"{cmin:g}"))
+    if outputs.get("confidence"):
+        write_raster(outputs["confidence"], score.astype(np.float32), nodata=np.nan, rpc=sar_rpc,
+                     tags=dict(tags, UNITS="confidence 0..1 (saropt.matching.confidence)",
+                               CONFIDENCE_MIN=f"{cmin:g}"))
     truth_at = None
     if inputs.get("truth_dsm"):
         truth = read_dem(inputs["truth_dsm"])
         truth_at = lambda lo, la: sample_dem(truth, lo, la)  # noqa: E731
     summary = dict(m.info(), **height_map_summary(sar_rpc, m.height, m.valid, truth_at),
+                   consistent_fraction=float(consistent.mean()), confidence_min=cmin,
                    height_source="srtm" if np.ndim(base) else "mean",
                    seconds=round(time.perf_counter() - t0, 2))
     write_json(outputs["summary"], {"matching": {cost: summary}})

@@ -28,6 +28,8 @@ from scipy.ndimage import maximum_filter, minimum_filter
 
 from saropt.errors import InputError
 from saropt.matching import mi
+from saropt.matching.cost_filter import box_filter_costs
+from saropt.matching.confidence import Confidence, combined_score, curve_measures
 from saropt.matching.costs import COST_SCALE, apply_band, check_cost, cost_weights
 from saropt.matching.postprocess import min_region_filter, subpixel_quadratic, wta
 from saropt.matching.sgm import aggregate_paths
@@ -54,6 +56,8 @@ class SGMParams:
     band_margin : hypotheses added around the coarser result (None: no narrowing).
     subpixel : quadratic refinement; lr_check : consistency check with lr_threshold_px.
     min_region : minimum region size [px] (0: off, as in the paper); seed : random start.
+    cost_filter_px : side of the box mean of every cost slice before SGM [px], odd, 0 off
+        (:mod:`saropt.matching.cost_filter`).
 
     The defaults of the fields that are ``matching`` config keys are the shipped run's
     (config/config.yaml; tests/test_config.py checks they agree): a library caller
@@ -63,8 +67,8 @@ class SGMParams:
 
     cost: str = "census"
     alpha: float = 0.5
-    p1: float = 0.3
-    p2: float = 2.0
+    p1: float = 0.6
+    p2: float = 2.8
     paths: int = 16
     levels: int = 4
     adaptive_p2: bool = False
@@ -79,6 +83,7 @@ class SGMParams:
     seed: int = 2018
     structural_weight: float = 0.5
     structural: StructuralParams = StructuralParams()
+    cost_filter_px: int = 21
 
     def validate(self) -> None:
         cost_weights(self.cost, self.alpha, self.structural_weight)
@@ -90,6 +95,9 @@ class SGMParams:
                              field="levels")
         if not (0 <= self.p1 <= self.p2):
             raise InputError(f"need 0 <= p1 <= p2, got p1={self.p1}, p2={self.p2}", field="p2")
+        if self.cost_filter_px < 0 or (self.cost_filter_px > 1 and self.cost_filter_px % 2 == 0):
+            raise InputError(f"cost_filter_px must be 0 (off) or odd, got {self.cost_filter_px!r}",
+                             field="cost_filter_px")
         if self.mi_bins < 2 or self.mi_bins > 4096:
             raise InputError(f"mi_bins must be in [2, 4096], got {self.mi_bins}",
                              field="mi_bins")
@@ -119,6 +127,11 @@ class LevelProblem(ABC):
     ref_valid: np.ndarray
     #: (H, W) float32 guide image in 8-bit grey levels (for adaptive P2)
     guide: np.ndarray
+    #: the finest level's per-pixel confidence, set by :func:`match_level` (``finest``)
+    confidence: Confidence | None = None
+    #: (H, W) float32 left-right distance [hypothesis steps] of the last consistency
+    #: check, where the geometry measures it (else None)
+    lr_distance: np.ndarray | None = None
 
     @abstractmethod
     def cost_volume(self, w_mi: float, w_census: float, table: np.ndarray | None,
@@ -135,6 +148,12 @@ class LevelProblem(ABC):
 
     def consistency(self, total: np.ndarray, index: np.ndarray, threshold_px: float):
         """(H, W) bool of pixels passing a left-right check, or None when not available."""
+        return None
+
+    def winner_inside(self, index: np.ndarray) -> np.ndarray | None:
+        """(H, W) bool: the pixels whose match at hypothesis ``index`` (int, (H, W)) lies
+        inside the other image on valid data, or None when the geometry does not tell
+        (the raw cost's COST_SCALE then marks it; needed once the costs are filtered)."""
         return None
 
     def finish(self, total: np.ndarray, cost: np.ndarray, params: "SGMParams"):
@@ -179,10 +198,13 @@ def _band(prior_index: np.ndarray, n_hyp: int, margin: int):
             np.clip(hi, 0, n_hyp - 1).astype(np.int32))
 
 
-def match_level(level: LevelProblem, params: SGMParams, table, prior_index, workspace=None):
+def match_level(level: LevelProblem, params: SGMParams, table, prior_index, workspace=None,
+                *, finest: bool = False):
     """Cost volume, SGM, WTA, subpixel and checks at one level.
 
     workspace : optional `saropt.matching.sgm.Workspace` whose volumes are reused.
+    finest : also set ``level.confidence`` (:mod:`saropt.matching.confidence`) from the
+        summed cost curve (generic WTA path only).
     Returns (H, W) float32 hypothesis index, NaN where invalid.
     """
     w_mi, w_cen = params.weights
@@ -191,6 +213,9 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
                              out=None if workspace is None else
                              workspace.array("cost", vshape, np.uint16),
                              w_struct=params.w_struct, structural=params.structural)
+    filtered = params.cost_filter_px > 1
+    if filtered:
+        box_filter_costs(cost, params.cost_filter_px)
     if prior_index is not None and params.band_margin is not None:
         lo, hi = _band(prior_index, level.n_hyp, int(params.band_margin))
         apply_band(cost, lo, hi)
@@ -204,15 +229,24 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
     if index is None:
         idx, best = wta(total)
         # a winner whose own match is outside the other image or on nodata is no match
-        valid = level.ref_valid & (np.take_along_axis(cost, idx[..., None], 2)[..., 0]
-                                   < COST_SCALE)
+        inside = level.winner_inside(idx) if filtered else None
+        if inside is None:
+            inside = np.take_along_axis(cost, idx[..., None], 2)[..., 0] < COST_SCALE
+        valid = level.ref_valid & inside
         del cost
         index = subpixel_quadratic(total, idx) if params.subpixel else idx.astype(np.float32)
+        level.lr_distance = None
         if params.lr_check:
             ok = level.consistency(total, index, params.lr_threshold_px)
             if ok is not None:
                 valid &= ok
         index[~valid] = np.nan
+        if finest:
+            pkrn, amb = curve_measures(total, idx)
+            lr = (np.zeros(index.shape, np.float32) if level.lr_distance is None
+                  else level.lr_distance)
+            score = combined_score(pkrn, amb, lr, params.lr_threshold_px)
+            level.confidence = Confidence(pkrn, amb, lr, score).masked(valid)
     if params.min_region > 0:
         index = min_region_filter(index, params.min_region, max_diff=1.0)
     return index
@@ -246,7 +280,7 @@ def match_pyramid(levels: Sequence[LevelProblem], params: SGMParams, workspace=N
             if w_mi > 0:
                 table = _mi_table(level, prior, params.mi_bins)  # type: ignore[arg-type]  # set above
             band_prior = None if (li == len(levels) - 1) else prior
-            index = match_level(level, params, table, band_prior, workspace)
+            index = match_level(level, params, table, band_prior, workspace, finest=li == 0)
             log.debug("level %d iteration %d: %.1f%% valid", li, it,
                       100.0 * np.isfinite(index).mean())
             prior = index

@@ -225,8 +225,9 @@ def match_rectified(left, right, min_disp: int, max_disp: int, *, cost: str = SG
     if unknown:
         raise InputError(f"unknown matching parameter(s) {sorted(unknown)}; expected some of "
                          f"{sorted(fields)}", field=sorted(unknown)[0])
+    # an optical pair's per-pixel cost needs no cost-volume filter (the SAR-optical default)
     sp = SGMParams(cost=cost, alpha=alpha, paths=paths, levels=levels, lr_check=lr_check,
-                   subpixel=subpixel, **params)
+                   subpixel=subpixel, **{"cost_filter_px": 0, **params})
     sp.validate()
     lvalid = valid_mask(left, left_valid, nodata, "left")
     rvalid = valid_mask(right, right_valid, nodata, "right")

@@ -41,3 +41,32 @@ def plot_height_map(path, reference: np.ndarray, height: np.ndarray, valid: np.n
     if title:
         fig.suptitle(title)
     save_figure(fig, path)
+
+
+def plot_accuracy_completeness(path, budgets: dict) -> None:
+    """Median height error and share within 1 m against the share of SAR pixels kept, one
+    line per cost, from :func:`saropt.evaluation.error_budget.error_budget` results; the
+    kept cloud of each cost is marked."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for cost, b in budgets.items():
+        pts = b["curve"]["points"]
+        if not pts:
+            continue
+        x = [p["share_of_sar_pixels"] for p in pts]
+        line, = axes[0].plot(x, [p["median_abs_height_error_m"] for p in pts], "-o", ms=3,
+                             label=f"{cost} (AUC {b['curve']['auc']:.3f})")
+        axes[1].plot(x, [p["within_1m"] for p in pts], "-o", ms=3, color=line.get_color(),
+                     label=cost)
+        k = b["kept"]
+        if k["points"]:
+            axes[0].plot(k["share_of_sar_pixels"], k["median_abs_height_error_m"], "*", ms=12,
+                         color=line.get_color())
+            axes[1].plot(k["share_of_sar_pixels"], k["within_1m"], "*", ms=12,
+                         color=line.get_color())
+    axes[0].set_xlabel("share of SAR pixels kept (best confidence first)")
+    axes[0].set_ylabel("median |height - truth| [m]")
+    axes[1].set_xlabel("share of SAR pixels kept (best confidence first)")
+    axes[1].set_ylabel("share within 1 m of the truth")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("accuracy-completeness of the match confidence (star: the kept cloud)")
+    save_figure(fig, path)

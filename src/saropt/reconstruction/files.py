@@ -65,7 +65,9 @@ def reconstruct_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cos
     sar = read_rpc(inputs["sar_rpc"])
     optical = read_rpc(inputs["optical_rpc"])
 
-    cloud = points_from_height_map(sar, height, valid != 0, cost=cost, epsg=area.get("utm_epsg"))
+    conf = read_raster(inputs["confidence"])[0] if inputs.get("confidence") else None
+    cloud = points_from_height_map(sar, height, valid != 0, cost=cost, confidence=conf,
+                                   epsg=area.get("utm_epsg"))
     check = two_ray_check(sar, optical, cloud, tolerance_m=cfg["intersection_tolerance_m"])
     intensity, scale = None, None
     if inputs.get("sar"):

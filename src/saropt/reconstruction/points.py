@@ -91,6 +91,7 @@ def points_from_height_map(
     *,
     cost: str | None = None,
     quality: np.ndarray | None = None,
+    confidence: np.ndarray | None = None,
     epsg: int | None = None,
     offset: tuple[int, int] = (0, 0),
 ) -> PointCloud:
@@ -103,6 +104,8 @@ def points_from_height_map(
     valid : (rows, cols) bool (or nonzero) validity mask; default: finite heights.
     cost : cost function name (``census``, ``mi``, ``mi_census``) stored as ``cost_id``.
     quality : (rows, cols) per-pixel quality; default :func:`height_consistency`.
+    confidence : optional (rows, cols) match confidence [0..1] (matching/{cost}/
+        confidence.tif), kept as the extra value ``confidence``.
     epsg : UTM EPSG code; default the zone of the cloud's centre.
     offset : (row0, col0) of the height map's pixel (0, 0) in the sensor image, for a crop
         or a tile; ``sar_row`` / ``sar_col`` are image coordinates.
@@ -145,6 +148,8 @@ def points_from_height_map(
         "cost_id": np.full(rows.size, 0 if cost is None else COST_IDS[cost], dtype=np.uint8),
         "quality": q,
     }
+    if confidence is not None:
+        extra["confidence"] = np.asarray(confidence, dtype=np.float32)[rows, cols]
     xyz = np.column_stack([np.asarray(e), np.asarray(n), hh])
     log.info("%d points from %d valid pixels (EPSG:%d)", len(xyz), int(ok.sum()), epsg)
     return PointCloud(xyz, int(epsg), extra, np.column_stack([lon, lat]))

@@ -36,7 +36,8 @@ FILLED_UNITS = ["metre", "", ""]
 POINT_DESCRIPTIONS = {"sar_row": "SAR row of the source pixel [px]",
                       "sar_col": "SAR col of the source pixel [px]",
                       "cost_id": "matching cost (see notes VLR)",
-                      "quality": "height consistency [m]"}
+                      "quality": "height consistency [m]",
+                      "confidence": "match confidence, 0..1 [-]"}
 #: the SAR amplitude at this quantile of the image maps to INTENSITY_AT_QUANTILE [-]
 INTENSITY_QUANTILE = 0.999
 INTENSITY_AT_QUANTILE = 60000.0
@@ -60,6 +61,8 @@ def point_notes(intensity_scale: float | None) -> dict:
         "sar_col": "column of the point's source pixel in preprocess/sar.tif [px, zero-based]",
         "cost_id": {str(v): k for k, v in COST_IDS.items()},
         "quality": "height consistency: spread of the heights around the pixel [m]",
+        "confidence": "combined match confidence of the source pixel, 0 (none) to 1 "
+                      "(saropt.matching.confidence; matching/{cost}/confidence.tif)",
     }
     if intensity_scale is not None:
         notes["intensity"] = (f"SAR amplitude (preprocess/sar.tif, DN) of the source pixel "

@@ -37,7 +37,7 @@ from saropt.tiling.summaries import merge_tile_summaries
 
 log = logging.getLogger(__name__)
 
-RASTERS = ("height", "disparity", "valid")
+RASTERS = ("height", "disparity", "valid", "confidence")
 STRIP_ROWS = sizes.MERGE_STRIP_ROWS  # saropt.streaming.sizes
 
 
@@ -81,8 +81,8 @@ def merge_match_files(inputs: dict, outputs: dict, *, cost: str, tmpdir=None) ->
     """Merge the tiles' rasters and summaries; returns the summary fragment.
 
     inputs : ``layout``, ``sar_rpc``, optional ``truth_dsm``, and lists (in the layout's tile
-    order) ``height``, ``disparity``, ``valid``, ``summaries``. outputs : ``height``,
-    ``disparity``, ``valid``, ``summary``. tmpdir : scratch folder root (beside the
+    order) ``height``, ``disparity``, ``valid``, ``confidence``, ``summaries``. outputs :
+    ``height``, ``disparity``, ``valid``, ``confidence``, ``summary``. tmpdir : scratch folder root (beside the
     summary when None).
     """
     shape, tiles, record = read_layout(inputs["layout"])
@@ -108,12 +108,16 @@ def merge_match_files(inputs: dict, outputs: dict, *, cost: str, tmpdir=None) ->
         writers = {key: stack.enter_context(RowWriter(
             outputs[key], shape, m["dtype"], nodata=m["nodata"], tags=m["tags"],
             rpc=sar_rpc if m["rpc"] is not None else None)) for key, m in metas.items()}
+        n_consistent = 0
         for band in core_bands(shape, tiles):
             arrays = {key: band_of(shape, band, paths[key], metas[key]) for key in RASTERS}
             for key in RASTERS:
                 writers[key](band[0], arrays[key])
             acc.add(arrays["height"], arrays["valid"] != 0, band[0])
+            n_consistent += int(np.count_nonzero(np.isfinite(arrays["height"])))
         recomputed = acc.summary()
+        # height.tif holds every consistent height, valid.tif the confident ones among them
+        recomputed["consistent_fraction"] = n_consistent / float(shape[0] * shape[1])
     log.info("merged %d tiles into %s in strips of %d rows", len(tiles), shape, STRIP_ROWS)
     parts = [json.loads(Path(p).read_text()) for p in inputs["summaries"]]
     summary = merge_tile_summaries(parts, cost, recomputed)

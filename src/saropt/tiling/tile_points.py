@@ -49,8 +49,9 @@ def reconstruct_tile_files(inputs: dict, points_path, *, area: dict, cost: str, 
         log.warning("tile %s has no valid pixel: empty point set", tile_name)
         write_cloud_npz(points_path, None, epsg=epsg, origin=tile.outer[::2])
         return 0
+    conf = read_window(inputs["confidence"], tile.outer)[0] if inputs.get("confidence") else None
     cloud = points_from_height_map(sar_rpc, height, valid != 0, cost=cost, epsg=epsg,
-                                   offset=tile.outer[::2])  # sar_row / sar_col in image pixels
+                                   confidence=conf, offset=tile.outer[::2])  # sar_row / sar_col in image pixels
     write_cloud_npz(points_path, cloud, epsg=epsg, origin=tile.outer[::2])
     log.info("tile %s: %d points (outer %s)", tile_name, len(cloud.xyz), tile.outer)
     return len(cloud.xyz)
