@@ -235,3 +235,5 @@ validation:
     p2: 3.0
     # Left-right check threshold [height steps of 1.9 m].
     lr_threshold: 1.5
+    # Cost-volume box filter [px, 0 = off]: an optical pair's per-pixel cost needs none.
+    cost_filter_px: 0

@@ -135,5 +135,6 @@ def test_params_from_config():
                          lr_threshold=1.5)
     p = params_from_config(cfg, "mi_census")
     assert p.cost == "mi_census" and p.census_window == (5, 7) and p.alpha == 0.3
-    assert p.paths == 16 and p.levels == 4 and (p.p1, p.p2) == (0.3, 2.0)
+    assert p.paths == 16 and p.levels == 4 and (p.p1, p.p2) == (0.6, 2.8)
     assert p.adaptive_p2 and p.lr_threshold_px == 1.5 and p.seed == 2018
+    assert p.cost_filter_px == 21

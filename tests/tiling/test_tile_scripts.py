@@ -53,6 +53,7 @@ def main(snakemake):
     write_raster(snakemake.output.height, height.astype(np.float32), nodata=-9999.0)
     write_raster(snakemake.output.disparity, (height - 500.0).astype(np.float32))
     write_raster(snakemake.output.valid, valid)
+    write_raster(snakemake.output.confidence, (0.001 * sample).astype(np.float32), nodata=np.nan)
     write_json(snakemake.output.summary, {"matching": {snakemake.wildcards.cost: {
         "window_px": 5, "valid_pixels": int(valid.sum())}}})
 '''
@@ -105,7 +106,7 @@ def scene(tmp_path_factory):
 MATCHING = {"height_halfrange_m": 4.0, "levels": 2, "census_window": [5, 5], "height_source": "srtm"}
 TILING = {"tile_size_px": 64, "overlap_px": 0, "sgm_context_px": 0, "crop_optical": True}
 RECON = {"dsm_resolution_m": 1.0, "intersection_tolerance_m": 0.01}
-OUTS = ("height", "disparity", "valid", "summary")
+OUTS = ("height", "disparity", "valid", "confidence", "summary")
 
 
 @pytest.fixture(scope="module")
@@ -148,7 +149,8 @@ def matched(scene):
     _load("merge_match_tiles").main(_smk(
         {"layout": layout, "sar_rpc": inputs["sar_rpc"],
          "height": [tile_out[n]["height"] for n in names], "disparity": [tile_out[n]["disparity"] for n in names],
-         "valid": [tile_out[n]["valid"] for n in names], "summaries": [tile_out[n]["summary"] for n in names]},
+         "valid": [tile_out[n]["valid"] for n in names],
+         "confidence": [tile_out[n]["confidence"] for n in names], "summaries": [tile_out[n]["summary"] for n in names]},
         merged, {"cfg": MATCHING, "area": {}}, str(tmp / "m.log"), wc))
     return tmp, inputs, full, merged, layout, names, record
 
@@ -166,11 +168,12 @@ def test_layout_script_sizes_the_overlap(matched):
 
 def test_tiled_matching_equals_untiled(matched):
     tmp, inputs, full, merged, *_ = matched
-    for key in ("height", "disparity", "valid"):
+    for key in ("height", "disparity", "valid", "confidence"):
         a, ma = read_raster(full[key])
         b, mb = read_raster(merged[key])
         np.testing.assert_array_equal(b, a, err_msg=key)
-        assert ma["dtype"] == mb["dtype"] and ma["nodata"] == mb["nodata"]
+        assert ma["dtype"] == mb["dtype"]
+        assert ma["nodata"] == mb["nodata"] or (np.isnan(ma["nodata"]) and np.isnan(mb["nodata"]))
     summary = json.loads(merged["summary"].read_text())["matching"]["census"]
     untiled = json.loads(full["summary"].read_text())["matching"]["census"]
     assert summary["window_px"] == 5  # the same in every tile: kept
@@ -187,7 +190,8 @@ def test_tiled_matching_equals_untiled(matched):
 def test_tiled_reconstruction_equals_untiled(matched):
     tmp, inputs, full, merged, layout, names, _ = matched
     wc = {"area": "t", "cost": "census"}
-    rec_in = {"height": merged["height"], "valid": merged["valid"], "sar_rpc": inputs["sar_rpc"],
+    rec_in = {"height": merged["height"], "valid": merged["valid"],
+              "confidence": merged["confidence"], "sar_rpc": inputs["sar_rpc"],
               "optical_rpc": inputs["optical_rpc"], "sar": inputs["sar"]}
     untiled = {"points": tmp / "ru" / "points.laz", "dsm": tmp / "ru" / "dsm.tif", "summary": tmp / "ru" / "s.json"}
     _load("reconstruct").main(_smk(rec_in, untiled, {"cfg": RECON, "area": {}}, str(tmp / "ru.log"), wc))

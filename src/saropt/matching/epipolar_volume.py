@@ -190,6 +190,7 @@ class EpipolarMatch:
     grid : the projection grid (its measured max_error_px, spacing).
     confidence : the finest level's :class:`~saropt.matching.confidence.Confidence`
         (NaN where no height), None where the finest level did not compute it.
+    oracle : the finest level's oracle rates when ``truth_height`` was given, else None.
     """
 
     height: np.ndarray
@@ -201,6 +202,7 @@ class EpipolarMatch:
     px_per_m: float
     grid: ProjectionGrid
     confidence: Confidence | None = None
+    oracle: dict | None = None
 
     def info(self) -> dict:
         return {"step_m": self.step_m, "hypotheses": self.n_hyp,
@@ -254,7 +256,8 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
                    params: SGMParams = SGMParams(), ref_valid=None, other_valid=None,
                    nodata=None, step_px: float = DEFAULT_STEP_PX,
                    grid_tolerance_px: float = GRID_TOLERANCE_PX,
-                   px_per_m: float | None = None) -> EpipolarMatch:
+                   px_per_m: float | None = None,
+                   truth_height=None) -> EpipolarMatch:
     """Dense matching of a reference image against another along epipolar curves.
 
     Parameters
@@ -271,6 +274,9 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
     px_per_m : movement along the curve per metre of height [px/m] that sets the height
         step; None estimates it from this image (median over the projection grid). Tiles of
         one scene pass the whole scene's value so their hypotheses coincide.
+    truth_height : optional (H, W) true heights [m] (synthetic areas, NaN unknown): the
+        result's ``oracle`` then holds how often the true height's hypothesis has the lowest
+        raw, filtered and aggregated cost (:func:`saropt.matching.hierarchy.winner_near_truth`).
 
     Returns
     -------
@@ -321,12 +327,14 @@ def match_epipolar(ref_image, other_image, ref_model: SensorModel, other_model: 
             rf, rv, of, ov, _level_coef(grid, rf.shape, f), hl.astype(np.float64), step * f,
             int(math.ceil((n_hyp - 1) / f)) + 1, grid.h_mid, grid.h_half, quant_ref,
             quant_other, params.mi_bins))
+    if truth_height is not None:
+        levels[0].truth_index = (np.asarray(truth_height, np.float64) - h0) / step
     index = match_pyramid(levels, params)
     valid = np.isfinite(index)
     height = np.where(valid, h0 + index * step, np.nan).astype(np.float32)
     disparity = np.where(valid, (index - half_n) * step_px, np.nan).astype(np.float32)
     return EpipolarMatch(height, disparity, valid, base, float(step), n_hyp, px_per_m, grid,
-                         levels[0].confidence)
+                         levels[0].confidence, levels[0].oracle)
 
 
 def params_from_config(cfg: dict, cost: str) -> SGMParams:

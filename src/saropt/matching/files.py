@@ -78,6 +78,21 @@ def search_centre(sar_rpc, shape, dem, mean_height_m, height_source: str, *, dem
     return float(mean_h), mean_h
 
 
+#: a truth height counts for the oracle rates where h = DSM(localize(r, c, h)) holds within
+#: this after the fixed-point iteration [m] (layover pixels may converge on either surface)
+TRUTH_CONVERGED_M = 0.25
+
+
+def truth_heights(sar_rpc, shape, truth_at, mean_h: float) -> np.ndarray:
+    """(H, W) per-pixel truth heights [m] in SAR geometry, NaN where the fixed point
+    h = truth(localize(r, c, h)) did not converge within :data:`TRUTH_CONVERGED_M`."""
+    h = base_height_map(sar_rpc, shape, truth_at, float(mean_h), spacing=1)
+    rr, cc = np.indices(shape)
+    lon, lat = sar_rpc.localize(rr.astype(float), cc.astype(float), h, check_validity=False)
+    again = np.asarray(truth_at(lon, lat), float)
+    return np.where(np.abs(again - h) <= TRUTH_CONVERGED_M, h, np.nan)
+
+
 def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str,
                 px_per_m: float | None = None) -> dict:
     """Match one cost from files to files; returns the summary figures.
@@ -102,10 +117,16 @@ def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str
     base, mean_h = search_centre(sar_rpc, sar.shape, dem, area.get("mean_height_m"),
                                  cfg["height_source"], dem_path=inputs.get("srtm"))
     params = params_from_config(cfg, cost)
+    truth_at = truth_sar_px = None
+    if inputs.get("truth_dsm"):
+        truth = read_dem(inputs["truth_dsm"])
+        truth_at = lambda lo, la: sample_dem(truth, lo, la)  # noqa: E731
+        truth_sar_px = truth_heights(sar_rpc, sar.shape, truth_at, float(mean_h))
     log.info("matching %s: SAR %s, optical %s, %s", cost, sar.shape, optical.shape, params)
     m = match_epipolar(sar, optical, sar_rpc, opt_rpc, base_height=base,
                        halfrange_m=float(cfg["height_halfrange_m"]), params=params,
-                       ref_valid=sar_valid, other_valid=opt_valid, px_per_m=px_per_m)
+                       ref_valid=sar_valid, other_valid=opt_valid, px_per_m=px_per_m,
+                       truth_height=truth_sar_px)
     consistent = m.valid
     score = (m.confidence.score if m.confidence is not None
              else np.where(consistent, 1.0, np.nan).astype(np.float32))
@@ -122,12 +143,9 @@ def match_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cost: str
         write_raster(outputs["confidence"], score.astype(np.float32), nodata=np.nan, rpc=sar_rpc,
                      tags=dict(tags, UNITS="confidence 0..1 (saropt.matching.confidence)",
                                CONFIDENCE_MIN=f"{cmin:g}"))
-    truth_at = None
-    if inputs.get("truth_dsm"):
-        truth = read_dem(inputs["truth_dsm"])
-        truth_at = lambda lo, la: sample_dem(truth, lo, la)  # noqa: E731
     summary = dict(m.info(), **height_map_summary(sar_rpc, m.height, m.valid, truth_at),
                    consistent_fraction=float(consistent.mean()), confidence_min=cmin,
+                   **({"oracle": m.oracle} if m.oracle else {}),
                    height_source="srtm" if np.ndim(base) else "mean",
                    seconds=round(time.perf_counter() - t0, 2))
     write_json(outputs["summary"], {"matching": {cost: summary}})

@@ -56,8 +56,9 @@ class SGMParams:
     band_margin : hypotheses added around the coarser result (None: no narrowing).
     subpixel : quadratic refinement; lr_check : consistency check with lr_threshold_px.
     min_region : minimum region size [px] (0: off, as in the paper); seed : random start.
-    cost_filter_px : side of the box mean of every cost slice before SGM [px], odd, 0 off
-        (:mod:`saropt.matching.cost_filter`).
+    cost_filter_px : side of the box mean of every cost slice before SGM [px of the finest
+        level], odd, 0 off (:mod:`saropt.matching.cost_filter`); coarser levels filter the
+        same ground (:func:`level_filter_px`).
 
     The defaults of the fields that are ``matching`` config keys are the shipped run's
     (config/config.yaml; tests/test_config.py checks they agree): a library caller
@@ -132,6 +133,11 @@ class LevelProblem(ABC):
     #: (H, W) float32 left-right distance [hypothesis steps] of the last consistency
     #: check, where the geometry measures it (else None)
     lr_distance: np.ndarray | None = None
+    #: (H, W) float true hypothesis index (NaN none), set by a caller that knows the truth:
+    #: the finest level then measures the oracle rates (:func:`oracle_rates`)
+    truth_index: np.ndarray | None = None
+    #: the finest level's oracle rates, set by :func:`match_level`
+    oracle: dict | None = None
 
     @abstractmethod
     def cost_volume(self, w_mi: float, w_census: float, table: np.ndarray | None,
@@ -198,8 +204,33 @@ def _band(prior_index: np.ndarray, n_hyp: int, margin: int):
             np.clip(hi, 0, n_hyp - 1).astype(np.int32))
 
 
+#: a winner within this many hypotheses of the true one counts as found [-]
+ORACLE_TOLERANCE = 1
+
+
+def winner_near_truth(volume: np.ndarray, truth_index: np.ndarray,
+                      tolerance: int = ORACLE_TOLERANCE) -> tuple[int, int]:
+    """(pixels with a true hypothesis inside the range, those among them whose lowest
+    ``volume`` hypothesis is within ``tolerance`` of it)."""
+    idx, _ = wta(volume)
+    t = np.asarray(truth_index, np.float64)
+    has = np.isfinite(t) & (t > -0.5) & (t < volume.shape[2] - 0.5)
+    near = has & (np.abs(idx - np.rint(np.where(has, t, 0))) <= tolerance)
+    return int(has.sum()), int(near.sum())
+
+
+def level_filter_px(size_px: int, level: int) -> int:
+    """The cost filter's window at pyramid ``level`` [px of that level]: the finest level's
+    ``size_px`` over the same ground, 2**level times fewer pixels, rounded to an odd
+    number (1 = off)."""
+    if size_px <= 1:
+        return 0
+    n = int(round(size_px / 2 ** level))
+    return n if n % 2 == 1 else n + 1 if n > 0 else 0
+
+
 def match_level(level: LevelProblem, params: SGMParams, table, prior_index, workspace=None,
-                *, finest: bool = False):
+                *, finest: bool = False, level_index: int = 0):
     """Cost volume, SGM, WTA, subpixel and checks at one level.
 
     workspace : optional `saropt.matching.sgm.Workspace` whose volumes are reused.
@@ -213,9 +244,15 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
                              out=None if workspace is None else
                              workspace.array("cost", vshape, np.uint16),
                              w_struct=params.w_struct, structural=params.structural)
-    filtered = params.cost_filter_px > 1
+    filter_px = level_filter_px(params.cost_filter_px, level_index)
+    filtered = filter_px > 1
+    oracle = finest and level.truth_index is not None
+    if oracle:
+        n_truth, raw_hits = winner_near_truth(cost, level.truth_index)
     if filtered:
-        box_filter_costs(cost, params.cost_filter_px)
+        box_filter_costs(cost, filter_px)
+    if oracle:
+        filt_hits = winner_near_truth(cost, level.truth_index)[1] if filtered else raw_hits
     if prior_index is not None and params.band_margin is not None:
         lo, hi = _band(prior_index, level.n_hyp, int(params.band_margin))
         apply_band(cost, lo, hi)
@@ -225,6 +262,13 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
                             guide=level.guide if params.adaptive_p2 else None,
                             out=None if workspace is None else
                             workspace.array("total", vshape, np.uint16))
+    if oracle:
+        agg_hits = winner_near_truth(total, level.truth_index)[1]
+        level.oracle = {"pixels_with_truth": n_truth, "tolerance_hypotheses": ORACLE_TOLERANCE,
+                        "chance": min(1.0, (2 * ORACLE_TOLERANCE + 1) / level.n_hyp),
+                        "raw_cost": raw_hits / max(n_truth, 1),
+                        "filtered_cost": filt_hits / max(n_truth, 1),
+                        "aggregated_cost": agg_hits / max(n_truth, 1)}
     index = level.finish(total, cost, params)
     if index is None:
         idx, best = wta(total)
@@ -280,7 +324,8 @@ def match_pyramid(levels: Sequence[LevelProblem], params: SGMParams, workspace=N
             if w_mi > 0:
                 table = _mi_table(level, prior, params.mi_bins)  # type: ignore[arg-type]  # set above
             band_prior = None if (li == len(levels) - 1) else prior
-            index = match_level(level, params, table, band_prior, workspace, finest=li == 0)
+            index = match_level(level, params, table, band_prior, workspace, finest=li == 0,
+                                level_index=li)
             log.debug("level %d iteration %d: %.1f%% valid", li, it,
                       100.0 * np.isfinite(index).mean())
             prior = index

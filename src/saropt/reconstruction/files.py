@@ -75,7 +75,9 @@ def reconstruct_files(inputs: dict, outputs: dict, *, cfg: dict, area: dict, cos
             intensity = sar_amp.values(cloud.extra["sar_row"], cloud.extra["sar_col"])
             scale = sar_amp.scale
     write_points(outputs["points"], cloud.xyz, crs=ellipsoidal_crs(cloud.epsg), extra=cloud.extra,
-                 intensity=intensity, descriptions=POINT_DESCRIPTIONS, notes=point_notes(scale))
+                 intensity=intensity,
+                 descriptions={k: v for k, v in POINT_DESCRIPTIONS.items() if k in cloud.extra},
+                 notes=point_notes(scale))
 
     dsm, gt = grid_dsm(cloud.xyz, cfg["dsm_resolution_m"])
     write_raster(outputs["dsm"], np.where(np.isfinite(dsm), dsm, DSM_NODATA).astype(np.float32),

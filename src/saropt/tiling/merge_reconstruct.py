@@ -86,7 +86,7 @@ def merge_reconstruct_files(inputs: dict, outputs: dict, *, cfg: dict, cost: str
         with amp or contextlib.nullcontext(), open_point_writer(
                 out["points"], mins=stream.mins, maxs=stream.maxs, crs=ellipsoidal_crs(epsg),
                 extra_types={k: stream.dtypes[k] for k in stream.keys},
-                descriptions=POINT_DESCRIPTIONS,
+                descriptions={k: v for k, v in POINT_DESCRIPTIONS.items() if k in stream.keys},
                 notes=point_notes(amp.scale if amp is not None else None)) as laz:
             for xyz, lonlat, extra in stream.chunks():
                 laz.write(xyz, extra, None if amp is None else

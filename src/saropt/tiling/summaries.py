@@ -4,6 +4,9 @@
   computed again on the merged height / valid rasters, as match.py computes them on its own.
 * Figures of the tiles' own runs are combined where the combination is a measured number:
   ``seconds`` (job time, summed), ``grid_max_error_px`` (largest of the tiles' largest).
+* ``oracle`` (the oracle rates of :func:`saropt.matching.hierarchy.winner_near_truth`):
+  the rates weighted by each tile's pixels with a truth height, over the tiles' outer
+  windows (an overlap pixel counts in each tile that holds it).
 * Figures every tile reports alike (height_source, ...) are kept as they are.
 * Anything else that differs between tiles (the height step each tile chose from its own
   parallax, its grid's 99th percentile, ...) is not averaged into a number nobody
@@ -38,6 +41,9 @@ def merge_tile_summaries(parts, cost: str, recomputed: dict) -> dict:
     for key in keys:
         if key in recomputed:
             continue
+        if key == "oracle":
+            out[key] = merge_oracles([t.get(key) for t in tiles])
+            continue
         values = [t.get(key) for t in tiles]
         if key in REDUCE and all(isinstance(v, (int, float)) for v in values):
             out[key] = REDUCE[key](values)
@@ -53,3 +59,16 @@ def merge_tile_summaries(parts, cost: str, recomputed: dict) -> dict:
         log.info("per-tile figures reported as [min, max] over tiles: %s", not_merged)
     out["tiles"] = {"not_merged": not_merged}
     return {"matching": {cost: out}}
+
+
+def merge_oracles(parts) -> dict | None:
+    """Pixel-weighted oracle rates of the tiles (None where no tile has them)."""
+    parts = [p for p in parts if p]
+    n = sum(p["pixels_with_truth"] for p in parts)
+    if not parts or n == 0:
+        return None
+    out = {k: parts[0][k] for k in ("tolerance_hypotheses",)}
+    out["pixels_with_truth"] = int(n)
+    for k in ("chance", "raw_cost", "filtered_cost", "aggregated_cost"):
+        out[k] = float(sum(p[k] * p["pixels_with_truth"] for p in parts) / n)
+    return out
