@@ -11,27 +11,35 @@ paper:
   table4_rmse_after_m: {munich: 0.92, berlin: 0.75}
   epipolar_linear_max_abs_px: {munich: 0.25, berlin: 0.25}
   table6_q50_original_m: {munich: 1.89, berlin: 2.01}
+  table6_q25_original_m: {munich: 0.77, berlin: 0.89}
 
-# The project's figures before issue 13 (the study areas shared a random texture between the
-# two renderers and had per-area radiometry keys): README default-run table at commit 36fc2b0
-# (outputs unchanged to 8221e88); the window matchability of Munich measured on that scene
-# (commit 8221e88) with saropt.matchability.
+# The project's figures before issue 26 (no cost filter, p1 0.3 / p2 2.0, every consistent
+# match kept): the default run at commit f7f5492, reproduced in a fresh checkout
+# (issue 26's table; docs/results.md keeps the earlier history, before issue 13 included).
 previous:
-  label: "before #13"
+  label: "before #26"
   values:
-    scene.correlation: {munich: 0.215, berlin: 0.199}
-    scene.mutual_information_bits: {munich: 0.061, berlin: 0.082}
-    scene.census_matchability: {munich: 0.977}
-    scene.mi_matchability: {munich: 0.705}
-    adjustment.bias_row_px: {munich: -0.533, berlin: 1.555}
-    adjustment.bias_col_px: {munich: -2.499, berlin: -2.915}
-    adjustment.check_rmse_before_m: {munich: 2.67, berlin: 3.39}
-    adjustment.check_rmse_after_m: {munich: 0.63, berlin: 0.45}
-    epipolar.linear_max_abs_px: {munich: 0.038, berlin: 0.068}
-    accuracy.census.original.q50: {munich: 0.382, berlin: 0.771}
-    accuracy.mi.original.q50: {munich: 2.88, berlin: 3.15}
-    accuracy.mi_census.original.q50: {munich: 0.50, berlin: 1.06}
-    accuracy.census.points: {munich: 880111, berlin: 781383}
+    matching.census.valid_fraction: {munich: 0.380, berlin: 0.425}
+    matching.mi.valid_fraction: {munich: 0.259, berlin: 0.320}
+    matching.mi_census.valid_fraction: {munich: 0.356, berlin: 0.416}
+    matching.census.median_abs_height_error_m: {munich: 8.7, berlin: 8.6}
+    matching.mi.median_abs_height_error_m: {munich: 9.6, berlin: 9.3}
+    matching.mi_census.median_abs_height_error_m: {munich: 7.7, berlin: 8.0}
+    matching.census.within_1m: {munich: 0.13, berlin: 0.13}
+    matching.mi.within_1m: {munich: 0.14, berlin: 0.08}
+    matching.mi_census.within_1m: {munich: 0.15, berlin: 0.12}
+    accuracy.census.points: {munich: 546180, berlin: 608640}
+    accuracy.mi.points: {munich: 372654, berlin: 458224}
+    accuracy.mi_census.points: {munich: 511107, berlin: 595343}
+    accuracy.census.original.q25: {munich: 1.400, berlin: 1.345}
+    accuracy.mi.original.q25: {munich: 1.385, berlin: 1.774}
+    accuracy.mi_census.original.q25: {munich: 1.202, berlin: 1.359}
+    accuracy.census.original.q50: {munich: 4.517, berlin: 3.431}
+    accuracy.mi.original.q50: {munich: 4.873, berlin: 4.261}
+    accuracy.mi_census.original.q50: {munich: 3.821, berlin: 3.292}
+    accuracy.census.filtered.q50: {munich: 2.03, berlin: 2.21}
+    accuracy.mi.filtered.q50: {munich: 1.67, berlin: 2.62}
+    accuracy.mi_census.filtered.q50: {munich: 1.72, berlin: 2.29}
 
 notes:
   - >-
@@ -90,8 +98,29 @@ tables:
   - title: "Matching (against the truth DSM; synthetic areas)"
     id: matching
     rows:
-      - {label: "{cost}: valid fraction", key: "matching.{cost}.valid_fraction"}
-      - {label: "{cost}: median |height error| [m]", key: "matching.{cost}.median_abs_height_error_m"}
+      - {label: "{cost}: consistent fraction (left-right check)", key: "matching.{cost}.consistent_fraction"}
+      - {label: "{cost}: kept fraction (confidence >= confidence_min)", key: "matching.{cost}.valid_fraction"}
+      - {label: "{cost}: median |height error| of the kept [m]", key: "matching.{cost}.median_abs_height_error_m"}
+      - {label: "{cost}: kept within 1 m of the truth", key: "matching.{cost}.within_1m"}
+      - {label: "{cost}: oracle, raw cost (true height's hypothesis lowest, +-1)", key: "matching.{cost}.oracle.raw_cost"}
+      - {label: "{cost}: oracle, filtered cost", key: "matching.{cost}.oracle.filtered_cost"}
+      - {label: "{cost}: oracle, aggregated cost", key: "matching.{cost}.oracle.aggregated_cost"}
+      - {label: "{cost}: oracle chance level", key: "matching.{cost}.oracle.chance"}
+  - title: "Error budget of the kept points against the truth (issue 26; synthetic areas) [m]"
+    id: error_budget
+    rows:
+      - {label: "{cost}: seen by both, median |error|", key: "error_budget.{cost}.kept.visibility.seen_by_both.median_abs_height_error_m"}
+      - {label: "{cost}: seen by both, share of kept", key: "error_budget.{cost}.kept.visibility.seen_by_both.share_of_points"}
+      - {label: "{cost}: layover, median |error|", key: "error_budget.{cost}.kept.visibility.layover.median_abs_height_error_m"}
+      - {label: "{cost}: layover, share of kept", key: "error_budget.{cost}.kept.visibility.layover.share_of_points"}
+      - {label: "{cost}: hidden from the optical, median |error|", key: "error_budget.{cost}.kept.visibility.hidden_from_optical.median_abs_height_error_m"}
+      - {label: "{cost}: ground, median |error|", key: "error_budget.{cost}.kept.surface.ground.median_abs_height_error_m"}
+      - {label: "{cost}: elevated (roofs, trees), median |error|", key: "error_budget.{cost}.kept.surface.elevated.median_abs_height_error_m"}
+      - {label: "{cost}: elevated, share of kept", key: "error_budget.{cost}.kept.surface.elevated.share_of_points"}
+      - {label: "{cost}: edges, median |error|", key: "error_budget.{cost}.kept.surface.edge.median_abs_height_error_m"}
+      - {label: "{cost}: accuracy-completeness AUC (optimal / random beside)", key: "error_budget.{cost}.curve.auc"}
+      - {label: "{cost}: optimal AUC", key: "error_budget.{cost}.curve.optimal_auc"}
+      - {label: "{cost}: random AUC", key: "error_budget.{cost}.curve.random_auc"}
   - title: "Table 5: accuracy per axis, original cloud [m]"
     id: table5
     rows:
@@ -102,7 +131,7 @@ tables:
     id: table6
     rows:
       - {label: "{cost}: points", key: "accuracy.{cost}.points"}
-      - {label: "{cost}: original q25", key: "accuracy.{cost}.original.q25"}
+      - {label: "{cost}: original q25", key: "accuracy.{cost}.original.q25", paper: table6_q25_original_m}
       - {label: "{cost}: original q50", key: "accuracy.{cost}.original.q50", paper: table6_q50_original_m}
       - {label: "{cost}: original q75", key: "accuracy.{cost}.original.q75"}
       - {label: "{cost}: original mean", key: "accuracy.{cost}.original.mean"}

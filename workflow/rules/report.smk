@@ -23,6 +23,7 @@ TABLE_CATEGORIES = {
     "table3": "3.4 Block adjustment",
     "table4": "3.4 Block adjustment",
     "matching": "3.5 Matching",
+    "error_budget": "3.5 Matching",
     "table5": "3.5 Accuracy",
     "table6": "3.5 Accuracy",
 }
