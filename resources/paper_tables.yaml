@@ -113,6 +113,8 @@ tables:
       - {label: "{cost}: seen by both, share of kept", key: "error_budget.{cost}.kept.visibility.seen_by_both.share_of_points"}
       - {label: "{cost}: layover, median |error|", key: "error_budget.{cost}.kept.visibility.layover.median_abs_height_error_m"}
       - {label: "{cost}: layover, share of kept", key: "error_budget.{cost}.kept.visibility.layover.share_of_points"}
+      - {label: "{cost}: layover, share on any truth surface (1 m)", key: "error_budget.{cost}.kept.visibility.layover.on_surface_1m"}
+      - {label: "{cost}: all kept, share on any truth surface (1 m)", key: "error_budget.{cost}.kept.on_surface_1m"}
       - {label: "{cost}: hidden from the optical, median |error|", key: "error_budget.{cost}.kept.visibility.hidden_from_optical.median_abs_height_error_m"}
       - {label: "{cost}: ground, median |error|", key: "error_budget.{cost}.kept.surface.ground.median_abs_height_error_m"}
       - {label: "{cost}: elevated (roofs, trees), median |error|", key: "error_budget.{cost}.kept.surface.elevated.median_abs_height_error_m"}

@@ -52,7 +52,8 @@ def test_markdown_rows_have_the_headers_cells_and_keep_their_bars():
     lines = [ln for ln in md.splitlines() if ln.startswith("| ")]
     assert [markdown_cells(ln) for ln in lines] == [
         row for t in tables for row in (t.header, *t.rows)]
-    assert sum("\\|" in ln for ln in lines) == 5
+    # 5 rows before issue 26, and the error budget's six "median |error|" rows per cost
+    assert sum("\\|" in ln for ln in lines) == 5 + 6 * 3
     assert "| linear fit max \\|residual\\| | 0.038 |" in md
 
 

@@ -23,7 +23,7 @@ def test_tables_md_and_one_page_per_table(tmp_path):
     assert "| check max | 1.20e-03 | 1.20e-03 | — |" in (tmp_path / "tables.md").read_text()
     cells = HtmlCells()
     cells.feed(html["table2"].read_text())
-    assert cells.rows[0] == ["figure", "munich", "munich (paper)", "munich (before #13)"]
+    assert cells.rows[0] == ["figure", "munich", "munich (paper)", "munich (before #26)"]
     assert ["check max", "1.20e-03", "1.20e-03", "—"] in cells.rows
 
 

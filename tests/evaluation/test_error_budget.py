@@ -74,3 +74,48 @@ def test_budget_of_a_match_with_known_errors():
     assert b["kept"]["within_1m"] == 1.0
     assert b["all_consistent"]["surface"]["elevated"]["median_abs_height_error_m"] == 20.0
     assert b["curve"]["auc"] < b["curve"]["random_auc"]
+
+
+class _GridRPC:
+    """A stand-in SAR model: pixel (r, c) looks straight down on (lon, lat), any height."""
+
+    STEP_DEG = 1e-5
+
+    def localize(self, row, col, h, *, check_validity=True):
+        return 10.0 + col * self.STEP_DEG, 50.0 - row * self.STEP_DEG
+
+
+def test_surface_distance_counts_any_surface_within_the_radius():
+    import pyproj
+    from affine import Affine
+
+    from saropt.evaluation.error_budget import surface_distance, surface_span
+    from saropt.io.dem import DEM
+
+    step = _GridRPC.STEP_DEG  # about 1.1 m north-south: the radius reaches one post
+    z = np.full((60, 60), 100.0)
+    z[:, 30:] = 120.0                            # a roof east of column 30
+    z[50:, :10] = np.nan                         # a void
+    dsm = DEM(z, Affine(step, 0, 10.0 - step / 2, 0, -step, 50.0 + step / 2),
+              pyproj.CRS.from_epsg(4326))
+    h = np.full((4, 4), np.nan)
+    h[0, 0] = 100.5                              # 0.5 m above flat ground: 0.5
+    h[0, 1] = 103.0                              # 3 m above open ground: 3
+    h[0, 2] = 110.0                              # ground beside the roof edge: facade span
+    h[0, 3] = 119.0                              # 1 m below the roof: 1
+    h[1, 0] = 100.0                              # on the void: no surface
+    rows = np.array([[10, 10, 10, 10], [55, 0, 0, 0]] + [[0] * 4] * 2)
+    cols = np.array([[5, 10, 29, 40], [5, 0, 0, 0]] + [[0] * 4] * 2)
+
+    class _Placed(_GridRPC):
+        def localize(self, row, col, hh, *, check_validity=True):
+            r = rows[row.astype(int), col.astype(int)]
+            c = cols[row.astype(int), col.astype(int)]
+            return super().localize(r, c, hh)
+
+    d = surface_distance(_Placed(), h, surface_span(dsm))
+    assert d[0, 0] == pytest.approx(0.5)
+    assert d[0, 1] == pytest.approx(3.0)
+    assert d[0, 2] == pytest.approx(0.0)
+    assert d[0, 3] == pytest.approx(1.0)
+    assert np.isnan(d[1, 0]) and np.isnan(d[2, 2])

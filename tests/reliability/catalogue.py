@@ -151,7 +151,7 @@ def config_p2_overflow(tmp):
 
 @case("config", "p1 above p2", ConfigError, "matching.p1", "must not exceed")
 def config_p1_above_p2(tmp):
-    _validate(edit=_set("matching", "p1", 2.5))
+    _validate(edit=_set("matching", "p1", 3.5))
 
 
 @case("config", "validation pair: 16 paths with p2 3.0", ConfigError,

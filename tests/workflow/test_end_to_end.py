@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.conftest import REPO_ROOT
@@ -48,13 +49,36 @@ def test_tiny_end_to_end_summary(tiny_run):
     assert summary["sar_rpc"]["check_max_px"] < 0.01
     for cost, acc in summary["accuracy"].items():
         assert acc["points"] > 0, cost
-        assert acc["original"]["q50"] < 10.0, cost  # metres; a sanity bound, the paper's areas are ~2 m
+    # metres; a sanity bound on the default cost (the paper's areas are ~2 m). MI alone on
+    # this 200 x 300 px scene is at chance (median error ~10 m, as a random height in +-20 m;
+    # docs/studies/matching-error-budget.md), so it is not bounded here.
+    assert summary["accuracy"]["mi_census"]["original"]["q50"] < 5.0
     assert (tiny_run / "results" / "tables.md").is_file()
+
+
+def test_confidence_threshold_removes_what_it_says(tiny_run):
+    """Issue 26: valid.tif is every consistent height (finite in height.tif) whose confidence
+    reaches matching.confidence_min, no more and no less; the summary's shares agree."""
+    from saropt.io.raster import read_raster
+
+    summary = json.loads((tiny_run / "results" / "tiny" / "summary.json").read_text())
+    for cost, m in summary["matching"].items():
+        d = tiny_run / "results" / "tiny" / "matching" / cost
+        h, _ = read_raster(d / "height.tif")
+        v, _ = read_raster(d / "valid.tif")
+        c, _ = read_raster(d / "confidence.tif")
+        cmin = m["confidence_min"]
+        assert 0 < cmin < 1, cost
+        with np.errstate(invalid="ignore"):
+            expected = np.isfinite(h) & (c >= cmin)
+        assert np.array_equal(v != 0, expected), cost
+        assert 0 < expected.sum() < np.isfinite(h).sum(), cost   # it removes some, keeps some
+        assert m["consistent_fraction"] == pytest.approx(np.isfinite(h).mean(), abs=1e-9), cost
 
 
 def test_matching_parameter_reruns_only_matching_and_after(tiny_run, tmp_path):
     override = tmp_path / "override.yaml"
-    override.write_text("matching:\n  p2: 0.55\n")
+    override.write_text("matching:\n  p2: 2.9\n")
     res = snakemake(
         tiny_run, "-n", "--configfile", str(REPO_ROOT / "config" / "config.yaml"), str(override),
         "--config", "areas=[tiny]", f"area_dir={REPO_ROOT / 'config' / 'areas'}",

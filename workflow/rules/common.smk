@@ -188,3 +188,15 @@ def summary_figures(wildcards):
 # The resolved config is written beside the results at start-up, for provenance.
 onstart:
     write_resolved_config(config, "results/config.resolved.yaml")
+
+
+def error_budget_inputs(wildcards):
+    """The truth in SAR geometry and every cost's height, valid and confidence rasters."""
+    a = wildcards.area
+    out = {"truth": f"results/{a}/scene/truth_optical_in_sar.tif",
+           "truth_dsm": f"results/{a}/scene/truth_dsm.tif",
+           "sar_rpc": f"results/{a}/sar_rpc/sar.rpc.json"}
+    for cost in COSTS:
+        for key in ("height", "valid", "confidence"):
+            out[f"{key}_{cost}"] = f"results/{a}/matching/{cost}/{key}.tif"
+    return out

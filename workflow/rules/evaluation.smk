@@ -108,16 +108,6 @@ rule plot_evaluation:
         "../scripts/plot_evaluation.py"
 
 
-def error_budget_inputs(wildcards):
-    """The truth in SAR geometry and every cost's height, valid and confidence rasters."""
-    a = wildcards.area
-    out = {"truth": f"results/{a}/scene/truth_optical_in_sar.tif"}
-    for cost in COSTS:
-        for key in ("height", "valid", "confidence"):
-            out[f"{key}_{cost}"] = f"results/{a}/matching/{cost}/{key}.tif"
-    return out
-
-
 rule error_budget:
     """The matcher's error budget by class and the accuracy-completeness curve of its
     confidence against the truth (synthetic areas only: issue 26)."""

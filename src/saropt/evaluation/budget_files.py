@@ -12,7 +12,7 @@ from saropt.errors import InputError
 from saropt.io.atomic import write_json
 from saropt.io.raster import read_raster
 
-from saropt.evaluation.error_budget import error_budget
+from saropt.evaluation.error_budget import error_budget, surface_distance, surface_span
 
 log = logging.getLogger(__name__)
 
@@ -33,8 +33,16 @@ def _read_truth(path) -> np.ndarray:
 def error_budget_files(inputs: dict, outputs: dict, *, costs) -> dict:
     """inputs: ``truth`` (scene/truth_optical_in_sar.tif) and per cost ``height_{cost}``,
     ``valid_{cost}``, ``confidence_{cost}`` (matching/{cost}/...); outputs: ``summary``
-    (``{"error_budget": {cost: ...}}``), ``figure`` (the accuracy-completeness curves)."""
+    (``{"error_budget": {cost: ...}}``), ``figure`` (the accuracy-completeness curves).
+    With ``sar_rpc`` and ``truth_dsm`` also the share of matched points on a truth surface
+    (:func:`saropt.evaluation.error_budget.surface_distance`)."""
     truth = _read_truth(inputs["truth"])
+    sar_rpc = span = None
+    if inputs.get("sar_rpc") and inputs.get("truth_dsm"):
+        from saropt.io.dem import read_dem
+        from saropt.io.rpc_readers import read_rpc
+
+        sar_rpc, span = read_rpc(inputs["sar_rpc"]), surface_span(read_dem(inputs["truth_dsm"]))
     budgets = {}
     for cost in costs:
         h, _ = read_raster(inputs[f"height_{cost}"])
@@ -43,7 +51,8 @@ def error_budget_files(inputs: dict, outputs: dict, *, costs) -> dict:
                              path=inputs[f"height_{cost}"], field="shape")
         v, _ = read_raster(inputs[f"valid_{cost}"])
         c, _ = read_raster(inputs[f"confidence_{cost}"])
-        budgets[cost] = error_budget(h, v != 0, c, truth)
+        d = None if span is None else surface_distance(sar_rpc, h, span)
+        budgets[cost] = error_budget(h, v != 0, c, truth, d)
         log.info("%s: kept %s, curve AUC %s", cost, budgets[cost]["kept"]["median_abs_height_error_m"],
                  budgets[cost]["curve"]["auc"])
     write_json(outputs["summary"], {"error_budget": budgets})

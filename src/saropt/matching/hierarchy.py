@@ -56,9 +56,8 @@ class SGMParams:
     band_margin : hypotheses added around the coarser result (None: no narrowing).
     subpixel : quadratic refinement; lr_check : consistency check with lr_threshold_px.
     min_region : minimum region size [px] (0: off, as in the paper); seed : random start.
-    cost_filter_px : side of the box mean of every cost slice before SGM [px of the finest
-        level], odd, 0 off (:mod:`saropt.matching.cost_filter`); coarser levels filter the
-        same ground (:func:`level_filter_px`).
+    cost_filter_px : side of the box mean of every cost slice before SGM [px of every
+        level], odd, 0 off (:mod:`saropt.matching.cost_filter`; :func:`level_filter_px`).
 
     The defaults of the fields that are ``matching`` config keys are the shipped run's
     (config/config.yaml; tests/test_config.py checks they agree): a library caller
@@ -220,13 +219,16 @@ def winner_near_truth(volume: np.ndarray, truth_index: np.ndarray,
 
 
 def level_filter_px(size_px: int, level: int) -> int:
-    """The cost filter's window at pyramid ``level`` [px of that level]: the finest level's
-    ``size_px`` over the same ground, 2**level times fewer pixels, rounded to an odd
-    number (1 = off)."""
-    if size_px <= 1:
-        return 0
-    n = int(round(size_px / 2 ** level))
-    return n if n % 2 == 1 else n + 1 if n > 0 else 0
+    """The cost filter's window at pyramid ``level`` [px of that level]: ``size_px`` at every
+    level (0 = off).
+
+    The same pixels at every level, so a coarser level pools 4**level times more ground.
+    Chosen on the parameter areas (param, param2; docs/studies/matching-error-budget.md):
+    a window scaled to the same ground at each level kept worse heights with mi_census on
+    both (median error of the kept points 2.62 / 2.10 m against 2.30 / 2.04 m at 21 px).
+    """
+    del level  # the same at every level: see the docstring
+    return int(size_px) if size_px > 1 else 0
 
 
 def match_level(level: LevelProblem, params: SGMParams, table, prior_index, workspace=None,
@@ -246,13 +248,13 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
                              w_struct=params.w_struct, structural=params.structural)
     filter_px = level_filter_px(params.cost_filter_px, level_index)
     filtered = filter_px > 1
-    oracle = finest and level.truth_index is not None
-    if oracle:
-        n_truth, raw_hits = winner_near_truth(cost, level.truth_index)
+    truth = level.truth_index if finest else None
+    if truth is not None:
+        n_truth, raw_hits = winner_near_truth(cost, truth)
     if filtered:
         box_filter_costs(cost, filter_px)
-    if oracle:
-        filt_hits = winner_near_truth(cost, level.truth_index)[1] if filtered else raw_hits
+    if truth is not None:
+        filt_hits = winner_near_truth(cost, truth)[1] if filtered else raw_hits
     if prior_index is not None and params.band_margin is not None:
         lo, hi = _band(prior_index, level.n_hyp, int(params.band_margin))
         apply_band(cost, lo, hi)
@@ -262,8 +264,8 @@ def match_level(level: LevelProblem, params: SGMParams, table, prior_index, work
                             guide=level.guide if params.adaptive_p2 else None,
                             out=None if workspace is None else
                             workspace.array("total", vshape, np.uint16))
-    if oracle:
-        agg_hits = winner_near_truth(total, level.truth_index)[1]
+    if truth is not None:
+        agg_hits = winner_near_truth(total, truth)[1]
         level.oracle = {"pixels_with_truth": n_truth, "tolerance_hypotheses": ORACLE_TOLERANCE,
                         "chance": min(1.0, (2 * ORACLE_TOLERANCE + 1) / level.n_hyp),
                         "raw_cost": raw_hits / max(n_truth, 1),
