@@ -61,6 +61,24 @@ adjustment:
   tolerance_px: 1.0e-6
   # Automatic SAR-optical tie points (beyond the paper; the manual ones are always used).
   auto_tie_points: true
+  # How (issue 27): registration resamples the optical image into the SAR geometry through
+  # the LiDAR (or, without one, the DEM), keeps the pixels where that surface says both
+  # sensors see one point (no layover, shadow or occlusion), and registers CFOG descriptors
+  # over the whole image and a grid of templates; corners matches small templates at SAR
+  # corners (auto_similarity and the keys below it).
+  auto_method: registration
+  # registration: half size of a template and distance of template centres [px].
+  registration_template_px: 64
+  registration_spacing_px: 64
+  # registration: half size of the whole-image search [SAR px] (covers the RPC's bias).
+  registration_search_px: 24
+  # registration: spatial smoothing of the CFOG channels [px].
+  registration_sigma_px: 2.0
+  # registration: a template needs this share of usable pixels [-].
+  registration_min_valid: 0.2
+  # registration: a correlation whose second peak reaches this share of its first is
+  # ambiguous (the whole image's stops the estimate) [-].
+  registration_max_ambiguity: 0.9
   # Number of SAR corner candidates to try for automatic tie points [-].
   auto_candidates: 200
   # Similarity of automatic tie points: census (Hamming distance of census codes, the

@@ -36,7 +36,7 @@ SEED = 36
 #: STD is 0.018 px, so the 0.1 px target tests the plumbing, not the luck of the draw
 NOISE_PX = 0.05
 #: the validated adjustment section (the shipped values) with this small scene's tie-point search
-CFG = config_section("adjustment", auto_candidates=60, auto_template_px=15, auto_search_px=8,
+CFG = config_section("adjustment", auto_method="corners", auto_candidates=60, auto_template_px=15, auto_search_px=8,
                      auto_similarity="mi", auto_min_score=0.3)
 
 

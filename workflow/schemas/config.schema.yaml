@@ -64,7 +64,14 @@ properties:
       max_iterations: {type: integer, minimum: 1, maximum: 1000, default: 20, description: "least-squares iterations"}
       tolerance_px: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0e-6, description: "convergence threshold on the update [px]"}
       auto_tie_points: {type: boolean, default: true, description: "also find tie points automatically"}
-      auto_candidates: {type: integer, minimum: 1, maximum: 100000, default: 200, description: "SAR corner candidates for automatic tie points"}
+      auto_method: {type: string, enum: [registration, corners], default: registration, description: "automatic tie points: registration (the optical image resampled into the SAR geometry through the LiDAR or the DEM, CFOG templates; saropt.adjustment.registration_pair) or corners (templates at SAR corners, auto_similarity)"}
+      registration_template_px: {type: integer, minimum: 8, maximum: 1000, default: 64, description: "registration: half size of a template [px]"}
+      registration_spacing_px: {type: integer, minimum: 4, maximum: 2000, default: 64, description: "registration: distance of template centres [px]"}
+      registration_search_px: {type: integer, minimum: 2, maximum: 500, default: 24, description: "registration: half size of the whole-image search [SAR px] (it must cover the optical RPC's bias)"}
+      registration_sigma_px: {type: number, exclusiveMinimum: 0, maximum: 20, default: 2.0, description: "registration: spatial smoothing of the CFOG channels [px]"}
+      registration_min_valid: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.2, description: "registration: a template needs this share of usable pixels [-]"}
+      registration_max_ambiguity: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9, description: "registration: a correlation whose second peak reaches this share of its first is ambiguous [-]"}
+      auto_candidates: {type: integer, minimum: 1, maximum: 100000, default: 200, description: "corners: SAR corner candidates for automatic tie points"}
       auto_similarity: {type: string, enum: [census, mi, orientation, structural], default: census, description: "similarity of automatic tie points (structural: the CFOG descriptor of saropt.matching.structural)"}
       auto_template_px: {type: integer, minimum: 3, maximum: 200, default: 20, description: "half size of the SAR template [px]"}
       auto_search_px: {type: integer, minimum: 1, maximum: 500, default: 12, description: "half size of the search around the RPC prediction [px]"}

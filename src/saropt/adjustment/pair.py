@@ -27,6 +27,7 @@ import numpy as np
 
 from saropt.adjustment.automatic import AUTO_MIN_POINTS, automatic, candidate_kwargs
 from saropt.adjustment.check_points import check_point_figures
+from saropt.adjustment.registration_pair import register_pair, registration_surface
 from saropt.adjustment.estimate import adjust_optical_rpc, combine_groups, table3_rows
 from saropt.adjustment.surface_heights import point_heights
 from saropt.adjustment.surfaces import load_surfaces, mean_height, query_pixels
@@ -97,8 +98,8 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
     if len(tie) == 0 and not cfg["auto_tie_points"]:
         raise InputError("no manual tie point and adjustment.auto_tie_points is false: "
                          "nothing to adjust with", path=inputs["tie_points"], field="tie_points")
-    cand = (tie_point_candidates(sar_img, **candidate_kwargs(cfg))
-            if cfg["auto_tie_points"] else None)
+    corners = cfg["auto_tie_points"] and cfg["auto_method"] == "corners"
+    cand = tie_point_candidates(sar_img, **candidate_kwargs(cfg)) if corners else None
     rows, cols = (None, None) if whole_lidar else query_pixels(tie, chk, cand, cfg)
     surfaces = load_surfaces(inputs.get("lidar"), inputs.get("srtm"), sar, rows, cols,
                              lidar_crs=area.get("lidar_crs"))
@@ -126,9 +127,15 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
         plane_lidar = None
         if src == "lidar" and "lidar" in surfaces:
             plane_lidar = surfaces["lidar"][0] if whole_lidar else inputs["lidar"]
-        auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg, surfaces.get(src),
-                                              h0, ls, cand, plane_lidar=plane_lidar,
-                                              lidar_crs=area.get("lidar_crs"))
+        if corners:
+            auto, auto_plot, auto_res = automatic(sar_img, opt_img, sar, opt, cfg,
+                                                  surfaces.get(src), h0, ls, cand,
+                                                  plane_lidar=plane_lidar,
+                                                  lidar_crs=area.get("lidar_crs"))
+        else:
+            surface, name = registration_surface(inputs, sar, sar_meta["shape"], h0, area)
+            auto, auto_plot, auto_res = register_pair(sar_img, opt_img, sar, opt, surface, h0,
+                                                      cfg, ls, surface_name=name)
         summary.update(auto)
         if res is None:
             # no manual tie points: the automatic ones alone, when reliable
@@ -168,6 +175,9 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
             summary["truth_bias_col_px"] = float(truth["col"])
             summary["bias_error_row_px"] = final.shift_row_px - float(truth["row"])
             summary["bias_error_col_px"] = final.shift_col_px - float(truth["col"])
+            if summary.get("auto_bias_row_px") is not None:
+                summary["auto_bias_error_row_px"] = summary["auto_bias_row_px"] - float(truth["row"])
+                summary["auto_bias_error_col_px"] = summary["auto_bias_col_px"] - float(truth["col"])
             if res is not None:
                 summary["manual"]["bias_error_row_px"] = res.shift_row_px - float(truth["row"])
                 summary["manual"]["bias_error_col_px"] = res.shift_col_px - float(truth["col"])
