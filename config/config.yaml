@@ -67,8 +67,9 @@ adjustment:
   # over the whole image and a grid of templates; corners matches small templates at SAR
   # corners (auto_similarity and the keys below it).
   auto_method: registration
-  # registration: half size of a template and distance of template centres [px].
+  # registration: half size of a template [px] (129 px templates: CFOG's published use).
   registration_template_px: 64
+  # registration: distance of template centres [px].
   registration_spacing_px: 64
   # registration: half size of the whole-image search [SAR px] (covers the RPC's bias).
   registration_search_px: 24

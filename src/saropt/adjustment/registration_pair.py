@@ -126,9 +126,9 @@ def register_pair(sar_img, opt_img, sar, opt, surface: HeightGrid, h0: float, cf
         fin = np.isfinite(pr) & np.isfinite(pc) & np.isfinite(mr) & np.isfinite(mc)
         pr, pc, mr, mc = pr[fin], pc[fin], mr[fin], mc[fin]
         try:
-            res = estimate_bias(pr, pc, mr, mc, robust_start=True,
-                                **dict(fit_kw, threshold_px=first_round_threshold(
-                                    fit_kw["threshold_px"], k)))
+            round_kw: dict[str, Any] = dict(fit_kw)
+            round_kw["threshold_px"] = first_round_threshold(fit_kw["threshold_px"], k)
+            res = estimate_bias(pr, pc, mr, mc, robust_start=True, **round_kw)
         except (InputError, ConvergenceError) as exc:
             log.warning("automatic registration: no adjustment (%s)", exc)
             out["auto_status"] = f"failed: {exc}"
