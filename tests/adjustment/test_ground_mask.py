@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from saropt.adjustment.ground_mask import clean_ground, surface_grid
 from saropt.adjustment.optical_in_sar import SarGround
@@ -44,3 +45,20 @@ def test_layover_and_shadow_in_front_of_and_behind_a_box():
     assert not m["optical_hidden"].any()
     assert m["clean"][0, d > 50].all() and not m["clean"][0, d < 45].any()
     assert 0 < m["shares"]["clean"] < 1
+
+
+class _Sar:
+    """A SAR model whose ground points sit near 11 E, 48 N whatever the height."""
+
+    def localize(self, row, col, h):
+        return 11.0 + np.asarray(col, float) * 1e-5, 48.0 + np.asarray(row, float) * 1e-5
+
+
+def test_a_surface_of_another_place_is_refused_naming_the_file():
+    from saropt.adjustment.optical_in_sar import HeightGrid, sar_ground
+    from saropt.errors import InputError
+
+    elsewhere = HeightGrid(np.zeros((10, 10)), 0.0, 10.0, 1.0, "EPSG:32632")  # x 0..10 m
+    with pytest.raises(InputError, match="no height under the SAR image") as err:
+        sar_ground(_Sar(), _Nadir(), (20, 30), elsewhere, 500.0, source="lidar.laz")
+    assert err.value.path == "lidar.laz"

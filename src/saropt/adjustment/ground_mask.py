@@ -1,15 +1,15 @@
-"""SAR pixels where the DEM describes what both sensors see: the ground of the automatic
-registration (issue 27), predicted from a surface model (the LiDAR, where present).
+"""SAR pixels where the surface model describes what both sensors see: the pixels the
+automatic registration (issue 27) sums over, predicted from the LiDAR.
 
-The optical image resampled into the SAR geometry through a terrain DEM
-(:mod:`saropt.adjustment.optical_in_sar`) is right only where a SAR pixel shows one ground
-point at the DEM's height, seen by both sensors. A SAR pixel p on the DEM at ground point X
-(height h) fails that when
+The optical image resampled into the SAR geometry through a surface model
+(:mod:`saropt.adjustment.optical_in_sar`) is right only where a SAR pixel shows one surface
+point, seen by both sensors. A SAR pixel p on the surface at ground point X (height h)
+fails that when
 
-- **elevated**: the surface at X lies above the DEM (a roof, a tree): the SAR and the
-  optical image place it elsewhere;
+- **unsettled**: its height found no fixed point on the surface (a facade: the surface
+  rises along the pixel's ray faster than the ray);
 - **layover**: a higher surface point lies on p's iso-range circle: X + t v_range at height
-  h + t for some t > 0, with v_range the horizontal displacement of p's ground point per
+  h + t for some t >= MIN_RISE_M, with v_range the horizontal displacement of p's ground point per
   metre of height (the SAR model localized at two heights);
 - **SAR shadow**: the SAR's line of sight from X meets the surface: X + t v_los at h + t,
   v_los = v_range / |v_range|^2 (the line of sight rises 1 m per tan(incidence) m, the

@@ -126,8 +126,9 @@ def _upsample(posts, pr, pc, h, w):
 
 
 def sar_ground(sar_model, opt_model, shape, surface: HeightGrid, h0: float, *,
-               step_px: int = MAP_STEP_PX) -> SarGround:
-    """:class:`SarGround` of a SAR image of ``shape`` (rows, cols) on ``surface``."""
+               step_px: int = MAP_STEP_PX, source=None) -> SarGround:
+    """:class:`SarGround` of a SAR image of ``shape`` (rows, cols) on ``surface`` (read from
+    the file ``source``, named in the error when it holds no height under the image)."""
     h, w = (int(v) for v in shape)
     pr = np.unique(np.r_[np.arange(0, h, step_px), h - 1]).astype(np.float64)
     pc = np.unique(np.r_[np.arange(0, w, step_px), w - 1]).astype(np.float64)
@@ -152,8 +153,8 @@ def sar_ground(sar_model, opt_model, shape, surface: HeightGrid, h0: float, *,
     x, y = ax + z * bx, ay + z * by
     z = np.where(np.isfinite(surface(x, y, nearest=False)), z, np.nan)
     if not np.any(np.isfinite(z)):
-        raise InputError("the surface model has no height under the SAR image (no overlap, "
-                         "or voids only)", field="srtm")
+        raise InputError("no height under the SAR image (the file covers another place, or "
+                         "holds voids only there)", path=source)
     lon, lat = Transformer.from_crs(surface.crs, 4326, always_xy=True).transform(x, y)
     fin = np.isfinite(z)
     orow, ocol = opt_model.project(np.asarray(lon), np.asarray(lat), np.where(fin, z, h0),

@@ -134,8 +134,9 @@ def _run(inputs, outputs, cfg, area, whole_lidar, sar_img, sar_meta, opt_img, op
                                                   lidar_crs=area.get("lidar_crs"))
         else:
             surface, name = registration_surface(inputs, sar, sar_meta["shape"], h0, area)
-            auto, auto_plot, auto_res = register_pair(sar_img, opt_img, sar, opt, surface, h0,
-                                                      cfg, ls, surface_name=name)
+            auto, auto_plot, auto_res = register_pair(
+                sar_img, opt_img, sar, opt, surface, h0, cfg, ls, surface_name=name,
+                surface_path=inputs.get("lidar") if name == "lidar" else inputs.get("srtm"))
         summary.update(auto)
         if res is None:
             # no manual tie points: the automatic ones alone, when reliable

@@ -31,10 +31,11 @@ parabola is unbiased).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import fft
-from scipy.ndimage import maximum_filter
+from scipy.ndimage import map_coordinates, maximum_filter
 
 from saropt.errors import InputError
 from saropt.matching.structural import StructuralParams, structural_descriptor_channel_major
@@ -295,6 +296,77 @@ def first_round_threshold(threshold_px: float, round_index: int) -> float:
     return float(threshold_px) * (FIRST_ROUND_FACTOR if round_index == 0 else 1.0)
 
 
+@dataclass
+class Alignment:
+    """Outcome of :func:`refine_mapping`: the ``result`` (an
+    :class:`saropt.adjustment.estimate.AdjustmentResult`, None when the last estimate
+    failed, ``error`` its exception), the ``registration`` of the last round, the
+    ``rounds`` run and the last round's tie points ``pred_row``, ``pred_col``,
+    ``meas_row``, ``meas_col`` [px]."""
+
+    result: Any
+    registration: Registration
+    rounds: int
+    pred_row: np.ndarray
+    pred_col: np.ndarray
+    meas_row: np.ndarray
+    meas_col: np.ndarray
+    error: Exception | None = None
+
+
+def _sample_map(a, r, c):
+    """Bilinear samples of the (H, W) map ``a`` at (r, c), NaN outside it or next to NaN."""
+    h, w = a.shape
+    inside = np.isfinite(r) & np.isfinite(c) & (r >= 0) & (r <= h - 1) & (c >= 0) & (c <= w - 1)
+    v = map_coordinates(a, [np.where(inside, r, 0.0), np.where(inside, c, 0.0)], order=1,
+                        mode="nearest")
+    return np.where(inside, v, np.nan)
+
+
+def refine_mapping(ref, ref_valid, sample, row_map, col_map, params: RegistrationParams, *,
+                   fit_kw: dict, probe, ref_use=None, ref_gradient: str = "roewa",
+                   moving_gradient: str = "dog") -> Alignment:
+    """The bias b of a mapping into the moving image, by rounds of (resample, register,
+    estimate) (module docstring).
+
+    ``row_map``, ``col_map`` (H, W): where each reference pixel lies in the moving image
+    before the bias; ``sample(rows, cols)``: the moving image sampled there, (H, W), NaN
+    without data. A template at p with offset d is the tie point predicted at the maps at p,
+    measured at the bias-corrected maps at p + d. ``fit_kw``: keywords of
+    :func:`saropt.adjustment.estimate.estimate_bias` (``threshold_px`` the final rejection
+    threshold; the first round's is :func:`first_round_threshold`). Rounds stop when the
+    corrected mapping moves less than :data:`ALIGN_TOL_PX` at the ``probe`` (rows, cols)."""
+    from saropt.adjustment.estimate import estimate_bias
+    from saropt.errors import ConvergenceError
+    from saropt.sensors.bias import ImageBias
+
+    bias, res = ImageBias(), None
+    for k in range(ALIGN_ROUNDS):
+        cr, cc = bias.apply(row_map, col_map)
+        moving = sample(cr, cc)
+        reg = register_images(ref, ref_valid, moving, np.isfinite(moving), params,
+                              ref_gradient=ref_gradient, moving_gradient=moving_gradient,
+                              ref_use=ref_use)
+        t = reg.templates
+        r, c = t.row[t.ok].astype(np.float64), t.col[t.ok].astype(np.float64)
+        pts = [_sample_map(row_map, r, c), _sample_map(col_map, r, c),
+               _sample_map(cr, r + t.d_row[t.ok], c + t.d_col[t.ok]),
+               _sample_map(cc, r + t.d_row[t.ok], c + t.d_col[t.ok])]
+        fin = np.logical_and.reduce([np.isfinite(v) for v in pts])
+        pr, pc, mr, mc = (v[fin] for v in pts)
+        kw: dict[str, Any] = dict(fit_kw)
+        kw["threshold_px"] = first_round_threshold(fit_kw["threshold_px"], k)
+        try:
+            res = estimate_bias(pr, pc, mr, mc, robust_start=True, **kw)
+        except (InputError, ConvergenceError) as exc:
+            return Alignment(None, reg, k + 1, pr, pc, mr, mc, error=exc)
+        before = np.array(bias.apply(*probe))
+        bias = res.bias
+        if np.max(np.abs(np.array(bias.apply(*probe)) - before)) < ALIGN_TOL_PX:
+            break
+    return Alignment(res, reg, k + 1, pr, pc, mr, mc)
+
+
 def align_images(ref, ref_valid, moving, moving_valid, params: RegistrationParams, *,
                  model: str = "shift", threshold_px: float = 1.0, ref_gradient: str = "roewa",
                  moving_gradient: str = "dog", ref_use=None):
@@ -302,34 +374,23 @@ def align_images(ref, ref_valid, moving, moving_valid, params: RegistrationParam
 
     ``result`` (:class:`saropt.adjustment.estimate.AdjustmentResult`) holds the bias b with
     ref pixel p showing what ``moving`` shows at b.apply(p) (``model`` "shift" or "affine",
-    a robust fit with ``threshold_px``); each round resamples ``moving`` with the estimate
-    and measures the templates again, until the mapping settles (the subpixel peak is
-    unbiased near zero shift, module docstring)."""
+    a robust fit with ``threshold_px``): :func:`refine_mapping` with the identity maps,
+    stopped at the image corners. Raises what the last estimate raised."""
     import cv2
-
-    from saropt.adjustment.estimate import estimate_bias
-    from saropt.sensors.bias import ImageBias
 
     h, w = np.shape(ref)
     rr, cc = np.mgrid[0:h, 0:w].astype(np.float64)
     corners = (np.array([0.0, 0.0, h - 1.0, h - 1.0]), np.array([0.0, w - 1.0, 0.0, w - 1.0]))
     mov = np.where(moving_valid, np.asarray(moving, np.float32), np.nan).astype(np.float32)
-    bias, res, reg = ImageBias(), None, None
-    for k in range(ALIGN_ROUNDS):
-        mr, mc = bias.apply(rr, cc)
-        warped = cv2.remap(mov, mc.astype(np.float32), mr.astype(np.float32), cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-        reg = register_images(ref, ref_valid, warped, np.isfinite(warped), params,
-                              ref_gradient=ref_gradient, moving_gradient=moving_gradient,
-                              ref_use=ref_use)
-        t = reg.templates
-        r, c = t.row[t.ok].astype(np.float64), t.col[t.ok].astype(np.float64)
-        meas_r, meas_c = bias.apply(r + t.d_row[t.ok], c + t.d_col[t.ok])
-        res = estimate_bias(r, c, meas_r, meas_c, model=model,
-                            threshold_px=first_round_threshold(threshold_px, k),
-                            robust_start=True)
-        before = np.array(bias.apply(*corners))
-        bias = res.bias
-        if np.max(np.abs(np.array(bias.apply(*corners)) - before)) < ALIGN_TOL_PX:
-            break
-    return res, reg
+
+    def sample(rows, cols):
+        return cv2.remap(mov, cols.astype(np.float32), rows.astype(np.float32), cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+
+    al = refine_mapping(ref, ref_valid, sample, rr, cc, params,
+                        fit_kw={"model": model, "threshold_px": float(threshold_px)},
+                        probe=corners, ref_use=ref_use, ref_gradient=ref_gradient,
+                        moving_gradient=moving_gradient)
+    if al.error is not None:
+        raise al.error
+    return al.result, al.registration

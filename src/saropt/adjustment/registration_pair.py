@@ -21,25 +21,15 @@ from typing import Any
 
 import numpy as np
 
-from saropt.adjustment.estimate import estimate_bias
 from saropt.adjustment.ground_mask import clean_ground
 from saropt.adjustment.optical_in_sar import HeightGrid, resample_optical, sar_ground
-from saropt.adjustment.registration import (
-    RegistrationParams,
-    first_round_threshold,
-    register_images,
-)
+from saropt.adjustment.registration import RegistrationParams, refine_mapping
 from saropt.epipolar import projection_kwargs
-from saropt.errors import ConvergenceError, InputError
-from saropt.sensors.bias import ImageBias
+from saropt.errors import InputError
 from saropt.streaming.readers import is_reader
 
 log = logging.getLogger(__name__)
 
-#: rounds of (resample with the current estimate, measure, estimate) at most, and their stop
-#: (the change of the bias at the image centre) [px]
-ROUNDS = 4
-ROUND_TOL_PX = 0.02
 #: the estimate is reliable with at least this many templates used and this share of the
 #: templates that count [-]
 MIN_TEMPLATES = 6
@@ -56,22 +46,8 @@ def registration_params(cfg) -> RegistrationParams:
                               min_valid=float(cfg["registration_min_valid"]))
 
 
-def _bilinear(a, r, c):
-    """Bilinear samples of the (H, W) array ``a`` at float (r, c), NaN outside."""
-    h, w = a.shape
-    ok = (r >= 0) & (r <= h - 1) & (c >= 0) & (c <= w - 1) & np.isfinite(r) & np.isfinite(c)
-    r = np.where(ok, r, 0.0)
-    c = np.where(ok, c, 0.0)
-    r0 = np.minimum(np.floor(r).astype(int), h - 2)
-    c0 = np.minimum(np.floor(c).astype(int), w - 2)
-    fr, fc = r - r0, c - c0
-    v = ((1 - fr) * ((1 - fc) * a[r0, c0] + fc * a[r0, c0 + 1])
-         + fr * ((1 - fc) * a[r0 + 1, c0] + fc * a[r0 + 1, c0 + 1]))
-    return np.where(ok, v, np.nan)
-
-
 def register_pair(sar_img, opt_img, sar, opt, surface: HeightGrid, h0: float, cfg, ls, *,
-                  surface_name: str = "dem"):
+                  surface_name: str = "dem", surface_path=None):
     """Automatic tie points by registration and their robust adjustment: (summary entries,
     plot data, (pred_row, pred_col, meas_row, meas_col, result) or None), as
     :func:`saropt.adjustment.automatic.automatic`.
@@ -79,7 +55,7 @@ def register_pair(sar_img, opt_img, sar, opt, surface: HeightGrid, h0: float, cf
     surface : the surface model the optical image is resampled through (``surface_name``
     "lidar": the LiDAR's, and the templates then sum only over the pixels where it says both
     sensors see one point, :func:`saropt.adjustment.ground_mask.clean_ground`; "dem": a
-    terrain DEM, every pixel); h0 : the mean height [m].
+    terrain DEM, every pixel), read from ``surface_path``; h0 : the mean height [m].
     cfg : the validated ``adjustment`` section; ls : the least-squares keywords
     (``model``, ``max_iter``, ``tol_px``; the threshold is ``auto_threshold_px``)."""
     params = registration_params(cfg)
@@ -88,7 +64,7 @@ def register_pair(sar_img, opt_img, sar, opt, surface: HeightGrid, h0: float, cf
     sar_arr = np.asarray(sar_img(0, sar_img.shape[0], 0, sar_img.shape[1])
                          if is_reader(sar_img) else sar_img, np.float32)
     sar_ok = np.isfinite(sar_arr) & (sar_arr > 0)
-    maps = sar_ground(sar, opt, sar_arr.shape, surface, h0)
+    maps = sar_ground(sar, opt, sar_arr.shape, surface, h0, source=surface_path)
     use = None
     out = {"auto_method": "registration", "auto_similarity": "structural (CFOG)",
            "auto_plane_masks": False, "registration_surface": surface_name}
@@ -96,55 +72,29 @@ def register_pair(sar_img, opt_img, sar, opt, surface: HeightGrid, h0: float, cf
         mask = clean_ground(maps, surface, opt)
         use = mask["clean"]
         out["registration_pixel_shares"] = mask["shares"]
-    bias = ImageBias()
-    shown = None
-    res = None
-    prior = (0.0, 0.0)
-    centre = (np.nanmedian(maps.opt_row), np.nanmedian(maps.opt_col))
-    for k in range(ROUNDS):
-        cr, cc = bias.apply(maps.opt_row, maps.opt_col)
-        moving = resample_optical(opt_img, cr, cc)
-        reg = register_images(sar_arr, sar_ok, moving, np.isfinite(moving), params,
-                              prior=prior, ref_use=use)
-        t = reg.templates
-        g = reg.global_peak
-        out.update({"auto_candidates": len(t), "auto_tie_points_found": int(t.ok.sum()),
-                    "auto_tie_points_needed": _needed(int(t.ok.sum())),
-                    "registration_rounds": k + 1,
-                    "registration_global_shift_px": [float(g.row), float(g.col)],
-                    "registration_global_score": float(g.score),
-                    "registration_global_ambiguity": float(g.ambiguity),
-                    "registration_templates_ambiguous": int(np.sum(
-                        t.ambiguity >= params.max_ambiguity)),
-                    "registration_templates_sparse": int(np.sum(~(t.valid >= params.min_valid)))})
-        ok = t.ok
-        rows, cols = t.row[ok].astype(np.float64), t.col[ok].astype(np.float64)
-        pr = _bilinear(maps.opt_row, rows, cols)
-        pc = _bilinear(maps.opt_col, rows, cols)
-        mr = _bilinear(cr, rows + t.d_row[ok], cols + t.d_col[ok])
-        mc = _bilinear(cc, rows + t.d_row[ok], cols + t.d_col[ok])
-        fin = np.isfinite(pr) & np.isfinite(pc) & np.isfinite(mr) & np.isfinite(mc)
-        pr, pc, mr, mc = pr[fin], pc[fin], mr[fin], mc[fin]
-        try:
-            round_kw: dict[str, Any] = dict(fit_kw)
-            round_kw["threshold_px"] = first_round_threshold(fit_kw["threshold_px"], k)
-            res = estimate_bias(pr, pc, mr, mc, robust_start=True, **round_kw)
-        except (InputError, ConvergenceError) as exc:
-            log.warning("automatic registration: no adjustment (%s)", exc)
-            out["auto_status"] = f"failed: {exc}"
-            return out, None, None
-        shown = (pr, pc, mr, mc, res)
-        old = np.array(bias.apply(*centre)) - np.array(centre)
-        bias = res.bias
-        new = np.array(bias.apply(*centre)) - np.array(centre)
-        prior = (0.0, 0.0)
-        if np.max(np.abs(new - old)) < ROUND_TOL_PX:
-            break
-    assert res is not None and shown is not None
+    centre = (np.array([np.nanmedian(maps.opt_row)]), np.array([np.nanmedian(maps.opt_col)]))
+    al = refine_mapping(sar_arr, sar_ok, lambda r, c: resample_optical(opt_img, r, c),
+                        maps.opt_row, maps.opt_col, params, fit_kw=fit_kw, probe=centre,
+                        ref_use=use)
+    t, g = al.registration.templates, al.registration.global_peak
+    out.update({"auto_candidates": len(t), "auto_tie_points_found": int(t.ok.sum()),
+                "auto_tie_points_needed": _needed(int(t.ok.sum())),
+                "registration_rounds": al.rounds,
+                "registration_global_shift_px": [float(g.row), float(g.col)],
+                "registration_global_score": float(g.score),
+                "registration_global_ambiguity": float(g.ambiguity),
+                "registration_templates_ambiguous": int(np.sum(
+                    t.ambiguity >= params.max_ambiguity)),
+                "registration_templates_sparse": int(np.sum(~(t.valid >= params.min_valid)))})
+    if al.error is not None:
+        log.warning("automatic registration: no adjustment (%s)", al.error)
+        out["auto_status"] = f"failed: {al.error}"
+        return out, None, None
+    res = al.result
     out.update(_figures(res, out, params))
     plot = {"before_row": res.before_row_px, "before_col": res.before_col_px,
             "after_row": res.residual_row_px, "after_col": res.residual_col_px, "used": res.used}
-    return out, plot, shown
+    return out, plot, (al.pred_row, al.pred_col, al.meas_row, al.meas_col, res)
 
 
 def registration_surface(inputs: dict, sar, sar_shape, h0: float, area: dict):
