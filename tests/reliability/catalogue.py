@@ -4,7 +4,7 @@ the words its message must hold.
 Each :class:`Case` builds its bad input in a temporary folder and calls the library entry
 point a rule calls (config validation, area files, RPC and annotation readers, preprocess,
 DEM reading...). ``test_catalogue.py`` runs every row; :func:`table` counts them by family
-for the README's reliability section (a test checks the README shows exactly that table).
+for docs/reliability.md (a test checks it shows exactly that table).
 A case is added here when a new failure is found, so the catalogue only grows.
 """
 
@@ -31,7 +31,7 @@ AREA_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "area.schema.yaml"
 AREA_DIR = REPO_ROOT / "config" / "areas"
 TSX = REPO_ROOT / "tests" / "data" / "tsx_level1product_small.xml"
 
-#: the families, in the README's order, with the words the table uses
+#: the families, in the table's order, with the words the table uses
 FAMILIES = {
     "config": "workflow config and --config overrides",
     "area": "study-area files",
@@ -698,7 +698,7 @@ def files_header_only_points(tmp):
 
 
 def table() -> str:
-    """The README's reliability table: cases per family (every row a test that passes)."""
+    """The reliability table of docs/reliability.md: cases per family (every row a test that passes)."""
     counts = Counter(c.family for c in CASES)
     lines = ["| family | cases held |", "|---|---:|"]
     lines += [f"| {FAMILIES[f]} | {counts[f]} |" for f in FAMILIES if counts[f]]
@@ -706,5 +706,5 @@ def table() -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":  # python3 -m tests.reliability.catalogue: the README table
+if __name__ == "__main__":  # python3 -m tests.reliability.catalogue: the docs/reliability.md table
     print(table())

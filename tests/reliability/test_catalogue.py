@@ -1,5 +1,5 @@
 """Every row of the hostile-input catalogue raises its named error with a message that
-names the file or key (tests/reliability/catalogue.py), and the README shows its table."""
+names the file or key (tests/reliability/catalogue.py), and docs/reliability.md shows its table."""
 
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ def test_case_ids_are_unique():
     assert len(ids) == len(set(ids))
 
 
-def test_readme_reliability_table_is_the_catalogue():
-    readme = (REPO_ROOT / "README.md").read_text()
-    m = re.search(r"<!-- reliability table -->\n(.*?)\n<!-- /reliability table -->", readme, re.S)
-    assert m, "README.md lacks the reliability table markers"
+def test_docs_reliability_table_is_the_catalogue():
+    doc = (REPO_ROOT / "docs" / "reliability.md").read_text()
+    m = re.search(r"<!-- reliability table -->\n(.*?)\n<!-- /reliability table -->", doc, re.S)
+    assert m, "docs/reliability.md lacks the reliability table markers"
     assert m.group(1).strip() == table(), (
-        "README's reliability table is not the catalogue's; paste:\n" + table())
+        "docs/reliability.md's table is not the catalogue's; paste:\n" + table())
