@@ -44,6 +44,13 @@ NOT_MEASURED = {
 }
 
 
+#: a LiDAR whose heights all lie farther than this from the area's mean_height_m, and a DEM
+#: whose median does, are of another place or datum (ellipsoid / geoid differ by < 110 m) [m]
+HEIGHT_PLAUSIBLE_M = 300.0
+#: DEM band units read as metres; any other declared unit is refused
+METRE_UNITS = ("", "m", "metre", "metres", "meter", "meters")
+
+
 def is_real(area: dict[str, Any]) -> bool:
     return area.get("kind") == "real"
 
@@ -128,10 +135,18 @@ def check_product_files(area: dict[str, Any], *, source: str | os.PathLike = "ar
 
         try:
             with laspy.open(products["lidar"]) as las:
-                las.header.point_count  # noqa: B018 (the header is read)
+                count = int(las.header.point_count)
+                z_lo, z_hi = float(las.header.mins[2]), float(las.header.maxs[2])
         except Exception as exc:
             raise ConfigError(f"cannot read the LiDAR {products['lidar']} ({exc}); expected "
                               "a LAS / LAZ file", path=source, field="products.lidar") from None
+        if count == 0:
+            raise ConfigError(f"the LiDAR {products['lidar']} holds no point (its header says "
+                              "0); expected a point cloud of the study area, or leave "
+                              "products.lidar out", path=source, field="products.lidar")
+        _check_heights(area, f"the LiDAR {products['lidar']}", z_lo, z_hi, source,
+                       "products.lidar")
+    _check_dem_content(area, products["srtm"], source)
     datum = products[DEM_DATUM_KEY] = dem_vertical_datum(area, source=source)
     if datum == "egm2008":
         from saropt.geoid_proj import find_proj_grid, proj_undulation
@@ -142,6 +157,46 @@ def check_product_files(area: dict[str, Any], *, source: str | os.PathLike = "ar
             except InputError as exc:
                 raise ConfigError(exc.reason, path=source,
                                   field=f"products.{DEM_DATUM_KEY}") from None
+
+
+def _check_heights(area, what: str, z_lo: float, z_hi: float, source, field: str) -> None:
+    """Refuse heights [z_lo, z_hi] [m] that nowhere come within HEIGHT_PLAUSIBLE_M of the
+    area's ``mean_height_m`` (when the area gives one)."""
+    mean = area.get("mean_height_m")
+    if mean is None:
+        return
+    if z_hi < mean - HEIGHT_PLAUSIBLE_M or z_lo > mean + HEIGHT_PLAUSIBLE_M:
+        raise ConfigError(f"{what} has heights {z_lo:.1f} .. {z_hi:.1f} m, none within "
+                          f"{HEIGHT_PLAUSIBLE_M:.0f} m of mean_height_m {mean} m; expected "
+                          "heights of the study area above the WGS84 ellipsoid (another "
+                          "place, another unit, or every z zero?)", path=source, field=field)
+
+
+def _check_dem_content(area, dem_path, source) -> None:
+    """Refuse a DEM that holds no valid height, declares a unit other than metres, or whose
+    median height is far from the area's ``mean_height_m``."""
+    import numpy as np
+    import rasterio
+
+    field = "products.srtm"
+    try:
+        with rasterio.open(dem_path) as src:
+            unit = (src.units[0] or "").strip().lower() if src.units else ""
+            z = src.read(1, masked=True).astype(np.float64).filled(np.nan)
+    except Exception as exc:
+        raise ConfigError(f"cannot read the DEM {dem_path} ({exc})", path=source,
+                          field=field) from None
+    if unit not in METRE_UNITS:
+        raise ConfigError(f"the DEM {dem_path} declares its heights in {unit!r}; expected "
+                          "metres (convert it, e.g. gdal_calc.py, and set the band unit to m)",
+                          path=source, field=field)
+    ok = np.isfinite(z) & (z > -1000.0)  # SRTM voids (-32768) written without a nodata
+    if not ok.any():
+        raise ConfigError(f"the DEM {dem_path} holds no valid height (every post is nodata "
+                          "or void); expected heights over the study area", path=source,
+                          field=field)
+    median = float(np.median(z[ok]))
+    _check_heights(area, f"the DEM {dem_path}", median, median, source, field)
 
 
 def check_tie_point_sources(area: dict[str, Any], adjustment: dict[str, Any], *,

@@ -38,7 +38,7 @@ FAMILIES = {
     "rpc": "RPC files",
     "annotation": "TerraSAR-X annotations",
     "image": "image content",
-    "dem": "DEM coverage",
+    "dem": "DEM coverage and content",
     "model": "sensor-model calls",
     "files": "point clouds and point files",
 }
@@ -695,6 +695,65 @@ def files_header_only_points(tmp):
     path = tmp / "check.csv"
     path.write_text(",".join(REQUIRED_COLUMNS) + "\n")
     F._some_points(path, "check")
+
+
+# ----------------------------------------------------------------- product content at start-up
+def _real_area_with(tmp: Path, edit: Callable[[dict, Path], None]) -> dict:
+    """A real area's start-up (saropt.config.load_area) on small valid products, one of them
+    changed by ``edit(products, folder)``."""
+    from saropt.config import load_area
+    from tests.real_area_files import real_area, write_products
+
+    products = write_products(tmp / "products")
+    edit(products, tmp / "products")
+    path = tmp / "area.yaml"
+    path.write_text(yaml.safe_dump(real_area(products)))
+    return load_area(path, AREA_SCHEMA)
+
+
+def _rewrite_dem(folder: Path, heights, units: str | None = None) -> None:
+    import rasterio
+
+    with rasterio.open(folder / "dem.tif", "r+") as dst:
+        dst.write(np.asarray(heights, np.float32)[None])
+        if units is not None:
+            dst.units = (units,)
+
+
+@case("dem", "a DEM of voids only (-32768, no nodata)", ConfigError, "products.srtm",
+      "no valid height")
+def dem_voids_only(tmp):
+    _real_area_with(tmp, lambda p, f: _rewrite_dem(f, np.full((20, 20), -32768.0)))
+
+
+@case("dem", "a DEM in feet (band unit ft)", ConfigError, "products.srtm", "'ft'", "metres")
+def dem_in_feet(tmp):
+    _real_area_with(tmp, lambda p, f: _rewrite_dem(f, np.full((20, 20), 1716.0), units="ft"))
+
+
+@case("dem", "a DEM 2000 m above the area's mean height", ConfigError, "products.srtm",
+      "mean_height_m")
+def dem_heights_elsewhere(tmp):
+    _real_area_with(tmp, lambda p, f: _rewrite_dem(f, np.full((20, 20), 2570.0)))
+
+
+def _write_lidar(folder: Path, xyz) -> None:
+    from saropt.io.las_write import write_points as write_las
+
+    write_las(folder / "lidar.laz", np.asarray(xyz, float).reshape(-1, 3), epsg=32632)
+
+
+@case("files", "a LiDAR with a valid header and 0 points", ConfigError, "products.lidar",
+      "holds no point")
+def files_lidar_empty(tmp):
+    _real_area_with(tmp, lambda p, f: _write_lidar(f, np.zeros((0, 3))))
+
+
+@case("files", "every LiDAR point at z = 0", ConfigError, "products.lidar", "mean_height_m",
+      "0.0 .. 0.0")
+def files_lidar_at_zero(tmp):
+    _real_area_with(tmp, lambda p, f: _write_lidar(f, [[691000.0, 5334000.0, 0.0],
+                                                       [691001.0, 5334001.0, 0.0]]))
 
 
 def table() -> str:
