@@ -47,6 +47,9 @@ NOT_MEASURED = {
 #: a LiDAR whose heights all lie farther than this from the area's mean_height_m, and a DEM
 #: whose median does, are of another place or datum (ellipsoid / geoid differ by < 110 m) [m]
 HEIGHT_PLAUSIBLE_M = 300.0
+#: a LiDAR whose header bounds lie farther than this from the area's centre is of another
+#: place [m]
+LIDAR_REACH_M = 20_000.0
 #: DEM band units read as metres; any other declared unit is refused
 METRE_UNITS = ("", "m", "metre", "metres", "meter", "meters")
 
@@ -135,15 +138,17 @@ def check_product_files(area: dict[str, Any], *, source: str | os.PathLike = "ar
 
         try:
             with laspy.open(products["lidar"]) as las:
-                count = int(las.header.point_count)
-                z_lo, z_hi = float(las.header.mins[2]), float(las.header.maxs[2])
+                header = las.header
+                count = int(header.point_count)
         except Exception as exc:
             raise ConfigError(f"cannot read the LiDAR {products['lidar']} ({exc}); expected "
                               "a LAS / LAZ file", path=source, field="products.lidar") from None
+        z_lo, z_hi = float(header.mins[2]), float(header.maxs[2])
         if count == 0:
             raise ConfigError(f"the LiDAR {products['lidar']} holds no point (its header says "
                               "0); expected a point cloud of the study area, or leave "
                               "products.lidar out", path=source, field="products.lidar")
+        _check_lidar_place(area, products["lidar"], header, source)
         _check_heights(area, f"the LiDAR {products['lidar']}", z_lo, z_hi, source,
                        "products.lidar")
     _check_dem_content(area, products["srtm"], source)
@@ -170,6 +175,41 @@ def _check_heights(area, what: str, z_lo: float, z_hi: float, source, field: str
                           f"{HEIGHT_PLAUSIBLE_M:.0f} m of mean_height_m {mean} m; expected "
                           "heights of the study area above the WGS84 ellipsoid (another "
                           "place, another unit, or every z zero?)", path=source, field=field)
+
+
+def _check_lidar_place(area, path, header, source) -> None:
+    """Refuse a ``lidar_crs`` that contradicts the CRS the file declares, and a LiDAR whose
+    header bounds lie farther than LIDAR_REACH_M from the area's centre."""
+    import pyproj
+
+    declared = None
+    try:
+        declared = header.parse_crs()
+    except Exception:  # noqa: BLE001 (a broken record: lidar_crs must name it; read later)
+        declared = None
+    given = area.get("lidar_crs")
+    if given is not None and declared is not None:
+        wanted = pyproj.CRS.from_user_input(given)
+        if not wanted.equals(declared, ignore_axis_order=True):
+            raise ConfigError(f"lidar_crs {given} ({wanted.name}) contradicts the CRS that "
+                              f"{path} declares ({declared.name}); expected lidar_crs only for "
+                              "a file that declares none (or the same CRS)", path=source,
+                              field="lidar_crs")
+    crs = declared if declared is not None else (
+        pyproj.CRS.from_user_input(given) if given is not None else None)
+    centre = area.get("centre")
+    if crs is None or not centre or not crs.is_projected:
+        return
+    x, y = pyproj.Transformer.from_crs(4326, crs, always_xy=True).transform(
+        float(centre["lon"]), float(centre["lat"]))
+    dx = max(float(header.mins[0]) - x, 0.0, x - float(header.maxs[0]))
+    dy = max(float(header.mins[1]) - y, 0.0, y - float(header.maxs[1]))
+    if (dx * dx + dy * dy) ** 0.5 > LIDAR_REACH_M:
+        raise ConfigError(f"the LiDAR {path} lies {((dx * dx + dy * dy) ** 0.5) / 1000:.0f} km "
+                          f"from the area's centre ({centre['lon']}, {centre['lat']}); expected "
+                          "a point cloud of the study area (its header bounds, in "
+                          f"{crs.name}, within {LIDAR_REACH_M / 1000:.0f} km)", path=source,
+                          field="products.lidar")
 
 
 def _check_dem_content(area, dem_path, source) -> None:

@@ -167,3 +167,16 @@ def test_sarpy_reads_the_written_product_as_its_model(written):
             assert np.abs(ip[:, 0] - cc.ravel()).max() < SARPY_COL_TOL_PX
             assert np.abs(ip[:, 1] - rr.ravel()).max() < WRITTEN_ROW_TOL_PX
         np.testing.assert_allclose(np.abs(reader[:, :]).T, amplitude, rtol=1e-6)
+
+
+@pytest.mark.parametrize("value", [b"garbage", b"", b"2021-13-45T99:99:99"])
+def test_an_unparsable_start_time_is_named(written, value):
+    import h5py
+
+    _, _, path = written
+    with h5py.File(path, "r+") as h5:
+        del h5["zerodoppler_start_utc"]
+        h5["zerodoppler_start_utc"] = value
+    with pytest.raises(ProductFormatError, match="ISO 8601") as err:
+        read_sar_product(path)
+    assert err.value.field == "zerodoppler_start_utc"

@@ -5,6 +5,7 @@ sarpy's own projection, and the products saropt cannot model are refused by name
 from __future__ import annotations
 
 import copy
+import re
 
 import numpy as np
 import pytest
@@ -15,7 +16,11 @@ from saropt.io.sar_products import open_sar_rows, read_sar_product, sar_image_sh
 from saropt.io.sicd import MODEL_TOLERANCE_PX, SICD_NITF, SICD_XML, detect_sar_format, read_sicd
 from saropt.io.terrasarx import write_tsx_annotation
 from saropt.sensors.sar_synthetic import synthetic_model
-from saropt.sensors.sicd_geometry import sicd_model_disagreement_px, sicd_range_doppler_model
+from saropt.sensors.sicd_geometry import (
+    REQUIRED_ELEMENTS,
+    sicd_model_disagreement_px,
+    sicd_range_doppler_model,
+)
 from tools.sicd_writer import sicd_structure, write_sicd
 
 pytest.importorskip("sarpy")
@@ -193,3 +198,16 @@ def test_a_sicd_nitf_with_another_image_is_refused(nitf, tmp_path):
     with pytest.raises(ConfigError, match="holds the pixels") as err:
         _area(tmp_path, sar_annotation=str(nitf), sar=str(other))
     assert err.value.field == "products.sar"
+
+
+@pytest.mark.parametrize("path", REQUIRED_ELEMENTS)
+def test_a_missing_element_is_named(sicd, path):
+    broken = copy.deepcopy(sicd)
+    *parents, leaf = path.split(".")
+    node = broken
+    for part in parents:
+        node = getattr(node, part)
+    setattr(node, leaf, None)
+    with pytest.raises(ProductFormatError, match=re.escape(f"{path} absent")) as err:
+        sicd_range_doppler_model(broken, source="x.xml")
+    assert err.value.field == path and err.value.path == "x.xml"

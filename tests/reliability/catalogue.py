@@ -756,6 +756,25 @@ def files_lidar_at_zero(tmp):
                                                        [691001.0, 5334001.0, 0.0]]))
 
 
+@case("files", "a LiDAR of another place (150 km east)", ConfigError, "products.lidar",
+      "km from the area's centre")
+def files_lidar_elsewhere(tmp):
+    _real_area_with(tmp, lambda p, f: _write_lidar(f, [[841000.0, 5334000.0, 520.0],
+                                                       [841001.0, 5334001.0, 521.0]]))
+
+
+@case("files", "lidar_crs contradicting the CRS the LAZ declares", ConfigError, "lidar_crs",
+      "contradicts", "UTM zone 32N")
+def files_lidar_crs_conflict(tmp):
+    from saropt.config import load_area
+    from tests.real_area_files import real_area, write_products
+
+    data = real_area(write_products(tmp / "products"))
+    data["lidar_crs"] = 25833
+    (tmp / "area.yaml").write_text(yaml.safe_dump(data))
+    load_area(tmp / "area.yaml", AREA_SCHEMA)
+
+
 def table() -> str:
     """The reliability table of docs/reliability.md: cases per family (every row a test that passes)."""
     counts = Counter(c.family for c in CASES)

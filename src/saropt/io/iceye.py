@@ -109,11 +109,21 @@ class _Fields:
         else:
             txt = val.decode() if isinstance(val, bytes) else str(val)
             items = re.findall(r"\d{4}-\d\d-\d\dT[\d:.]+", txt)
+        if not items:
+            raise ProductFormatError(f"{_shown(val)}: no ISO 8601 UTC time; expected e.g. "
+                                     "2021-03-04T05:06:07.123456Z", path=self.path,
+                                     field=self._key(name))
         try:
             return np.array([np.datetime64(s.strip().rstrip("Z"), "ns") for s in items])
         except ValueError:
             raise ProductFormatError("not ISO 8601 UTC times", path=self.path,
                                      field=self._key(name)) from None
+
+
+def _shown(value, limit: int = 60) -> str:
+    """A dataset's value as quoted in an error, cut to ``limit`` characters."""
+    text = value.decode(errors="replace") if isinstance(value, bytes) else str(value)
+    return repr(text if len(text) <= limit else text[:limit] + "...")
 
 
 def _orbit(f: _Fields, method: str) -> Orbit:

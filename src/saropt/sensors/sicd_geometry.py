@@ -119,8 +119,27 @@ def check_zero_doppler_sicd(sicd, *, source=None) -> None:
         raise ProductFormatError(f"{found}; {expected}", path=source, field="Grid.ImagePlane")
 
 
-def _sicd_seconds(sicd) -> tuple[np.datetime64, float]:
-    start = np.datetime64(sicd.Timeline.CollectStart, "ns")
+#: the SICD elements the zero-Doppler model reads that sarpy's structure may leave absent
+#: (it refuses an ImageData without NumRows / NumCols / SCPPixel itself), each required
+REQUIRED_ELEMENTS = ("ImageData.SCPPixel", "Grid.Row.SS", "Grid.Col.SS",
+                     "RMA.INCA.TimeCAPoly", "RMA.INCA.FreqZero", "RMA.INCA.R_CA_SCP",
+                     "Position.ARPPoly", "Timeline.CollectStart")
+
+
+def _element(sicd, path: str, source):
+    """The SICD element at the dotted ``path``; a :class:`ProductFormatError` naming it when
+    it (or an element above it) is absent."""
+    node = sicd
+    for part in path.split("."):
+        node = getattr(node, part, None)
+        if node is None:
+            raise ProductFormatError(f"{path} absent; expected it in a zero-Doppler (RMA / "
+                                     "INCA) SICD", path=source, field=path)
+    return node
+
+
+def _sicd_seconds(sicd, source=None) -> tuple[np.datetime64, float]:
+    start = np.datetime64(_element(sicd, "Timeline.CollectStart", source), "ns")
     return start, float(sicd.Timeline.CollectDuration or 0.0)
 
 
@@ -133,6 +152,8 @@ def sicd_range_doppler_model(sicd, *, source=None) -> tuple[RangeDopplerModel, b
         reverse order (``TimeCAPoly`` decreasing along the columns).
     """
     check_zero_doppler_sicd(sicd, source=source)
+    for path in REQUIRED_ELEMENTS:
+        _element(sicd, path, source)
     data, grid, inca = sicd.ImageData, sicd.Grid, sicd.RMA.INCA
     n_rows, n_cols = int(data.NumRows), int(data.NumCols)  # SICD: rows = range
     row_ss, col_ss = float(grid.Row.SS), float(grid.Col.SS)
@@ -163,7 +184,7 @@ def sicd_range_doppler_model(sicd, *, source=None) -> tuple[RangeDopplerModel, b
     if not f0 > 0:
         raise ProductFormatError(f"{f0!r}; expected a positive frequency [Hz]", path=source,
                                  field="RMA.INCA.FreqZero")
-    epoch, duration = _sicd_seconds(sicd)
+    epoch, duration = _sicd_seconds(sicd, source)
     t_lo = min(0.0, float(t_ca.min())) - ORBIT_PAD_S
     t_hi = max(duration, float(t_ca.max())) + ORBIT_PAD_S
     count = max(ORBIT_MIN_VECTORS, int(np.ceil((t_hi - t_lo) / ORBIT_SPACING_S)) + 1)
