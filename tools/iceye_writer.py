@@ -43,7 +43,12 @@ from saropt.io.atomic import atomic_path
 from saropt.io.raster import read_raster
 from saropt.io.terrasarx import read_tsx_annotation
 from saropt.sensors.range_doppler import RangeDopplerModel
-from tools.s1_writer import s1_time
+
+try:
+    from tools.s1_writer import s1_time
+except ModuleNotFoundError:  # run as its docstring says: python3 tools/iceye_writer.py ...
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from tools.s1_writer import s1_time
 
 log = logging.getLogger(__name__)
 

@@ -13,7 +13,7 @@ from saropt.io.sar_products import open_sar_rows, read_sar_product, sar_image_sh
 from saropt.io.sicd import SENTINEL1, TERRASARX, detect_sar_format
 from saropt.io.terrasarx import write_tsx_annotation
 from saropt.sensors.sar_synthetic import synthetic_model
-from tests.conftest import shared_file
+from tests.conftest import REPO_ROOT, shared_file
 
 S1 = ("sar", "sentinel1")
 S1_S3 = (*S1, "S1A_S3_SLC__1SDV_20210401T152855_20210401T152914_037258_04638E_6001.SAFE",
@@ -164,3 +164,16 @@ def test_written_sentinel1_product_reads_back_as_its_model(s1_written, tmp_path)
     assert np.abs(np.abs(dn) - amplitude * scale).max() <= 0.5 ** 0.5 + 1e-3
     check_sar_product({"products": {"sar_annotation": str(xml), "sar": str(tiff),
                                     "sar_format": "sentinel1"}}, source=tmp_path / "a.yaml")
+
+
+@pytest.mark.parametrize("tool", ["s1_writer", "iceye_writer"])
+def test_product_writers_run_as_their_docstrings_say(tool, tmp_path):
+    """``python3 tools/<writer>.py ...`` from any folder (issue 30: iceye_writer stopped with
+    ModuleNotFoundError: No module named 'tools')."""
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / f"{tool}.py"), "--help"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "usage" in res.stdout
