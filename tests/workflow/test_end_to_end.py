@@ -419,3 +419,42 @@ def test_tiny_ply_opens_in_cloudcompare_with_accuracy_jsons_median(tiny_run, tmp
     acc = json.loads((res / "evaluation" / cost / "accuracy.json").read_text())
     print(f"{cost}: CloudCompare C2C median {median:.5f} m, accuracy.json {acc['original_cloudcompare']['q50']:.5f} m")
     assert median == pytest.approx(acc["original_cloudcompare"]["q50"], abs=C2C_MEDIAN_TOL_M)
+
+
+#: the adjusted bias may move at most this under a 1 cm LAS quantisation of the LiDAR [px]
+#: (issue 30; measured: Munich, Berlin 0.001 px, param2 0.006 px)
+LAS_SCALE_STABILITY_PX = 0.02
+
+
+def test_adjustment_is_stable_under_a_1cm_las_quantisation(tiny_run, tmp_path):
+    import laspy
+
+    from saropt.adjustment.pair import adjust_pair
+    from tests.conftest import config_section
+
+    res = tiny_run / "results" / "tiny"
+    las = laspy.read(res / "scene" / "lidar.laz")
+    biases = []
+    for scale in (0.001, 0.01):
+        header = laspy.LasHeader(point_format=las.header.point_format, version=las.header.version)
+        header.scales, header.offsets = [scale] * 3, las.header.offsets
+        header.add_crs(las.header.parse_crs())
+        out = laspy.LasData(header)
+        out.x, out.y, out.z = las.x, las.y, las.z
+        lidar = tmp_path / f"lidar_{scale}.laz"
+        out.write(lidar)
+        inputs = {"sar_rpc": res / "sar_rpc" / "sar.rpc.json", "sar": res / "preprocess" / "sar.tif",
+                  "optical": res / "preprocess" / "optical.tif",
+                  "tie_points": res / "preprocess" / "tie_points.csv",
+                  "check_points": res / "preprocess" / "check_points.csv", "lidar": lidar,
+                  "srtm": res / "scene" / "srtm.tif"}
+        outputs = {k: tmp_path / f"{k}_{scale}" for k in ("rpc_json", "rpb", "table3", "table4",
+                                                           "summary")}
+        outputs["figure"] = tmp_path / f"figure_{scale}.png"
+        s = adjust_pair({k: str(v) for k, v in inputs.items()},
+                        {k: str(v) for k, v in outputs.items()},
+                        config_section("adjustment", auto_tie_points=False),
+                        {"mean_height_m": 570.0, "name": "tiny"})
+        biases.append((s["bias_row_px"], s["bias_col_px"]))
+    (r1, c1), (r2, c2) = biases
+    assert abs(r2 - r1) <= LAS_SCALE_STABILITY_PX and abs(c2 - c1) <= LAS_SCALE_STABILITY_PX
