@@ -186,6 +186,11 @@ def load_area(path: str | os.PathLike, schema_path: str | os.PathLike) -> dict[s
     """
     path = Path(path)
     data = load_yaml(path)
+    if isinstance(data, dict) and data.get("kind", "synthetic") != "real" and "products" in data:
+        raise ConfigError(f"products: only for kind: real (this area is kind: "
+                          f"{data.get('kind', 'synthetic')}, whose products are generated); "
+                          "set kind: real to read your products, or remove products",
+                          path=path, field="products")
     area = validate(data, schema_path, source=path) if Path(schema_path).is_file() else data
     area.setdefault("name", path.stem)
     check_utm_zone(area, source=path)
@@ -200,4 +205,17 @@ def write_resolved_config(config: dict[str, Any], path: str | os.PathLike) -> No
     """Write the validated config (defaults filled) beside the results, for provenance."""
     from saropt.io.atomic import write_text
 
+    check_results_folder(Path(path).parent)
     write_text(path, yaml.safe_dump(dict(config), sort_keys=False))
+
+
+def check_results_folder(folder: str | os.PathLike) -> None:
+    """Refuse a results folder that cannot hold the run: a link to nothing, or a file."""
+    folder = Path(folder)
+    if folder.is_symlink() and not folder.exists():
+        raise ConfigError(f"{folder} is a link to {os.readlink(folder)}, which does not exist; "
+                          "expected a folder for the results (create the target, or remove the "
+                          "link)", path=folder)
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"{folder} is a file; expected a folder for the results (move the "
+                          "file away)", path=folder)

@@ -201,6 +201,14 @@ def config_yaml_syntax(tmp):
     load_yaml(bad)
 
 
+@case("config", "results a dangling link", ConfigError, "results", "does not exist", "link")
+def config_results_dangling_link(tmp):
+    from saropt.config import write_resolved_config
+
+    (tmp / "results").symlink_to(tmp / "gone")
+    write_resolved_config({}, tmp / "results" / "config.resolved.yaml")
+
+
 @case("config", "config file that is a list", ConfigError, "list.yaml", "mapping")
 def config_not_a_mapping(tmp):
     from saropt.config import load_yaml
@@ -287,6 +295,12 @@ def area_sensors_miss(tmp):
 @case("area", "check_points: 0", ConfigError, "check_points", "minimum")
 def area_no_check_points(tmp):
     _area(tmp, lambda d: d.setdefault("reference", {}).update(check_points=0))
+
+
+@case("area", "a synthetic area with a products: key", ConfigError, "munich.yaml",
+      "products: only for kind: real", "kind: synthetic")
+def area_synthetic_with_products(tmp):
+    _area(tmp, lambda d: d.update(products={"srtm": "dem.tif"}))
 
 
 @case("area", "real area: a product file missing", ConfigError, "products.optical", "not found")
