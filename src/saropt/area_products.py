@@ -122,11 +122,12 @@ def check_product_files(area: dict[str, Any], *, source: str | os.PathLike = "ar
     products = area["products"]
     from saropt.io.points import read_points
 
+    sar_shape = _annotated_sar_shape(products)
     for key in ("tie_points", "check_points"):
         if products.get(key) is None:
             continue
         try:
-            n = len(read_points(products[key]))
+            n = len(read_points(products[key], sar_shape=sar_shape))
         except InputError as exc:
             raise ConfigError(str(exc), path=source, field=f"products.{key}") from None
         if n == 0:
@@ -162,6 +163,27 @@ def check_product_files(area: dict[str, Any], *, source: str | os.PathLike = "ar
             except InputError as exc:
                 raise ConfigError(exc.reason, path=source,
                                   field=f"products.{DEM_DATUM_KEY}") from None
+
+
+def _annotated_sar_shape(products) -> tuple[int, int] | None:
+    """(rows, cols) of the SAR image as its annotation gives them (the model's orientation,
+    the frame of the point files' sar_row / sar_col), None when it cannot be read here (the
+    format check, :func:`saropt.config_checks.check_sar_product`, reports why)."""
+    from saropt.errors import SaroptError
+    from saropt.io.sar_products import read_sar_product
+    from saropt.io.sicd import SICD_NITF, SICD_XML, detect_sar_format, read_sicd
+
+    annotation = products.get("sar_annotation")
+    if annotation is None:
+        return None
+    try:
+        if detect_sar_format(annotation) in (SICD_NITF, SICD_XML):
+            model, _ = read_sicd(annotation, check=False)
+        else:
+            model, _ = read_sar_product(annotation)
+    except (SaroptError, OSError):
+        return None
+    return int(model.rows), int(model.cols)
 
 
 def _check_heights(area, what: str, z_lo: float, z_hi: float, source, field: str) -> None:

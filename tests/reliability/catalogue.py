@@ -789,6 +789,17 @@ def files_lidar_crs_conflict(tmp):
     load_area(tmp / "area.yaml", AREA_SCHEMA)
 
 
+@case("files", "a check point at sar_row 99999 (start-up, from the annotation's size)",
+      ConfigError, "products.check_points", "p1", "outside")
+def files_check_point_outside_the_sar(tmp):
+    from saropt.io.points import PointTable, write_points
+
+    def edit(products, folder):
+        write_points(folder / "check_points.csv",
+                     PointTable(np.array(["p1"]), [99999.0], [20.0], [30.0], [40.0]))
+    _real_area_with(tmp, edit)
+
+
 def table() -> str:
     """The reliability table of docs/reliability.md: cases per family (every row a test that passes)."""
     counts = Counter(c.family for c in CASES)
