@@ -88,6 +88,36 @@ def test_saropt_errors_print_one_line_and_exit_2(args, names, tmp_path, capsys):
         assert name in line[0]
 
 
+@pytest.mark.parametrize("out, words", [("a_file", "is a file; expected an output folder"),
+                                        ("a_file/sub", "cannot create the output folder")])
+def test_an_unusable_output_folder_is_one_line_and_exit_2(out, words, tmp_path, capsys):
+    (tmp_path / "a_file").write_text("x")
+    ann = write_small_annotation(tmp_path / "sar.xml")
+    assert main(["fit-sar-rpc", str(ann), "-o", str(tmp_path / out)]) == EXIT_ERROR
+    err = capsys.readouterr().err
+    line = [x for x in err.splitlines() if "error:" in x]
+    assert "Traceback" not in err and len(line) == 1
+    assert words in line[0] and out in line[0]
+
+
+def test_match_refuses_an_optical_image_given_as_the_sar(tmp_path, capsys):
+    import numpy as np
+
+    from saropt.io.raster import write_raster
+
+    write_raster(tmp_path / "optical.tif", np.ones((8, 8), np.float32),
+                 tags={"RPC_ROLE": "vendor"})
+    write_raster(tmp_path / "sar.tif", np.ones((8, 8), np.float32))
+    (tmp_path / "r.json").write_text("{}")
+    argv = ["match", "--sar", str(tmp_path / "optical.tif"), "--optical", str(tmp_path / "sar.tif"),
+            "--sar-rpc", str(tmp_path / "r.json"), "--optical-rpc", str(tmp_path / "r.json"),
+            "-o", str(tmp_path / "out")]
+    assert main(argv) == EXIT_ERROR
+    line = [x for x in capsys.readouterr().err.splitlines() if "error:" in x]
+    assert len(line) == 1 and "field '--sar'" in line[0] and "swapped" in line[0]
+    assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
 def test_debug_raises_the_error_with_its_traceback(tmp_path):
     with pytest.raises(InputError, match="file not found"):
         main(["fit-sar-rpc", str(tmp_path / "absent.xml"), "-o", str(tmp_path), "--debug"])

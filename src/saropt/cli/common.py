@@ -21,7 +21,7 @@ from typing import Any
 import yaml
 
 from saropt.config import load_yaml, validate
-from saropt.errors import ConfigError, InputError
+from saropt.errors import ConfigError, InputError, OutputError
 
 log = logging.getLogger(__name__)
 
@@ -126,8 +126,15 @@ def require_files(paths: dict[str, Path | None], positional: tuple[str, ...] = (
 
 
 def output_paths(out_dir: Path, names: dict[str, str]) -> dict[str, str]:
-    """``{key: out_dir/name}``, the folder created."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    """``{key: out_dir/name}``, the folder created; :class:`OutputError` (exit status 2)
+    when it cannot be: a file of that name, a read-only or missing parent."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError("is a file; expected an output folder (-o)", path=out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the output folder (-o): {exc.strerror}",
+                          path=out_dir) from None
     return {key: str(out_dir / name) for key, name in names.items()}
 
 

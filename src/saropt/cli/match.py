@@ -50,6 +50,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_options(parser, SECTION)
 
 
+def refuse_optical_as_sar(path) -> None:
+    """Stop with an :class:`InputError` naming ``--sar`` when the raster is tagged as an
+    optical image (RPC_ROLE vendor or adjusted: preprocess's optical.tif, adjust's
+    optical.vrt): --sar and --optical swapped."""
+    import warnings
+
+    import rasterio
+
+    from saropt.errors import InputError
+    from saropt.io.vrt import RPC_ROLE_ADJUSTED, RPC_ROLE_KEY, RPC_ROLE_VENDOR
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+        try:
+            with rasterio.open(path) as src:
+                role = src.tags().get(RPC_ROLE_KEY)
+        except rasterio.errors.RasterioIOError as exc:
+            raise InputError(f"cannot read the raster ({exc})", path=path, field="--sar") from None
+    if role in (RPC_ROLE_VENDOR, RPC_ROLE_ADJUSTED):
+        raise InputError(f"tagged {RPC_ROLE_KEY}={role}: an optical image with its {role} RPC; "
+                         "expected the SAR image (--sar and --optical swapped?)", path=path,
+                         field="--sar")
+
+
 def run(args: argparse.Namespace) -> None:
     from numba import set_num_threads
 
@@ -57,6 +81,7 @@ def run(args: argparse.Namespace) -> None:
 
     inputs = input_paths(args, INPUTS)
     require_files(inputs)
+    refuse_optical_as_sar(inputs["sar"])
     cfg = stage_config(args, SECTION)
     names = dict(OUTPUTS, figure=FIGURE) if args.figure else OUTPUTS
     outputs = output_paths(args.out_dir, names)
