@@ -50,6 +50,10 @@ HEIGHT_PLAUSIBLE_M = 300.0
 #: a LiDAR whose header bounds lie farther than this from the area's centre is of another
 #: place [m]
 LIDAR_REACH_M = 20_000.0
+#: samples per side of the study footprint for the DEM's coverage at start-up [-], and the
+#: share of the covered samples that must hold a valid height [-]
+FOOTPRINT_SAMPLES = 21
+MIN_DEM_VALID = 0.5
 #: DEM band units read as metres; any other declared unit is refused
 METRE_UNITS = ("", "m", "metre", "metres", "meter", "meters")
 
@@ -153,6 +157,7 @@ def check_product_files(area: dict[str, Any], *, source: str | os.PathLike = "ar
         _check_heights(area, f"the LiDAR {products['lidar']}", z_lo, z_hi, source,
                        "products.lidar")
     _check_dem_content(area, products["srtm"], source)
+    _check_dem_footprint(area, products["srtm"], source)
     datum = products[DEM_DATUM_KEY] = dem_vertical_datum(area, source=source)
     if datum == "egm2008":
         from saropt.geoid_proj import find_proj_grid, proj_undulation
@@ -232,6 +237,53 @@ def _check_lidar_place(area, path, header, source) -> None:
                           "a point cloud of the study area (its header bounds, in "
                           f"{crs.name}, within {LIDAR_REACH_M / 1000:.0f} km)", path=source,
                           field="products.lidar")
+
+
+def _check_dem_footprint(area, dem_path, source) -> None:
+    """Refuse a DEM that does not reach the study footprint (a square of the study's larger
+    side around ``centre``, at the 1 m preprocessing grid), or holds voids over most of it;
+    "outside the DEM" and "void" are told apart. Partial coverage is left to the tile
+    layout's check, which knows the footprint exactly."""
+    import numpy as np
+    import pyproj
+
+    from saropt.io.dem import read_dem, sample_dem
+
+    centre, study = area.get("centre"), area.get("study") or {}
+    if not centre:
+        return
+    half = 0.5 * max(float(study.get("rows", 1000)), float(study.get("cols", 1500)))
+    utm = pyproj.CRS.from_user_input(area["utm_epsg"]) if area.get("utm_epsg") else None
+    if utm is None:
+        return
+    to_utm = pyproj.Transformer.from_crs(4326, utm, always_xy=True)
+    x0, y0 = to_utm.transform(float(centre["lon"]), float(centre["lat"]))
+    g = np.linspace(-half, half, FOOTPRINT_SAMPLES)
+    xx, yy = np.meshgrid(x0 + g, y0 + g)
+    lon, lat = pyproj.Transformer.from_crs(utm, 4326, always_xy=True).transform(xx, yy)
+    dem = read_dem(dem_path, vertical_datum="ellipsoid")  # coverage only: no datum needed
+    h = sample_dem(dem, lon, lat)
+    # posts exist there (a void sample is NaN inside the post grid): outside = beyond them
+    rows, cols = dem.heights.shape
+    if dem.crs.is_geographic:
+        px, py = np.asarray(lon), np.asarray(lat)
+    else:
+        px, py = pyproj.Transformer.from_crs(4326, dem.crs, always_xy=True).transform(lon, lat)
+    u, v = ~dem.transform @ (np.asarray(px), np.asarray(py))
+    inside = (u >= 0.5) & (u <= cols - 0.5) & (v >= 0.5) & (v <= rows - 0.5)
+    covered = float(np.mean(inside))
+    valid = float(np.mean(np.isfinite(h) & inside))
+    if covered == 0.0:
+        raise ConfigError(f"the DEM {dem_path} does not reach the study footprint (covers 0 % "
+                          f"of the {2 * half:.0f} m square around the centre "
+                          f"{centre['lon']}, {centre['lat']}); expected a DEM of the study area",
+                          path=source, field="products.srtm")
+    if valid < MIN_DEM_VALID * covered:
+        raise ConfigError(f"the DEM {dem_path} holds voids over {100 * (covered - valid):.0f} % "
+                          f"of the study footprint (it reaches {100 * covered:.0f} %, valid "
+                          f"heights on {100 * valid:.0f} %); expected valid heights over most "
+                          "of it (fill the voids, e.g. gdal_fillnodata.py)", path=source,
+                          field="products.srtm")
 
 
 def _check_dem_content(area, dem_path, source) -> None:

@@ -751,6 +751,35 @@ def dem_heights_elsewhere(tmp):
     _real_area_with(tmp, lambda p, f: _rewrite_dem(f, np.full((20, 20), 2570.0)))
 
 
+def _move_dem(folder: Path, heights, lon0: float, lat0: float, step: float) -> None:
+    from affine import Affine
+
+    from saropt.io.dem import write_dem
+
+    write_dem(folder / "dem.tif", np.asarray(heights, float), Affine(step, 0, lon0, 0, -step, lat0))
+
+
+@case("dem", "a DEM moved 2 deg east (start-up)", ConfigError, "products.srtm", "covers 0 %")
+def dem_moved_east(tmp):
+    _real_area_with(tmp, lambda p, f: _move_dem(f, np.full((20, 20), 523.0), 13.55, 48.143,
+                                                1 / 3600))
+
+
+@case("dem", "a 1 x 1 DEM (start-up)", ConfigError, "products.srtm", "covers 0 %")
+def dem_one_post(tmp):
+    _real_area_with(tmp, lambda p, f: _move_dem(f, np.full((1, 1), 523.0), 11.5597, 48.1403,
+                                                1 / 3600))
+
+
+@case("dem", "a DEM with a void block over most of the footprint", ConfigError, "products.srtm",
+      "voids over", "fill the voids")
+def dem_void_block(tmp):
+    z = np.full((20, 20), 523.0)
+    z[2:18, 2:18] = np.nan
+    _real_area_with(tmp, lambda p, f: _move_dem(f, z, 11.56 - 10 / 3600, 48.14 + 10 / 3600,
+                                                1 / 3600))
+
+
 def _write_lidar(folder: Path, xyz) -> None:
     from saropt.io.las_write import write_points as write_las
 
