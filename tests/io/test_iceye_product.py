@@ -180,3 +180,33 @@ def test_an_unparsable_start_time_is_named(written, value):
     with pytest.raises(ProductFormatError, match="ISO 8601") as err:
         read_sar_product(path)
     assert err.value.field == "zerodoppler_start_utc"
+
+
+def test_every_dataset_removed_emptied_or_garbled_is_named(written, tmp_path):
+    """The ICEYE SLC reader fuzzed (issue 30): each dataset removed, replaced by an empty
+    array or by text in turn; each read succeeds or stops with a saropt error (never raw)."""
+    import shutil
+
+    import h5py
+
+    from saropt.errors import SaroptError
+
+    _, _, path = written
+    names: list[str] = []
+    with h5py.File(path, "r") as h5:
+        h5.visit(lambda n: names.append(n) if isinstance(h5[n], h5py.Dataset) else None)
+    assert len(names) > 40
+    work = tmp_path / "fuzzed.h5"
+    for name in names:
+        for mode in ("removed", "garbage", "empty"):
+            shutil.copy(path, work)
+            with h5py.File(work, "r+") as h5:
+                del h5[name]
+                if mode == "garbage":
+                    h5[name] = b"garbage"
+                elif mode == "empty":
+                    h5[name] = np.zeros(0)
+            try:
+                read_sar_product(work)
+            except SaroptError as exc:
+                assert "fuzzed.h5" in str(exc), (name, mode, str(exc))

@@ -16,6 +16,7 @@ from saropt.io.sar_products import open_sar_rows, read_sar_product, sar_image_sh
 from saropt.io.sicd import MODEL_TOLERANCE_PX, SICD_NITF, SICD_XML, detect_sar_format, read_sicd
 from saropt.io.terrasarx import write_tsx_annotation
 from saropt.sensors.sar_synthetic import synthetic_model
+from tests.io.conftest import TYPED_LEAVES
 from saropt.sensors.sicd_geometry import (
     REQUIRED_ELEMENTS,
     sicd_model_disagreement_px,
@@ -200,7 +201,7 @@ def test_a_sicd_nitf_with_another_image_is_refused(nitf, tmp_path):
     assert err.value.field == "products.sar"
 
 
-@pytest.mark.parametrize("path", REQUIRED_ELEMENTS)
+@pytest.mark.parametrize("path", [p for p in REQUIRED_ELEMENTS if p not in TYPED_LEAVES])
 def test_a_missing_element_is_named(sicd, path):
     broken = copy.deepcopy(sicd)
     *parents, leaf = path.split(".")

@@ -70,6 +70,9 @@ class _Fields:
         if isinstance(val, bytes):
             val = val.decode()
         if isinstance(val, np.ndarray):
+            if val.size == 0:
+                raise ProductFormatError("empty; expected a text", path=self.path,
+                                         field=self._key(name))
             val = val.ravel()[0]
             val = val.decode() if isinstance(val, bytes) else str(val)
         txt = str(val).strip()

@@ -48,8 +48,21 @@ GRD_REFUSAL = ("an ICEYE GRD (ground-range columns through the GRSR_COEFFICIENTS
                "the ground-to-slant polynomial; use the SLC HDF5 of the acquisition")
 
 
+def _number(h5, key: str, path) -> float:
+    """The one number of dataset ``key``; a format error naming it otherwise."""
+    value = np.asarray(h5[key][()]).ravel()
+    try:
+        if value.size != 1:
+            raise ValueError(f"{value.size} values")
+        return float(value[0])
+    except (TypeError, ValueError) as exc:
+        raise ProductFormatError(f"{exc}; expected one number", path=path, field=key) from None
+
+
 def _text(value) -> str:
     if isinstance(value, np.ndarray):
+        if value.size == 0:
+            return ""
         value = value.ravel()[0]
     return (value.decode() if isinstance(value, bytes) else str(value)).strip()
 
@@ -109,8 +122,9 @@ def read_iceye_slc_product(path: str | os.PathLike):
     p = Path(path)
     model, ice = read_iceye_h5(p)
     with h5py.File(p, "r") as h5:
-        name = _text(h5["product_name"][()]) if "product_name" in h5 else p.stem
-        avg_h = float(h5["avg_scene_height"][()]) if "avg_scene_height" in h5 else 0.0
+        name = _text(h5["product_name"][()]) if "product_name" in h5 else ""
+        avg_h = _number(h5, "avg_scene_height", p) if "avg_scene_height" in h5 else 0.0
+    name = name or p.stem
     meta = {"mission": ice["satellite"], "imaging_mode": ice["product_type"],
             "polarisation": ice["polarisation"], "product_type": ice["product_level"],
             "orbit_direction": ice["orbit_direction"].upper(), "scene_id": name,

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from saropt.errors import InputError, ProductFormatError
+from saropt.errors import InputError, ProductFormatError, SaroptError
 from saropt.sensors.range_doppler import RangeDopplerModel
 from saropt.sensors.sicd_geometry import sicd_model_disagreement_px, sicd_range_doppler_model
 
@@ -179,7 +179,13 @@ def read_sicd(path: str | os.PathLike, *, check: bool = True):
     meta = _meta(sicd, model, p, fmt, flipped)
     if check:
         with _quiet_sarpy():
-            agree = sicd_model_disagreement_px(sicd, model, flipped)
+            try:
+                agree = sicd_model_disagreement_px(sicd, model, flipped)
+            except SaroptError as exc:  # e.g. no zero-Doppler solution: metadata inconsistent
+                raise ProductFormatError(
+                    f"the model of this SICD's metadata cannot be checked against sarpy's "
+                    f"projection ({exc}); expected consistent RMA.INCA, Position and Grid "
+                    "elements", path=p, field="RMA.INCA") from None
         meta["sarpy_check"] = agree
         worst = max(agree["image_to_ground_px"], agree["ground_to_image_px"])
         if not worst <= MODEL_TOLERANCE_PX:

@@ -119,11 +119,18 @@ def check_zero_doppler_sicd(sicd, *, source=None) -> None:
         raise ProductFormatError(f"{found}; {expected}", path=source, field="Grid.ImagePlane")
 
 
-#: the SICD elements the zero-Doppler model reads that sarpy's structure may leave absent
-#: (it refuses an ImageData without NumRows / NumCols / SCPPixel itself), each required
-REQUIRED_ELEMENTS = ("ImageData.SCPPixel", "Grid.Row.SS", "Grid.Col.SS",
-                     "RMA.INCA.TimeCAPoly", "RMA.INCA.FreqZero", "RMA.INCA.R_CA_SCP",
-                     "Position.ARPPoly", "Timeline.CollectStart")
+#: the SICD elements the zero-Doppler model, its metadata and sarpy's projection check read,
+#: each required (sarpy itself refuses an ImageData without NumRows / NumCols)
+_XYZ = ("X", "Y", "Z")
+REQUIRED_ELEMENTS = (
+    "CollectionInfo", "ImageData.FirstRow", "ImageData.FirstCol", "ImageData.SCPPixel",
+    "Grid.Row.SS", "Grid.Col.SS", "RMA.INCA.TimeCAPoly", "RMA.INCA.FreqZero",
+    "RMA.INCA.R_CA_SCP", "RMA.INCA.DRateSFPoly", "Timeline.CollectStart",
+    "GeoData.SCP.LLH.HAE",
+    *(f"{v}.{a}" for v in ("GeoData.SCP.ECF", "Grid.Row.UVectECF", "Grid.Col.UVectECF",
+                           "Position.ARPPoly", "SCPCOA.ARPPos", "SCPCOA.ARPVel") for a in _XYZ))
+#: corners of GeoData.ImageCorners [-]
+IMAGE_CORNERS = 4
 
 
 def _element(sicd, path: str, source):
@@ -136,6 +143,26 @@ def _element(sicd, path: str, source):
             raise ProductFormatError(f"{path} absent; expected it in a zero-Doppler (RMA / "
                                      "INCA) SICD", path=source, field=path)
     return node
+
+
+def check_required_elements(sicd, source=None) -> None:
+    """A :class:`ProductFormatError` naming the first absent element of
+    :data:`REQUIRED_ELEMENTS`, or a GeoData.ImageCorners without four corners of Lat / Lon."""
+    for path in REQUIRED_ELEMENTS:
+        _element(sicd, path, source)
+    corners = getattr(getattr(sicd.GeoData, "ImageCorners", None), "ICP", None) or \
+        getattr(sicd.GeoData, "ImageCorners", None)
+    try:
+        points = list(corners) if corners is not None else []
+        ok = len(points) == IMAGE_CORNERS and all(
+            getattr(c, "Lat", None) is not None and getattr(c, "Lon", None) is not None
+            for c in points)
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ProductFormatError(f"GeoData.ImageCorners incomplete; expected {IMAGE_CORNERS} "
+                                 "corners (ICP) with Lat and Lon", path=source,
+                                 field="GeoData.ImageCorners")
 
 
 def _sicd_seconds(sicd, source=None) -> tuple[np.datetime64, float]:
@@ -152,8 +179,7 @@ def sicd_range_doppler_model(sicd, *, source=None) -> tuple[RangeDopplerModel, b
         reverse order (``TimeCAPoly`` decreasing along the columns).
     """
     check_zero_doppler_sicd(sicd, source=source)
-    for path in REQUIRED_ELEMENTS:
-        _element(sicd, path, source)
+    check_required_elements(sicd, source)
     data, grid, inca = sicd.ImageData, sicd.Grid, sicd.RMA.INCA
     n_rows, n_cols = int(data.NumRows), int(data.NumCols)  # SICD: rows = range
     row_ss, col_ss = float(grid.Row.SS), float(grid.Col.SS)
