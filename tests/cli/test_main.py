@@ -73,7 +73,8 @@ def test_fit_sar_rpc_takes_the_mean_height_and_a_config_file(tmp_path, capsys):
     (["fit-sar-rpc", "{ann}", "--set", "grid_sze=9"],
      ["the command line (--set)", "unknown key ['grid_sze']", "'grid_size'"]),
     (["fit-sar-rpc", "{ann}", "--set", "grid_size"], ["expected KEY=VALUE"]),
-    (["fit-sar-rpc", "{readme}"], ["README.md", "not well-formed XML"]),
+    (["fit-sar-rpc", "{readme}"], ["README.md", "expected a TerraSAR-X annotation XML",
+                                   "a SICD"]),
 ])
 def test_saropt_errors_print_one_line_and_exit_2(args, names, tmp_path, capsys):
     ann = write_small_annotation(tmp_path / "sar.xml")
@@ -116,6 +117,26 @@ def test_match_refuses_an_optical_image_given_as_the_sar(tmp_path, capsys):
     line = [x for x in capsys.readouterr().err.splitlines() if "error:" in x]
     assert len(line) == 1 and "field '--sar'" in line[0] and "swapped" in line[0]
     assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+def test_fit_sar_rpc_reads_a_sicd(tmp_path, capsys):
+    """The SICD the workflow accepts is read by the command line too (issue 30)."""
+    import json
+
+    import numpy as np
+
+    pytest.importorskip("sarpy")
+    from saropt.sensors.sar_synthetic import synthetic_model
+    from tools.sicd_writer import write_sicd
+
+    model = synthetic_model(11.57, 48.14, 520.0, off_nadir_deg=30.0, rows=40, cols=30,
+                            line_interval=1.5e-4, range_pixel_spacing_m=0.6,
+                            wavelength_m=0.031, ascending=False)
+    write_sicd(tmp_path / "s.xml", model, np.ones(model.shape, np.float32),
+               scp_height_m=520.0, xml=True)
+    assert main(["fit-sar-rpc", str(tmp_path / "s.xml"), "-o", str(tmp_path / "out")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert (tmp_path / "out" / "sar.rpc.json").is_file() and summary["check_max_px"] < 0.01
 
 
 def test_debug_raises_the_error_with_its_traceback(tmp_path):

@@ -1,5 +1,6 @@
-"""``saropt fit-sar-rpc``: terrain-independent RPCs of a TerraSAR-X image (paper 2.1, 3.2,
-Table 2), :func:`saropt.sensors.rpcfit_files.fit_sar_rpc_files` as rule fit_sar_rpc calls it."""
+"""``saropt fit-sar-rpc``: terrain-independent RPCs of a SAR image (TerraSAR-X, Sentinel-1
+StripMap, SICD, ICEYE SLC; paper 2.1, 3.2, Table 2),
+:func:`saropt.sensors.rpcfit_files.fit_sar_rpc_files` as rule fit_sar_rpc calls it."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from saropt.cli.common import (
 )
 
 NAME = "fit-sar-rpc"
-HELP = "fit an RPC00B to a TerraSAR-X annotation's range-Doppler model (Table 2)"
+HELP = "fit an RPC00B to a SAR product's range-Doppler model (Table 2)"
 SECTION = "sar_rpc"
 #: output files, named as the workflow names them under results/{area}/sar_rpc/
 OUTPUTS = {"rpc_json": "sar.rpc.json", "rpb": "sar.RPB", "table2": "table2_rpc_fit.csv",
@@ -24,7 +25,9 @@ OUTPUTS = {"rpc_json": "sar.rpc.json", "rpb": "sar.RPB", "table2": "table2_rpc_f
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("annotation", type=Path,
-                        help="the TerraSAR-X L1B annotation (XML) with orbit and timing")
+                        help="the SAR product's annotation with orbit and timing: TerraSAR-X L1B "
+                             "XML, Sentinel-1 StripMap SLC annotation XML, SICD (NITF or "
+                             "XML) or ICEYE SLC HDF5")
     parser.add_argument("--mean-height-m", type=float, metavar="M",
                         help="the scene's mean height [m above the WGS84 ellipsoid]; the "
                              "VGCP cube spans it + [height_min_m, height_max_m] (default: "

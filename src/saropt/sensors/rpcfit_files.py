@@ -14,7 +14,7 @@ import logging
 
 from saropt.io.atomic import write_json, write_text
 from saropt.io.rpc_writers import write_rpb, write_rpc_json
-from saropt.io.terrasarx import read_tsx_annotation
+from saropt.io.sar_products import read_sar_product
 from saropt.io.vrt import RPC_ROLE_FITTED, RPC_ROLE_KEY, write_rpc_vrt
 from saropt.rpcfit import fit_rpc
 from saropt.io.tables import rows_csv
@@ -63,7 +63,8 @@ def fit_sar_rpc_files(inputs: dict, outputs: dict, *, cfg: dict,
 
     Parameters
     ----------
-    inputs : path ``annotation`` (TerraSAR-X L1B XML, as written by preprocess); ``sar``
+    inputs : path ``annotation`` (TerraSAR-X L1B XML as written by preprocess, or any SAR
+        product :func:`saropt.io.sar_products.read_sar_product` reads); ``sar``
         (the image it describes) where ``outputs`` has ``vrt``.
     outputs : paths ``rpc_json`` (RPC, GDAL keys), ``rpb`` (the same RPC as .RPB),
         ``table2`` (CSV, one row per point set: vgcp, check) and ``summary``
@@ -80,7 +81,9 @@ def fit_sar_rpc_files(inputs: dict, outputs: dict, *, cfg: dict,
         The fit report's summary with the absolute ``height_min_m`` / ``height_max_m`` [m,
         ellipsoidal] of the VGCP cube, as written under ``sar_rpc``.
     """
-    model, meta = read_tsx_annotation(inputs["annotation"])
+    # any SAR product saropt reads: the workflow's preprocessed TerraSAR-X annotation, or a
+    # raw TerraSAR-X / Sentinel-1 StripMap / SICD / ICEYE SLC product (the command line)
+    model, meta = read_sar_product(inputs["annotation"])
     h0 = mean_height(area or {}, meta)
     height_range = (h0 + float(cfg["height_min_m"]), h0 + float(cfg["height_max_m"]))
     log.info("fitting %s over heights %.1f .. %.1f m (mean %.1f m)", model, *height_range, h0)
